@@ -1,0 +1,63 @@
+# Plant parameters (ROS 2 params-file layout: the plant node and the composed runner read it).
+# Every key is required; an unknown key is an error. SI units, named in the keys.
+plant:
+  ros__parameters:
+    # 15 kW, 400 V, 50 Hz, 1460 rpm, 4-pole squirrel-cage machine: the preset used across this
+    # line of EV papers (values as recalled in shared/design/RIG.md; a documented choice, not a
+    # citation). l_s_h = L_ls + L_m = 0.000991 + 0.06419; likewise l_r_h.
+    motor:
+      r_s_ohm: 0.2147
+      r_r_ohm: 0.2205
+      l_s_h: 0.065181
+      l_r_h: 0.065181
+      l_m_h: 0.06419
+      pole_pairs: 2
+      j_kg_m2: 0.102
+      friction_n_m_s_per_rad: 0.009541
+      rated_torque_n_m: 98.0
+    # Default surface: dry asphalt (B, C, D, E), RIG.md. Per-wheel surfaces come with the road.
+    tyre:
+      b: 10.0
+      c: 1.9
+      d: 1.0
+      e: 0.97
+    vehicle:
+      mass_kg: 1540.0
+      # I_z ~ m (L/2)^2 * 1.0 for a compact car; wheel = rim + tyre without the rotor.
+      yaw_inertia_kg_m2: 2400.0
+      wheel_radius_m: 0.32
+      wheel_inertia_kg_m2: 0.8
+      # In-wheel direct drive as in the paper (sizing for WLTC 3b may change it).
+      gear_ratio: 1.0
+      frontal_area_m2: 2.6
+      drag_coefficient: 0.30
+      rolling_resistance_coefficient: 0.01
+      air_density_kg_per_m3: 1.2
+      wheelbase_m: 2.5
+      track_width_m: 1.5
+      cg_to_front_axle_m: 1.2
+      cg_height_m: 0.5
+      # Per tyre; axle stiffness is twice this. Rear stiffer: a mildly understeering car.
+      cornering_stiffness_front_n_per_rad: 45000.0
+      cornering_stiffness_rear_n_per_rad: 50000.0
+      load_transfer_time_constant_s: 0.02
+      # F_rr = C_rr M g cos(a) tanh(v / scale): full rolling resistance above ~3 x scale.
+      rolling_resistance_speed_scale_m_per_s: 0.05
+      # Slip denominators never fall below this speed: finite slip at rest and a bounded tyre
+      # stiffness (R^2 N B C D / (J v_floor) ~ 8e3 /s), so RK4 at h = 50 us stays well inside
+      # its stability limit (h lambda ~ 0.4 < 2.8; docs/convergence.md).
+      slip_speed_floor_m_per_s: 1.0
+    # 168 cells in series (NMC-like OCV curve, 3.0 .. 4.18 V per cell), 60 Ah: 37 kWh, ~625 V.
+    battery:
+      capacity_ah: 60.0
+      r_internal_ohm: 0.25
+      soc_breakpoints: [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0]
+      ocv_v: [504.0, 580.0, 596.0, 608.0, 617.0, 625.0, 637.0, 650.0, 665.0, 682.0, 702.0]
+      soc_initial: 0.9
+    sim:
+      tc_s: 0.001
+      ts_s: 5.0e-05
+      # One RK4 step per switching period: the convergence study (docs/convergence.md) shows
+      # 4th-order convergence and a torque error of ~3e-6 N m at h = ts.
+      h_s: 5.0e-05
+      mechanics: motor_only

@@ -1,0 +1,14 @@
+# Environment shared by every script, test and CI run of the rig. Source it; do not execute it.
+# DDS stays on this machine: discovery is limited to localhost and every run has its own domain.
+RIG_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+export RIG_ROOT
+export RIG_VENV="${RIG_VENV:-$RIG_ROOT/.venv}"
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+# A domain id per shell unless the caller chose one (0..101 are valid for FastDDS on Linux).
+export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( ($$ % 90) + 10 ))}"
+export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
+# ament_index must find the packages installed into the venv.
+export AMENT_PREFIX_PATH="$RIG_VENV${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
+# One numba cache for every process of a run, so nodes and test workers compile once.
+export NUMBA_CACHE_DIR="${NUMBA_CACHE_DIR:-$RIG_ROOT/.cache/numba}"
+export PYTHONDONTWRITEBYTECODE=1

@@ -1,0 +1,139 @@
+"""Strict loading of frozen parameter dataclasses from mappings and ROS 2 parameter files.
+
+The rig's YAML files use the ROS 2 ``--params-file`` layout, so that one file serves the composed
+runner and the node::
+
+    plant:                      # node name (or "/**")
+      ros__parameters:
+        motor:                  # one section per dataclass field of a composite
+          r_s_ohm: 0.2147
+
+Every key must name a field: an unknown or misspelt key is an error that names it and lists the
+valid ones, a missing key without a default is an error, and a value of the wrong type is an error.
+Nothing is filled in silently except dataclass defaults, which are documented on the field.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import typing
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+
+
+class ConfigError(ValueError):
+    """A parameter file or mapping does not describe a valid configuration."""
+
+
+def _type_name(tp: Any) -> str:
+    return getattr(tp, '__name__', str(tp))
+
+
+def _coerce(value: Any, tp: Any, where: str) -> Any:
+    """Convert a YAML scalar or list to the annotated field type, or raise naming ``where``."""
+    origin = typing.get_origin(tp)
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(value, Mapping):
+            raise ConfigError(f'{where}: expected a mapping for {_type_name(tp)}, got {value!r}')
+        return from_mapping(tp, value, where)
+    if origin is tuple:
+        args = typing.get_args(tp)
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(f'{where}: expected a list, got {value!r}')
+        elem = args[0]
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_coerce(v, elem, f'{where}[{i}]') for i, v in enumerate(value))
+        if len(value) != len(args):
+            raise ConfigError(f'{where}: expected {len(args)} values, got {len(value)}')
+        return tuple(_coerce(v, a, f'{where}[{i}]') for i, (v, a) in enumerate(zip(value, args)))
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f'{where}: expected a number, got {value!r}')
+        value = float(value)
+        if not math.isfinite(value):
+            raise ConfigError(f'{where}: must be finite, got {value!r}')
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f'{where}: expected an integer, got {value!r}')
+        return value
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f'{where}: expected true or false, got {value!r}')
+        return value
+    if tp is str:
+        if not isinstance(value, str):
+            raise ConfigError(f'{where}: expected a string, got {value!r}')
+        return value
+    raise ConfigError(f'{where}: unsupported field type {tp!r}')
+
+
+def from_mapping(cls: type, mapping: Mapping[str, Any], where: str = '') -> Any:
+    """Build the frozen dataclass ``cls`` from ``mapping``, strictly.
+
+    Unknown keys, missing required keys and wrong types raise :class:`ConfigError` with the dotted
+    path of the offending key. Field validation (``__post_init__``) errors are re-raised with the
+    path prefixed.
+    """
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    prefix = f'{where}.' if where else ''
+    unknown = sorted(set(mapping) - set(fields))
+    if unknown:
+        raise ConfigError(
+            f'unknown parameter {prefix}{unknown[0]!s} for {cls.__name__}; '
+            f'valid keys: {", ".join(sorted(fields))}')
+    kwargs = {}
+    for name, field in fields.items():
+        if name in mapping:
+            kwargs[name] = _coerce(mapping[name], hints[name], f'{prefix}{name}')
+        elif (field.default is dataclasses.MISSING
+              and field.default_factory is dataclasses.MISSING):
+            raise ConfigError(f'missing parameter {prefix}{name} for {cls.__name__}')
+    try:
+        return cls(**kwargs)
+    except ConfigError as exc:
+        raise ConfigError(f'{prefix}{exc}' if prefix else str(exc)) from None
+
+
+def to_mapping(obj: Any) -> dict:
+    """Plain nested dict (lists for tuples) of a dataclass: what :func:`from_mapping` reads."""
+    def conv(v: Any) -> Any:
+        if dataclasses.is_dataclass(v):
+            return {f.name: conv(getattr(v, f.name)) for f in dataclasses.fields(v)}
+        if isinstance(v, tuple):
+            return [conv(x) for x in v]
+        return v
+    return conv(obj)
+
+
+def read_ros_params(path: str | Path, node_name: str) -> dict:
+    """The ``ros__parameters`` mapping of ``node_name`` (or of ``/**``) in a ROS 2 params file."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f'parameter file not found: {path}')
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ConfigError(f'{path}: not valid YAML: {exc}') from None
+    if not isinstance(doc, Mapping):
+        raise ConfigError(f'{path}: expected a mapping of node names at the top level')
+    for key in (node_name, f'/{node_name}', '/**'):
+        if key in doc:
+            section = doc[key]
+            if not isinstance(section, Mapping) or 'ros__parameters' not in section:
+                raise ConfigError(f'{path}: section {key!r} has no ros__parameters mapping')
+            params = section['ros__parameters']
+            if not isinstance(params, Mapping):
+                raise ConfigError(f'{path}: {key}.ros__parameters must be a mapping')
+            return dict(params)
+    raise ConfigError(f'{path}: no section for node {node_name!r} (nor "/**"); '
+                      f'sections present: {", ".join(map(str, doc))}')
+
+
+def require(condition: bool, field: str, message: str) -> None:
+    """Validation helper for ``__post_init__``: raise a ConfigError naming ``field``."""
+    if not condition:
+        raise ConfigError(f'{field}: {message}')

@@ -1,0 +1,10 @@
+"""The one compilation setting of the rig's kernels.
+
+``error_model='numpy'``: a float division by zero gives inf/nan (caught by the plant's finiteness
+check after each tick) instead of a per-division Python-style check that costs branches on
+every operation of the hot loop. ``cache=True`` with one NUMBA_CACHE_DIR per run (scripts/env.sh)
+lets every process reuse one compilation. No fastmath: results stay IEEE and bit-reproducible.
+"""
+import numba as nb
+
+jit = nb.njit(cache=True, error_model='numpy')

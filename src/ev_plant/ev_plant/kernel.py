@@ -1,0 +1,385 @@
+"""The batched plant kernel: one compiled call advances the whole plant by one control tick.
+
+A tick is ``n_periods`` switching periods of length ``ts``. At the start of each period the two
+switching laws (one per inverter, pluggable compiled functions with explicit state) see what
+their controller could measure (phase currents, rotor speeds, DC-bus voltage, time) and choose
+their inverter's switching state, which is then held for the period while the plant is
+integrated by ``n_sub`` classical RK4 substeps of h = ts / n_sub. The kernel writes one sample
+row per period (layout ``SAMPLE_FIELDS``) for ripple analysis.
+
+A switching law is any ``numba.njit`` function
+
+    law(state: float64[:], params: float64[:], meas: float64[:], out: int64[3]) -> None
+
+that writes (S_a, S_b, S_c) into ``out`` and may update its own ``state``; ``meas`` has the layout
+``MS_*`` of :mod:`ev_plant.layout`. The same function runs unchanged in a controller process
+(switching exchange mode) and inside this kernel (tick mode).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ev_plant.battery import open_circuit_voltage
+from ev_plant.inverter import alpha_beta_voltage, dc_current, phase_currents, vector_index
+from ev_plant.jit import jit
+from ev_plant.layout import (
+    AX_FILT,
+    AY_FILT,
+    DISTANCE,
+    E_BATT_LOSS,
+    E_CHEM,
+    E_CU,
+    E_EXT,
+    E_FRICTION,
+    E_GRADE,
+    E_ROAD,
+    E_TERM_IN,
+    E_TERM_OUT,
+    E_TYRE,
+    HEADING,
+    MP_F,
+    MP_J,
+    MP_P,
+    MP_RR,
+    MP_RS,
+    MS_MOTOR,
+    MS_T,
+    MS_VDC,
+    N_MEAS,
+    N_STATE,
+    OMEGA_W,
+    POS_X,
+    POS_Y,
+    PSI,
+    Q_DC,
+    RD_COS_GRADE,
+    RD_COS_STEER,
+    RD_EXT_TORQUE,
+    RD_SIN_GRADE,
+    RD_SIN_STEER,
+    RD_TYRE,
+    RD_WIND,
+    SM_I_ALPHA,
+    SM_I_BETA,
+    SM_I_DC,
+    SM_I_DC_MEAN,
+    SM_OMEGA_M,
+    SM_PSI_ALPHA,
+    SM_PSI_BETA,
+    SM_PSI_S,
+    SM_T,
+    SM_TORQUE,
+    SM_VDC,
+    SM_VECTOR,
+    SOC,
+    VP_CAP_AS,
+    VP_CF,
+    VP_CR,
+    VP_GEAR,
+    VP_IZ,
+    VP_L,
+    VP_LF,
+    VP_MASS,
+    VP_R,
+    VP_RB,
+    VP_TAU_LT,
+    VP_TRACK,
+    VP_V_FLOOR,
+    VX,
+    VY,
+    YAW_RATE,
+)
+from ev_plant.mechanics import (
+    longitudinal_slip,
+    magic_formula,
+    normal_loads,
+    road_load,
+    smooth_sign,
+    wheel_inertia,
+)
+from ev_plant.motor import currents, flux_derivative
+
+#: Work array: 16 currents (4 per motor: i_s alpha, beta, i_r alpha, beta), 4 normal loads.
+WK_I = 0
+WK_N = 16
+N_WORK = 20
+
+
+@jit
+def electrical_outputs(x, sw, mp, vp, soc_bp, ocv_v, wk):
+    """Currents of all motors (into ``wk``), the inverters' DC currents and the bus voltage.
+
+    Returns (i_dc_left, i_dc_right, v_dc, ocv).
+    """
+    for m in range(4):
+        b = PSI + 4 * m
+        isa, isb, ira, irb = currents(x[b], x[b + 1], x[b + 2], x[b + 3], mp[m])
+        wk[WK_I + 4 * m] = isa
+        wk[WK_I + 4 * m + 1] = isb
+        wk[WK_I + 4 * m + 2] = ira
+        wk[WK_I + 4 * m + 3] = irb
+    i_dc_l = dc_current(sw[0], sw[1], sw[2], wk[WK_I + 0], wk[WK_I + 1], wk[WK_I + 8],
+                        wk[WK_I + 9])
+    i_dc_r = dc_current(sw[3], sw[4], sw[5], wk[WK_I + 4], wk[WK_I + 5], wk[WK_I + 12],
+                        wk[WK_I + 13])
+    ocv = open_circuit_voltage(x[SOC], soc_bp, ocv_v)
+    v_dc = ocv - vp[VP_RB] * (i_dc_l + i_dc_r)
+    return i_dc_l, i_dc_r, v_dc, ocv
+
+
+@jit
+def derivative(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, dx, wk):
+    """dx/dt of the whole plant (layout of :mod:`ev_plant.layout`) for switching state ``sw``.
+
+    Besides the physical states it integrates the energy counters, so that the energy balance
+    battery = losses + work + stored-energy change can be checked on the result.
+    """
+    i_dc_l, i_dc_r, v_dc, ocv = electrical_outputs(x, sw, mp, vp, soc_bp, ocv_v, wk)
+    i_bat = i_dc_l + i_dc_r
+    val, vbl = alpha_beta_voltage(sw[0], sw[1], sw[2], v_dc)
+    var, vbr = alpha_beta_voltage(sw[3], sw[4], sw[5], v_dc)
+    gear = vp[VP_GEAR]
+    r_w = vp[VP_R]
+    p_cu = 0.0
+    p_fric = 0.0
+    p_ext = 0.0
+    te0 = te1 = te2 = te3 = 0.0
+    for m in range(4):
+        b = PSI + 4 * m
+        isa, isb = wk[WK_I + 4 * m], wk[WK_I + 4 * m + 1]
+        ira, irb = wk[WK_I + 4 * m + 2], wk[WK_I + 4 * m + 3]
+        va, vb = (val, vbl) if m % 2 == 0 else (var, vbr)
+        omega_m = gear * x[OMEGA_W + m]
+        d = flux_derivative(x[b], x[b + 1], x[b + 2], x[b + 3], isa, isb, ira, irb, va, vb,
+                            omega_m, mp[m])
+        dx[b], dx[b + 1], dx[b + 2], dx[b + 3] = d[0], d[1], d[2], d[3]
+        if m == 0:
+            te0 = d[4]
+        elif m == 1:
+            te1 = d[4]
+        elif m == 2:
+            te2 = d[4]
+        else:
+            te3 = d[4]
+        p_cu_m = 1.5 * (mp[m, MP_RS] * (isa * isa + isb * isb)
+                        + mp[m, MP_RR] * (ira * ira + irb * irb))
+        dx[E_CU + m] = p_cu_m
+        p_cu += p_cu_m
+    torque = (te0, te1, te2, te3)
+
+    cg, sg, wind = road[RD_COS_GRADE], road[RD_SIN_GRADE], road[RD_WIND]
+    for k in range(AX_FILT - VX + 1):
+        dx[VX + k] = 0.0
+    p_road = 0.0
+    p_grade = 0.0
+    p_tyre = 0.0
+    if vehicle_mode == 0:
+        s_mean = 0.0
+        for i in range(4):
+            w = x[OMEGA_W + i]
+            v_i = r_w * w
+            f_rr, f_wind, f_g = road_load(v_i, cg, sg, wind, vp)
+            t_load = r_w * (f_rr + f_wind + f_g) * 0.25
+            f_visc = gear * gear * mp[i, MP_F]
+            t_ext = road[RD_EXT_TORQUE + i]
+            dx[OMEGA_W + i] = (gear * torque[i] - f_visc * w - t_load + t_ext) \
+                / wheel_inertia(vp, mp[i, MP_J])
+            p_fric += f_visc * w * w
+            p_road += 0.25 * (f_rr + f_wind) * v_i
+            p_grade += 0.25 * f_g * v_i
+            p_ext += t_ext * w
+            s_mean += 0.25 * v_i
+        dx[DISTANCE] = s_mean
+    else:
+        vx, vy, r = x[VX], x[VY], x[YAW_RATE]
+        normal_loads(x[AX_FILT], x[AY_FILT], cg, sg, vp, wk[WK_N:WK_N + 4])
+        cd, sd = road[RD_COS_STEER], road[RD_SIN_STEER]
+        lf = vp[VP_LF]
+        lr = vp[VP_L] - lf
+        half_d = 0.5 * vp[VP_TRACK]
+        v_floor = vp[VP_V_FLOOR]
+        fbx_sum = 0.0
+        fby_sum = 0.0
+        mz = 0.0
+        for i in range(4):
+            front = i < 2
+            xi = lf if front else -lr
+            yi = -half_d if i % 2 == 0 else half_d
+            vxi = vx - r * yi
+            vyi = vy + r * xi
+            if front:
+                u = vxi * cd + vyi * sd
+                wl = -vxi * sd + vyi * cd
+                c_alpha = vp[VP_CF]
+            else:
+                u = vxi
+                wl = vyi
+                c_alpha = vp[VP_CR]
+            w = x[OMEGA_W + i]
+            s = r_w * w
+            n_i = wk[WK_N + i]
+            tb = RD_TYRE + 4 * i
+            lam = longitudinal_slip(s, u, v_floor)
+            fx = n_i * magic_formula(lam, road[tb], road[tb + 1], road[tb + 2], road[tb + 3])
+            alpha = math.atan(wl / max(abs(u), v_floor))
+            dn = road[tb + 2] * n_i
+            fy = -dn * smooth_sign(c_alpha * alpha / dn) if dn > 0.0 else 0.0
+            if front:
+                fbx = fx * cd - fy * sd
+                fby = fx * sd + fy * cd
+            else:
+                fbx = fx
+                fby = fy
+            fbx_sum += fbx
+            fby_sum += fby
+            mz += xi * fby - yi * fbx
+            f_visc = gear * gear * mp[i, MP_F]
+            t_ext = road[RD_EXT_TORQUE + i]
+            dx[OMEGA_W + i] = (gear * torque[i] - f_visc * w - r_w * fx + t_ext) \
+                / wheel_inertia(vp, mp[i, MP_J])
+            p_fric += f_visc * w * w
+            p_tyre += fx * (s - u) - fy * wl
+            p_ext += t_ext * w
+        f_rr, f_wind, f_g = road_load(vx, cg, sg, wind, vp)
+        mass = vp[VP_MASS]
+        ax = (fbx_sum - f_rr - f_wind - f_g) / mass
+        ay = fby_sum / mass
+        dx[VX] = ax + vy * r
+        dx[VY] = ay - vx * r
+        dx[YAW_RATE] = mz / vp[VP_IZ]
+        psi = x[HEADING]
+        dx[POS_X] = vx * math.cos(psi) - vy * math.sin(psi)
+        dx[POS_Y] = vx * math.sin(psi) + vy * math.cos(psi)
+        dx[HEADING] = r
+        dx[DISTANCE] = vx
+        tau = vp[VP_TAU_LT]
+        dx[AX_FILT] = (ax - x[AX_FILT]) / tau
+        dx[AY_FILT] = (ay - x[AY_FILT]) / tau
+        p_road = (f_rr + f_wind) * vx
+        p_grade = f_g * vx
+
+    p_term = v_dc * i_bat
+    dx[SOC] = -i_bat / vp[VP_CAP_AS]
+    dx[E_CHEM] = ocv * i_bat
+    dx[E_BATT_LOSS] = vp[VP_RB] * i_bat * i_bat
+    dx[E_FRICTION] = p_fric
+    dx[E_ROAD] = p_road
+    dx[E_GRADE] = p_grade
+    dx[E_TYRE] = p_tyre
+    dx[E_TERM_OUT] = max(p_term, 0.0)
+    dx[E_TERM_IN] = max(-p_term, 0.0)
+    dx[Q_DC] = i_dc_l
+    dx[Q_DC + 1] = i_dc_r
+    dx[E_EXT] = p_ext
+
+
+@jit
+def rk4_step(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, h, k, wk):
+    """One classical RK4 step of length h, in place; ``k`` is a (5, N_STATE) work array."""
+    k1, k2, k3, k4, xs = k[0], k[1], k[2], k[3], k[4]
+    derivative(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, k1, wk)
+    for i in range(N_STATE):
+        xs[i] = x[i] + 0.5 * h * k1[i]
+    derivative(xs, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, k2, wk)
+    for i in range(N_STATE):
+        xs[i] = x[i] + 0.5 * h * k2[i]
+    derivative(xs, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, k3, wk)
+    for i in range(N_STATE):
+        xs[i] = x[i] + h * k3[i]
+    derivative(xs, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, k4, wk)
+    for i in range(N_STATE):
+        x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+
+@jit
+def measure(x, sw, mp, vp, soc_bp, ocv_v, t, meas_l, meas_r, wk):
+    """Fill each inverter's measurement vector (layout ``MS_*``) with the present vector ``sw``."""
+    _il, _ir, v_dc, _ocv = electrical_outputs(x, sw, mp, vp, soc_bp, ocv_v, wk)
+    gear = vp[VP_GEAR]
+    for inv in range(2):
+        meas = meas_l if inv == 0 else meas_r
+        meas[MS_T] = t
+        meas[MS_VDC] = v_dc
+        for k in range(2):
+            m = inv + 2 * k
+            ia, ib, ic = phase_currents(wk[WK_I + 4 * m], wk[WK_I + 4 * m + 1])
+            base = MS_MOTOR + 4 * k
+            meas[base] = ia
+            meas[base + 1] = ib
+            meas[base + 2] = ic
+            meas[base + 3] = gear * x[OMEGA_W + m]
+
+
+@jit
+def record(x, sw, mp, vp, soc_bp, ocv_v, t, row, wk):
+    """Write one sample row (layout ``SM_*``) for state ``x`` with vector ``sw`` applied."""
+    i_dc_l, i_dc_r, v_dc, _ocv = electrical_outputs(x, sw, mp, vp, soc_bp, ocv_v, wk)
+    row[SM_T] = t
+    for m in range(4):
+        b = PSI + 4 * m
+        isa, isb = wk[WK_I + 4 * m], wk[WK_I + 4 * m + 1]
+        row[SM_TORQUE + m] = 1.5 * mp[m, MP_P] * (x[b] * isb - x[b + 1] * isa)
+        row[SM_PSI_S + m] = math.sqrt(x[b] * x[b] + x[b + 1] * x[b + 1])
+        row[SM_PSI_ALPHA + m] = x[b]
+        row[SM_PSI_BETA + m] = x[b + 1]
+        row[SM_I_ALPHA + m] = isa
+        row[SM_I_BETA + m] = isb
+        row[SM_OMEGA_M + m] = vp[VP_GEAR] * x[OMEGA_W + m]
+    row[SM_VECTOR] = vector_index(sw[0], sw[1], sw[2])
+    row[SM_VECTOR + 1] = vector_index(sw[3], sw[4], sw[5])
+    row[SM_I_DC] = i_dc_l
+    row[SM_I_DC + 1] = i_dc_r
+    row[SM_VDC] = v_dc
+
+
+@jit
+def _apply_law_output(out, sw, offset):
+    for j in range(3):
+        if out[j] != 0 and out[j] != 1:
+            raise ValueError('switching law wrote a switch state other than 0 or 1')
+        sw[offset + j] = out[j]
+
+
+@jit
+def advance_tick(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, period0, n_periods, n_sub,
+                 ts, law_l, state_l, params_l, law_r, state_r, params_r, samples):
+    """Advance the plant by ``n_periods`` switching periods, in place.
+
+    ``x`` state (N_STATE), ``sw`` switching state (6: left S_a S_b S_c, right S_a S_b S_c), held
+    from the previous period until the laws choose anew. ``period0`` is the index of the first
+    period (time = index * ts, so that time carries no accumulated rounding). ``samples`` gets
+    ``n_periods`` rows of N_SAMPLE columns. Returns True when the end state is finite.
+    """
+    h = ts / n_sub
+    k = np.empty((5, N_STATE))
+    wk = np.zeros(N_WORK)
+    meas_l = np.empty(N_MEAS)
+    meas_r = np.empty(N_MEAS)
+    out = np.zeros(3, dtype=np.int64)
+    for j in range(n_periods):
+        t = (period0 + j) * ts
+        measure(x, sw, mp, vp, soc_bp, ocv_v, t, meas_l, meas_r, wk)
+        law_l(state_l, params_l, meas_l, out)
+        _apply_law_output(out, sw, 0)
+        law_r(state_r, params_r, meas_r, out)
+        _apply_law_output(out, sw, 3)
+        row = samples[j]
+        record(x, sw, mp, vp, soc_bp, ocv_v, t, row, wk)
+        q_l, q_r = x[Q_DC], x[Q_DC + 1]
+        for _s in range(n_sub):
+            rk4_step(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, h, k, wk)
+        row[SM_I_DC_MEAN] = (x[Q_DC] - q_l) / ts
+        row[SM_I_DC_MEAN + 1] = (x[Q_DC + 1] - q_r) / ts
+    return np.all(np.isfinite(x))
+
+
+@jit
+def integrate_fixed_vector(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, h, n_steps):
+    """RK4 with a fixed switching state for ``n_steps`` of ``h``: for mechanics-only studies."""
+    k = np.empty((5, N_STATE))
+    wk = np.zeros(N_WORK)
+    for _i in range(n_steps):
+        rk4_step(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, h, k, wk)
+

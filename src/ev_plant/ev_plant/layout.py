@@ -1,0 +1,108 @@
+"""Array layouts shared by the compiled kernel and its Python wrappers.
+
+The kernel works on flat float64 arrays; these integer constants name their slots, in one place.
+Wheel and motor order everywhere: fl, fr, rl, rr (paper section 2.1: i = 1..4). The left inverter
+feeds fl and rl, the right inverter fr and rr.
+"""
+from __future__ import annotations
+
+WHEEL_NAMES = ('fl', 'fr', 'rl', 'rr')
+N_MOTORS = 4
+N_INVERTERS = 2
+INVERTER_NAMES = ('left', 'right')
+#: Motors of each inverter, (left, right): the two motors of one side share its phase voltages.
+INVERTER_MOTORS = ((0, 2), (1, 3))
+
+# --- plant state vector x -----------------------------------------------------------------
+#: Motor m occupies PSI + 4 m .. PSI + 4 m + 3: psi_s_alpha, psi_s_beta, psi_r_alpha, psi_r_beta
+#: (stator and rotor flux linkage, stationary frame, amplitude-invariant Clarke, Wb).
+PSI = 0
+OMEGA_W = 16            # 4 wheel angular speeds (rad/s); motor speed = gear_ratio * wheel speed
+VX = 20                 # body longitudinal speed (m/s), vehicle mode
+VY = 21                 # body lateral speed (m/s, +right), vehicle mode
+YAW_RATE = 22           # yaw rate (rad/s, +clockwise seen from above = turning right)
+POS_X = 23              # position in the ground frame (m)
+POS_Y = 24
+HEADING = 25            # heading (rad)
+DISTANCE = 26           # distance travelled (m): integral of |v| (motor_only: mean wheel R w)
+AX_FILT = 27            # filtered longitudinal and lateral acceleration for load transfer (m/s2)
+AY_FILT = 28
+SOC = 29                # battery state of charge (1)
+E_CHEM = 30             # integral of OCV * i_bat: energy from the cells' chemistry (J)
+E_BATT_LOSS = 31        # integral of R_b i_bat^2 (J)
+E_CU = 32               # 4 motor copper-loss integrals, 1.5 (R_s |i_s|^2 + R_r |i_r|^2) (J)
+E_FRICTION = 36         # motor viscous friction loss (J)
+E_ROAD = 37             # work against rolling resistance and aero drag (J)
+E_GRADE = 38            # work against gravity on the grade (potential energy gained) (J)
+E_TYRE = 39             # tyre slip loss, longitudinal and lateral (J), vehicle mode
+E_TERM_OUT = 40         # integral of max(v_dc i_bat, 0): terminal energy drawn (J)
+E_TERM_IN = 41          # integral of max(-v_dc i_bat, 0): terminal energy returned (J)
+Q_DC = 42               # 2 charge integrals of the inverters' DC currents (C)
+E_EXT = 44              # work of the external wheel torques (J), an input like the battery's
+N_STATE = 45
+
+# --- per-motor parameter row (motor_p[m, :]) ---------------------------------------------
+MP_RS, MP_RR, MP_LS, MP_LR, MP_LM, MP_P, MP_J, MP_F, MP_DET = range(9)
+N_MP = 9
+
+# --- vehicle parameter vector (veh_p) ------------------------------------------------------
+(VP_MASS, VP_IZ, VP_R, VP_JW, VP_GEAR, VP_AREA, VP_CD, VP_CRR, VP_RHO, VP_L, VP_TRACK, VP_LF,
+ VP_HCG, VP_CF, VP_CR, VP_TAU_LT, VP_V_ROLL, VP_V_FLOOR, VP_RB, VP_CAP_AS) = range(20)
+N_VP = 20
+
+# --- road input (road) -----------------------------------------------------------------------
+RD_GRADE = 0            # road grade angle alpha (rad), > 0 uphill
+RD_STEER = 1            # front road-wheel steering angle delta (rad), > 0 turns right (paper)
+RD_WIND = 2             # wind speed along the direction of travel (m/s), > 0 tail wind
+RD_TYRE = 3             # 4 x (B, C, D, E) magic formula per wheel, fl fr rl rr
+#: 4 external torques at the wheels (N m, > 0 drives forward): a load machine or disturbance.
+RD_EXT_TORQUE = 19
+#: cos and sin of grade and steering, computed once per tick by RoadInput.pack, not per substep.
+RD_COS_GRADE = 23
+RD_SIN_GRADE = 24
+RD_COS_STEER = 25
+RD_SIN_STEER = 26
+N_ROAD = 27
+
+# --- measurement vector of one inverter (what its controller can measure) -------------------
+MS_T = 0                # time at the start of the switching period (s)
+MS_VDC = 1              # DC-bus voltage (V)
+#: Motor k (0: front, 1: rear of this side) at MS_MOTOR + 4 k: i_a, i_b, i_c (A), omega_m (rad/s)
+MS_MOTOR = 2
+N_MEAS = 10
+
+# --- per-switching-period samples (one row per period) ---------------------------------------
+SAMPLE_FIELDS = (
+    ('t_s', 's'),
+    *((f'torque_n_m_{w}', 'N m') for w in WHEEL_NAMES),
+    *((f'psi_s_wb_{w}', 'Wb') for w in WHEEL_NAMES),
+    *((f'psi_s_alpha_wb_{w}', 'Wb') for w in WHEEL_NAMES),
+    *((f'psi_s_beta_wb_{w}', 'Wb') for w in WHEEL_NAMES),
+    *((f'i_s_alpha_a_{w}', 'A') for w in WHEEL_NAMES),
+    *((f'i_s_beta_a_{w}', 'A') for w in WHEEL_NAMES),
+    *((f'omega_m_rad_per_s_{w}', 'rad/s') for w in WHEEL_NAMES),
+    *((f'vector_{n}', '1') for n in INVERTER_NAMES),
+    *((f'i_dc_a_{n}', 'A') for n in INVERTER_NAMES),
+    *((f'i_dc_mean_a_{n}', 'A') for n in INVERTER_NAMES),
+    ('v_dc_v', 'V'),
+)
+"""Columns of the sample array. Everything but ``i_dc_mean_a_*`` is taken at the start of the
+period, after the law chose the vector (so ``i_dc_a_*`` and ``v_dc_v`` are the instantaneous
+values with that vector applied); ``i_dc_mean_a_*`` is the mean DC current over the period."""
+SAMPLE_INDEX = {name: i for i, (name, _unit) in enumerate(SAMPLE_FIELDS)}
+SM_T = 0
+SM_TORQUE = 1
+SM_PSI_S = 5
+SM_PSI_ALPHA = 9
+SM_PSI_BETA = 13
+SM_I_ALPHA = 17
+SM_I_BETA = 21
+SM_OMEGA_M = 25
+SM_VECTOR = 29
+SM_I_DC = 31
+SM_I_DC_MEAN = 33
+SM_VDC = 35
+N_SAMPLE = 36
+
+assert len(SAMPLE_FIELDS) == N_SAMPLE
+assert SAMPLE_INDEX['v_dc_v'] == SM_VDC and SAMPLE_INDEX['vector_left'] == SM_VECTOR

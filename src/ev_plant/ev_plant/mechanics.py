@@ -1,0 +1,156 @@
+"""Mechanics: road load, tyres, normal loads and the 3-DOF body (paper eqs 1-19).
+
+Axes are SAE: x forward, y right, z down, yaw rate r > 0 turning right, steering delta > 0
+turning right (the paper's convention, section 2.2). Wheel i = fl, fr, rl, rr sits at
+(x_i, y_i) = (l_f, -d/2), (l_f, d/2), (-l_r, -d/2), (-l_r, d/2).
+
+Two modes (``SimParams.mechanics``):
+
+``motor_only`` (the paper's assumption): each shaft sees J_eq d omega/dt = G T_e - G^2 f omega -
+    T_load with T_load = R (F_rr + F_wind + F_g) / 4 evaluated at the wheel's own surface speed
+    R omega (eqs 5-7, a quarter per wheel). The vehicle's mass is not reflected onto the shaft.
+
+``vehicle``: wheels are coupled to the body through the tyres.
+    - longitudinal slip (eq 18) lambda = (R omega - u) / max(|R omega|, |u|, v_floor), where u is
+      the wheel centre's speed along the wheel; the floor v_floor keeps the slip finite at rest
+      (no 1/v blow-up) and bounds the tyre's stiffness at low speed;
+    - magic formula (eq 19) F_x = mu(lambda) N with per-wheel coefficients (road input);
+    - lateral force (eqs 14-17) F_y = -C_alpha alpha, alpha = atan(w / max(|u|, v_floor)) from
+      the wheel's lateral speed w (equal to eq 16/17 at speed, zero at rest), saturated smoothly
+      at the friction limit: F_y = -D N s(C_alpha alpha / (D N)) with the same smooth sign s;
+    - normal loads with grade and load transfer (eqs 12-13, rewritten so the four loads sum to
+      M g cos(grade); the paper's eq 12/13 indexing is inconsistent), driven by the body's
+      accelerations through a first-order lag (time constant tau) that stands in for pitch and
+      roll dynamics and breaks the algebraic loop N -> F_x -> a_x -> N;
+    - body (eqs 1-3 in their general form, valid at any speed):
+      M (dv_x/dt - v_y r) = sum F_x,body - F_rr - F_wind - F_g
+      M (dv_y/dt + v_x r) = sum F_y,body
+      I_z dr/dt = sum (x_i F_y,i - y_i F_x,i)
+      with F_rr = C_rr M g cos(alpha) s(v_x / v_roll) (eq 5), s(z) = z / sqrt(1 + z^2) a smooth
+      sign, so that a car at rest feels no rolling force and the force is full within a few
+      v_roll, F_wind = 0.5 rho A C_d (v_x - v_w)|v_x - v_w| (eq 6), F_g = M g sin(alpha)
+      (eq 7);
+    - wheels: J_eq d omega/dt = G T_e - G^2 f omega - R F_x + T_ext.
+
+J_eq = J_wheel + G^2 J_motor is the inertia at the wheel for a gear ratio G (1 for in-wheel
+direct drive, the paper's layout).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ev_plant.jit import jit
+from ev_plant.layout import (
+    N_VP,
+    VP_AREA,
+    VP_CAP_AS,
+    VP_CD,
+    VP_CF,
+    VP_CR,
+    VP_CRR,
+    VP_GEAR,
+    VP_HCG,
+    VP_IZ,
+    VP_JW,
+    VP_L,
+    VP_LF,
+    VP_MASS,
+    VP_R,
+    VP_RB,
+    VP_RHO,
+    VP_TAU_LT,
+    VP_TRACK,
+    VP_V_FLOOR,
+    VP_V_ROLL,
+)
+from ev_plant.params import GRAVITY_M_PER_S2, BatteryParams, VehicleParams
+
+G = GRAVITY_M_PER_S2
+
+#: Magic-formula coefficients (B, C, D, E) of common surfaces (RIG.md; Pacejka-type fits).
+SURFACES = {
+    'dry': (10.0, 1.9, 1.0, 0.97),
+    'wet': (12.0, 2.3, 0.82, 1.0),
+    'snow': (5.0, 2.0, 0.3, 1.0),
+    'ice': (4.0, 2.0, 0.1, 1.0),
+}
+
+
+def pack_vehicle(v: VehicleParams, b: BatteryParams) -> np.ndarray:
+    """Vehicle (and battery scalar) parameter vector for the kernel (layout ``VP_*``)."""
+    p = np.zeros(N_VP)
+    p[VP_MASS], p[VP_IZ], p[VP_R] = v.mass_kg, v.yaw_inertia_kg_m2, v.wheel_radius_m
+    p[VP_JW], p[VP_GEAR] = v.wheel_inertia_kg_m2, v.gear_ratio
+    p[VP_AREA], p[VP_CD], p[VP_CRR] = v.frontal_area_m2, v.drag_coefficient, \
+        v.rolling_resistance_coefficient
+    p[VP_RHO], p[VP_L], p[VP_TRACK] = v.air_density_kg_per_m3, v.wheelbase_m, v.track_width_m
+    p[VP_LF], p[VP_HCG] = v.cg_to_front_axle_m, v.cg_height_m
+    p[VP_CF], p[VP_CR] = v.cornering_stiffness_front_n_per_rad, \
+        v.cornering_stiffness_rear_n_per_rad
+    p[VP_TAU_LT] = v.load_transfer_time_constant_s
+    p[VP_V_ROLL], p[VP_V_FLOOR] = v.rolling_resistance_speed_scale_m_per_s, \
+        v.slip_speed_floor_m_per_s
+    p[VP_RB], p[VP_CAP_AS] = b.r_internal_ohm, b.capacity_ah * 3600.0
+    return p
+
+
+@jit
+def magic_formula(lam, b, c, d, e):
+    """Friction coefficient mu(lambda) (eq 19): D sin(C atan(B l - E (B l - atan(B l))))."""
+    bl = b * lam
+    return d * math.sin(c * math.atan(bl - e * (bl - math.atan(bl))))
+
+
+@jit
+def longitudinal_slip(surface_speed, u, v_floor):
+    """Slip ratio (eq 18): (R omega - u) / max(|R omega|, |u|, v_floor)."""
+    den = max(abs(surface_speed), abs(u), v_floor)
+    return (surface_speed - u) / den
+
+
+@jit
+def smooth_sign(z):
+    """z / sqrt(1 + z^2): odd, slope 1 at 0, tends to +-1; a cheaper tanh."""
+    return z / math.sqrt(1.0 + z * z)
+
+
+@jit
+def road_load(v, cos_grade, sin_grade, wind, vp):
+    """(F_rr, F_wind, F_g) in N at speed v (eqs 5-7), for the whole car."""
+    m = vp[VP_MASS]
+    f_rr = vp[VP_CRR] * m * G * cos_grade * smooth_sign(v / vp[VP_V_ROLL])
+    rel = v - wind
+    f_wind = 0.5 * vp[VP_RHO] * vp[VP_AREA] * vp[VP_CD] * rel * abs(rel)
+    f_g = m * G * sin_grade
+    return f_rr, f_wind, f_g
+
+
+@jit
+def normal_loads(ax, ay, cos_grade, sin_grade, vp, out):
+    """Normal load of each wheel (N) into ``out`` (fl, fr, rl, rr); returns nothing.
+
+    Axles: N_f = M g (l_r cos a - h sin a) / L - M a_x h / L,
+           N_r = M g (l_f cos a + h sin a) / L + M a_x h / L;
+    each axle splits in halves, then lateral transfer M a_y h / d times the axle's share
+    (l_r / L front, l_f / L rear) moves load to the left wheels when a_y > 0 (right turn).
+    A wheel that would lift gets zero load.
+    """
+    m, wb, lf, h, d = vp[VP_MASS], vp[VP_L], vp[VP_LF], vp[VP_HCG], vp[VP_TRACK]
+    lr = wb - lf
+    ca, sa = cos_grade, sin_grade
+    n_f = m * G * (lr * ca - h * sa) / wb - m * ax * h / wb
+    n_r = m * G * (lf * ca + h * sa) / wb + m * ax * h / wb
+    lat_f = m * ay * h / d * (lr / wb)
+    lat_r = m * ay * h / d * (lf / wb)
+    out[0] = max(0.5 * n_f + lat_f, 0.0)
+    out[1] = max(0.5 * n_f - lat_f, 0.0)
+    out[2] = max(0.5 * n_r + lat_r, 0.0)
+    out[3] = max(0.5 * n_r - lat_r, 0.0)
+
+
+@jit
+def wheel_inertia(vp, j_motor):
+    """J_eq = J_wheel + G^2 J_motor (kg m^2), inertia seen at the wheel."""
+    return vp[VP_JW] + vp[VP_GEAR] ** 2 * j_motor

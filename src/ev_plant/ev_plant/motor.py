@@ -1,0 +1,99 @@
+"""Induction motor in the stationary alpha-beta frame, flux-linkage states.
+
+State per motor: stator and rotor flux linkages psi_s, psi_r (Wb), amplitude-invariant Clarke
+transform (so peak phase quantities, and power p = 1.5 (v_alpha i_alpha + v_beta i_beta)).
+
+    d psi_s / dt = v_s - R_s i_s
+    d psi_r / dt = -R_r i_r + j omega_r psi_r,      omega_r = p omega_m (electrical rotor speed)
+    psi_s = L_s i_s + L_m i_r,   psi_r = L_m i_s + L_r i_r
+    T_e = 1.5 p (psi_s x i_s) = 1.5 p (psi_s_alpha i_s_beta - psi_s_beta i_s_alpha)
+
+Source: the standard dynamic model of the squirrel-cage machine (e.g. Krause, Analysis of
+Electric Machinery, ch. 6, or the paper's ref. [6], Takahashi and Noguchi 1986), with
+j (a, b) = (-b, a). The model is linear magnetically (no saturation) and has no iron loss.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ev_plant.jit import jit
+from ev_plant.layout import MP_DET, MP_F, MP_J, MP_LM, MP_LR, MP_LS, MP_P, MP_RR, MP_RS, N_MP
+from ev_plant.params import MotorParams
+
+
+def pack_motor(m: MotorParams) -> np.ndarray:
+    """Parameter row of one motor for the kernel (layout ``MP_*``)."""
+    row = np.zeros(N_MP)
+    row[MP_RS], row[MP_RR] = m.r_s_ohm, m.r_r_ohm
+    row[MP_LS], row[MP_LR], row[MP_LM] = m.l_s_h, m.l_r_h, m.l_m_h
+    row[MP_P], row[MP_J], row[MP_F] = m.pole_pairs, m.j_kg_m2, m.friction_n_m_s_per_rad
+    row[MP_DET] = m.l_s_h * m.l_r_h - m.l_m_h ** 2
+    return row
+
+
+@jit
+def currents(psa, psb, pra, prb, mp):
+    """Stator and rotor currents (A) from flux linkages: i = L^-1 psi.
+
+    i_s = (L_r psi_s - L_m psi_r) / D,  i_r = (L_s psi_r - L_m psi_s) / D,  D = L_s L_r - L_m^2.
+    """
+    inv = 1.0 / mp[MP_DET]
+    lm = mp[MP_LM]
+    isa = (mp[MP_LR] * psa - lm * pra) * inv
+    isb = (mp[MP_LR] * psb - lm * prb) * inv
+    ira = (mp[MP_LS] * pra - lm * psa) * inv
+    irb = (mp[MP_LS] * prb - lm * psb) * inv
+    return isa, isb, ira, irb
+
+
+@jit
+def flux_derivative(psa, psb, pra, prb, isa, isb, ira, irb, va, vb, omega_m, mp):
+    """d psi / dt (V) of one motor and its electromagnetic torque (N m).
+
+    Takes the currents from :func:`currents` so that a caller that needs them too (the inverter's
+    DC current) computes them once. Returns (dpsa, dpsb, dpra, dprb, torque).
+    """
+    omega_r = mp[MP_P] * omega_m
+    dpsa = va - mp[MP_RS] * isa
+    dpsb = vb - mp[MP_RS] * isb
+    dpra = -mp[MP_RR] * ira - omega_r * prb
+    dprb = -mp[MP_RR] * irb + omega_r * pra
+    torque = 1.5 * mp[MP_P] * (psa * isb - psb * isa)
+    return dpsa, dpsb, dpra, dprb, torque
+
+
+@jit
+def sine_bench(mp, v_peak_v, f_hz, omega_m_fixed, free_shaft, t_end_s, h_s, t_avg_s):
+    """A motor on an ideal balanced sinusoidal supply, for steady-state checks.
+
+    v_s = V (cos 2 pi f t, sin 2 pi f t). With ``free_shaft`` the rotor accelerates from
+    ``omega_m_fixed`` under J d omega/dt = T_e - f omega (no load); otherwise the speed is held.
+    RK4 with step ``h_s``. Returns (mean torque over the last ``t_avg_s``, final speed).
+    """
+    n = int(round(t_end_s / h_s))
+    n_avg = int(round(t_avg_s / h_s))
+    y = np.zeros(5)
+    y[4] = omega_m_fixed
+    k = np.zeros((4, 5))
+    w = 2.0 * np.pi * f_hz
+    acc = 0.0
+    for i in range(n):
+        t = i * h_s
+        for stage in range(4):
+            if stage == 0:
+                ts, ys = t, y.copy()
+            elif stage < 3:
+                ts, ys = t + 0.5 * h_s, y + 0.5 * h_s * k[stage - 1]
+            else:
+                ts, ys = t + h_s, y + h_s * k[2]
+            va = v_peak_v * np.cos(w * ts)
+            vb = v_peak_v * np.sin(w * ts)
+            isa, isb, ira, irb = currents(ys[0], ys[1], ys[2], ys[3], mp)
+            d = flux_derivative(ys[0], ys[1], ys[2], ys[3], isa, isb, ira, irb, va, vb, ys[4], mp)
+            k[stage, 0], k[stage, 1], k[stage, 2], k[stage, 3] = d[0], d[1], d[2], d[3]
+            k[stage, 4] = (d[4] - mp[MP_F] * ys[4]) / mp[MP_J] if free_shaft else 0.0
+        y = y + h_s / 6.0 * (k[0] + 2.0 * k[1] + 2.0 * k[2] + k[3])
+        if i >= n - n_avg:
+            isa, isb, _ira, _irb = currents(y[0], y[1], y[2], y[3], mp)
+            acc += 1.5 * mp[MP_P] * (y[0] * isb - y[1] * isa)
+    return acc / max(n_avg, 1), y[4]

@@ -1,0 +1,217 @@
+"""Parameters of the plant: frozen dataclasses with SI units in the field names.
+
+No field has a hidden default: every value comes from a parameter file (the rig's is
+``ros2_ws/config/plant.yaml``, which documents where each number comes from). Derived quantities
+are properties, computed from the fields, so that they cannot go stale.
+"""
+from __future__ import annotations
+
+import dataclasses
+import os
+from pathlib import Path
+
+from ev_plant.config import ConfigError, from_mapping, read_ros_params, require
+
+MECHANICS_MODES = ('motor_only', 'vehicle')
+
+
+def _positive(value: float, name: str) -> None:
+    require(value > 0.0, name, f'must be > 0, got {value!r}')
+
+
+@dataclasses.dataclass(frozen=True)
+class MotorParams:
+    """Squirrel-cage induction motor, T-equivalent circuit referred to the stator.
+
+    Inductances are self inductances: ``l_s_h = L_ls + L_m``, ``l_r_h = L_lr + L_m``.
+    """
+
+    r_s_ohm: float
+    r_r_ohm: float
+    l_s_h: float
+    l_r_h: float
+    l_m_h: float
+    pole_pairs: int
+    j_kg_m2: float
+    friction_n_m_s_per_rad: float
+    rated_torque_n_m: float
+
+    def __post_init__(self) -> None:
+        for name in ('r_s_ohm', 'r_r_ohm', 'l_s_h', 'l_r_h', 'l_m_h', 'j_kg_m2',
+                     'rated_torque_n_m'):
+            _positive(getattr(self, name), name)
+        require(self.l_m_h < self.l_s_h, 'l_m_h',
+                f'must be < l_s_h (leakage must be positive), got l_m_h={self.l_m_h} '
+                f'>= l_s_h={self.l_s_h}')
+        require(self.l_m_h < self.l_r_h, 'l_m_h',
+                f'must be < l_r_h (leakage must be positive), got l_m_h={self.l_m_h} '
+                f'>= l_r_h={self.l_r_h}')
+        require(self.pole_pairs >= 1, 'pole_pairs', f'must be >= 1, got {self.pole_pairs}')
+        require(self.friction_n_m_s_per_rad >= 0.0, 'friction_n_m_s_per_rad',
+                f'must be >= 0, got {self.friction_n_m_s_per_rad}')
+
+    @property
+    def sigma(self) -> float:
+        """Total leakage factor sigma = 1 - L_m^2 / (L_s L_r)."""
+        return 1.0 - self.l_m_h ** 2 / (self.l_s_h * self.l_r_h)
+
+
+@dataclasses.dataclass(frozen=True)
+class MagicFormulaParams:
+    """Pacejka magic formula mu(lambda) = D sin(C atan(B lambda - E (B lambda - atan(B lambda)))).
+
+    Paper eq 19 with C1 = D, C2 = C, C3 = B, C4 = E.
+    """
+
+    b: float
+    c: float
+    d: float
+    e: float
+
+    def __post_init__(self) -> None:
+        for name in ('b', 'c', 'd'):
+            _positive(getattr(self, name), name)
+        require(self.e <= 1.0, 'e', f'must be <= 1 for a single-peaked curve, got {self.e}')
+
+
+@dataclasses.dataclass(frozen=True)
+class VehicleParams:
+    """Body, wheels and road-load coefficients. Axes: SAE (x forward, y right, z down)."""
+
+    mass_kg: float
+    yaw_inertia_kg_m2: float
+    wheel_radius_m: float
+    wheel_inertia_kg_m2: float
+    gear_ratio: float
+    frontal_area_m2: float
+    drag_coefficient: float
+    rolling_resistance_coefficient: float
+    air_density_kg_per_m3: float
+    wheelbase_m: float
+    track_width_m: float
+    cg_to_front_axle_m: float
+    cg_height_m: float
+    cornering_stiffness_front_n_per_rad: float
+    cornering_stiffness_rear_n_per_rad: float
+    load_transfer_time_constant_s: float
+    rolling_resistance_speed_scale_m_per_s: float
+    slip_speed_floor_m_per_s: float
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            if f.name in ('drag_coefficient', 'rolling_resistance_coefficient'):
+                v = getattr(self, f.name)
+                require(v >= 0.0, f.name, f'must be >= 0, got {v}')
+            else:
+                _positive(getattr(self, f.name), f.name)
+        require(self.cg_to_front_axle_m < self.wheelbase_m, 'cg_to_front_axle_m',
+                f'must be < wheelbase_m={self.wheelbase_m}, got {self.cg_to_front_axle_m}')
+
+    @property
+    def cg_to_rear_axle_m(self) -> float:
+        """l_r = L - l_f."""
+        return self.wheelbase_m - self.cg_to_front_axle_m
+
+
+@dataclasses.dataclass(frozen=True)
+class BatteryParams:
+    """Battery on the shared DC bus: OCV(SOC) table, series resistance, capacity."""
+
+    capacity_ah: float
+    r_internal_ohm: float
+    soc_breakpoints: tuple[float, ...]
+    ocv_v: tuple[float, ...]
+    soc_initial: float
+
+    def __post_init__(self) -> None:
+        _positive(self.capacity_ah, 'capacity_ah')
+        require(self.r_internal_ohm >= 0.0, 'r_internal_ohm',
+                f'must be >= 0, got {self.r_internal_ohm}')
+        require(len(self.soc_breakpoints) >= 2, 'soc_breakpoints', 'needs at least 2 points')
+        require(len(self.soc_breakpoints) == len(self.ocv_v), 'ocv_v',
+                f'needs one value per SOC breakpoint ({len(self.soc_breakpoints)}), '
+                f'got {len(self.ocv_v)}')
+        require(all(b > a for a, b in zip(self.soc_breakpoints, self.soc_breakpoints[1:])),
+                'soc_breakpoints', 'must be strictly increasing')
+        require(self.soc_breakpoints[0] >= 0.0 and self.soc_breakpoints[-1] <= 1.0,
+                'soc_breakpoints', 'must lie in [0, 1]')
+        require(all(v > 0.0 for v in self.ocv_v), 'ocv_v', 'must be > 0')
+        require(0.0 <= self.soc_initial <= 1.0, 'soc_initial',
+                f'must lie in [0, 1], got {self.soc_initial}')
+
+
+@dataclasses.dataclass(frozen=True)
+class SimParams:
+    """Time steps and mechanics mode.
+
+    ``tc_s`` control tick (one kernel call), ``ts_s`` switching period (one vector held),
+    ``h_s`` integration substep. ``tc_s / ts_s`` and ``ts_s / h_s`` must be integers.
+    """
+
+    tc_s: float
+    ts_s: float
+    h_s: float
+    mechanics: str
+
+    def __post_init__(self) -> None:
+        for name in ('tc_s', 'ts_s', 'h_s'):
+            _positive(getattr(self, name), name)
+        require(self.h_s <= self.ts_s, 'h_s',
+                f'substep must not exceed the switching period ts_s={self.ts_s}, got {self.h_s}')
+        require(self.ts_s <= self.tc_s, 'ts_s',
+                f'switching period must not exceed the tick tc_s={self.tc_s}, got {self.ts_s}')
+        for num, den, name in ((self.ts_s, self.h_s, 'h_s'), (self.tc_s, self.ts_s, 'ts_s')):
+            ratio = num / den
+            require(abs(ratio - round(ratio)) < 1e-9 * ratio, name,
+                    f'must divide {"ts_s" if name == "h_s" else "tc_s"} into an integer number '
+                    f'of steps, got ratio {ratio}')
+        require(self.mechanics in MECHANICS_MODES, 'mechanics',
+                f'must be one of {MECHANICS_MODES}, got {self.mechanics!r}')
+
+    @property
+    def substeps_per_period(self) -> int:
+        return int(round(self.ts_s / self.h_s))
+
+    @property
+    def periods_per_tick(self) -> int:
+        return int(round(self.tc_s / self.ts_s))
+
+
+@dataclasses.dataclass(frozen=True)
+class PlantParams:
+    """Everything the plant needs. The same motor parameters apply to all four wheels."""
+
+    motor: MotorParams
+    tyre: MagicFormulaParams
+    vehicle: VehicleParams
+    battery: BatteryParams
+    sim: SimParams
+
+
+def config_dir() -> Path:
+    """The rig's ``ros2_ws/config`` directory: ``$RIG_CONFIG_DIR`` or found above this file."""
+    env = os.environ.get('RIG_CONFIG_DIR')
+    if env:
+        return Path(env)
+    for parent in Path(__file__).resolve().parents:
+        candidate = parent / 'ros2_ws' / 'config'
+        if candidate.is_dir():
+            return candidate
+    raise ConfigError('cannot find ros2_ws/config above the ev_plant package; '
+                      'set RIG_CONFIG_DIR to the directory that holds plant.yaml')
+
+
+def default_plant_params_file() -> Path:
+    return config_dir() / 'plant.yaml'
+
+
+def load_plant_params(path: str | Path | None = None, node_name: str = 'plant') -> PlantParams:
+    """Read :class:`PlantParams` from a ROS 2 params file (default: ros2_ws/config/plant.yaml)."""
+    path = default_plant_params_file() if path is None else Path(path)
+    try:
+        return from_mapping(PlantParams, read_ros_params(path, node_name))
+    except ConfigError as exc:
+        raise ConfigError(f'{path}: {exc}') from None
+
+
+GRAVITY_M_PER_S2 = 9.81

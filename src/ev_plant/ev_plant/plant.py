@@ -1,0 +1,285 @@
+"""The plant as a Python object: parameters packed once, state, and one call per control tick.
+
+    plant = Plant(load_plant_params())
+    result = plant.advance(law_left, law_right, RoadInput.flat(plant.params.tyre))
+
+The heavy lifting is :func:`ev_plant.kernel.advance_tick`; this module adds validation, time
+keeping by integer period count (no accumulated rounding), and the energy ledger.
+"""
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+from typing import Callable
+
+import numba
+import numpy as np
+
+from ev_plant import kernel
+from ev_plant.battery import pack_battery
+from ev_plant.layout import (
+    AX_FILT,
+    AY_FILT,
+    DISTANCE,
+    E_BATT_LOSS,
+    E_CHEM,
+    E_CU,
+    E_EXT,
+    E_FRICTION,
+    E_GRADE,
+    E_ROAD,
+    E_TERM_IN,
+    E_TERM_OUT,
+    E_TYRE,
+    N_ROAD,
+    N_SAMPLE,
+    N_STATE,
+    OMEGA_W,
+    PSI,
+    RD_COS_GRADE,
+    RD_COS_STEER,
+    RD_EXT_TORQUE,
+    RD_GRADE,
+    RD_SIN_GRADE,
+    RD_SIN_STEER,
+    RD_STEER,
+    RD_TYRE,
+    RD_WIND,
+    SAMPLE_INDEX,
+    SOC,
+    VX,
+    VY,
+    YAW_RATE,
+)
+from ev_plant.mechanics import normal_loads, pack_vehicle
+from ev_plant.motor import currents, pack_motor
+from ev_plant.params import MagicFormulaParams, PlantParams
+
+
+class PlantError(RuntimeError):
+    """The plant cannot go on: non-finite state, bad input or a misbehaving law."""
+
+
+@dataclasses.dataclass
+class SwitchingLaw:
+    """A compiled switching law and its explicit state (see :mod:`ev_plant.kernel`).
+
+    ``state`` is updated in place by every call, so a law instance belongs to one plant run.
+    """
+
+    fn: Callable
+    params: np.ndarray
+    state: np.ndarray
+
+    def __post_init__(self) -> None:
+        self.params = np.ascontiguousarray(self.params, dtype=np.float64)
+        self.state = np.ascontiguousarray(self.state, dtype=np.float64)
+        if not np.all(np.isfinite(self.params)):
+            raise PlantError(f'switching law {self.name}: parameters contain NaN or inf: '
+                             f'{self.params}')
+
+    @property
+    def name(self) -> str:
+        return getattr(self.fn, '__name__', repr(self.fn))
+
+    def copy(self) -> 'SwitchingLaw':
+        return SwitchingLaw(self.fn, self.params.copy(), self.state.copy())
+
+
+@dataclasses.dataclass(frozen=True)
+class RoadInput:
+    """What the road and the driver impose on the plant for one tick.
+
+    ``grade_rad`` > 0 uphill; ``steering_angle_rad`` front road-wheel angle, > 0 turns right;
+    ``wind_speed_m_per_s`` > 0 is a tail wind; ``tyre`` magic-formula coefficients per wheel
+    (fl, fr, rl, rr); ``external_wheel_torque_n_m`` torques applied at the wheels by something
+    other than the motors (a load machine, a disturbance), > 0 driving forward.
+    """
+
+    tyre: tuple[MagicFormulaParams, MagicFormulaParams, MagicFormulaParams, MagicFormulaParams]
+    grade_rad: float = 0.0
+    steering_angle_rad: float = 0.0
+    wind_speed_m_per_s: float = 0.0
+    external_wheel_torque_n_m: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+
+    @classmethod
+    def flat(cls, tyre: MagicFormulaParams, **kwargs) -> 'RoadInput':
+        """Flat, straight road with the same tyre/surface at every wheel."""
+        return cls(tyre=(tyre,) * 4, **kwargs)
+
+    @functools.cached_property
+    def packed(self) -> np.ndarray:
+        """The kernel's road array (layout ``RD_*``), built once per RoadInput."""
+        road = np.zeros(N_ROAD)
+        road[RD_GRADE] = self.grade_rad
+        road[RD_STEER] = self.steering_angle_rad
+        road[RD_WIND] = self.wind_speed_m_per_s
+        for i, t in enumerate(self.tyre):
+            road[RD_TYRE + 4 * i:RD_TYRE + 4 * i + 4] = (t.b, t.c, t.d, t.e)
+        road[RD_EXT_TORQUE:RD_EXT_TORQUE + 4] = self.external_wheel_torque_n_m
+        road[RD_COS_GRADE], road[RD_SIN_GRADE] = math.cos(self.grade_rad), math.sin(self.grade_rad)
+        road[RD_COS_STEER] = math.cos(self.steering_angle_rad)
+        road[RD_SIN_STEER] = math.sin(self.steering_angle_rad)
+        if not np.all(np.isfinite(road)):
+            raise PlantError(f'road input contains NaN or inf: {self}')
+        return road
+
+
+@dataclasses.dataclass(frozen=True)
+class Samples:
+    """Per-switching-period samples of one or more ticks (layout ``SAMPLE_FIELDS``)."""
+
+    array: np.ndarray
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.array[:, SAMPLE_INDEX[name]]
+
+    def __len__(self) -> int:
+        return self.array.shape[0]
+
+
+@dataclasses.dataclass(frozen=True)
+class EnergyLedger:
+    """Energy flows between two plant states (J); the balance
+
+    chemical + external = battery_loss + copper + friction + road + grade + tyre
+                          + delta_magnetic + delta_kinetic + residual
+
+    holds with ``residual`` the integration error.
+    """
+
+    chemical_j: float
+    external_j: float
+    terminal_out_j: float
+    terminal_in_j: float
+    battery_loss_j: float
+    copper_j: float
+    friction_j: float
+    road_j: float
+    grade_j: float
+    tyre_j: float
+    delta_magnetic_j: float
+    delta_kinetic_j: float
+
+    @property
+    def residual_j(self) -> float:
+        return (self.chemical_j + self.external_j - self.battery_loss_j - self.copper_j
+                - self.friction_j - self.road_j - self.grade_j - self.tyre_j
+                - self.delta_magnetic_j - self.delta_kinetic_j)
+
+
+class Plant:
+    """Four induction motors on two shared inverters, battery and mechanics, advanced per tick."""
+
+    def __init__(self, params: PlantParams) -> None:
+        self.params = params
+        self._mp = np.ascontiguousarray(np.stack([pack_motor(params.motor)] * 4))
+        self._vp = pack_vehicle(params.vehicle, params.battery)
+        self._soc_bp, self._ocv = pack_battery(params.battery)
+        self._vehicle_mode = int(params.sim.mechanics == 'vehicle')
+        self.state = np.zeros(N_STATE)
+        self.state[SOC] = params.battery.soc_initial
+        self.switch_state = np.zeros(6, dtype=np.int64)
+        self.period_index = 0
+        self._initial_state = self.state.copy()
+        self._entry_points: dict = {}
+
+    @property
+    def time_s(self) -> float:
+        return self.period_index * self.params.sim.ts_s
+
+    def set_speed(self, speed_m_per_s: float) -> None:
+        """Initial condition: car (and every wheel, rolling without slip) at the given speed."""
+        self.state[OMEGA_W:OMEGA_W + 4] = speed_m_per_s / self.params.vehicle.wheel_radius_m
+        if self._vehicle_mode:
+            self.state[VX] = speed_m_per_s
+        self._initial_state = self.state.copy()
+
+    def advance(self, law_left: SwitchingLaw, law_right: SwitchingLaw, road: RoadInput,
+                n_ticks: int = 1) -> Samples:
+        """Advance ``n_ticks`` control ticks with the given laws and road; return the samples."""
+        sim = self.params.sim
+        n_periods = n_ticks * sim.periods_per_tick
+        samples = np.empty((n_periods, N_SAMPLE))
+        args = (self.state, self.switch_state, self._mp, self._vp, self._soc_bp, self._ocv,
+                road.packed, self._vehicle_mode, self.period_index, n_periods,
+                sim.substeps_per_period, sim.ts_s, law_left.fn, law_left.state, law_left.params,
+                law_right.fn, law_right.state, law_right.params, samples)
+        finite = self._entry_point(law_left.fn, law_right.fn, args)(*args)
+        self.period_index += n_periods
+        if not finite:
+            bad = np.flatnonzero(~np.isfinite(self.state))
+            raise PlantError(f'plant state became non-finite (slots {bad.tolist()}) by '
+                             f't = {self.time_s:.6f} s')
+        return Samples(samples)
+
+    def _entry_point(self, fn_left: Callable, fn_right: Callable, args: tuple) -> Callable:
+        """The compiled kernel for this pair of laws, without the dispatcher's per-call typing.
+
+        Resolving argument types costs ~10 us per call, as much as a whole tick of the kernel;
+        the types are fixed by this class (float64 arrays, Python ints and floats), so they are
+        resolved once per pair of laws through the dispatcher and then reused.
+        """
+        key = (fn_left, fn_right)
+        entry = self._entry_points.get(key)
+        if entry is None:
+            kernel.advance_tick.compile(tuple(numba.typeof(a) for a in args))
+            sig = tuple(numba.typeof(a) for a in args)
+            entry = kernel.advance_tick.overloads[sig].entry_point
+            self._entry_points[key] = entry
+        return entry
+
+    # --- derived outputs (computed from the state, never stored) -----------------------------
+    def wheel_speeds_rad_per_s(self) -> np.ndarray:
+        return self.state[OMEGA_W:OMEGA_W + 4].copy()
+
+    def vehicle_speed_m_per_s(self) -> float:
+        """Body speed in vehicle mode; mean wheel surface speed in motor_only mode."""
+        if self._vehicle_mode:
+            return float(self.state[VX])
+        return float(np.mean(self.state[OMEGA_W:OMEGA_W + 4]) * self.params.vehicle.wheel_radius_m)
+
+    def distance_m(self) -> float:
+        return float(self.state[DISTANCE])
+
+    def normal_loads_n(self, road: RoadInput) -> np.ndarray:
+        out = np.zeros(4)
+        normal_loads(self.state[AX_FILT], self.state[AY_FILT], math.cos(road.grade_rad),
+                     math.sin(road.grade_rad), self._vp, out)
+        return out
+
+    def magnetic_energy_j(self, x: np.ndarray | None = None) -> float:
+        """W = 0.75 sum (psi_s . i_s + psi_r . i_r): 1/2 i^T L i with the 3/2 of alpha-beta."""
+        x = self.state if x is None else x
+        w = 0.0
+        for m in range(4):
+            b = PSI + 4 * m
+            isa, isb, ira, irb = currents(x[b], x[b + 1], x[b + 2], x[b + 3], self._mp[m])
+            w += 0.75 * (x[b] * isa + x[b + 1] * isb + x[b + 2] * ira + x[b + 3] * irb)
+        return w
+
+    def kinetic_energy_j(self, x: np.ndarray | None = None) -> float:
+        """Rotating parts at the wheels, plus the body's translation and yaw in vehicle mode."""
+        x = self.state if x is None else x
+        v = self.params.vehicle
+        j_eq = v.wheel_inertia_kg_m2 + v.gear_ratio ** 2 * self.params.motor.j_kg_m2
+        e = 0.5 * j_eq * float(np.sum(x[OMEGA_W:OMEGA_W + 4] ** 2))
+        if self._vehicle_mode:
+            e += 0.5 * v.mass_kg * (x[VX] ** 2 + x[VY] ** 2) + 0.5 * v.yaw_inertia_kg_m2 \
+                * x[YAW_RATE] ** 2
+        return e
+
+    def energy_ledger(self, since: np.ndarray | None = None) -> EnergyLedger:
+        """Energy flows from state ``since`` (default: the initial state) to now."""
+        x0 = self._initial_state if since is None else since
+        x1 = self.state
+        d = x1 - x0
+        return EnergyLedger(
+            chemical_j=float(d[E_CHEM]), external_j=float(d[E_EXT]),
+            terminal_out_j=float(d[E_TERM_OUT]), terminal_in_j=float(d[E_TERM_IN]),
+            battery_loss_j=float(d[E_BATT_LOSS]), copper_j=float(np.sum(d[E_CU:E_CU + 4])),
+            friction_j=float(d[E_FRICTION]), road_j=float(d[E_ROAD]), grade_j=float(d[E_GRADE]),
+            tyre_j=float(d[E_TYRE]),
+            delta_magnetic_j=self.magnetic_energy_j(x1) - self.magnetic_energy_j(x0),
+            delta_kinetic_j=self.kinetic_energy_j(x1) - self.kinetic_energy_j(x0))

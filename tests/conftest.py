@@ -1,0 +1,25 @@
+"""Shared test setup: DDS stays on this machine and every pytest worker gets its own domain."""
+import dataclasses
+import os
+
+import pytest
+
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+_worker = os.environ.get('PYTEST_XDIST_WORKER', 'gw0')
+_base = int(os.environ.get('ROS_DOMAIN_ID', '20'))
+os.environ['ROS_DOMAIN_ID'] = str((_base + int(_worker.lstrip('gw') or 0) + 1) % 100 + 1)
+
+from ev_plant.params import PlantParams, load_plant_params  # noqa: E402
+
+
+@pytest.fixture(scope='session')
+def params() -> PlantParams:
+    """The rig's default plant parameters (ros2_ws/config/plant.yaml)."""
+    return load_plant_params()
+
+
+def replace(params: PlantParams, **sections) -> PlantParams:
+    """Copy of ``params`` with fields changed per section: replace(p, sim={'mechanics': ...})."""
+    changes = {name: dataclasses.replace(getattr(params, name), **fields)
+               for name, fields in sections.items()}
+    return dataclasses.replace(params, **changes)

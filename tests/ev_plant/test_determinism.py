@@ -1,0 +1,48 @@
+"""Determinism: the same inputs give bit-identical outputs, in one process and across processes."""
+import hashlib
+import subprocess
+import sys
+
+import numpy as np
+
+from ev_plant import laws
+from ev_plant.plant import Plant, RoadInput
+
+SCRIPT = '''
+import hashlib, sys
+import numpy as np
+from ev_plant import laws
+from ev_plant.params import load_plant_params
+from ev_plant.plant import Plant, RoadInput
+import dataclasses
+p = load_plant_params()
+p = dataclasses.replace(p, sim=dataclasses.replace(p.sim, mechanics=sys.argv[1]))
+plant = Plant(p)
+law = laws.vf_sigma_delta(0.0, 10.0, 0.2, 6.5, 10.0, p.sim.ts_s)
+s = plant.advance(law, laws.six_step(7.0), RoadInput.flat(p.tyre, steering_angle_rad=0.05), 300)
+print(hashlib.sha256(s.array.tobytes() + plant.state.tobytes()).hexdigest())
+'''
+
+
+def run_once(params):
+    plant = Plant(params)
+    law = laws.vf_sigma_delta(0.0, 10.0, 0.2, 6.5, 10.0, params.sim.ts_s)
+    s = plant.advance(law, laws.six_step(7.0),
+                      RoadInput.flat(params.tyre, steering_angle_rad=0.05), 300)
+    return s.array, plant.state.copy()
+
+
+def test_same_inputs_bit_identical_in_process(params):
+    a_samples, a_state = run_once(params)
+    b_samples, b_state = run_once(params)
+    assert np.array_equal(a_samples, b_samples) and np.array_equal(a_state, b_state)
+    assert a_samples.tobytes() == b_samples.tobytes()
+
+
+def test_same_inputs_bit_identical_across_processes(params):
+    digests = {subprocess.run([sys.executable, '-c', SCRIPT, 'vehicle'], check=True,
+                              capture_output=True, text=True).stdout.strip() for _ in range(2)}
+    from tests.conftest import replace
+    samples, state = run_once(replace(params, sim={'mechanics': 'vehicle'}))
+    digests.add(hashlib.sha256(samples.tobytes() + state.tobytes()).hexdigest())
+    assert len(digests) == 1

@@ -1,0 +1,80 @@
+"""The kernel's contract: batching, the law interface and its errors."""
+import math
+
+import numpy as np
+import pytest
+
+from ev_plant import laws
+from ev_plant.jit import jit
+from ev_plant.layout import MS_MOTOR, MS_T, MS_VDC, SM_VECTOR
+from ev_plant.plant import Plant, PlantError, RoadInput, SwitchingLaw
+
+
+def test_one_call_of_n_ticks_equals_n_calls_of_one_tick(params):
+    # What lets a node advance the plant one tick per message: batching changes nothing.
+    road = RoadInput.flat(params.tyre)
+    a, b = Plant(params), Plant(params)
+    la, lb = (laws.vf_sigma_delta(0.0, 10.0, 0.1, 6.5, 10.0, params.sim.ts_s) for _ in range(2))
+    la_r, lb_r = la.copy(), lb.copy()
+    sa = a.advance(la, la_r, road, n_ticks=50).array
+    sb = np.concatenate([b.advance(lb, lb_r, road).array for _ in range(50)])
+    assert np.array_equal(sa, sb) and np.array_equal(a.state, b.state)
+
+
+def test_six_step_applies_each_vector_for_a_sixth_of_the_period(params):
+    plant = Plant(params)
+    f_hz = 10.0  # 0.1 s period = 2000 switching periods
+    s = plant.advance(laws.six_step(f_hz), laws.vector_sequence([0]), RoadInput.flat(params.tyre),
+                      n_ticks=100)
+    vec = s.array[:, SM_VECTOR].astype(int)
+    counts = np.bincount(vec, minlength=8)
+    assert counts[0] == 0 and counts[7] == 0
+    # each active vector covers 1/6 of the period within one switching period
+    assert np.all(np.abs(counts[1:7] - 2000 / 6) <= 1)
+    assert np.all(s.array[:, SM_VECTOR + 1] == 0)
+
+
+@jit
+def _broken_law(state, params, meas, out):
+    out[0] = 2
+    out[1] = 0
+    out[2] = 0
+
+
+@jit
+def _echo_law(state, params, meas, out):
+    # records what it was shown: time, bus voltage and the phase-current sum of both motors
+    state[0] = meas[MS_T]
+    state[1] = meas[MS_VDC]
+    state[2] = max(state[2], abs(meas[MS_MOTOR] + meas[MS_MOTOR + 1] + meas[MS_MOTOR + 2]))
+    out[0] = 1
+    out[1] = 0
+    out[2] = 0
+
+
+def test_law_that_writes_an_invalid_switch_state_is_rejected(params):
+    plant = Plant(params)
+    with pytest.raises(ValueError, match='switch state other than 0 or 1'):
+        plant.advance(SwitchingLaw(_broken_law, np.zeros(1), np.zeros(1)),
+                      laws.vector_sequence([0]), RoadInput.flat(params.tyre))
+
+
+def test_law_sees_period_start_time_and_measurements(params):
+    plant = Plant(params)
+    echo = SwitchingLaw(_echo_law, np.zeros(1), np.zeros(3))
+    plant.advance(echo, laws.vector_sequence([0]), RoadInput.flat(params.tyre), n_ticks=3)
+    n = 3 * params.sim.periods_per_tick
+    assert echo.state[0] == (n - 1) * params.sim.ts_s  # exactly: time is index * ts
+    assert 0.8 * params.battery.ocv_v[0] < echo.state[1] < params.battery.ocv_v[-1]
+    assert echo.state[2] < 1e-9  # measured phase currents sum to zero (isolated star)
+
+
+def test_nan_in_road_input_or_law_params_is_named(params):
+    plant = Plant(params)
+    with pytest.raises(PlantError, match='road input contains NaN'):
+        plant.advance(laws.six_step(5.0), laws.six_step(5.0),
+                      RoadInput.flat(params.tyre, grade_rad=math.nan))
+    with pytest.raises(PlantError, match='six_step_law: parameters contain NaN'):
+        laws.six_step(math.nan)
+    with pytest.raises(ValueError, match='vector numbers must be 0..7'):
+        laws.vector_sequence([8])
