@@ -6,6 +6,8 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 bash "$here/setup.sh"
 source "$here/env.sh"
 cd "$RIG_ROOT"
+# Style first: it is cheap and names the file and line.
+"$RIG_VENV/bin/ruff" check src tests benchmarks
 # Compile the kernels once, before the workers start, so they share one numba cache.
 "$RIG_VENV/bin/python" -m ev_plant.warmup
 exec "$RIG_VENV/bin/python" -m pytest -n 2 "$@"
