@@ -4,9 +4,11 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from ev_plant import laws
 from ev_plant.plant import Plant, RoadInput
+from tests.conftest import replace
 
 SCRIPT = '''
 import hashlib, sys
@@ -39,10 +41,10 @@ def test_same_inputs_bit_identical_in_process(params):
     assert a_samples.tobytes() == b_samples.tobytes()
 
 
-def test_same_inputs_bit_identical_across_processes(params):
-    digests = {subprocess.run([sys.executable, '-c', SCRIPT, 'vehicle'], check=True,
+@pytest.mark.parametrize('mechanics', ['motor_only', 'vehicle'])
+def test_same_inputs_bit_identical_across_processes(params, mechanics):
+    digests = {subprocess.run([sys.executable, '-c', SCRIPT, mechanics], check=True,
                               capture_output=True, text=True).stdout.strip() for _ in range(2)}
-    from tests.conftest import replace
-    samples, state = run_once(replace(params, sim={'mechanics': 'vehicle'}))
+    samples, state = run_once(replace(params, sim={'mechanics': mechanics}))
     digests.add(hashlib.sha256(samples.tobytes() + state.tobytes()).hexdigest())
     assert len(digests) == 1

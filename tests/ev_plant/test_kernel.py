@@ -6,7 +6,7 @@ import pytest
 
 from ev_plant import laws
 from ev_plant.jit import jit
-from ev_plant.layout import MS_MOTOR, MS_T, MS_VDC, SM_VECTOR
+from ev_plant.layout import AY_FILT, DISTANCE, MS_MOTOR, MS_T, MS_VDC, SM_VECTOR, VX
 from ev_plant.plant import Plant, PlantError, RoadInput, SwitchingLaw
 
 
@@ -78,3 +78,15 @@ def test_nan_in_road_input_or_law_params_is_named(params):
         laws.six_step(math.nan)
     with pytest.raises(ValueError, match='vector numbers must be 0..7'):
         laws.vector_sequence([8])
+
+
+def test_motor_only_leaves_every_body_state_untouched(params):
+    # In motor_only the body (VX .. AY_FILT but the distance) has no dynamics: after a driven
+    # run those slots are still exactly zero (a slot left out of the derivative would integrate
+    # stale memory).
+    plant = Plant(params)
+    law = laws.vf_sigma_delta(0.0, 10.0, 0.1, 6.5, 10.0, params.sim.ts_s)
+    plant.advance(law, law.copy(), RoadInput.flat(params.tyre, steering_angle_rad=0.1), 100)
+    body = [i for i in range(VX, AY_FILT + 1) if i != DISTANCE]
+    assert np.all(plant.state[body] == 0.0)
+    assert plant.distance_m() > 0.0

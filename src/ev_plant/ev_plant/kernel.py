@@ -170,8 +170,9 @@ def derivative(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, dx, wk):
     torque = (te0, te1, te2, te3)
 
     cg, sg, wind = road[RD_COS_GRADE], road[RD_SIN_GRADE], road[RD_WIND]
-    for k in range(AX_FILT - VX + 1):
-        dx[VX + k] = 0.0
+    # body states (VX .. AY_FILT) stand still unless the vehicle branch sets them
+    for k in range(VX, AY_FILT + 1):
+        dx[k] = 0.0
     p_road = 0.0
     p_grade = 0.0
     p_tyre = 0.0
@@ -353,7 +354,7 @@ def advance_tick(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, period0, n_pe
     ``n_periods`` rows of N_SAMPLE columns. Returns True when the end state is finite.
     """
     h = ts / n_sub
-    k = np.empty((5, N_STATE))
+    k = np.zeros((5, N_STATE))
     wk = np.zeros(N_WORK)
     meas_l = np.empty(N_MEAS)
     meas_r = np.empty(N_MEAS)
@@ -378,7 +379,7 @@ def advance_tick(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, period0, n_pe
 @jit
 def integrate_fixed_vector(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, h, n_steps):
     """RK4 with a fixed switching state for ``n_steps`` of ``h``: for mechanics-only studies."""
-    k = np.empty((5, N_STATE))
+    k = np.zeros((5, N_STATE))
     wk = np.zeros(N_WORK)
     for _i in range(n_steps):
         rk4_step(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, h, k, wk)
