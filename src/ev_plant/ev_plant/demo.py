@@ -51,16 +51,17 @@ def run(params: PlantParams, mechanics: str, f_end_hz: float, ramp_s: float,
     n_ticks -= 1
     t0 = time.perf_counter()
     step = max(n_ticks // 20, 1)
+    progress = progress and sys.stderr.isatty()  # a log gets the summary, not 20 \r lines
     for k in range(0, n_ticks, step):
         chunks.append(plant.advance(law_l, law_r, road, n_ticks=min(step, n_ticks - k)).array)
         if progress:
             el = time.perf_counter() - t0
             print(f'\r  {mechanics:<10} t = {plant.time_s:5.2f} / {duration_s:.2f} s  '
                   f'({plant.time_s / max(el, 1e-9):5.1f}x real time)', end='', file=sys.stderr)
+    wall_s = time.perf_counter() - t0
     if progress:
         print(file=sys.stderr)
-    return DemoResult(mechanics, Samples(np.concatenate(chunks)), plant,
-                      time.perf_counter() - t0)
+    return DemoResult(mechanics, Samples(np.concatenate(chunks)), plant, wall_s)
 
 
 def report(res: DemoResult) -> str:
