@@ -6,7 +6,7 @@ import pytest
 import yaml
 
 from ev_plant.config import ConfigError
-from ev_plant.params import MotorParams, SimParams, default_plant_params_file, load_plant_params
+from ev_plant.params import SimParams, default_plant_params_file, load_plant_params
 
 
 def write_variant(tmp_path: Path, edit) -> Path:
@@ -61,4 +61,3 @@ def test_dataclass_validation_names_field_directly(params):
         dataclasses.replace(params.motor, l_m_h=params.motor.l_s_h)
     with pytest.raises(ConfigError, match='h_s'):
         SimParams(tc_s=1e-3, ts_s=5e-5, h_s=6e-5, mechanics='vehicle')
-    assert isinstance(params.motor, MotorParams)

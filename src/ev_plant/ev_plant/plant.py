@@ -224,8 +224,8 @@ class Plant:
         key = (fn_left, fn_right)
         entry = self._entry_points.get(key)
         if entry is None:
-            kernel.advance_tick.compile(tuple(numba.typeof(a) for a in args))
             sig = tuple(numba.typeof(a) for a in args)
+            kernel.advance_tick.compile(sig)
             entry = kernel.advance_tick.overloads[sig].entry_point
             self._entry_points[key] = entry
         return entry
