@@ -3,7 +3,7 @@
 The four-motor plant at the configured ts and h (ros2_ws/config/plant.yaml) runs an open-loop
 V/f start (0 -> 20 Hz in 1 s, then held) one control tick per call, as the plant node will. Each
 mode runs in a fresh process so its peak RSS is its own, and repeats the run 3 times: the table
-gives the median (timings on this shared 2-core machine vary by ~10 % run to run) and the
+gives the median (timings on this shared 2-core machine vary by ~20 % run to run) and the
 spread. Prints a table; no assertion.
 
     .venv/bin/python benchmarks/plant_benchmark.py [--seconds 5]
@@ -11,7 +11,6 @@ spread. Prints a table; no assertion.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import resource
 import subprocess
@@ -25,18 +24,19 @@ def child(mode: str, seconds: float) -> dict:
     from ev_plant.plant import Plant, RoadInput
 
     params = load_plant_params()
-    params = dataclasses.replace(params, sim=dataclasses.replace(params.sim, mechanics=mode))
+    params = params.with_sim(mechanics=mode)
     sim = params.sim
     road = RoadInput.flat(params.tyre)
-    law = laws.vf_sigma_delta(0.0, 20.0, 1.0, 326.6 / 50.0, 10.0, sim.ts_s)
-    law_r = law.copy()
-    Plant(params).advance(law.copy(), law_r.copy(), road)  # load the compiled kernel untimed
+
+    def start_law():
+        return laws.vf_sigma_delta(0.0, 20.0, 1.0, laws.RATED_VOLTS_PER_HZ, laws.BOOST_V, sim.ts_s)
+
+    Plant(params).advance(start_law(), start_law(), road)  # load the compiled kernel untimed
     n_ticks = int(round(seconds / sim.tc_s))
     walls = []
     for _rep in range(3):
         plant = Plant(params)
-        law = laws.vf_sigma_delta(0.0, 20.0, 1.0, 326.6 / 50.0, 10.0, sim.ts_s)
-        law_r = law.copy()
+        law, law_r = start_law(), start_law()
         t0 = time.perf_counter()
         for _ in range(n_ticks):
             plant.advance(law, law_r, road)

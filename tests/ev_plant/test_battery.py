@@ -18,7 +18,8 @@ def test_ocv_lookup_matches_numpy_interp(params):
 
 def test_soc_follows_coulomb_count_and_bus_voltage_follows_resistance(params):
     plant = Plant(params)
-    law = laws.vf_sigma_delta(0.0, 20.0, 0.3, 326.6 / 50, 10.0, params.sim.ts_s)
+    law = laws.vf_sigma_delta(0.0, 20.0, 0.3, laws.RATED_VOLTS_PER_HZ, laws.BOOST_V,
+                              params.sim.ts_s)
     s = plant.advance(law, law.copy(), RoadInput.flat(params.tyre), n_ticks=500).array
     charge_c = plant.state[Q_DC] + plant.state[Q_DC + 1]
     assert charge_c > 1.0

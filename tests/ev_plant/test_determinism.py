@@ -10,19 +10,12 @@ from ev_plant import laws
 from ev_plant.plant import Plant, RoadInput
 from tests.conftest import replace
 
+# A fresh interpreter runs the same run_once (imported from this module) and prints the digest.
 SCRIPT = '''
-import hashlib, sys
-import numpy as np
-from ev_plant import laws
+import sys
 from ev_plant.params import load_plant_params
-from ev_plant.plant import Plant, RoadInput
-import dataclasses
-p = load_plant_params()
-p = dataclasses.replace(p, sim=dataclasses.replace(p.sim, mechanics=sys.argv[1]))
-plant = Plant(p)
-law = laws.vf_sigma_delta(0.0, 10.0, 0.2, 6.5, 10.0, p.sim.ts_s)
-s = plant.advance(law, laws.six_step(7.0), RoadInput.flat(p.tyre, steering_angle_rad=0.05), 300)
-print(hashlib.sha256(s.array.tobytes() + plant.state.tobytes()).hexdigest())
+from tests.ev_plant.test_determinism import digest, run_once
+print(digest(*run_once(load_plant_params().with_sim(mechanics=sys.argv[1]))))
 '''
 
 
@@ -32,6 +25,10 @@ def run_once(params):
     s = plant.advance(law, laws.six_step(7.0),
                       RoadInput.flat(params.tyre, steering_angle_rad=0.05), 300)
     return s.array, plant.state.copy()
+
+
+def digest(samples, state):
+    return hashlib.sha256(samples.tobytes() + state.tobytes()).hexdigest()
 
 
 def test_same_inputs_bit_identical_in_process(params):
@@ -46,5 +43,5 @@ def test_same_inputs_bit_identical_across_processes(params, mechanics):
     digests = {subprocess.run([sys.executable, '-c', SCRIPT, mechanics], check=True,
                               capture_output=True, text=True).stdout.strip() for _ in range(2)}
     samples, state = run_once(replace(params, sim={'mechanics': mechanics}))
-    digests.add(hashlib.sha256(samples.tobytes() + state.tobytes()).hexdigest())
+    digests.add(digest(samples, state))
     assert len(digests) == 1

@@ -14,7 +14,7 @@ from ev_plant.layout import OMEGA_W, PSI, VX, VY, YAW_RATE
 from ev_plant.plant import Plant, RoadInput
 from tests.conftest import replace
 
-V_PER_HZ = 326.6 / 50
+V_PER_HZ = laws.RATED_VOLTS_PER_HZ
 
 
 def magnetic_energy(x, m):

@@ -53,7 +53,8 @@ def test_dc_current_equals_phase_current_sum():
 
 def test_dc_power_equals_motor_input_power_at_every_sample(params):
     plant = Plant(params)
-    law = laws.vf_sigma_delta(0.0, 20.0, 0.2, 326.6 / 50, 10.0, params.sim.ts_s)
+    law = laws.vf_sigma_delta(0.0, 20.0, 0.2, laws.RATED_VOLTS_PER_HZ, laws.BOOST_V,
+                              params.sim.ts_s)
     s = plant.advance(law, laws.six_step(15.0), RoadInput.flat(params.tyre), n_ticks=200).array
     v_dc = s[:, SM_VDC]
     for inv, motors in ((0, (0, 2)), (1, (1, 3))):

@@ -1,27 +1,18 @@
 """Mechanics against closed forms: coast-down, grade hold, steady turn, loads, tyre curve.
 
-The motors stay unexcited (zero flux, zero vector): they add only their inertia, and their
-viscous friction where a test keeps it.
+The motors stay unexcited (zero flux, zero vector held by Plant.hold_vector): they add only
+their inertia, and their viscous friction where a test keeps it.
 """
 import math
 
 import numpy as np
 import pytest
 
-from ev_plant import kernel
 from ev_plant.layout import AX_FILT, AY_FILT, OMEGA_W, VX, VY, YAW_RATE
 from ev_plant.mechanics import magic_formula
 from ev_plant.params import GRAVITY_M_PER_S2 as G
 from ev_plant.plant import Plant, RoadInput
 from tests.conftest import replace
-
-
-def run_mechanics(plant: Plant, road: RoadInput, seconds: float) -> None:
-    """Integrate with the inverters off (V0) at the configured h for ``seconds``."""
-    h = plant.params.sim.h_s
-    kernel.integrate_fixed_vector(plant.state, plant.switch_state, plant._mp, plant._vp,
-                                  plant._soc_bp, plant._ocv, road.packed, plant._vehicle_mode, h,
-                                  int(round(seconds / h)))
 
 
 def vehicle_plant(params, **vehicle_changes) -> Plant:
@@ -42,7 +33,7 @@ def test_coast_down_aero_only(params):
     p = plant.params
     v0, t = 30.0, 30.0
     plant.set_speed(v0)
-    run_mechanics(plant, RoadInput.flat(p.tyre), t)
+    plant.hold_vector(RoadInput.flat(p.tyre), t)
     # m_eff dv/dt = -k v^2  ->  v(t) = v0 / (1 + k v0 t / m_eff),  k = rho A Cd / 2
     k = 0.5 * p.vehicle.air_density_kg_per_m3 * p.vehicle.frontal_area_m2 \
         * p.vehicle.drag_coefficient
@@ -58,7 +49,7 @@ def test_coast_down_rolling_only(params):
     p = plant.params
     v0, t = 10.0, 8.0
     plant.set_speed(v0)
-    run_mechanics(plant, RoadInput.flat(p.tyre), t)
+    plant.hold_vector(RoadInput.flat(p.tyre), t)
     # constant deceleration Crr M g / m_eff while v >> v_roll (here v > 2 m/s >> 0.05 m/s)
     expected = v0 - p.vehicle.rolling_resistance_coefficient * p.vehicle.mass_kg * G * t \
         / effective_mass(p)
@@ -69,7 +60,7 @@ def test_coast_down_rolling_only(params):
 def test_coast_down_to_rest_stays_at_rest(params):
     plant = vehicle_plant(params, drag_coefficient=0.0)
     plant.set_speed(1.0)
-    run_mechanics(plant, RoadInput.flat(plant.params.tyre), 20.0)
+    plant.hold_vector(RoadInput.flat(plant.params.tyre), 20.0)
     # after stopping (at ~ 1.1 s) the car does not creep or oscillate: within 1 mm/s of rest
     assert abs(plant.state[VX]) < 1e-3
     assert np.all(np.abs(plant.state[OMEGA_W:OMEGA_W + 4]) < 1e-2)
@@ -78,7 +69,7 @@ def test_coast_down_to_rest_stays_at_rest(params):
 @pytest.mark.parametrize('mechanics', ['motor_only', 'vehicle'])
 def test_car_at_rest_with_zero_torque_stays_at_rest(params, mechanics):
     plant = Plant(replace(params, sim={'mechanics': mechanics}))
-    run_mechanics(plant, RoadInput.flat(plant.params.tyre), 2.0)
+    plant.hold_vector(RoadInput.flat(plant.params.tyre), 2.0)
     assert np.all(plant.state[OMEGA_W:OMEGA_W + 4] == 0.0)
     assert plant.state[VX] == 0.0 and plant.state[VY] == 0.0
 
@@ -88,7 +79,7 @@ def test_torque_that_holds_the_car_on_a_10_percent_grade(params):
     p = vehicle_plant(params).params
     hold_n_m = p.vehicle.mass_kg * G * math.sin(grade) * p.vehicle.wheel_radius_m / 4
     plant = Plant(p)
-    run_mechanics(plant, RoadInput.flat(p.tyre, grade_rad=grade,
+    plant.hold_vector(RoadInput.flat(p.tyre, grade_rad=grade,
                                         external_wheel_torque_n_m=(hold_n_m,) * 4), 3.0)
     # held: the body moves less than 1 mm/s (the wheels turn at the tiny slip speed that carries
     # the force, a known property of slip-based tyre models at standstill)
@@ -99,7 +90,7 @@ def test_torque_that_holds_the_car_on_a_10_percent_grade(params):
     # over z > 0 is 1), which the reference includes.
     plant = Plant(p)
     t = 2.0
-    run_mechanics(plant, RoadInput.flat(p.tyre, grade_rad=grade,
+    plant.hold_vector(RoadInput.flat(p.tyre, grade_rad=grade,
                                         external_wheel_torque_n_m=(0.5 * hold_n_m,) * 4), t)
     f_rr = p.vehicle.rolling_resistance_coefficient * p.vehicle.mass_kg * G * math.cos(grade)
     f_net = 4 * 0.5 * hold_n_m / p.vehicle.wheel_radius_m \
@@ -121,7 +112,7 @@ def test_steady_turn_yaw_rate_matches_linear_bicycle(params):
     p = plant.params.vehicle
     v0, delta = 15.0, math.radians(0.5)
     plant.set_speed(v0)
-    run_mechanics(plant, RoadInput.flat(plant.params.tyre, steering_angle_rad=delta), 6.0)
+    plant.hold_vector(RoadInput.flat(plant.params.tyre, steering_angle_rad=delta), 6.0)
     vx = plant.state[VX]
     # r = v delta / (L + K v^2), K = M (l_r / C_f - l_f / C_r) / L with axle stiffness C = 2 c
     c_f, c_r = 2 * p.cornering_stiffness_front_n_per_rad, 2 * p.cornering_stiffness_rear_n_per_rad

@@ -11,7 +11,6 @@ N m over the run.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 
 import numpy as np
 
@@ -20,11 +19,9 @@ from ev_plant.layout import SM_TORQUE
 from ev_plant.params import PlantParams, load_plant_params
 from ev_plant.plant import Plant, RoadInput
 
-#: V/f start used by the study: 0 -> 20 Hz in 0.25 s at the rated V/f ratio (230 V rms / 50 Hz).
+#: V/f start used by the study: 0 -> 20 Hz in 0.25 s at the rated V/f ratio.
 VF_END_HZ = 20.0
 VF_RAMP_S = 0.25
-VOLTS_PER_HZ = 326.6 / 50.0
-BOOST_V = 10.0
 
 
 def torque_trace(params: PlantParams, duration_s: float) -> np.ndarray:
@@ -32,23 +29,19 @@ def torque_trace(params: PlantParams, duration_s: float) -> np.ndarray:
     plant = Plant(params)
     sim = params.sim
     v_model = params.battery.ocv_v[-1] * 0.9
-    law = laws.vf_sigma_delta(0.0, VF_END_HZ, VF_RAMP_S, VOLTS_PER_HZ, BOOST_V, sim.ts_s, v_model)
+    law = laws.vf_sigma_delta(0.0, VF_END_HZ, VF_RAMP_S, laws.RATED_VOLTS_PER_HZ, laws.BOOST_V,
+                              sim.ts_s, v_model)
     n_ticks = int(round(duration_s / sim.tc_s))
     samples = plant.advance(law, law.copy(), RoadInput.flat(params.tyre), n_ticks)
     return samples.array[:, SM_TORQUE:SM_TORQUE + 4].copy()
-
-
-def with_substep(params: PlantParams, h_s: float, mechanics: str | None = None) -> PlantParams:
-    sim = dataclasses.replace(params.sim, h_s=h_s, mechanics=mechanics or params.sim.mechanics)
-    return dataclasses.replace(params, sim=sim)
 
 
 def study(params: PlantParams, duration_s: float, divisors=(1, 2, 4, 8),
           reference_divisor: int = 32) -> dict[int, float]:
     """Max |torque(h = ts / n) - torque(h = ts / reference)| in N m, for each n in divisors."""
     ts = params.sim.ts_s
-    ref = torque_trace(with_substep(params, ts / reference_divisor), duration_s)
-    return {n: float(np.max(np.abs(torque_trace(with_substep(params, ts / n), duration_s) - ref)))
+    ref = torque_trace(params.with_sim(h_s=ts / reference_divisor), duration_s)
+    return {n: float(np.max(np.abs(torque_trace(params.with_sim(h_s=ts / n), duration_s) - ref)))
             for n in divisors}
 
 
@@ -60,7 +53,7 @@ def main(argv: list[str] | None = None) -> None:
     args = ap.parse_args(argv)
     params = load_plant_params(args.params)
     if args.mechanics:
-        params = with_substep(params, params.sim.h_s, args.mechanics)
+        params = params.with_sim(mechanics=args.mechanics)
     res = study(params, args.duration)
     print(f'mechanics {params.sim.mechanics}, ts {params.sim.ts_s * 1e6:.1f} us, '
           f'{args.duration} s V/f start; reference h = ts/32')

@@ -19,15 +19,13 @@ from pathlib import Path
 import numpy as np
 
 from ev_plant import laws
-from ev_plant.layout import SAMPLE_FIELDS, WHEEL_NAMES
+from ev_plant.layout import SAMPLE_FIELDS, SOC, WHEEL_NAMES
 from ev_plant.params import PlantParams, load_plant_params
 from ev_plant.plant import Plant, RoadInput, Samples
 
 #: Scenarios: (mechanics, end frequency Hz, ramp s, total s). The car needs a slower ramp than
 #: four bare rotors: the motors' pull-out torque limits its acceleration to ~1.5 m/s^2.
 SCENARIOS = (('motor_only', 20.0, 1.0, 2.0), ('vehicle', 8.0, 5.0, 7.0))
-VOLTS_PER_HZ = 326.6 / 50.0   # rated phase peak voltage over rated frequency
-BOOST_V = 10.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -40,9 +38,10 @@ class DemoResult:
 
 def run(params: PlantParams, mechanics: str, f_end_hz: float, ramp_s: float,
         duration_s: float, progress: bool = True) -> DemoResult:
-    p = dataclasses.replace(params, sim=dataclasses.replace(params.sim, mechanics=mechanics))
+    p = params.with_sim(mechanics=mechanics)
     plant = Plant(p)
-    law_l = laws.vf_sigma_delta(0.0, f_end_hz, ramp_s, VOLTS_PER_HZ, BOOST_V, p.sim.ts_s)
+    law_l = laws.vf_sigma_delta(0.0, f_end_hz, ramp_s, laws.RATED_VOLTS_PER_HZ, laws.BOOST_V,
+                                p.sim.ts_s)
     law_r = law_l.copy()
     road = RoadInput.flat(p.tyre)
     n_ticks = int(round(duration_s / p.sim.tc_s))
@@ -71,7 +70,7 @@ def report(res: DemoResult) -> str:
     lines = [f'== {res.mechanics}: {t[-1] + plant.params.sim.ts_s:.2f} s simulated in '
              f'{res.wall_s:.2f} s wall ({(t[-1]) / res.wall_s:.1f}x real time)',
              f'   vehicle speed {plant.vehicle_speed_m_per_s() * 3.6:7.2f} km/h, distance '
-             f'{plant.distance_m():8.2f} m, SOC {plant.state[29]:.5f}']
+             f'{plant.distance_m():8.2f} m, SOC {plant.state[SOC]:.5f}']
     lines.append(f'   {"wheel":<5} {"omega_m rad/s":>13} {"T mean N m":>11} {"T p-p N m":>10} '
                  f'{"|psi_s| Wb":>10} {"|i_s| max A":>11}')
     for w in WHEEL_NAMES:

@@ -37,6 +37,13 @@ def alpha_beta_voltage(sa, sb, sc, v_dc):
 
 
 @jit
+def vector_voltage(index, v_dc):
+    """(v_alpha, v_beta) in V of vector number ``index`` (0..7) at DC voltage v_dc."""
+    return alpha_beta_voltage(VECTOR_SWITCHES[index, 0], VECTOR_SWITCHES[index, 1],
+                              VECTOR_SWITCHES[index, 2], v_dc)
+
+
+@jit
 def phase_currents(i_alpha, i_beta):
     """(i_a, i_b, i_c) from alpha-beta currents (inverse Clarke, amplitude invariant)."""
     return (i_alpha, -0.5 * i_alpha + 0.5 * SQRT3 * i_beta, -0.5 * i_alpha - 0.5 * SQRT3 * i_beta)

@@ -8,3 +8,7 @@ lets every process reuse one compilation. No fastmath: results stay IEEE and bit
 import numba as nb
 
 jit = nb.njit(cache=True, error_model='numpy')
+
+#: For small helpers on the kernel's hottest path: numba inlines them at IR level. Measured: a
+#: helper called from every derivative, left out of line, costs the kernel ~20 % of its speed.
+jit_inline = nb.njit(cache=True, error_model='numpy', inline='always')

@@ -23,7 +23,7 @@ import numpy as np
 
 from ev_plant.battery import open_circuit_voltage
 from ev_plant.inverter import alpha_beta_voltage, dc_current, phase_currents, vector_index
-from ev_plant.jit import jit
+from ev_plant.jit import jit, jit_inline
 from ev_plant.layout import (
     AX_FILT,
     AY_FILT,
@@ -107,12 +107,9 @@ WK_N = 16
 N_WORK = 20
 
 
-@jit
-def electrical_outputs(x, sw, mp, vp, soc_bp, ocv_v, wk):
-    """Currents of all motors (into ``wk``), the inverters' DC currents and the bus voltage.
-
-    Returns (i_dc_left, i_dc_right, v_dc, ocv).
-    """
+@jit_inline
+def motor_currents(x, mp, wk):
+    """Stator and rotor currents of all four motors from the state, into ``wk[WK_I:]``."""
     for m in range(4):
         b = PSI + 4 * m
         isa, isb, ira, irb = currents(x[b], x[b + 1], x[b + 2], x[b + 3], mp[m])
@@ -120,6 +117,14 @@ def electrical_outputs(x, sw, mp, vp, soc_bp, ocv_v, wk):
         wk[WK_I + 4 * m + 1] = isb
         wk[WK_I + 4 * m + 2] = ira
         wk[WK_I + 4 * m + 3] = irb
+
+
+@jit_inline
+def bus(x, sw, vp, soc_bp, ocv_v, wk):
+    """The inverters' DC currents and the bus voltage for vector ``sw``, from currents in ``wk``.
+
+    Returns (i_dc_left, i_dc_right, v_dc, ocv).
+    """
     i_dc_l = dc_current(sw[0], sw[1], sw[2], wk[WK_I + 0], wk[WK_I + 1], wk[WK_I + 8],
                         wk[WK_I + 9])
     i_dc_r = dc_current(sw[3], sw[4], sw[5], wk[WK_I + 4], wk[WK_I + 5], wk[WK_I + 12],
@@ -127,6 +132,13 @@ def electrical_outputs(x, sw, mp, vp, soc_bp, ocv_v, wk):
     ocv = open_circuit_voltage(x[SOC], soc_bp, ocv_v)
     v_dc = ocv - vp[VP_RB] * (i_dc_l + i_dc_r)
     return i_dc_l, i_dc_r, v_dc, ocv
+
+
+@jit
+def electrical_outputs(x, sw, mp, vp, soc_bp, ocv_v, wk):
+    """Currents of all motors (into ``wk``), then :func:`bus`: (i_dc_l, i_dc_r, v_dc, ocv)."""
+    motor_currents(x, mp, wk)
+    return bus(x, sw, vp, soc_bp, ocv_v, wk)
 
 
 @jit
@@ -142,10 +154,10 @@ def derivative(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, dx, wk):
     var, vbr = alpha_beta_voltage(sw[3], sw[4], sw[5], v_dc)
     gear = vp[VP_GEAR]
     r_w = vp[VP_R]
+    te0 = te1 = te2 = te3 = 0.0
     p_cu = 0.0
     p_fric = 0.0
     p_ext = 0.0
-    te0 = te1 = te2 = te3 = 0.0
     for m in range(4):
         b = PSI + 4 * m
         isa, isb = wk[WK_I + 4 * m], wk[WK_I + 4 * m + 1]
@@ -155,6 +167,7 @@ def derivative(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, dx, wk):
         d = flux_derivative(x[b], x[b + 1], x[b + 2], x[b + 3], isa, isb, ira, irb, va, vb,
                             omega_m, mp[m])
         dx[b], dx[b + 1], dx[b + 2], dx[b + 3] = d[0], d[1], d[2], d[3]
+        # four scalars, not work-array slots, so that the compiler can keep them in registers
         if m == 0:
             te0 = d[4]
         elif m == 1:
@@ -167,6 +180,7 @@ def derivative(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, dx, wk):
                         + mp[m, MP_RR] * (ira * ira + irb * irb))
         dx[E_CU + m] = p_cu_m
         p_cu += p_cu_m
+
     torque = (te0, te1, te2, te3)
 
     cg, sg, wind = road[RD_COS_GRADE], road[RD_SIN_GRADE], road[RD_WIND]
@@ -315,8 +329,12 @@ def measure(x, sw, mp, vp, soc_bp, ocv_v, t, meas_l, meas_r, wk):
 
 @jit
 def record(x, sw, mp, vp, soc_bp, ocv_v, t, row, wk):
-    """Write one sample row (layout ``SM_*``) for state ``x`` with vector ``sw`` applied."""
-    i_dc_l, i_dc_r, v_dc, _ocv = electrical_outputs(x, sw, mp, vp, soc_bp, ocv_v, wk)
+    """Write one sample row (layout ``SM_*``) for state ``x`` with vector ``sw`` applied.
+
+    ``wk`` must hold the currents of ``x`` (as :func:`measure` leaves them): only the DC side
+    depends on the newly chosen vector.
+    """
+    i_dc_l, i_dc_r, v_dc, _ocv = bus(x, sw, vp, soc_bp, ocv_v, wk)
     row[SM_T] = t
     for m in range(4):
         b = PSI + 4 * m

@@ -10,20 +10,25 @@ import math
 
 import numpy as np
 
-from ev_plant.inverter import VECTOR_SWITCHES, alpha_beta_voltage
+from ev_plant.inverter import VECTOR_SWITCHES, vector_voltage
 from ev_plant.jit import jit
 from ev_plant.layout import MS_T, MS_VDC
 from ev_plant.plant import SwitchingLaw
 
 _TWO_PI = 2.0 * math.pi
-_SWITCHES = VECTOR_SWITCHES  # numba freezes a global array as a constant
+
+#: Rated phase peak voltage over rated frequency of the rig's machine (400 V line-to-line rms,
+#: 50 Hz: 230.9 V phase rms, 326.6 V peak): the V/f ratio of the open-loop starts.
+RATED_VOLTS_PER_HZ = 400.0 * math.sqrt(2.0 / 3.0) / 50.0
+#: Low-frequency voltage boost (V) of the open-loop starts: covers the stator resistance drop.
+BOOST_V = 10.0
 
 
 @jit
 def _write_vector(index, out):
-    out[0] = _SWITCHES[index, 0]
-    out[1] = _SWITCHES[index, 1]
-    out[2] = _SWITCHES[index, 2]
+    out[0] = VECTOR_SWITCHES[index, 0]
+    out[1] = VECTOR_SWITCHES[index, 1]
+    out[2] = VECTOR_SWITCHES[index, 2]
 
 
 @jit
@@ -89,15 +94,14 @@ def vf_sigma_delta_law(state, params, meas, out):
     best = 0
     best_err = 1e300
     for idx in range(7):
-        va, vb = alpha_beta_voltage(_SWITCHES[idx, 0], _SWITCHES[idx, 1], _SWITCHES[idx, 2],
-                                    v_dc)
+        va, vb = vector_voltage(idx, v_dc)
         ea = state[1] + (va_ref - va) * ts
         eb = state[2] + (vb_ref - vb) * ts
         err = ea * ea + eb * eb
         if err < best_err:
             best_err = err
             best = idx
-    va, vb = alpha_beta_voltage(_SWITCHES[best, 0], _SWITCHES[best, 1], _SWITCHES[best, 2], v_dc)
+    va, vb = vector_voltage(best, v_dc)
     state[1] += (va_ref - va) * ts
     state[2] += (vb_ref - vb) * ts
     state[0] = (theta + _TWO_PI * f * ts) % _TWO_PI

@@ -187,6 +187,10 @@ class PlantParams:
     battery: BatteryParams
     sim: SimParams
 
+    def with_sim(self, **fields) -> 'PlantParams':
+        """Copy with ``sim`` fields changed and validated: ``p.with_sim(mechanics='vehicle')``."""
+        return dataclasses.replace(self, sim=dataclasses.replace(self.sim, **fields))
+
 
 def config_dir() -> Path:
     """The rig's ``ros2_ws/config`` directory: ``$RIG_CONFIG_DIR`` or found above this file."""

@@ -230,6 +230,16 @@ class Plant:
             self._entry_points[key] = entry
         return entry
 
+    def hold_vector(self, road: RoadInput, seconds: float) -> None:
+        """Integrate ``seconds`` with the present switching state held (V0 from rest: inverters
+        off) at the configured substep, without laws or samples: for mechanics-only studies."""
+        h = self.params.sim.h_s
+        kernel.integrate_fixed_vector(self.state, self.switch_state, self._mp, self._vp,
+                                      self._soc_bp, self._ocv, road.packed, self._vehicle_mode,
+                                      h, int(round(seconds / h)))
+        if not np.all(np.isfinite(self.state)):
+            raise PlantError('plant state became non-finite while the vector was held')
+
     # --- derived outputs (computed from the state, never stored) -----------------------------
     def wheel_speeds_rad_per_s(self) -> np.ndarray:
         return self.state[OMEGA_W:OMEGA_W + 4].copy()

@@ -5,10 +5,9 @@ Run before a test session or a multi-process run so that workers and nodes find 
 """
 from __future__ import annotations
 
-import dataclasses
 import time
 
-from ev_plant import kernel, laws
+from ev_plant import laws
 from ev_plant.motor import pack_motor, sine_bench
 from ev_plant.params import MECHANICS_MODES, load_plant_params
 from ev_plant.plant import Plant, RoadInput
@@ -22,13 +21,10 @@ def warm_up() -> float:
     law_makers = (lambda: laws.vector_sequence([0]), lambda: laws.six_step(10.0),
                   lambda: laws.vf_sigma_delta(0.0, 10.0, 1.0, 6.5, 10.0, ts))
     for mode in MECHANICS_MODES:
-        p = dataclasses.replace(params, sim=dataclasses.replace(params.sim, mechanics=mode))
+        p = params.with_sim(mechanics=mode)
         for make in law_makers:
             Plant(p).advance(make(), make(), RoadInput.flat(p.tyre))
-        plant = Plant(p)
-        kernel.integrate_fixed_vector(plant.state, plant.switch_state, plant._mp, plant._vp,
-                                      plant._soc_bp, plant._ocv, RoadInput.flat(p.tyre).packed,
-                                      plant._vehicle_mode, ts, 1)
+        Plant(p).hold_vector(RoadInput.flat(p.tyre), ts)
     sine_bench(pack_motor(params.motor), 100.0, 50.0, 0.0, False, 1e-3, 1e-5, 1e-4)
     return time.perf_counter() - t0
 
