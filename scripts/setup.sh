@@ -7,7 +7,7 @@ source "$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)/env.sh"
 cd "$RIG_ROOT"
 
 PYTHON="${PYTHON:-python3}"
-PACKAGES=(ev_plant ev_controllers ev_driver)
+PACKAGES=(ev_common ev_plant ev_controllers ev_driver ev_rig)
 stamp_file="$RIG_VENV/.rig-setup-stamp"
 stamp="$(cat requirements.txt constraints.txt src/*/setup.py src/*/package.xml | sha256sum | cut -d' ' -f1)"
 
@@ -39,7 +39,7 @@ done
 
 "$RIG_VENV/bin/python" - <<'PY'
 import rclpy, numba, skfuzzy, torch, mcap_ros2  # noqa: F401  (fail here, not in a test)
-import ev_plant, ev_controllers, ev_driver  # noqa: F401
+import ev_common, ev_plant, ev_controllers, ev_driver, ev_rig  # noqa: F401
 PY
 echo "$stamp" > "$stamp_file"
 echo "setup: done"

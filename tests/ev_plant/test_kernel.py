@@ -5,9 +5,10 @@ import numpy as np
 import pytest
 
 from ev_plant import laws
-from ev_plant.jit import jit
+from ev_common.jit import jit
 from ev_plant.layout import AY_FILT, DISTANCE, MS_MOTOR, MS_T, MS_VDC, SM_VECTOR, VX
-from ev_plant.plant import Plant, PlantError, RoadInput, SwitchingLaw
+from ev_common.switching import LawError, SwitchingLaw
+from ev_plant.plant import Plant, PlantError, RoadInput
 
 
 def test_one_call_of_n_ticks_equals_n_calls_of_one_tick(params):
@@ -74,7 +75,7 @@ def test_nan_in_road_input_or_law_params_is_named(params):
     with pytest.raises(PlantError, match='road input contains NaN'):
         plant.advance(laws.six_step(5.0), laws.six_step(5.0),
                       RoadInput.flat(params.tyre, grade_rad=math.nan))
-    with pytest.raises(PlantError, match='six_step_law: parameters contain NaN'):
+    with pytest.raises(LawError, match='six_step_law: parameters contain NaN'):
         laws.six_step(math.nan)
     with pytest.raises(ValueError, match='vector numbers must be 0..7'):
         laws.vector_sequence([8])

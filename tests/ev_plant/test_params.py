@@ -5,7 +5,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from ev_plant.config import ConfigError
+from ev_common.config import ConfigError
 from ev_plant.params import SimParams, default_plant_params_file, load_plant_params
 
 

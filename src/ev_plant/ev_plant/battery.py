@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ev_plant.jit import jit
+from ev_common.jit import jit
 from ev_plant.params import BatteryParams
 
 

@@ -12,35 +12,14 @@ V6 = 101, V7 = 111; V1..V6 point at 0, 60, ..., 300 degrees.
 """
 from __future__ import annotations
 
-import numpy as np
-
-from ev_plant.jit import jit
-
-#: (S_a, S_b, S_c) of vectors V0..V7.
-VECTOR_SWITCHES = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0],
-                            [0, 1, 1], [0, 0, 1], [1, 0, 1], [1, 1, 1]], dtype=np.int64)
-SQRT3 = np.sqrt(3.0)
-
-
-@jit
-def vector_index(sa, sb, sc):
-    """Vector number 0..7 of a switching state (inverse of VECTOR_SWITCHES)."""
-    code = sa * 4 + sb * 2 + sc
-    # codes 0..7 of (Sa Sb Sc) as binary -> Takahashi vector number
-    return (0, 5, 3, 4, 1, 6, 2, 7)[code]
-
-
-@jit
-def alpha_beta_voltage(sa, sb, sc, v_dc):
-    """(v_alpha, v_beta) in V of a switching state at DC voltage v_dc."""
-    return v_dc * (2.0 * sa - sb - sc) / 3.0, v_dc * (sb - sc) / SQRT3
-
-
-@jit
-def vector_voltage(index, v_dc):
-    """(v_alpha, v_beta) in V of vector number ``index`` (0..7) at DC voltage v_dc."""
-    return alpha_beta_voltage(VECTOR_SWITCHES[index, 0], VECTOR_SWITCHES[index, 1],
-                              VECTOR_SWITCHES[index, 2], v_dc)
+from ev_common.jit import jit
+from ev_common.switching import (  # noqa: F401  (re-exported: the plant's inverter model)
+    SQRT3,
+    VECTOR_SWITCHES,
+    alpha_beta_voltage,
+    vector_index,
+    vector_voltage,
+)
 
 
 @jit

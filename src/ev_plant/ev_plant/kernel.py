@@ -23,7 +23,7 @@ import numpy as np
 
 from ev_plant.battery import open_circuit_voltage
 from ev_plant.inverter import alpha_beta_voltage, dc_current, phase_currents, vector_index
-from ev_plant.jit import jit, jit_inline
+from ev_common.jit import jit, jit_inline
 from ev_plant.layout import (
     AX_FILT,
     AY_FILT,

@@ -6,6 +6,8 @@ feeds fl and rl, the right inverter fr and rr.
 """
 from __future__ import annotations
 
+from ev_common.switching import MS_MOTOR, MS_T, MS_VDC, N_MEAS  # noqa: F401  (re-exported)
+
 WHEEL_NAMES = ('fl', 'fr', 'rl', 'rr')
 N_MOTORS = 4
 N_INVERTERS = 2
@@ -64,12 +66,7 @@ RD_COS_STEER = 25
 RD_SIN_STEER = 26
 N_ROAD = 27
 
-# --- measurement vector of one inverter (what its controller can measure) -------------------
-MS_T = 0                # time at the start of the switching period (s)
-MS_VDC = 1              # DC-bus voltage (V)
-#: Motor k (0: front, 1: rear of this side) at MS_MOTOR + 4 k: i_a, i_b, i_c (A), omega_m (rad/s)
-MS_MOTOR = 2
-N_MEAS = 10
+# --- measurement vector of one inverter: the switching-law contract, MS_* (ev_common.switching)
 
 # --- per-switching-period samples (one row per period) ---------------------------------------
 SAMPLE_FIELDS = (

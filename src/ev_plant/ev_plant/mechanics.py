@@ -41,7 +41,7 @@ import math
 
 import numpy as np
 
-from ev_plant.jit import jit
+from ev_common.jit import jit
 from ev_plant.layout import (
     N_VP,
     VP_AREA,

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ev_plant.jit import jit
+from ev_common.jit import jit
 from ev_plant.layout import MP_DET, MP_F, MP_J, MP_LM, MP_LR, MP_LS, MP_P, MP_RR, MP_RS, N_MP
 from ev_plant.params import MotorParams
 

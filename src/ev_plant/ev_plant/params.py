@@ -10,7 +10,7 @@ import dataclasses
 import os
 from pathlib import Path
 
-from ev_plant.config import ConfigError, from_mapping, read_ros_params, require
+from ev_common.config import ConfigError, from_mapping, read_ros_params, require
 
 MECHANICS_MODES = ('motor_only', 'vehicle')
 

@@ -16,6 +16,7 @@ from typing import Callable
 import numba
 import numpy as np
 
+from ev_common.switching import SwitchingLaw
 from ev_plant import kernel
 from ev_plant.battery import pack_battery
 from ev_plant.layout import (
@@ -59,32 +60,6 @@ from ev_plant.params import MagicFormulaParams, PlantParams
 
 class PlantError(RuntimeError):
     """The plant cannot go on: non-finite state, bad input or a misbehaving law."""
-
-
-@dataclasses.dataclass
-class SwitchingLaw:
-    """A compiled switching law and its explicit state (see :mod:`ev_plant.kernel`).
-
-    ``state`` is updated in place by every call, so a law instance belongs to one plant run.
-    """
-
-    fn: Callable
-    params: np.ndarray
-    state: np.ndarray
-
-    def __post_init__(self) -> None:
-        self.params = np.ascontiguousarray(self.params, dtype=np.float64)
-        self.state = np.ascontiguousarray(self.state, dtype=np.float64)
-        if not np.all(np.isfinite(self.params)):
-            raise PlantError(f'switching law {self.name}: parameters contain NaN or inf: '
-                             f'{self.params}')
-
-    @property
-    def name(self) -> str:
-        return getattr(self.fn, '__name__', repr(self.fn))
-
-    def copy(self) -> 'SwitchingLaw':
-        return SwitchingLaw(self.fn, self.params.copy(), self.state.copy())
 
 
 @dataclasses.dataclass(frozen=True)

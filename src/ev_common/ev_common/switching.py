@@ -1,0 +1,98 @@
+"""The switching-law contract between an inverter controller and the plant kernel.
+
+Two-level inverter, switching state (S_a, S_b, S_c), S = 1: upper switch on. With an isolated
+star point the phase voltages are v_aN = V_dc (2 S_a - S_b - S_c) / 3 (and cyclic), so in
+amplitude-invariant alpha-beta:  v_alpha = V_dc (2 S_a - S_b - S_c) / 3,
+v_beta = V_dc (S_b - S_c) / sqrt(3).
+
+Vector numbering (Takahashi): V0 = 000, V1 = 100, V2 = 110, V3 = 010, V4 = 011, V5 = 001,
+V6 = 101, V7 = 111; V1..V6 point at 0, 60, ..., 300 degrees.
+
+A switching law is a compiled (:data:`ev_common.jit.jit`) function
+
+    law(state: float64[:], params: float64[:], meas: float64[:], out: int64[3]) -> None
+
+evaluated at the start of every switching period Ts. It reads what the inverter's controller can
+measure (``meas``, layout ``MS_*`` below), may update its own ``state`` and writes (S_a, S_b, S_c)
+into ``out``; the vector is held for the period. The same function runs in the plant kernel (tick
+exchange mode: the controller sends ``params`` once per control tick) and in the controller
+process (switching exchange mode), with identical results.
+"""
+from __future__ import annotations
+
+import dataclasses
+from typing import Callable
+
+import numpy as np
+
+from ev_common.jit import jit
+
+#: (S_a, S_b, S_c) of vectors V0..V7.
+VECTOR_SWITCHES = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0],
+                            [0, 1, 1], [0, 0, 1], [1, 0, 1], [1, 1, 1]], dtype=np.int64)
+SQRT3 = np.sqrt(3.0)
+
+# --- measurement vector of one inverter (what its controller can measure) -------------------
+MS_T = 0                # time at the start of the switching period (s)
+#: DC-bus voltage (V) at the start of the period, with the previous period's vectors applied.
+MS_VDC = 1
+#: Motor k (0: front, 1: rear of this side) at MS_MOTOR + 4 k: i_a, i_b, i_c (A), omega_m (rad/s)
+MS_MOTOR = 2
+N_MEAS = 10
+
+
+class LawError(ValueError):
+    """A switching law's parameters or state are not valid."""
+
+
+@jit
+def vector_index(sa, sb, sc):
+    """Vector number 0..7 of a switching state (inverse of VECTOR_SWITCHES)."""
+    code = sa * 4 + sb * 2 + sc
+    # codes 0..7 of (Sa Sb Sc) as binary -> Takahashi vector number
+    return (0, 5, 3, 4, 1, 6, 2, 7)[code]
+
+
+@jit
+def alpha_beta_voltage(sa, sb, sc, v_dc):
+    """(v_alpha, v_beta) in V of a switching state at DC voltage v_dc."""
+    return v_dc * (2.0 * sa - sb - sc) / 3.0, v_dc * (sb - sc) / SQRT3
+
+
+@jit
+def vector_voltage(index, v_dc):
+    """(v_alpha, v_beta) in V of vector number ``index`` (0..7) at DC voltage v_dc."""
+    return alpha_beta_voltage(VECTOR_SWITCHES[index, 0], VECTOR_SWITCHES[index, 1],
+                              VECTOR_SWITCHES[index, 2], v_dc)
+
+
+@jit
+def clarke(i_a, i_b, i_c):
+    """(i_alpha, i_beta) of three phase currents (amplitude-invariant Clarke transform)."""
+    return (2.0 * i_a - i_b - i_c) / 3.0, (i_b - i_c) / SQRT3
+
+
+@dataclasses.dataclass
+class SwitchingLaw:
+    """A compiled switching law with its parameter and state arrays.
+
+    ``state`` is updated in place by every call, so a law instance belongs to one run.
+    """
+
+    fn: Callable
+    params: np.ndarray
+    state: np.ndarray
+
+    def __post_init__(self) -> None:
+        self.params = np.ascontiguousarray(self.params, dtype=np.float64)
+        self.state = np.ascontiguousarray(self.state, dtype=np.float64)
+        if not np.all(np.isfinite(self.params)):
+            raise LawError(f'switching law {self.name}: parameters contain NaN or inf: '
+                           f'{self.params}')
+
+    @property
+    def name(self) -> str:
+        return getattr(self.fn, '__name__', repr(self.fn))
+
+    def copy(self) -> 'SwitchingLaw':
+        return SwitchingLaw(self.fn, self.params.copy(), self.state.copy())

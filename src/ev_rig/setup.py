@@ -1,0 +1,21 @@
+"""ament_python package ev_plant; installs with colcon and with pip (scripts/setup.sh)."""
+from setuptools import find_packages, setup
+
+package_name = 'ev_rig'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='EV drive SIL rig maintainers',
+    maintainer_email='rig@example.org',
+    description='EV drive SIL rig: scenarios, composed runner, bag analysis and plots',
+    license='Apache-2.0',
+    entry_points={'console_scripts': []},
+)
