@@ -7,6 +7,6 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 bash "$here/setup.sh"
 source "$here/env.sh"
 cd "$RIG_ROOT"
-"$RIG_VENV/bin/python" -m ev_plant.warmup
+"$RIG_VENV/bin/python" -m ev_rig.warmup
 "$RIG_VENV/bin/python" benchmarks/plant_benchmark.py "$@"
 "$RIG_VENV/bin/python" -m ev_plant.demo --out "${RIG_OUT:-$RIG_ROOT/out/demo}"

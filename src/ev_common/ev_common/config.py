@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import typing
 from pathlib import Path
 from typing import Any, Mapping
@@ -137,3 +138,25 @@ def require(condition: bool, field: str, message: str) -> None:
     """Validation helper for ``__post_init__``: raise a ConfigError naming ``field``."""
     if not condition:
         raise ConfigError(f'{field}: {message}')
+
+
+def config_dir() -> Path:
+    """The rig's ``ros2_ws/config`` directory: ``$RIG_CONFIG_DIR`` or found above this file."""
+    env = os.environ.get('RIG_CONFIG_DIR')
+    if env:
+        return Path(env)
+    for parent in Path(__file__).resolve().parents:
+        candidate = parent / 'ros2_ws' / 'config'
+        if candidate.is_dir():
+            return candidate
+    raise ConfigError('cannot find ros2_ws/config above the ev_common package; '
+                      'set RIG_CONFIG_DIR to the directory that holds the parameter files')
+
+
+def load_params(cls: type, path: str | Path, node_name: str) -> Any:
+    """Build ``cls`` from the ``node_name`` section of a ROS 2 params file; errors name the file."""
+    path = Path(path)
+    try:
+        return from_mapping(cls, read_ros_params(path, node_name))
+    except ConfigError as exc:
+        raise ConfigError(f'{path}: {exc}') from None

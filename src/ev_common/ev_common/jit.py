@@ -12,3 +12,10 @@ jit = nb.njit(cache=True, error_model='numpy')
 #: For small helpers on the kernel's hottest path: numba inlines them at IR level. Measured: a
 #: helper called from every derivative, left out of line, costs the kernel ~20 % of its speed.
 jit_inline = nb.njit(cache=True, error_model='numpy', inline='always')
+
+#: For functions that take switching laws (numba dispatchers) as arguments: numba cannot cache
+#: them. A cached index entry keyed by a dispatcher type never matches in a new process (it
+#: unpickles to a different dispatcher object), so it always recompiles, and re-saving an index
+#: that holds such an entry can fail with "ReferenceError: underlying object has vanished"
+#: (seen here). Compiled once per process and law pair instead (~2 s); its callees stay cached.
+jit_law_host = nb.njit(cache=False, error_model='numpy')

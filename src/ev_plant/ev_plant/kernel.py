@@ -23,7 +23,7 @@ import numpy as np
 
 from ev_plant.battery import open_circuit_voltage
 from ev_plant.inverter import alpha_beta_voltage, dc_current, phase_currents, vector_index
-from ev_common.jit import jit, jit_inline
+from ev_common.jit import jit, jit_inline, jit_law_host
 from ev_plant.layout import (
     AX_FILT,
     AY_FILT,
@@ -361,7 +361,7 @@ def _apply_law_output(out, sw, offset):
         sw[offset + j] = out[j]
 
 
-@jit
+@jit_law_host
 def advance_tick(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, period0, n_periods, n_sub,
                  ts, law_l, state_l, params_l, law_r, state_r, params_r, samples):
     """Advance the plant by ``n_periods`` switching periods, in place.
@@ -402,3 +402,34 @@ def integrate_fixed_vector(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, h, 
     for _i in range(n_steps):
         rk4_step(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, h, k, wk)
 
+
+
+#: Layout of :func:`tick_outputs`: 4 motor torques (N m), magnetic and kinetic energy (J).
+TO_TORQUE = 0
+TO_MAGNETIC = 4
+TO_KINETIC = 5
+N_TICK_OUT = 6
+
+
+@jit
+def tick_outputs(x, mp, vp, vehicle_mode, out):
+    """What the plant publishes of state ``x`` besides the raw slots (layout ``TO_*``).
+
+    T_m = 3/2 p (psi_s_alpha i_s_beta - psi_s_beta i_s_alpha);
+    W_mag = 3/4 sum (psi_s . i_s + psi_r . i_r) (1/2 i^T L i with the 3/2 of alpha-beta);
+    W_kin = 1/2 J_eq sum w_i^2 (+ 1/2 m (vx^2 + vy^2) + 1/2 I_z r^2 in vehicle mode).
+    """
+    w_mag = 0.0
+    w_kin = 0.0
+    for m in range(4):
+        b = PSI + 4 * m
+        isa, isb, ira, irb = currents(x[b], x[b + 1], x[b + 2], x[b + 3], mp[m])
+        out[TO_TORQUE + m] = 1.5 * mp[m, MP_P] * (x[b] * isb - x[b + 1] * isa)
+        w_mag += 0.75 * (x[b] * isa + x[b + 1] * isb + x[b + 2] * ira + x[b + 3] * irb)
+        w = x[OMEGA_W + m]
+        w_kin += 0.5 * wheel_inertia(vp, mp[m, MP_J]) * w * w
+    if vehicle_mode != 0:
+        w_kin += 0.5 * vp[VP_MASS] * (x[VX] * x[VX] + x[VY] * x[VY]) \
+            + 0.5 * vp[VP_IZ] * x[YAW_RATE] * x[YAW_RATE]
+    out[TO_MAGNETIC] = w_mag
+    out[TO_KINETIC] = w_kin

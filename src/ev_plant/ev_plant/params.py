@@ -7,10 +7,9 @@ are properties, computed from the fields, so that they cannot go stale.
 from __future__ import annotations
 
 import dataclasses
-import os
 from pathlib import Path
 
-from ev_common.config import ConfigError, from_mapping, read_ros_params, require
+from ev_common.config import config_dir, load_params, require
 
 MECHANICS_MODES = ('motor_only', 'vehicle')
 
@@ -192,30 +191,14 @@ class PlantParams:
         return dataclasses.replace(self, sim=dataclasses.replace(self.sim, **fields))
 
 
-def config_dir() -> Path:
-    """The rig's ``ros2_ws/config`` directory: ``$RIG_CONFIG_DIR`` or found above this file."""
-    env = os.environ.get('RIG_CONFIG_DIR')
-    if env:
-        return Path(env)
-    for parent in Path(__file__).resolve().parents:
-        candidate = parent / 'ros2_ws' / 'config'
-        if candidate.is_dir():
-            return candidate
-    raise ConfigError('cannot find ros2_ws/config above the ev_plant package; '
-                      'set RIG_CONFIG_DIR to the directory that holds plant.yaml')
-
-
 def default_plant_params_file() -> Path:
     return config_dir() / 'plant.yaml'
 
 
 def load_plant_params(path: str | Path | None = None, node_name: str = 'plant') -> PlantParams:
     """Read :class:`PlantParams` from a ROS 2 params file (default: ros2_ws/config/plant.yaml)."""
-    path = default_plant_params_file() if path is None else Path(path)
-    try:
-        return from_mapping(PlantParams, read_ros_params(path, node_name))
-    except ConfigError as exc:
-        raise ConfigError(f'{path}: {exc}') from None
+    return load_params(PlantParams, default_plant_params_file() if path is None else path,
+                       node_name)
 
 
 GRAVITY_M_PER_S2 = 9.81

@@ -1,0 +1,233 @@
+"""MCAP recording and reading in the rosbag2 layout: profile ``ros2``, message encoding ``cdr``,
+schema encoding ``ros2msg`` (the message definition text followed by the definitions of every
+type it uses, each after a line of 80 '=' and ``MSG: pkg/Type``, as rosbag2 writes it).
+
+A bag is written to ``<path>.partial`` and renamed to ``<path>`` only when it is closed with its
+summary, so a file named ``*.mcap`` is always complete; closing also happens on an exception
+and on Ctrl-C (the writer is a context manager), so an interrupted run leaves a readable bag of
+everything recorded up to the interruption.
+"""
+from __future__ import annotations
+
+import collections
+import dataclasses
+import os
+import re
+import sys
+from pathlib import Path
+from typing import Iterable, Mapping, Sequence
+
+from mcap.reader import make_reader
+
+from ev_common import __version__
+from ev_common.cdr import Layout, compile_packer
+from ev_common.mcap_writer import _MESSAGE_FIELDS, OP_MESSAGE, McapWriter
+from ev_common.topics import Topic
+
+_PRIMITIVES = {'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16',
+               'int32', 'uint32', 'int64', 'uint64', 'string', 'wstring'}
+_SEPARATOR = '=' * 80
+LIBRARY = f'ev_rig {__version__}'
+
+
+class BagError(RuntimeError):
+    """A bag cannot be written or read as the rig's contract says."""
+
+
+def _share_dirs() -> list[Path]:
+    dirs = [Path(p) / 'share' for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep)
+            if p]
+    dirs.append(Path(sys.prefix) / 'share')
+    return dirs
+
+
+def _msg_text(pkg: str, name: str) -> str:
+    for share in _share_dirs():
+        path = share / pkg / 'msg' / f'{name}.msg'
+        if path.is_file():
+            return path.read_text()
+    raise BagError(f'message definition {pkg}/msg/{name}.msg not found under '
+                   f'{", ".join(map(str, _share_dirs()))} (is AMENT_PREFIX_PATH set?)')
+
+
+def _field_types(text: str, pkg: str) -> list[tuple[str, str]]:
+    """(pkg, Type) of the non-primitive fields of a .msg text, in order."""
+    out = []
+    for line in text.splitlines():
+        line = line.split('#', 1)[0].strip()
+        if not line:
+            continue
+        parts = line.split()
+        if len(parts) < 2 or '=' in parts[1] or (len(parts) > 2 and parts[2].startswith('=')):
+            continue  # a constant
+        base = re.sub(r'(\[.*\]|<=\d+)$', '', parts[0])
+        base = re.sub(r'<=\d+$', '', base)
+        if base in _PRIMITIVES:
+            continue
+        if base == 'Header':
+            out.append(('std_msgs', 'Header'))
+        elif '/' in base:
+            p, _, n = base.rpartition('/')
+            out.append((p.split('/')[0], n))
+        else:
+            out.append((pkg, base))
+    return out
+
+
+def message_definition(type_name: str) -> str:
+    """The ros2msg schema text of ``pkg/msg/Type`` with all its dependencies."""
+    pkg, _, name = type_name.partition('/msg/')
+    if not name:
+        raise BagError(f'expected a type name like sensor_msgs/msg/JointState, got {type_name!r}')
+    text = _msg_text(pkg, name)
+    seen: list[tuple[str, str]] = []
+
+    def visit(p: str, n: str) -> None:
+        for dep in _field_types(_msg_text(p, n), p):
+            if dep not in seen:
+                seen.append(dep)
+                visit(*dep)
+
+    visit(pkg, name)
+    parts = [text]
+    for p, n in seen:
+        parts.append(f'\n{_SEPARATOR}\nMSG: {p}/{n}\n{_msg_text(p, n)}')
+    return ''.join(parts)
+
+
+class BagWriter:
+    """Writes CDR-encoded messages of the given topics to an MCAP file (see module docstring).
+
+    ``write(topic, t_ns, data)`` with the stamp of the message as log and publish time.
+    ``metadata``: named string maps stored in the bag (scenario, parameters), so that a bag
+    describes the run that made it.
+    """
+
+    def __init__(self, path: str | Path, topics: Iterable[Topic],
+                 metadata: Mapping[str, Mapping[str, str]] | None = None,
+                 compression: str = 'zstd', chunk_size: int = 4 * 1024 * 1024,
+                 threaded: bool = True) -> None:
+        self.path = Path(path)
+        self.partial_path = self.path.with_name(self.path.name + '.partial')
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        if compression not in ('zstd', 'lz4', 'none'):
+            raise BagError(f'unknown compression {compression!r}; use zstd, lz4 or none')
+        self._file = self.partial_path.open('wb')
+        self._writer = McapWriter(self._file, 'ros2', LIBRARY, compression, chunk_size,
+                                  threaded=threaded)
+        schemas: dict[str, int] = {}
+        self._channels: dict[str, int] = {}
+        for topic in topics:
+            if topic.type not in schemas:
+                schemas[topic.type] = self._writer.register_schema(
+                    name=topic.type, encoding='ros2msg',
+                    data=message_definition(topic.type).encode())
+            self._channels[topic.name] = self._writer.register_channel(
+                topic=topic.name, message_encoding='cdr', schema_id=schemas[topic.type])
+        self._sequence = [0] * len(self._channels)
+        self._add = self._writer.add_message
+        for name, data in (metadata or {}).items():
+            self._writer.add_metadata(name, dict(data))
+        self._closed = False
+
+    def channel_id(self, topic: str) -> int:
+        try:
+            return self._channels[topic]
+        except KeyError:
+            raise BagError(f'topic {topic!r} was not registered with this bag') from None
+
+    def write(self, topic: str, t_ns: int, data: bytes) -> None:
+        """Record one message of ``topic`` stamped ``t_ns`` (its sequence number counts from 1
+        per topic)."""
+        cid = self._channels[topic]
+        seq = self._sequence[cid] + 1
+        self._sequence[cid] = seq
+        self._add(cid, t_ns, data, t_ns, seq)
+
+    def frame(self, messages: Sequence[tuple[str, Layout, int]], tail: bool = False
+              ) -> 'TickFrame':
+        """A :class:`TickFrame` for ``messages`` = (topic, CDR layout, time slot) in order."""
+        return TickFrame(self, messages, tail)
+
+    def close(self) -> Path:
+        """Write the summary, close the file and give it its final name."""
+        if not self._closed:
+            self._closed = True
+            self._writer.finish()
+            self._file.close()
+            os.replace(self.partial_path, self.path)
+        return self.path
+
+    def __enter__(self) -> 'BagWriter':
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+class TickFrame:
+    """The fixed set of messages written together every tick, encoded with their MCAP record
+    heads by one generated ``struct.pack`` (:func:`ev_common.cdr.compile_packer`).
+
+    ``pack(*groups)`` takes, per message in order: its sequence number, (log time, publish
+    time), its stamp (sec, nanosec) if it has a header, then its value arrays (as its layout lists
+    them); with ``tail`` the last array is a float64 ndarray. ``write(data, times)`` records the
+    packed bytes; ``times[slot]`` is the log time of the messages of that slot. The bytes are
+    exactly those of writing each message with :meth:`BagWriter.write` (a test checks).
+    """
+
+    def __init__(self, bag: BagWriter, messages: Sequence[tuple[str, Layout, int]],
+                 tail: bool) -> None:
+        heads = []
+        entries = []
+        rel = 0
+        for topic, layout, slot in messages:
+            cid = bag.channel_id(topic)
+            size = layout.size
+            heads.append([('BQH', (OP_MESSAGE, _MESSAGE_FIELDS + size, cid), 0),
+                          ('I', None, 1), ('QQ', None, 2)])
+            entries.append((cid, slot, rel))
+            rel += 9 + _MESSAGE_FIELDS + size
+        self.pack = compile_packer([m[1] for m in messages], heads, tail)
+        self.entries = tuple(entries)
+        self.size = rel
+        self._add = bag._writer.add_frame
+
+    def write(self, data: bytes, times: tuple) -> None:
+        self._add(data, self.entries, times)
+
+
+@dataclasses.dataclass
+class Bag:
+    """A bag read into memory: per topic the (log time ns, CDR bytes) of every message."""
+
+    path: Path
+    messages: dict[str, list[tuple[int, bytes]]]
+    types: dict[str, str]
+    metadata: dict[str, dict[str, str]]
+
+    def topic(self, name: str) -> list[tuple[int, bytes]]:
+        if name not in self.messages:
+            raise BagError(f'{self.path}: no topic {name!r}; topics: '
+                           f'{", ".join(sorted(self.messages))}')
+        return self.messages[name]
+
+
+def read_bag(path: str | Path) -> Bag:
+    path = Path(path)
+    if not path.is_file():
+        partial = path.with_name(path.name + '.partial')
+        hint = f' ({partial.name} exists: that run did not finish)' if partial.is_file() else ''
+        raise BagError(f'bag not found: {path}{hint}')
+    messages: dict[str, list[tuple[int, bytes]]] = collections.defaultdict(list)
+    types: dict[str, str] = {}
+    with path.open('rb') as f:
+        reader = make_reader(f)
+        header = reader.get_header()
+        if header.profile != 'ros2':
+            raise BagError(f'{path}: MCAP profile {header.profile!r}, expected ros2')
+        for schema, channel, message in reader.iter_messages(log_time_order=True):
+            types[channel.topic] = schema.name if schema else ''
+            messages[channel.topic].append((message.log_time, message.data))
+        metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+    return Bag(path, dict(messages), types, metadata)

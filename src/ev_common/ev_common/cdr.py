@@ -1,0 +1,330 @@
+"""CDR (little-endian, XCDR1 as ROS 2 writes it) encoding and decoding of the rig's messages.
+
+The rig publishes only fixed-shape messages (the channel names of a topic never change within a
+run), so each message type is described once as a :class:`Layout` (struct pieces with the
+alignment padding in place) and encoded by one ``pack`` call, about 1 us instead of ~19 us to
+build and serialise an rclpy message; :func:`compile_packer` packs a whole tick's messages,
+with their MCAP record heads, in one call. Padding bytes are zero (Fast CDR leaves them
+undefined). Tests check the encoding against ``rclpy.serialization``.
+
+CDR rules used: a 4-byte encapsulation header (00 01 00 00: CDR little endian); then each field
+aligned to its own size relative to the end of that header; strings are uint32 length (with the
+terminating NUL) + bytes + NUL; sequences are uint32 count + elements.
+"""
+from __future__ import annotations
+
+import struct
+from typing import Callable, Sequence
+
+import numpy as np
+
+ENCAPSULATION = b'\x00\x01\x00\x00'
+NS_PER_S = 1_000_000_000
+
+
+class Layout:
+    """A message's CDR bytes as a sequence of ``struct`` pieces: constants (the encapsulation
+    header, fixed strings, sequence counts, padding) and variable groups (the stamp, value
+    arrays). Alignment is tracked relative to the end of the encapsulation header.
+
+    ``items``: (format, constant values or None, number of variable values).
+    """
+
+    def __init__(self) -> None:
+        self.items: list[tuple[str, tuple | None, int]] = [('4s', (ENCAPSULATION,), 0)]
+        self.offset = 0
+
+    def _pad(self, n: int) -> None:
+        pad = (-self.offset) % n
+        if pad:
+            self.items.append((f'{pad}x', (), 0))
+            self.offset += pad
+
+    def const(self, code: str, size: int, *values) -> None:
+        self._pad(size)
+        self.items.append((f'{len(values)}{code}', values, 0))
+        self.offset += size * len(values)
+
+    def string(self, s: str) -> None:
+        data = s.encode() + b'\x00'
+        self.const('I', 4, len(data))
+        self.items.append((f'{len(data)}s', (data,), 0))
+        self.offset += len(data)
+
+    def var(self, fmt: str, count: int, align: int, nbytes: int) -> None:
+        self._pad(align)
+        self.items.append((fmt, None, count))
+        self.offset += nbytes
+
+    def stamp(self) -> None:
+        """builtin_interfaces/Time: int32 sec, uint32 nanosec (one variable group of 2)."""
+        self.var('iI', 2, 4, 8)
+
+    def f64_sequence(self, n: int) -> None:
+        """sequence<float64> of fixed length n: the count, then n values (a variable group)."""
+        self.const('I', 4, n)
+        if n:
+            self.var(f'{n}d', n, 8, 8 * n)
+
+    @property
+    def size(self) -> int:
+        return struct.calcsize('<' + ''.join(f for f, _c, _n in self.items))
+
+
+def joint_state_layout(names: Sequence[str], frame_id: str, n_position: int, n_velocity: int,
+                       n_effort: int) -> Layout:
+    lay = Layout()
+    lay.stamp()
+    lay.string(frame_id)
+    lay.const('I', 4, len(names))
+    for n in names:
+        lay.string(n)
+    for n in (n_position, n_velocity, n_effort):
+        lay.f64_sequence(n)
+    return lay
+
+
+def multi_array_layout(row_label: str, column_label: str, rows: int, columns: int) -> Layout:
+    lay = Layout()
+    lay.const('I', 4, 2)
+    for label, size, stride in ((row_label, rows, rows * columns),
+                                (column_label, columns, columns)):
+        lay.string(label)
+        lay.const('I', 4, size, stride)
+    lay.const('I', 4, 0)     # data_offset
+    lay.f64_sequence(rows * columns)
+    return lay
+
+
+def clock_layout() -> Layout:
+    lay = Layout()
+    lay.stamp()
+    return lay
+
+
+def compile_packer(layouts: Sequence[Layout], heads: Sequence[tuple] = (),
+                   tail: bool = False):
+    """One function that packs several messages (each optionally preceded by a constant-prefixed
+    record head, e.g. an MCAP message record) in one ``struct.pack`` call.
+
+    ``heads[i]`` = (format, constants, n_vars) put before message i (may be empty). The packer
+    takes one argument per variable group, in order (head groups, then the message's groups);
+    with ``tail`` the last group of the last message is a float64 ndarray appended as raw bytes
+    (no per-value packing). Generated code, so the per-call cost is one Python call and one
+    pack: the rig encodes ten messages per tick this way.
+    """
+    fmt = ['<']
+    consts: list[bytes] = []
+    args: list[str] = []
+    expr: list[str] = []
+    run_fmt: list[str] = []
+    run_values: list = []
+    n_groups = 0
+
+    def flush_consts() -> None:
+        # a run of constants (padding included) is rendered once, to one bytes field
+        if run_fmt:
+            block = struct.pack('<' + ''.join(run_fmt), *run_values)
+            consts.append(block)
+            fmt.append(f'{len(block)}s')
+            expr.append(f'C[{len(consts) - 1}]')
+            run_fmt.clear()
+            run_values.clear()
+
+    items = []
+    for i, lay in enumerate(layouts):
+        if heads:
+            items.extend(heads[i])
+        items.extend(lay.items)
+    tail_item = None
+    if tail:
+        tail_item = items.pop()
+        if tail_item[1] is not None or not tail_item[0].endswith('d'):
+            raise ValueError('the tail must be a float64 array group')
+    for f, c, n in items:
+        if c is None:
+            flush_consts()
+            fmt.append(f)
+            name = f'g{n_groups}'
+            n_groups += 1
+            args.append(name)
+            expr.append(f'*{name}' if n != 1 else name)
+        else:
+            run_fmt.append(f)
+            run_values.extend(c)
+    flush_consts()
+    if tail_item is not None:
+        args.append('tail')
+    packer = struct.Struct(''.join(fmt))
+    body = f'S.pack({", ".join(expr)})' + (' + tail.tobytes()' if tail_item else '')
+    src = f'def pack({", ".join(args)}):\n    return {body}\n'
+    ns = {'S': packer, 'C': consts}
+    exec(compile(src, '<ev_common.cdr packer>', 'exec'), ns)  # noqa: S102 (generated above)
+    return ns['pack']
+
+
+def split_stamp(t_ns: int) -> tuple[int, int]:
+    return t_ns // NS_PER_S, t_ns % NS_PER_S
+
+
+class JointStateEncoder:
+    """sensor_msgs/msg/JointState with fixed names, frame_id and array lengths.
+
+    ``encode(t_ns, position, velocity, effort)``: each array has the length given here (0: the
+    field is an empty sequence and its argument is ignored).
+    """
+
+    def __init__(self, names: Sequence[str], frame_id: str = '', n_position: int = 0,
+                 n_velocity: int = 0, n_effort: int = 0) -> None:
+        self.layout = joint_state_layout(names, frame_id, n_position, n_velocity, n_effort)
+        self.lengths = (n_position, n_velocity, n_effort)
+        self.names = tuple(names)
+        self.frame_id = frame_id
+        self._pack = compile_packer([self.layout])
+
+    def encode(self, t_ns: int, position: Sequence[float] = (), velocity: Sequence[float] = (),
+               effort: Sequence[float] = ()) -> bytes:
+        groups = [a for a, n in zip((position, velocity, effort), self.lengths) if n]
+        return self._pack(split_stamp(t_ns), *groups)
+
+
+class Float64MultiArrayEncoder:
+    """std_msgs/msg/Float64MultiArray of a 2-D (rows x columns) array, row-major.
+
+    Layout: dim[0] = (row_label, rows, rows * columns), dim[1] = (column_label, columns,
+    columns), data_offset 0. The column label carries the comma-separated column names, so a
+    bag is self-describing.
+    """
+
+    def __init__(self, row_label: str, column_label: str, columns: int) -> None:
+        self.row_label = row_label
+        self.column_label = column_label
+        self.columns = columns
+        self._packers: dict[int, Callable] = {}
+
+    def layout(self, rows: int) -> Layout:
+        return multi_array_layout(self.row_label, self.column_label, rows, self.columns)
+
+    def encode(self, array: np.ndarray) -> bytes:
+        rows = array.shape[0]
+        pack = self._packers.get(rows)
+        if pack is None:
+            pack = self._packers[rows] = compile_packer([self.layout(rows)], tail=True)
+        return pack(np.ascontiguousarray(array, dtype='<f8'))
+
+
+_CLOCK = struct.Struct('<iI')
+
+
+def encode_clock(t_ns: int) -> bytes:
+    """rosgraph_msgs/msg/Clock."""
+    return ENCAPSULATION + _CLOCK.pack(*split_stamp(t_ns))
+
+
+# --- decoding (the analysis reads bags through these; any bag, any channel names) -------------
+class _Reader:
+    __slots__ = ('buf', 'pos')
+
+    def __init__(self, data: bytes) -> None:
+        if data[:2] != b'\x00\x01':
+            raise ValueError('not little-endian CDR (encapsulation header '
+                             f'{data[:4].hex()})')
+        self.buf = memoryview(data)[4:]
+        self.pos = 0
+
+    def align(self, n: int) -> None:
+        self.pos += (-self.pos) % n
+
+    def u32(self) -> int:
+        self.align(4)
+        (v,) = struct.unpack_from('<I', self.buf, self.pos)
+        self.pos += 4
+        return v
+
+    def i32(self) -> int:
+        self.align(4)
+        (v,) = struct.unpack_from('<i', self.buf, self.pos)
+        self.pos += 4
+        return v
+
+    def string(self) -> str:
+        n = self.u32()
+        s = bytes(self.buf[self.pos:self.pos + n - 1]).decode()
+        self.pos += n
+        return s
+
+    def f64_seq(self) -> np.ndarray:
+        n = self.u32()
+        if n:
+            self.align(8)
+        a = np.frombuffer(self.buf, dtype='<f8', count=n, offset=self.pos)
+        self.pos += 8 * n
+        return a
+
+
+def decode_joint_state(data: bytes) -> tuple[int, str, list[str], np.ndarray, np.ndarray,
+                                             np.ndarray]:
+    """(t_ns, frame_id, names, position, velocity, effort)."""
+    r = _Reader(data)
+    sec = r.i32()
+    nsec = r.u32()
+    frame = r.string()
+    names = [r.string() for _ in range(r.u32())]
+    return (sec * NS_PER_S + nsec, frame, names, r.f64_seq(), r.f64_seq(), r.f64_seq())
+
+
+def decode_float64_multi_array(data: bytes) -> tuple[list[tuple[str, int, int]], np.ndarray]:
+    """(dims as (label, size, stride), data reshaped to the dims' sizes)."""
+    r = _Reader(data)
+    dims = []
+    for _ in range(r.u32()):
+        label = r.string()
+        dims.append((label, r.u32(), r.u32()))
+    offset = r.u32()
+    flat = r.f64_seq()[offset:]
+    shape = tuple(d[1] for d in dims)
+    return dims, flat.reshape(shape) if shape and int(np.prod(shape)) == flat.size else flat
+
+
+def decode_clock(data: bytes) -> int:
+    r = _Reader(data)
+    sec = r.i32()
+    return sec * NS_PER_S + r.u32()
+
+
+def decode_joint_states(datas: Sequence[bytes]) -> tuple[np.ndarray, str, list[str],
+                                                          np.ndarray, np.ndarray, np.ndarray]:
+    """Many JointState messages of one topic: (t_ns, frame_id, names, position, velocity,
+    effort) with one row per message. Messages of the same length and names (a rig topic) are
+    decoded in one vectorised pass; otherwise message by message (names must agree)."""
+    n = len(datas)
+    if n == 0:
+        raise ValueError('no messages to decode')
+    t0, frame, names, pos, vel, eff = decode_joint_state(datas[0])
+    length = len(datas[0])
+    if all(len(d) == length for d in datas):
+        # same length and same names: every field sits at the same offset in every message
+        r = _Reader(datas[0])
+        r.i32(), r.u32(), r.string()
+        for _ in range(r.u32()):
+            r.string()
+        offsets = []
+        for _ in range(3):
+            cnt = r.u32()
+            if cnt:
+                r.align(8)
+            offsets.append((4 + r.pos, cnt))
+            r.pos += 8 * cnt
+        raw = np.frombuffer(b''.join(datas), dtype=np.uint8).reshape(n, length)
+        head = raw[0, 12:offsets[0][0]]
+        if not np.all(raw[:, 12:offsets[0][0]] == head):
+            raise ValueError('JointState messages of one topic have different names')
+        sec = raw[:, 4:8].copy().view('<i4').ravel().astype(np.int64)
+        nsec = raw[:, 8:12].copy().view('<u4').ravel().astype(np.int64)
+        arrays = [raw[:, off:off + 8 * cnt].copy().view('<f8') for off, cnt in offsets]
+        return sec * NS_PER_S + nsec, frame, names, arrays[0], arrays[1], arrays[2]
+    rows = [decode_joint_state(d) for d in datas]
+    if any(r[2] != names for r in rows):
+        raise ValueError('JointState messages of one topic have different names')
+    return (np.array([r[0] for r in rows]), frame, names, np.array([r[3] for r in rows]),
+            np.array([r[4] for r in rows]), np.array([r[5] for r in rows]))

@@ -1,0 +1,105 @@
+"""The topic contract of the rig: every topic, its type, fields, units, rate and who talks.
+
+This module is the one place that defines it; docs/topics.md is generated from :data:`TOPICS`
+(``python -m ev_common.topics``) and a test checks that the two agree. Only standard interfaces
+(common_interfaces, rosgraph_msgs). Scalar signals that have no standard message of their own
+travel as *named channels* in a ``sensor_msgs/msg/JointState``: ``name[i]`` is the channel
+(with its unit in the name) and ``position[i]`` its value; per-wheel signals use the wheel names
+fl, fr, rl, rr with ``velocity`` in rad/s and ``effort`` in N m, as JointState means them.
+
+Every message carries the simulated time of its control tick in its header stamp (sim time, the
+plant's /clock); a bag's log time is that stamp too.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+WHEEL_NAMES = ('fl', 'fr', 'rl', 'rr')
+SIDES = ('left', 'right')
+#: Wheels of each inverter (front, rear): left feeds fl and rl, right fr and rr.
+SIDE_WHEELS = {'left': ('fl', 'rl'), 'right': ('fr', 'rr')}
+
+JOINT_STATE = 'sensor_msgs/msg/JointState'
+MULTI_ARRAY = 'std_msgs/msg/Float64MultiArray'
+CLOCK = 'rosgraph_msgs/msg/Clock'
+
+#: Road surfaces the driver may name; 'default' is the plant's configured tyre. The index into
+#: this tuple is the ``surface_index`` channel of /driver/command.
+SURFACE_NAMES = ('default', 'dry', 'wet', 'snow', 'ice')
+#: Channels of /driver/command (position[i]).
+DRIVER_CHANNELS = ('speed_reference_m_per_s', 'steering_angle_rad', 'grade_rad',
+                   'surface_index')
+#: Channels of /plant/state (position[i]).
+PLANT_STATE_CHANNELS = (
+    'distance_m', 'soc', 'v_dc_v', 'vx_m_per_s', 'vy_m_per_s', 'yaw_rate_rad_per_s', 'x_m',
+    'y_m', 'heading_rad', 'chemical_energy_j', 'battery_loss_j', 'terminal_energy_out_j',
+    'terminal_energy_in_j', 'copper_loss_j', 'friction_loss_j', 'road_work_j', 'grade_work_j',
+    'tyre_loss_j', 'external_work_j', 'magnetic_energy_j', 'kinetic_energy_j')
+
+
+@dataclasses.dataclass(frozen=True)
+class Topic:
+    name: str
+    type: str
+    fields: str
+    units: str
+    rate: str
+    publisher: str
+    subscribers: str
+
+
+def command_topic(side: str) -> str:
+    return f'/inverter/{side}/command'
+
+
+def law_state_topic(side: str) -> str:
+    return f'/inverter/{side}/law_state'
+
+
+CLOCK_TOPIC = '/clock'
+DRIVER_TOPIC = '/driver/command'
+DIFFERENTIAL_TOPIC = '/differential/wheel_speed_reference'
+WHEELS_TOPIC = '/plant/wheels'
+PLANT_STATE_TOPIC = '/plant/state'
+SAMPLES_TOPIC = '/plant/samples'
+
+TOPICS: tuple[Topic, ...] = (
+    Topic(CLOCK_TOPIC, CLOCK, 'clock', 's', 'per tick (end of the tick)', 'plant',
+          'every node'),
+    Topic(DRIVER_TOPIC, JOINT_STATE, 'name/position: ' + ', '.join(DRIVER_CHANNELS),
+          'm/s, rad (> 0 turns right), rad (> 0 uphill), index into SURFACE_NAMES',
+          'per tick (start of the tick)', 'driver', 'differential, plant'),
+    Topic(DIFFERENTIAL_TOPIC, JOINT_STATE, 'name: fl fr rl rr; velocity: wheel speed reference',
+          'rad/s', 'per tick (start)', 'differential', 'inverter controllers'),
+    *(Topic(command_topic(side), JOINT_STATE,
+            'header.frame_id: law name; name/position: the law\'s parameters (torque '
+            'references of the front and rear motor first)', 'as named (N m, Wb, s, ohm)',
+            'per tick (start)', f'inverter controller {side}', 'plant (tick mode)')
+      for side in SIDES),
+    Topic(WHEELS_TOPIC, JOINT_STATE, 'name: fl fr rl rr; velocity: wheel speed; effort: motor '
+          'electromagnetic torque', 'rad/s, N m', 'per tick (end)', 'plant',
+          'inverter controllers'),
+    Topic(PLANT_STATE_TOPIC, JOINT_STATE, 'name/position: ' + ', '.join(PLANT_STATE_CHANNELS),
+          'as named; energies are integrals since the start (J)', 'per tick (end)', 'plant',
+          'recorder'),
+    Topic(SAMPLES_TOPIC, MULTI_ARRAY, 'dim[0] period (rows), dim[1] fields (label: comma-'
+          'separated field names, ev_plant.layout.SAMPLE_FIELDS); one row per switching period '
+          'of the tick', 'as named', 'per tick (end), Tc/Ts rows', 'plant', 'recorder'),
+    *(Topic(law_state_topic(side), JOINT_STATE, 'header.frame_id: law name; name/position: '
+            'the law\'s state (estimated fluxes and torques, comparator states, master)',
+            'as named', 'per tick (end)', 'the law\'s host (plant in tick mode)', 'recorder')
+      for side in SIDES),
+)
+TOPIC_BY_NAME = {t.name: t for t in TOPICS}
+
+
+def markdown_table() -> str:
+    head = ('| topic | type | fields | units | rate | publisher | subscribers |\n'
+            '|---|---|---|---|---|---|---|\n')
+    return head + ''.join(
+        f'| `{t.name}` | `{t.type}` | {t.fields} | {t.units} | {t.rate} | {t.publisher} | '
+        f'{t.subscribers} |\n' for t in TOPICS)
+
+
+if __name__ == '__main__':
+    print(markdown_table(), end='')

@@ -1,0 +1,240 @@
+"""Conventional direct torque control of two motors fed by one inverter, with variable
+master-slave control (VMSC): a compiled switching law with explicit state.
+
+One call per switching period Ts (the contract of :mod:`ev_common.switching`):
+
+1. **Estimator** (voltage model, stationary alpha-beta frame, per motor k):
+
+       psi_k[n] = psi_k[n-1] + Ts (v[n-1] - R_s (i_k[n-1] + i_k[n]) / 2) - Ts w_c psi_k[n-1]
+
+   v[n-1] is the vector applied over the last period, from its switching state and the DC-bus
+   voltage measured at the end of that period (``meas[MS_VDC]``: the bus under that vector); the
+   currents come from the phase-current measurements (Clarke transform). Both motors share v.
+   Drift: the rig's current sensors have no offset, so the only drift sources are the R_s model
+   error and the O(Ts^2) quadrature error. ``w_c`` (``estimator_leak_rad_per_s``) turns the
+   integrator into 1/(s + w_c), which bounds any drift; its magnitude error at the stator
+   frequency w_e is 1 - w_e / sqrt(w_e^2 + w_c^2) (0.1 % for w_c = 2 rad/s at w_e = 45 rad/s,
+   the electrical speed at 20 km/h). Torque: T_k = 3/2 p (psi_alpha i_beta - psi_beta i_alpha).
+2. **VMSC** (paper 2.3): the master is the motor with the lowest torque; its stator flux is
+   regulated, the slave's flux evolves freely. "Lowest" is |T| (the lighter-loaded motor, in
+   motoring and braking alike). Anti-chatter guard: the master changes only when the slave's
+   |T| is lower than the master's by more than ``master_guard_n_m`` *and* the master has held for
+   ``master_dwell_s``. ``P_MASTER_MODE`` >= 0 pins the master (a test and study hook).
+3. **Comparators**: flux, two-level on e_phi = phi* - |psi_master| with half band b_phi
+   (1: increase); torque, three-level per motor on e_T = T* - T with half band b_T: +1 when
+   e_T >= b_T, -1 when e_T <= -b_T, back to 0 when e_T crosses zero, else held.
+4. **Torque rule** (how the two torque states make one): c = sign(c_1 + c_2),
+
+       c_1 \\ c_2 |  +1   0  -1
+       ----------+--------------
+          +1     |  +1  +1   0
+           0     |  +1   0  -1
+          -1     |   0  -1  -1
+
+   the crisp form of the paper's Table 1, made symmetric: the paper lists (eTem1 = P,
+   eTem2 = N) -> N but (eTem1 = N, eTem2 = P) -> Z; nothing distinguishes motor 1 from motor 2
+   on one inverter, so both conflicts give 0 (zero vector) here.
+5. **Switching table** (Takahashi and Noguchi 1986): sector s = 1..6 of the master's flux angle
+   (sector 1: -30 .. 30 degrees); flux up and torque up -> V(s+1), flux up and torque down ->
+   V(s-1), flux down -> V(s+2) / V(s-2), torque hold -> a zero vector (V7 or V0, whichever
+   changes one leg from the adjacent active vectors).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ev_common.jit import jit
+from ev_common.switching import (
+    MS_MOTOR,
+    MS_VDC,
+    VECTOR_SWITCHES,
+    SwitchingLaw,
+    clarke,
+    vector_voltage,
+)
+from ev_controllers.params import DtcParams
+
+# --- params layout ---------------------------------------------------------------------------
+P_T_REF = 0            # 2: torque references of the front and rear motor of the side (N m)
+P_PSI_REF = 2          # stator flux reference (Wb)
+P_PSI_BAND = 3
+P_T_BAND = 4
+P_RS = 5
+P_POLE_PAIRS = 6
+P_TS = 7               # switching period (s)
+P_LEAK = 8
+P_GUARD = 9
+P_DWELL = 10           # dwell in periods
+P_MASTER_MODE = 11     # -1: VMSC; 0 or 1: that motor is always master
+N_PARAMS = 12
+PARAM_NAMES = ('torque_reference_n_m_front', 'torque_reference_n_m_rear', 'flux_reference_wb',
+               'flux_band_wb', 'torque_band_n_m', 'r_s_ohm', 'pole_pairs', 'ts_s',
+               'estimator_leak_rad_per_s', 'master_guard_n_m', 'master_dwell_periods',
+               'master_mode')
+
+# --- state layout ----------------------------------------------------------------------------
+S_PSI = 0              # 4: estimated psi_s alpha, beta of front, then rear (Wb)
+S_I_PREV = 4           # 4: i_s alpha, beta of front, then rear at the previous call (A)
+S_V_PREV = 8           # 2: v alpha, beta applied over the period that just ended (V)
+S_C_PHI = 10           # flux comparator state (0, 1)
+S_C_T = 11             # 2: torque comparator states (-1, 0, 1)
+S_MASTER = 13          # 0: front, 1: rear
+S_DWELL = 14           # periods since the last master change
+S_T_EST = 15           # 2: estimated torques (N m)
+S_PSI_MAG = 17         # 2: estimated flux magnitudes (Wb)
+S_SECTOR = 19          # sector of the master's flux, 1..6
+S_C_T_COMBINED = 20    # combined torque state (-1, 0, 1)
+S_STARTED = 21         # 0 before the first call
+S_VECTOR = 22          # vector chosen (0..7)
+S_MASTER_CHANGES = 23  # number of master changes so far
+N_STATE = 24
+STATE_NAMES = ('psi_alpha_wb_front', 'psi_beta_wb_front', 'psi_alpha_wb_rear',
+               'psi_beta_wb_rear', 'i_alpha_a_front', 'i_beta_a_front', 'i_alpha_a_rear',
+               'i_beta_a_rear', 'v_alpha_v', 'v_beta_v', 'flux_state', 'torque_state_front',
+               'torque_state_rear', 'master', 'master_dwell_periods', 'torque_n_m_front',
+               'torque_n_m_rear', 'psi_wb_front', 'psi_wb_rear', 'sector',
+               'torque_state_combined', 'started', 'vector', 'master_changes')
+
+#: SWITCHING_TABLE[flux state (0: decrease, 1: increase), torque state + 1, sector - 1]
+SWITCHING_TABLE = np.zeros((2, 3, 6), dtype=np.int64)
+for _s in range(6):
+    SWITCHING_TABLE[1, 2, _s] = (_s + 1) % 6 + 1        # V(s+1)
+    SWITCHING_TABLE[1, 0, _s] = (_s - 1) % 6 + 1        # V(s-1)
+    SWITCHING_TABLE[0, 2, _s] = (_s + 2) % 6 + 1        # V(s+2)
+    SWITCHING_TABLE[0, 0, _s] = (_s - 2) % 6 + 1        # V(s-2)
+    # zero vector one leg away from the active vectors around it: V7 after V2/V6 in sector 1
+    SWITCHING_TABLE[1, 1, _s] = 7 if _s % 2 == 0 else 0
+    SWITCHING_TABLE[0, 1, _s] = 0 if _s % 2 == 0 else 7
+
+_SECTOR_WIDTH = math.pi / 3.0
+
+
+@jit
+def _torque_comparator(c, e, band):
+    if e >= band:
+        return 1.0
+    if e <= -band:
+        return -1.0
+    if (c > 0.0 and e <= 0.0) or (c < 0.0 and e >= 0.0):
+        return 0.0
+    return c
+
+
+@jit
+def sector_of(psi_alpha, psi_beta):
+    """Sector 1..6 of a flux angle; sector 1 spans -30 .. 30 degrees."""
+    theta = math.atan2(psi_beta, psi_alpha)
+    return int(math.floor(theta / _SECTOR_WIDTH + 0.5)) % 6 + 1
+
+
+@jit
+def dtc_estimate(state, params, meas):
+    """Step 1 of the law: update the flux and torque estimates of both motors in ``state``."""
+    ts = params[P_TS]
+    rs = params[P_RS]
+    leak = params[P_LEAK]
+    started = state[S_STARTED] > 0.0
+    # the bus at the end of the period, still under the vector that was applied over it
+    v_a, v_b = vector_voltage(int(state[S_VECTOR]), meas[MS_VDC])
+    state[S_V_PREV] = v_a
+    state[S_V_PREV + 1] = v_b
+    for k in range(2):
+        b = MS_MOTOR + 4 * k
+        i_al, i_be = clarke(meas[b], meas[b + 1], meas[b + 2])
+        pa = S_PSI + 2 * k
+        if started:
+            ia_prev, ib_prev = state[S_I_PREV + 2 * k], state[S_I_PREV + 2 * k + 1]
+            psi_a, psi_b = state[pa], state[pa + 1]
+            state[pa] = psi_a + ts * (v_a - rs * 0.5 * (ia_prev + i_al) - leak * psi_a)
+            state[pa + 1] = psi_b + ts * (v_b - rs * 0.5 * (ib_prev + i_be) - leak * psi_b)
+        state[S_I_PREV + 2 * k] = i_al
+        state[S_I_PREV + 2 * k + 1] = i_be
+        psi_a, psi_b = state[pa], state[pa + 1]
+        state[S_T_EST + k] = 1.5 * params[P_POLE_PAIRS] * (psi_a * i_be - psi_b * i_al)
+        state[S_PSI_MAG + k] = math.sqrt(psi_a * psi_a + psi_b * psi_b)
+    state[S_STARTED] = 1.0
+
+
+@jit
+def vmsc_master(state, params):
+    """Step 2: the master motor (0 front, 1 rear) after this period's guard rule."""
+    mode = params[P_MASTER_MODE]
+    if mode >= 0.0:
+        state[S_MASTER] = mode
+        return int(mode)
+    m = int(state[S_MASTER])
+    other = 1 - m
+    if (state[S_DWELL] >= params[P_DWELL]
+            and abs(state[S_T_EST + other]) < abs(state[S_T_EST + m]) - params[P_GUARD]):
+        m = other
+        state[S_MASTER] = m
+        state[S_DWELL] = 0.0
+        state[S_MASTER_CHANGES] += 1.0
+    else:
+        state[S_DWELL] += 1.0
+    return m
+
+
+@jit
+def dtc_comparators(state, params, master):
+    """Step 3 and 4: flux state of the master, torque states, the combined torque state."""
+    e_phi = params[P_PSI_REF] - state[S_PSI_MAG + master]
+    if e_phi >= params[P_PSI_BAND]:
+        state[S_C_PHI] = 1.0
+    elif e_phi <= -params[P_PSI_BAND]:
+        state[S_C_PHI] = 0.0
+    c_sum = 0.0
+    for k in range(2):
+        c = _torque_comparator(state[S_C_T + k], params[P_T_REF + k] - state[S_T_EST + k],
+                               params[P_T_BAND])
+        state[S_C_T + k] = c
+        c_sum += c
+    combined = 1.0 if c_sum > 0.0 else (-1.0 if c_sum < 0.0 else 0.0)
+    state[S_C_T_COMBINED] = combined
+    return int(state[S_C_PHI]), int(combined)
+
+
+@jit
+def apply_vector(state, vector, out):
+    """Write vector ``vector``'s switch states into ``out``; remember it for step 1."""
+    out[0] = VECTOR_SWITCHES[vector, 0]
+    out[1] = VECTOR_SWITCHES[vector, 1]
+    out[2] = VECTOR_SWITCHES[vector, 2]
+    state[S_VECTOR] = vector
+
+
+@jit
+def dtc_law(state, params, meas, out):
+    """Conventional two-motor DTC with VMSC (module docstring); the kernel's law contract."""
+    dtc_estimate(state, params, meas)
+    master = vmsc_master(state, params)
+    c_phi, c_t = dtc_comparators(state, params, master)
+    pa = S_PSI + 2 * master
+    sector = sector_of(state[pa], state[pa + 1])
+    state[S_SECTOR] = sector
+    apply_vector(state, SWITCHING_TABLE[c_phi, c_t + 1, sector - 1], out)
+
+
+def pack_dtc_params(p: DtcParams, ts_s: float, master_mode: int = -1) -> np.ndarray:
+    """The law's parameter vector (layout ``P_*``) with zero torque references."""
+    if master_mode not in (-1, 0, 1):
+        raise ValueError(f'master_mode must be -1 (VMSC), 0 or 1, got {master_mode!r}')
+    params = np.zeros(N_PARAMS)
+    params[P_PSI_REF] = p.flux_reference_wb
+    params[P_PSI_BAND] = p.flux_band_wb
+    params[P_T_BAND] = p.torque_band_n_m
+    params[P_RS] = p.r_s_ohm
+    params[P_POLE_PAIRS] = p.pole_pairs
+    params[P_TS] = ts_s
+    params[P_LEAK] = p.estimator_leak_rad_per_s
+    params[P_GUARD] = p.master_guard_n_m
+    params[P_DWELL] = round(p.master_dwell_s / ts_s)
+    params[P_MASTER_MODE] = master_mode
+    return params
+
+
+def dtc(p: DtcParams, ts_s: float, master_mode: int = -1) -> SwitchingLaw:
+    """A fresh conventional-DTC law (estimates start at zero flux, as the plant does)."""
+    return SwitchingLaw(dtc_law, pack_dtc_params(p, ts_s, master_mode), np.zeros(N_STATE))

@@ -1,0 +1,61 @@
+"""The core of one inverter's controller (left or right side): what its node wraps.
+
+Every control tick it runs the speed loops of its two motors (front, rear) against the wheel
+speed reference of its side and writes the torque references into its switching law's
+parameters. Those parameters are the tick's command: in tick exchange mode they go to the plant,
+which evaluates the law every Ts; in switching mode the controller evaluates the law itself.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ev_common.switching import SwitchingLaw
+from ev_controllers import dtc as _dtc
+from ev_controllers.dtc import P_T_REF
+from ev_controllers.params import InverterControllerParams
+from ev_controllers.speed import SpeedPi
+
+SIDES = ('left', 'right')
+
+
+def make_law_by_name(name: str, p: InverterControllerParams, ts_s: float,
+                     master_mode: int = -1) -> SwitchingLaw:
+    """A fresh switching law of torque controller ``name`` with the parameters of ``p``: what
+    the plant does when it hosts the law a controller names in its command (tick mode)."""
+    if name == 'dtc':
+        return _dtc.dtc(p.dtc, ts_s, master_mode)
+    raise ValueError(f'unknown torque controller {name!r}')
+
+
+def law_names(name: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """(parameter names, state names) of law ``name``: the channel names of its topics."""
+    if name == 'dtc':
+        return _dtc.PARAM_NAMES, _dtc.STATE_NAMES
+    raise ValueError(f'unknown torque controller {name!r}')
+
+
+def make_law(p: InverterControllerParams, ts_s: float, master_mode: int = -1) -> SwitchingLaw:
+    """A fresh switching law of the configured torque controller."""
+    return make_law_by_name(p.torque_controller, p, ts_s, master_mode)
+
+
+class InverterController:
+    """Speed loops and switching-law command of one side."""
+
+    def __init__(self, p: InverterControllerParams, side: str, tc_s: float, ts_s: float,
+                 master_mode: int = -1) -> None:
+        if side not in SIDES:
+            raise ValueError(f'inverter side must be one of {SIDES}, got {side!r}')
+        self.p = p
+        self.side = side
+        self.speed_loops = (SpeedPi(p.speed_pi, tc_s), SpeedPi(p.speed_pi, tc_s))
+        self.law = make_law(p, ts_s, master_mode)
+
+    def tick(self, omega_ref_rad_per_s: float, omega_front_rad_per_s: float,
+             omega_rear_rad_per_s: float) -> np.ndarray:
+        """Torque references from the speed loops, into the law parameters; returns them."""
+        params = self.law.params
+        params[P_T_REF] = self.speed_loops[0].step(omega_ref_rad_per_s, omega_front_rad_per_s)
+        params[P_T_REF + 1] = self.speed_loops[1].step(omega_ref_rad_per_s,
+                                                        omega_rear_rad_per_s)
+        return params

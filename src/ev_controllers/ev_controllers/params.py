@@ -1,0 +1,120 @@
+"""Parameters of the controllers: frozen dataclasses with SI units in the field names.
+
+Read from ``ros2_ws/config/controllers.yaml`` (ROS 2 params-file layout, one section per node).
+The controllers carry their own *model* of the machine (``r_s_ohm``, ``pole_pairs``): a real drive
+controller knows the nameplate and an identified stator resistance, not the plant's truth, so a
+mismatch study is a change of this file only.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+from ev_common.config import config_dir, load_params, require
+
+#: Torque (switching-law) controllers; issue 5 adds 'dtfc' and 'dtnc'.
+TORQUE_CONTROLLERS = ('dtc',)
+#: Speed controllers; issue 5 adds 'fl' and 'ann'.
+SPEED_CONTROLLERS = ('pi',)
+
+
+def _positive(obj, *names: str) -> None:
+    for name in names:
+        value = getattr(obj, name)
+        require(value > 0.0, name, f'must be > 0, got {value!r}')
+
+
+@dataclasses.dataclass(frozen=True)
+class SpeedPiParams:
+    """Discrete PI speed controller per motor, run every control tick (forward Euler).
+
+    T* = kp e + I,  I[k+1] = I[k] + ki tc e[k] (frozen while T* is saturated in the direction of
+    e: clamping anti-windup),  |T*| <= torque_limit_n_m.  e = omega*_wheel - omega_wheel (rad/s).
+    """
+
+    kp_n_m_s_per_rad: float
+    ki_n_m_per_rad: float
+    torque_limit_n_m: float
+
+    def __post_init__(self) -> None:
+        _positive(self, 'kp_n_m_s_per_rad', 'torque_limit_n_m')
+        require(self.ki_n_m_per_rad >= 0.0, 'ki_n_m_per_rad',
+                f'must be >= 0, got {self.ki_n_m_per_rad!r}')
+
+
+@dataclasses.dataclass(frozen=True)
+class DtcParams:
+    """Conventional two-motor DTC with variable master-slave control (see :mod:`.dtc`)."""
+
+    flux_reference_wb: float
+    #: Half width of the two-level flux comparator (Wb).
+    flux_band_wb: float
+    #: Half width of the three-level torque comparators (N m); the paper's is 0.5.
+    torque_band_n_m: float
+    #: The controller's stator-resistance model for the voltage-model estimator (ohm).
+    r_s_ohm: float
+    pole_pairs: int
+    #: Corner of the estimator's leaky integrator 1/(s + w_c) (rad/s); 0: pure integrator.
+    estimator_leak_rad_per_s: float
+    #: VMSC: the master changes only when the other motor's |torque| is lower by this (N m).
+    master_guard_n_m: float
+    #: VMSC: and only after the master has held for this long (s).
+    master_dwell_s: float
+
+    def __post_init__(self) -> None:
+        _positive(self, 'flux_reference_wb', 'flux_band_wb', 'torque_band_n_m', 'r_s_ohm')
+        require(self.pole_pairs >= 1, 'pole_pairs', f'must be >= 1, got {self.pole_pairs}')
+        for name in ('estimator_leak_rad_per_s', 'master_guard_n_m', 'master_dwell_s'):
+            value = getattr(self, name)
+            require(value >= 0.0 and math.isfinite(value), name, f'must be >= 0, got {value!r}')
+
+
+@dataclasses.dataclass(frozen=True)
+class InverterControllerParams:
+    """One inverter's controller: speed loops of its two motors and the switching law."""
+
+    torque_controller: str
+    speed_controller: str
+    speed_pi: SpeedPiParams
+    dtc: DtcParams
+
+    def __post_init__(self) -> None:
+        require(self.torque_controller in TORQUE_CONTROLLERS, 'torque_controller',
+                f'unknown torque controller {self.torque_controller!r}; '
+                f'known: {", ".join(TORQUE_CONTROLLERS)}')
+        require(self.speed_controller in SPEED_CONTROLLERS, 'speed_controller',
+                f'unknown speed controller {self.speed_controller!r}; '
+                f'known: {", ".join(SPEED_CONTROLLERS)}')
+
+
+@dataclasses.dataclass(frozen=True)
+class DifferentialParams:
+    """Electronic differential geometry (paper Fig 3): L_w, d_w and the wheel radius R_w."""
+
+    wheelbase_m: float
+    track_width_m: float
+    wheel_radius_m: float
+
+    def __post_init__(self) -> None:
+        _positive(self, 'wheelbase_m', 'track_width_m', 'wheel_radius_m')
+
+
+def default_controllers_file() -> Path:
+    return config_dir() / 'controllers.yaml'
+
+
+def load_inverter_controller_params(path: str | Path | None = None,
+                                    node_name: str = 'inverter_controller',
+                                    **overrides) -> InverterControllerParams:
+    """Read :class:`InverterControllerParams`; ``overrides`` replace top-level fields
+    (``torque_controller='dtc'``) and are validated like the file."""
+    params = load_params(InverterControllerParams,
+                         default_controllers_file() if path is None else path, node_name)
+    return dataclasses.replace(params, **overrides) if overrides else params
+
+
+def load_differential_params(path: str | Path | None = None,
+                             node_name: str = 'differential') -> DifferentialParams:
+    return load_params(DifferentialParams, default_controllers_file() if path is None else path,
+                       node_name)

@@ -1,0 +1,232 @@
+"""What the driver follows: routes (phases with speed, steering, grade, surface) and 1 Hz speed
+traces (drive cycles). Both give a :class:`Setpoint` for any time, in SI units.
+
+A route is a YAML file (``data/paper_route.yaml`` documents the format); a trace is a CSV file
+with a header ``time_s,<speed column>`` where the speed column is ``speed_kmh``,
+``speed_km_per_h`` or ``speed_m_per_s``, one row per sample, time strictly increasing. Between
+samples the speed is interpolated linearly (the regulation's traces are defined as piecewise
+linear between their 1 Hz points); steering and grade are zero and the surface is the default.
+"""
+from __future__ import annotations
+
+import bisect
+import csv
+import dataclasses
+import math
+from pathlib import Path
+from typing import Protocol
+
+import yaml
+
+from ev_common.config import ConfigError, from_mapping, require
+from ev_common.topics import SURFACE_NAMES
+
+DATA_DIR = Path(__file__).resolve().parent / 'data'
+KM_PER_H = 1.0 / 3.6
+
+
+@dataclasses.dataclass(frozen=True)
+class Setpoint:
+    """The driver's demand at one instant."""
+
+    speed_m_per_s: float
+    steering_angle_rad: float
+    grade_rad: float
+    surface_index: int
+
+
+class Profile(Protocol):
+    name: str
+
+    @property
+    def duration_s(self) -> float: ...
+
+    def setpoint(self, t_s: float) -> Setpoint: ...
+
+
+@dataclasses.dataclass(frozen=True)
+class RoutePhase:
+    name: str
+    t_end_s: float
+    speed_km_per_h: float
+    speed_ramp_s: float
+    steering_angle_deg: float
+    grade_percent: float
+    surface: str
+
+    def __post_init__(self) -> None:
+        require(self.speed_km_per_h >= 0.0, 'speed_km_per_h',
+                f'must be >= 0, got {self.speed_km_per_h}')
+        require(self.speed_ramp_s >= 0.0, 'speed_ramp_s', f'must be >= 0, got {self.speed_ramp_s}')
+        require(abs(self.steering_angle_deg) < 45.0, 'steering_angle_deg',
+                f'must be within +/-45 degrees, got {self.steering_angle_deg}')
+        require(abs(self.grade_percent) <= 50.0, 'grade_percent',
+                f'must be within +/-50 %, got {self.grade_percent}')
+        require(self.surface in SURFACE_NAMES, 'surface',
+                f'unknown surface {self.surface!r}; known: {", ".join(SURFACE_NAMES)}')
+
+
+@dataclasses.dataclass(frozen=True)
+class Route:
+    """Phases in time order (see data/paper_route.yaml for the semantics)."""
+
+    name: str
+    description: str
+    phases: tuple[RoutePhase, ...]
+
+    def __post_init__(self) -> None:
+        require(len(self.phases) > 0, 'phases', 'a route needs at least one phase')
+        # derived once from the frozen phases (they cannot change, so these cannot go stale)
+        object.__setattr__(self, '_ends', tuple(ph.t_end_s for ph in self.phases))
+        object.__setattr__(self, '_starts', (0.0,) + self._ends[:-1])
+        t_prev = 0.0
+        for i, ph in enumerate(self.phases):
+            require(ph.t_end_s > t_prev, f'phases[{i}].t_end_s',
+                    f'time must increase: phase {ph.name!r} ends at {ph.t_end_s} s, not after '
+                    f'the previous end {t_prev} s')
+            require(ph.speed_ramp_s <= ph.t_end_s - t_prev + 1e-12, f'phases[{i}].speed_ramp_s',
+                    f'ramp of {ph.speed_ramp_s} s is longer than phase {ph.name!r} '
+                    f'({ph.t_end_s - t_prev} s)')
+            t_prev = ph.t_end_s
+
+    @property
+    def duration_s(self) -> float:
+        return self.phases[-1].t_end_s
+
+    @property
+    def phase_starts_s(self) -> tuple[float, ...]:
+        return self._starts
+
+    def phase_at(self, t_s: float) -> int:
+        """Index of the phase that holds time t (phase i holds [start_i, end_i))."""
+        return min(bisect.bisect_right(self._ends, t_s), len(self.phases) - 1)
+
+    def setpoint(self, t_s: float) -> Setpoint:
+        i = self.phase_at(t_s)
+        ph = self.phases[i]
+        start = self.phase_starts_s[i]
+        v_prev = self.phases[i - 1].speed_km_per_h if i > 0 else 0.0
+        if ph.speed_ramp_s > 0.0 and t_s < start + ph.speed_ramp_s:
+            frac = max(t_s - start, 0.0) / ph.speed_ramp_s
+            v = v_prev + (ph.speed_km_per_h - v_prev) * frac
+        else:
+            v = ph.speed_km_per_h
+        return Setpoint(v * KM_PER_H, math.radians(ph.steering_angle_deg),
+                        math.atan(ph.grade_percent / 100.0), SURFACE_NAMES.index(ph.surface))
+
+    def reference_steps(self) -> list[tuple[float, float, float]]:
+        """(time, speed before, speed after) in s and m/s of every step change of the speed."""
+        steps = []
+        for i, ph in enumerate(self.phases):
+            v_prev = self.phases[i - 1].speed_km_per_h if i > 0 else 0.0
+            if ph.speed_ramp_s == 0.0 and ph.speed_km_per_h != v_prev:
+                steps.append((self.phase_starts_s[i], v_prev * KM_PER_H,
+                              ph.speed_km_per_h * KM_PER_H))
+        return steps
+
+
+@dataclasses.dataclass(frozen=True)
+class SpeedTrace:
+    """A sampled speed trace, linear between samples, zero steering and grade."""
+
+    name: str
+    time_s: tuple[float, ...]
+    speed_m_per_s: tuple[float, ...]
+
+    @property
+    def duration_s(self) -> float:
+        return self.time_s[-1]
+
+    def setpoint(self, t_s: float) -> Setpoint:
+        ts, vs = self.time_s, self.speed_m_per_s
+        if t_s <= ts[0]:
+            v = vs[0]
+        elif t_s >= ts[-1]:
+            v = vs[-1]
+        else:
+            j = bisect.bisect_right(ts, t_s) - 1
+            v = vs[j] + (vs[j + 1] - vs[j]) * (t_s - ts[j]) / (ts[j + 1] - ts[j])
+        return Setpoint(v, 0.0, 0.0, 0)
+
+    def reference_steps(self) -> list[tuple[float, float, float]]:
+        return []
+
+
+class ProfileError(ConfigError):
+    """A route or trace file is missing or malformed."""
+
+
+def load_route(path: str | Path) -> Route:
+    path = Path(path)
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ProfileError(f'{path}: not valid YAML: {exc}') from None
+    if not isinstance(doc, dict):
+        raise ProfileError(f'{path}: expected a mapping with name, description, phases')
+    try:
+        unknown = sorted(set(doc) - {'name', 'description', 'phases'})
+        if unknown:
+            raise ConfigError(f'unknown key {unknown[0]!r}; valid keys: description, name, phases')
+        phases = doc.get('phases')
+        if not isinstance(phases, list):
+            raise ConfigError('phases: expected a list of phases')
+        for i, ph in enumerate(phases):
+            if not isinstance(ph, dict):
+                raise ConfigError(f'phases[{i}]: expected a mapping, got {ph!r}')
+        return Route(name=str(doc.get('name', path.stem)),
+                     description=str(doc.get('description', '')),
+                     phases=tuple(from_mapping(RoutePhase, ph, f'phases[{i}]')
+                                  for i, ph in enumerate(phases)))
+    except ConfigError as exc:
+        raise ProfileError(f'{path}: {exc}') from None
+
+
+def load_trace(path: str | Path) -> SpeedTrace:
+    path = Path(path)
+    scale = {'speed_kmh': KM_PER_H, 'speed_km_per_h': KM_PER_H, 'speed_m_per_s': 1.0}
+    with path.open(newline='') as f:
+        rows = list(csv.reader(row for row in f if not row.startswith('#')))
+    if not rows or len(rows[0]) != 2 or rows[0][0] != 'time_s' or rows[0][1] not in scale:
+        raise ProfileError(f'{path}: expected a header "time_s,<speed>" with <speed> one of '
+                           f'{", ".join(scale)}; got {rows[0] if rows else "an empty file"}')
+    k = scale[rows[0][1]]
+    t, v = [], []
+    for n, row in enumerate(rows[1:], start=2):
+        try:
+            ti, vi = float(row[0]), float(row[1]) * k
+        except (ValueError, IndexError):
+            raise ProfileError(f'{path}:{n}: expected two numbers, got {row}') from None
+        if not (math.isfinite(ti) and math.isfinite(vi)) or vi < 0.0:
+            raise ProfileError(f'{path}:{n}: time and speed must be finite, speed >= 0: {row}')
+        if t and ti <= t[-1]:
+            raise ProfileError(f'{path}:{n}: time must increase, {ti} s follows {t[-1]} s')
+        t.append(ti)
+        v.append(vi)
+    if len(t) < 2:
+        raise ProfileError(f'{path}: a trace needs at least two samples')
+    return SpeedTrace(path.stem, tuple(t), tuple(v))
+
+
+def available_profiles() -> list[str]:
+    return sorted(p.stem for p in DATA_DIR.iterdir() if p.suffix in ('.yaml', '.csv'))
+
+
+def load_profile(name_or_path: str | Path) -> Route | SpeedTrace:
+    """A route (.yaml) or trace (.csv) by file path, or by the name of a shipped one
+    (``paper_route``, ``wltc_class3b``, ...)."""
+    path = Path(name_or_path)
+    if not path.suffix:
+        candidates = [DATA_DIR / f'{path.name}{ext}' for ext in ('.yaml', '.csv')]
+        found = [c for c in candidates if c.is_file()]
+        if not found:
+            raise ProfileError(f'unknown route or cycle {str(name_or_path)!r}; shipped: '
+                               f'{", ".join(available_profiles())} (or give a .yaml/.csv path)')
+        path = found[0]
+    if not path.is_file():
+        raise ProfileError(f'route or cycle file not found: {path}')
+    if path.suffix == '.yaml':
+        return load_route(path)
+    if path.suffix == '.csv':
+        return load_trace(path)
+    raise ProfileError(f'{path}: a route is a .yaml file and a trace a .csv file')

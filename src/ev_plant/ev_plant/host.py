@@ -1,0 +1,137 @@
+"""The plant as its node runs it in tick mode: the core behind the plant node and the composed
+runner (both call exactly this).
+
+Per control tick: the road from the driver's command, the two inverter controllers' law
+commands (law name and parameter vector), one batched advance, and the outputs in the shape of
+the topic contract (:mod:`ev_common.topics`). In tick mode the plant *hosts* each inverter's
+switching law: it owns the law's state and evaluates the law every Ts with the parameters the
+controller sent for the tick.
+"""
+from __future__ import annotations
+
+import math
+from typing import Callable, Sequence
+
+import numpy as np
+
+from ev_common.switching import SwitchingLaw
+from ev_common.topics import DRIVER_CHANNELS, PLANT_STATE_CHANNELS, SIDES, SURFACE_NAMES
+from ev_plant import kernel
+from ev_plant.layout import (
+    DISTANCE,
+    E_BATT_LOSS,
+    E_CHEM,
+    E_CU,
+    E_EXT,
+    E_FRICTION,
+    E_GRADE,
+    E_ROAD,
+    E_TERM_IN,
+    E_TERM_OUT,
+    E_TYRE,
+    HEADING,
+    OMEGA_W,
+    POS_X,
+    POS_Y,
+    SM_VDC,
+    SOC,
+    VX,
+    VY,
+    YAW_RATE,
+)
+from ev_plant.mechanics import SURFACES
+from ev_plant.params import MagicFormulaParams, PlantParams
+from ev_plant.plant import Plant, PlantError, RoadInput, Samples
+
+#: law name -> a fresh law of that kind (its parameters are replaced every tick)
+LawFactory = Callable[[str], SwitchingLaw]
+
+_I_SPEED, _I_STEER, _I_GRADE, _I_SURFACE = (DRIVER_CHANNELS.index(c) for c in (
+    'speed_reference_m_per_s', 'steering_angle_rad', 'grade_rad', 'surface_index'))
+#: State slot of each PLANT_STATE_CHANNELS entry; the computed channels get a placeholder slot.
+_STATE_SLOTS = np.array([DISTANCE, SOC, SOC, VX, VY, YAW_RATE, POS_X, POS_Y, HEADING, E_CHEM,
+                         E_BATT_LOSS, E_TERM_OUT, E_TERM_IN, E_CU, E_FRICTION, E_ROAD, E_GRADE,
+                         E_TYRE, E_EXT, SOC, SOC])
+_I_VDC, _I_CU, _I_MAG, _I_KIN = (PLANT_STATE_CHANNELS.index(c) for c in (
+    'v_dc_v', 'copper_loss_j', 'magnetic_energy_j', 'kinetic_energy_j'))
+assert len(_STATE_SLOTS) == len(PLANT_STATE_CHANNELS)
+
+
+class PlantHost:
+    """A :class:`Plant` with hosted switching laws and the contract's inputs and outputs."""
+
+    def __init__(self, params: PlantParams, law_factory: LawFactory) -> None:
+        self.plant = Plant(params)
+        self._law_factory = law_factory
+        self.laws: dict[str, SwitchingLaw | None] = {side: None for side in SIDES}
+        self.law_names: dict[str, str] = {side: '' for side in SIDES}
+        self._roads: dict[tuple, RoadInput] = {}
+        self._out = np.zeros(kernel.N_TICK_OUT)
+        self._vehicle_mode = int(params.sim.mechanics == 'vehicle')
+        self._last_vdc = float('nan')
+
+    @property
+    def params(self) -> PlantParams:
+        return self.plant.params
+
+    def road(self, driver: Sequence[float]) -> RoadInput:
+        """RoadInput of a /driver/command channel vector (cached: routes repeat few roads)."""
+        key = (driver[_I_STEER], driver[_I_GRADE], driver[_I_SURFACE])
+        road = self._roads.get(key)
+        if road is None:
+            idx = int(driver[_I_SURFACE])
+            if idx != driver[_I_SURFACE] or not 0 <= idx < len(SURFACE_NAMES):
+                raise PlantError(f'driver command: surface_index {driver[_I_SURFACE]!r} is not '
+                                 f'one of 0..{len(SURFACE_NAMES) - 1} ({", ".join(SURFACE_NAMES)})')
+            name = SURFACE_NAMES[idx]
+            tyre = self.params.tyre if name == 'default' else MagicFormulaParams(*SURFACES[name])
+            if not (math.isfinite(key[0]) and math.isfinite(key[1])):
+                raise PlantError(f'driver command: non-finite steering or grade {key[:2]}')
+            road = RoadInput.flat(tyre, grade_rad=float(key[1]), steering_angle_rad=float(key[0]))
+            self._roads[key] = road
+        return road
+
+    def set_law_command(self, side: str, law_name: str, params: Sequence[float]) -> None:
+        """The inverter controller's command for this tick: its law and the law's parameters."""
+        law = self.laws[side]
+        if law is None or self.law_names[side] != law_name:
+            law = self._law_factory(law_name)
+            self.laws[side] = law
+            self.law_names[side] = law_name
+        if len(params) != law.params.size:
+            raise PlantError(f'inverter {side}: law {law_name!r} takes {law.params.size} '
+                             f'parameters, the command has {len(params)}')
+        law.params[:] = params
+        # one reduction instead of an elementwise test: any NaN or inf makes the sum non-finite
+        if not math.isfinite(law.params.sum()):
+            bad = np.flatnonzero(~np.isfinite(law.params)).tolist()
+            law.params[:] = 0.0
+            self.laws[side] = None
+            raise PlantError(f'inverter {side}: command for law {law_name!r} has non-finite '
+                             f'parameters at {bad}; not integrated')
+
+    def step(self, driver: Sequence[float]) -> Samples:
+        """Advance one tick with the road of ``driver`` and the laws' present commands."""
+        missing = [s for s in SIDES if self.laws[s] is None]
+        if missing:
+            raise PlantError(f'no law command from inverter controller(s) {missing}')
+        samples = self.plant.advance(self.laws['left'], self.laws['right'], self.road(driver))
+        self._last_vdc = float(samples.array[-1, SM_VDC])
+        return samples
+
+    def wheel_outputs(self) -> tuple[np.ndarray, np.ndarray]:
+        """(wheel speeds rad/s, motor torques N m), fl fr rl rr, of the present state."""
+        kernel.tick_outputs(self.plant.state, self.plant._mp, self.plant._vp,
+                            self._vehicle_mode, self._out)
+        return self.plant.state[OMEGA_W:OMEGA_W + 4].copy(), self._out[kernel.TO_TORQUE:4].copy()
+
+    def state_channels(self) -> list[float]:
+        """Values of the PLANT_STATE_CHANNELS (call after :meth:`wheel_outputs`). v_dc_v is the
+        bus at the start of the tick's last switching period (NaN before the first tick)."""
+        x = self.plant.state
+        values = x[_STATE_SLOTS].tolist()
+        values[_I_VDC] = self._last_vdc
+        values[_I_CU] = float(x[E_CU] + x[E_CU + 1] + x[E_CU + 2] + x[E_CU + 3])
+        values[_I_MAG] = float(self._out[kernel.TO_MAGNETIC])
+        values[_I_KIN] = float(self._out[kernel.TO_KINETIC])
+        return values

@@ -1,0 +1,143 @@
+"""PNG plots of an analysed run (matplotlib, no display needed)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use('Agg')
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from ev_common.topics import WHEEL_NAMES  # noqa: E402
+from ev_rig.analysis import KM_PER_H, RunData, RunMetrics  # noqa: E402
+
+_COLORS = {'fl': 'tab:blue', 'fr': 'tab:orange', 'rl': 'tab:green', 'rr': 'tab:red'}
+
+
+def _zoom_window(m: RunMetrics, d: RunData) -> tuple[float, float]:
+    """A 40 ms window in the middle of the longest steady phase (for ripple plots)."""
+    t = d.t_cmd
+    mid = t[len(t) // 2] if len(t) else 0.0
+    steps = sorted({s.t_step_s for mm in m.motors for s in mm.steps})
+    bounds = [0.0] + steps + [float(t[-1]) if len(t) else 0.0]
+    if len(bounds) > 1:
+        gaps = np.diff(bounds)
+        j = int(np.argmax(gaps))
+        mid = bounds[j] + 0.75 * gaps[j]
+    return mid, mid + 0.04
+
+
+def write_plots(m: RunMetrics, d: RunData, out_stem: Path) -> list[Path]:
+    out_stem.parent.mkdir(parents=True, exist_ok=True)
+    files = []
+    n = len(d.t_cmd)
+    per = d.samples.shape[0] // max(n, 1)
+    t_samp = d.sample('t_s')
+    r_w = m.wheel_radius_m
+    title = (f'{m.route}, {m.mechanics}, {m.torque_controller.upper()} + '
+             f'{m.speed_controller.upper()}')
+
+    def save(fig, name: str) -> None:
+        path = Path(f'{out_stem}_{name}.png')
+        fig.suptitle(title, fontsize=10)
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        files.append(path)
+
+    # 1. speeds against references
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    for i, w in enumerate(WHEEL_NAMES):
+        a1.plot(d.t_plant, d.wheel_speed[:, i], color=_COLORS[w], lw=1, label=f'{w}')
+        a1.plot(d.t_cmd, d.wheel_ref[:, i], color=_COLORS[w], lw=0.8, ls='--')
+    a1.set_ylabel('wheel speed (rad/s)')
+    a1.legend(ncol=4, fontsize=8, title='measured (solid), reference (dashed)',
+              title_fontsize=8)
+    v_ref = d.driver['speed_reference_m_per_s'] * KM_PER_H
+    a2.plot(d.t_cmd, v_ref, 'k--', lw=1, label='driver reference')
+    if m.mechanics == 'vehicle':
+        a2.plot(d.t_plant, d.state['vx_m_per_s'] * KM_PER_H, 'k', lw=1, label='vehicle vx')
+    else:
+        a2.plot(d.t_plant, d.wheel_speed.mean(axis=1) * r_w * KM_PER_H, 'k', lw=1,
+                label='mean wheel surface speed')
+    a2.set_ylabel('speed (km/h)')
+    a2.set_xlabel('time (s)')
+    a2.legend(fontsize=8)
+    save(fig, 'speed')
+
+    # 2. torques: tick means against references, plus a per-period zoom
+    t0, t1 = _zoom_window(m, d)
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 6))
+    for i, w in enumerate(WHEEL_NAMES):
+        tq = d.sample(f'torque_n_m_{w}')[:n * per].reshape(n, per).mean(axis=1)
+        a1.plot(d.t_cmd, tq, color=_COLORS[w], lw=0.8, label=w)
+        a1.plot(d.t_cmd, d.torque_ref[:, i], color=_COLORS[w], lw=0.6, ls='--')
+    a1.set_ylabel('torque, tick mean (N m)')
+    a1.legend(ncol=4, fontsize=8, title='electromagnetic (solid), reference (dashed)',
+              title_fontsize=8)
+    sel = (t_samp >= t0) & (t_samp < t1)
+    w = 'fl'
+    i = WHEEL_NAMES.index(w)
+    ref = np.repeat(d.torque_ref[:, i], per)[:len(t_samp)]
+    a2.step(t_samp[sel], d.sample(f'torque_n_m_{w}')[sel], where='post', lw=0.8,
+            color=_COLORS[w], label=f'{w} per switching period')
+    a2.plot(t_samp[sel], ref[sel], 'k', lw=0.8, label='reference')
+    a2.fill_between(t_samp[sel], ref[sel] - m.torque_band_n_m, ref[sel] + m.torque_band_n_m,
+                    color='k', alpha=0.15, label=f'+/-{m.torque_band_n_m} N m band')
+    a2.set_xlabel('time (s)')
+    a2.set_ylabel('torque (N m)')
+    a2.legend(fontsize=8)
+    save(fig, 'torque')
+
+    # 3. stator flux locus (plant truth) over the zoom window's electrical turn(s)
+    fig, ax = plt.subplots(figsize=(5.5, 5.5))
+    sel = (t_samp >= t0 - 0.1) & (t_samp < t1)
+    for w in ('fl', 'rl'):
+        ax.plot(d.sample(f'psi_s_alpha_wb_{w}')[sel], d.sample(f'psi_s_beta_wb_{w}')[sel],
+                lw=0.6, color=_COLORS[w], label=f'{w} (plant)')
+    th = np.linspace(0, 2 * np.pi, 400)
+    for r, ls in ((m.flux_reference_wb, '-'), (m.flux_reference_wb - 0.01, ':'),
+                  (m.flux_reference_wb + 0.01, ':')):
+        ax.plot(r * np.cos(th), r * np.sin(th), 'k', lw=0.6, ls=ls)
+    ax.set_aspect('equal')
+    ax.set_xlabel('psi_alpha (Wb)')
+    ax.set_ylabel('psi_beta (Wb)')
+    ax.legend(fontsize=8, title='left inverter; reference circle', title_fontsize=8)
+    save(fig, 'flux_locus')
+
+    # 4. electronic differential and steering
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 5), sharex=True)
+    a1.plot(d.t_cmd, d.wheel_ref[:, 0], label='left (fl, rl)')
+    a1.plot(d.t_cmd, d.wheel_ref[:, 1], label='right (fr, rr)')
+    a1.set_ylabel('wheel speed ref (rad/s)')
+    a1.legend(fontsize=8)
+    a2.plot(d.t_cmd, np.degrees(d.driver['steering_angle_rad']), label='steering (deg)')
+    a2.plot(d.t_cmd, np.tan(d.driver['grade_rad']) * 100, label='grade (%)')
+    a2.set_xlabel('time (s)')
+    a2.legend(fontsize=8)
+    save(fig, 'differential')
+
+    # 5. energy
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 5), sharex=True)
+    st = d.state
+    a1.plot(d.t_plant, (st['terminal_energy_out_j'] - st['terminal_energy_in_j']) / 1e3,
+            label='net from battery')
+    a1.plot(d.t_plant, st['copper_loss_j'] / 1e3, label='motor copper loss')
+    a1.plot(d.t_plant, st['kinetic_energy_j'] / 1e3, label='kinetic energy')
+    a1.set_ylabel('energy (kJ)')
+    a1.legend(fontsize=8)
+    a2.plot(d.t_plant, st['soc'] * 100)
+    a2.set_ylabel('state of charge (%)')
+    a2.set_xlabel('time (s)')
+    save(fig, 'energy')
+
+    if m.mechanics == 'vehicle':
+        fig, ax = plt.subplots(figsize=(6, 5))
+        ax.plot(st['x_m'], st['y_m'])
+        ax.set_aspect('equal')
+        ax.set_xlabel('x (m)')
+        ax.set_ylabel('y (m, right)')
+        ax.invert_yaxis()
+        save(fig, 'trajectory')
+    return files

@@ -1,0 +1,72 @@
+"""Command line of the composed runner: ``python -m ev_rig.run [options]``.
+
+Runs one scenario end to end in one process, records it to MCAP and prints where the bag is;
+``--analyze`` then prints the metrics summary and writes the plots (``python -m ev_rig.analyze``
+does the same for any bag later).
+"""
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+from pathlib import Path
+
+from ev_common.config import ConfigError
+from ev_rig.runner import run
+from ev_rig.scenario import Scenario, default_bag_path, resolve
+
+
+def parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog='python -m ev_rig.run', description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument('--route', default='paper_route',
+                    help='shipped route/cycle name (paper_route, wltc_class3b, ...) or a .yaml '
+                         'route / .csv trace file (default: paper_route)')
+    ap.add_argument('--mechanics', choices=('motor_only', 'vehicle'),
+                    help='mechanics mode (default: as in the plant parameter file)')
+    ap.add_argument('--torque-controller', help='switching law: dtc (default: as configured)')
+    ap.add_argument('--speed-controller', help='speed controller: pi (default: as configured)')
+    ap.add_argument('--duration', type=float, help='simulated seconds (default: whole route)')
+    ap.add_argument('--plant-params', help='plant parameter file (default: '
+                                           'ros2_ws/config/plant.yaml)')
+    ap.add_argument('--controller-params', help='controller parameter file (default: '
+                                                'ros2_ws/config/controllers.yaml)')
+    ap.add_argument('--out', type=Path, help='bag path (.mcap) or directory (default: out/)')
+    ap.add_argument('--compression', default='zstd', choices=('zstd', 'lz4', 'none'))
+    ap.add_argument('--analyze', action='store_true',
+                    help='print the metrics summary and write plots next to the bag')
+    ap.add_argument('--quiet', action='store_true', help='no progress display')
+    return ap
+
+
+def _sigterm(_signum, _frame) -> None:
+    raise KeyboardInterrupt
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    scenario = Scenario(route=args.route, mechanics=args.mechanics,
+                        torque_controller=args.torque_controller,
+                        speed_controller=args.speed_controller, duration_s=args.duration,
+                        plant_params_file=args.plant_params,
+                        controllers_file=args.controller_params)
+    try:
+        resolved = resolve(scenario)
+    except (ConfigError, ValueError) as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+    out = args.out or Path('out')
+    bag_path = out if out.suffix == '.mcap' else default_bag_path(resolved, out)
+    signal.signal(signal.SIGTERM, _sigterm)
+    result = run(resolved, bag_path, progress=not args.quiet, compression=args.compression)
+    status = 'interrupted' if result.interrupted else 'done'
+    print(f'{status}: {result.sim_time_s:.3f} s simulated in {result.wall_time_s:.2f} s '
+          f'({result.real_time_factor:.1f}x real time); bag: {result.bag_path}')
+    if args.analyze:
+        from ev_rig.analysis import analyze_and_report
+        analyze_and_report(result.bag_path)
+    return 130 if result.interrupted else 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

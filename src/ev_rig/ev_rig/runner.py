@@ -1,0 +1,200 @@
+"""The composed runner: the rig's components in one process, in the schedule of the ROS graph.
+
+Per control tick k (time t_k = k Tc, integer nanoseconds, no accumulated rounding):
+
+1. driver: /driver/command at t_k from the profile;
+2. electronic differential: /differential/wheel_speed_reference at t_k;
+3. inverter controllers (left, right): speed loops on the wheel speeds the plant published at
+   t_k, law parameters -> /inverter/<side>/command at t_k;
+4. plant (tick mode, hosting both laws): advances [t_k, t_k+1) in one batched call and publishes
+   /clock, /plant/wheels, /plant/state, /plant/samples and /inverter/<side>/law_state at t_k+1.
+
+Before the first tick the plant publishes its initial /clock, /plant/wheels and /plant/state at
+t_0. Every message is CDR-encoded as the nodes publish it and written to an MCAP bag
+(:mod:`ev_common.bag`); the analysis reads only that bag.
+
+Command line: ``python -m ev_rig.run --help``.
+"""
+from __future__ import annotations
+
+import dataclasses
+import sys
+import time
+from pathlib import Path
+from typing import Callable
+
+from ev_common.bag import BagWriter
+from ev_common.cdr import (
+    NS_PER_S,
+    JointStateEncoder,
+    clock_layout,
+    encode_clock,
+    joint_state_layout,
+    multi_array_layout,
+)
+from ev_common.topics import (
+    CLOCK_TOPIC,
+    DIFFERENTIAL_TOPIC,
+    DRIVER_CHANNELS,
+    DRIVER_TOPIC,
+    PLANT_STATE_CHANNELS,
+    PLANT_STATE_TOPIC,
+    SAMPLES_TOPIC,
+    SIDE_WHEELS,
+    SIDES,
+    TOPICS,
+    WHEEL_NAMES,
+    WHEELS_TOPIC,
+    command_topic,
+    law_state_topic,
+)
+from ev_controllers.differential import wheel_speed_references
+from ev_controllers.inverter_controller import InverterController, law_names, make_law_by_name
+from ev_driver.driver import Driver
+from ev_plant.host import PlantHost
+from ev_plant.layout import N_SAMPLE, SAMPLE_FIELDS
+from ev_rig.scenario import ResolvedScenario
+
+_WHEEL_INDEX = {w: i for i, w in enumerate(WHEEL_NAMES)}
+
+
+@dataclasses.dataclass(frozen=True)
+class RunResult:
+    bag_path: Path
+    ticks: int
+    sim_time_s: float
+    wall_time_s: float
+    interrupted: bool
+
+    @property
+    def real_time_factor(self) -> float:
+        return self.sim_time_s / self.wall_time_s if self.wall_time_s > 0 else float('inf')
+
+
+class Progress:
+    """Simulated time, real-time factor and ETA on stderr: one updating line on a terminal,
+    a line per 10 % otherwise (logs stay readable)."""
+
+    def __init__(self, total_s: float, enabled: bool = True, stream=sys.stderr) -> None:
+        self.total_s = total_s
+        self.enabled = enabled
+        self.stream = stream
+        self.tty = enabled and stream.isatty()
+        self.t0 = time.perf_counter()
+        self._next_wall = 0.0
+        self._next_frac = 0.1
+
+    def update(self, sim_s: float, force: bool = False) -> None:
+        if not self.enabled:
+            return
+        wall = time.perf_counter() - self.t0
+        frac = sim_s / self.total_s
+        if self.tty:
+            if wall < self._next_wall and not force:
+                return
+            self._next_wall = wall + 0.25
+        elif frac + 1e-12 < self._next_frac and not force:
+            return
+        else:
+            self._next_frac = (int(frac * 10 + 1e-9) + 1) / 10
+        rtf = sim_s / wall if wall > 0 else 0.0
+        eta = (self.total_s - sim_s) / rtf if rtf > 0 else float('nan')
+        line = (f'sim {sim_s:7.3f} / {self.total_s:.3f} s  {100 * frac:5.1f} %  '
+                f'{rtf:6.1f}x real time  ETA {eta:6.1f} s')
+        self.stream.write(('\r' + line) if self.tty else line + '\n')
+        self.stream.flush()
+
+    def done(self) -> None:
+        if self.tty:
+            self.stream.write('\n')
+            self.stream.flush()
+
+
+def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
+        compression: str = 'zstd', on_tick: Callable[[int], None] | None = None) -> RunResult:
+    """Run scenario ``r`` and record it to ``bag_path``. Ctrl-C ends the run early with a
+    complete, readable bag (``RunResult.interrupted``); any other error closes the bag too and
+    is re-raised. ``on_tick(k)`` is called after each tick (tests use it to interrupt).
+
+    A tick's ten messages are encoded together by one :class:`ev_common.bag.TickFrame`; the
+    bytes are those of encoding each message on its own (as a node publishes it).
+    """
+    sim = r.plant.sim
+    tc_ns = int(round(sim.tc_s * 1e9))
+    host = PlantHost(r.plant, lambda name: make_law_by_name(name, r.controller, sim.ts_s))
+    driver = Driver(r.profile)
+    controllers = {s: InverterController(r.controller, s, sim.tc_s, sim.ts_s) for s in SIDES}
+    law_name = r.controller.torque_controller
+    param_names, state_names = law_names(law_name)
+    front_rear = {s: (_WHEEL_INDEX[SIDE_WHEELS[s][0]], _WHEEL_INDEX[SIDE_WHEELS[s][1]])
+                  for s in SIDES}
+    i_lf, i_lr = front_rear['left']
+    i_rf, i_rr = front_rear['right']
+
+    lay_wheels = joint_state_layout(WHEEL_NAMES, '', 0, 4, 4)
+    lay_state = joint_state_layout(PLANT_STATE_CHANNELS, '', len(PLANT_STATE_CHANNELS), 0, 0)
+    lay_cmd = joint_state_layout(param_names, law_name, len(param_names), 0, 0)
+    lay_law = joint_state_layout(state_names, law_name, len(state_names), 0, 0)
+    frame_messages = [
+        (DRIVER_TOPIC, joint_state_layout(DRIVER_CHANNELS, '', len(DRIVER_CHANNELS), 0, 0), 0),
+        (DIFFERENTIAL_TOPIC, joint_state_layout(WHEEL_NAMES, '', 0, 4, 0), 0),
+        (command_topic('left'), lay_cmd, 0), (command_topic('right'), lay_cmd, 0),
+        (CLOCK_TOPIC, clock_layout(), 1), (WHEELS_TOPIC, lay_wheels, 1),
+        (PLANT_STATE_TOPIC, lay_state, 1), (law_state_topic('left'), lay_law, 1),
+        (law_state_topic('right'), lay_law, 1),
+        (SAMPLES_TOPIC, multi_array_layout('period', ','.join(n for n, _u in SAMPLE_FIELDS),
+                                           sim.periods_per_tick, N_SAMPLE), 1)]
+    enc_wheels = JointStateEncoder(WHEEL_NAMES, n_velocity=4, n_effort=4)
+    enc_state = JointStateEncoder(PLANT_STATE_CHANNELS, n_position=len(PLANT_STATE_CHANNELS))
+
+    n_ticks = r.n_ticks
+    prog = Progress(n_ticks * sim.tc_s, progress)
+    t_start = time.perf_counter()
+    k = 0
+    interrupted = False
+    with BagWriter(bag_path, TOPICS, r.metadata(), compression=compression) as bag:
+        frame = bag.frame(frame_messages, tail=True)
+        pack, write_frame = frame.pack, frame.write
+        try:
+            # the plant's publication of its initial state, at t_0
+            speeds_a, torques_a = host.wheel_outputs()
+            bag.write(CLOCK_TOPIC, 0, encode_clock(0))
+            bag.write(WHEELS_TOPIC, 0, enc_wheels.encode(0, (), speeds_a.tolist(),
+                                                         torques_a.tolist()))
+            bag.write(PLANT_STATE_TOPIC, 0, enc_state.encode(0, host.state_channels()))
+            speeds = speeds_a.tolist()
+            for k in range(n_ticks):
+                t_a = k * tc_ns
+                t_b = t_a + tc_ns
+                cmd = driver.command(t_a * 1e-9)
+                w_left, w_right = wheel_speed_references(cmd[0], cmd[1], r.differential)
+                p_left = controllers['left'].tick(w_left, speeds[i_lf], speeds[i_lr]).tolist()
+                host.set_law_command('left', law_name, p_left)
+                p_right = controllers['right'].tick(w_right, speeds[i_rf],
+                                                    speeds[i_rr]).tolist()
+                host.set_law_command('right', law_name, p_right)
+                samples = host.step(cmd)
+                wheel_speeds, torques = host.wheel_outputs()
+                speeds = wheel_speeds.tolist()
+                seq_a, seq_b = k + 1, k + 2
+                tt_a, tt_b = (t_a, t_a), (t_b, t_b)
+                st_a, st_b = divmod(t_a, NS_PER_S), divmod(t_b, NS_PER_S)
+                write_frame(pack(
+                    seq_a, tt_a, st_a, cmd,
+                    seq_a, tt_a, st_a, (w_left, w_right, w_left, w_right),
+                    seq_a, tt_a, st_a, p_left,
+                    seq_a, tt_a, st_a, p_right,
+                    seq_b, tt_b, st_b,
+                    seq_b, tt_b, st_b, speeds, torques.tolist(),
+                    seq_b, tt_b, st_b, host.state_channels(),
+                    seq_b, tt_b, st_b, host.laws['left'].state.tolist(),
+                    seq_b, tt_b, st_b, host.laws['right'].state.tolist(),
+                    seq_b, tt_b, samples.array), (t_a, t_b))
+                if on_tick is not None:
+                    on_tick(k)
+                prog.update(t_b * 1e-9)
+            k = n_ticks
+        except KeyboardInterrupt:
+            interrupted = True
+    prog.done()
+    return RunResult(Path(bag_path), k, k * sim.tc_s, time.perf_counter() - t_start, interrupted)
