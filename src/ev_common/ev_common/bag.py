@@ -185,7 +185,7 @@ class TickFrame:
             cid = bag.channel_id(topic)
             size = layout.size
             heads.append([('BQH', (OP_MESSAGE, _MESSAGE_FIELDS + size, cid), 0),
-                          ('I', None, 1), ('QQ', None, 2)])
+                          ('I', None, 0), ('QQ', None, 2)])
             entries.append((cid, slot, rel))
             rel += 9 + _MESSAGE_FIELDS + size
         self.pack = compile_packer([m[1] for m in messages], heads, tail)

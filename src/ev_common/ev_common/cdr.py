@@ -27,7 +27,8 @@ class Layout:
     header, fixed strings, sequence counts, padding) and variable groups (the stamp, value
     arrays). Alignment is tracked relative to the end of the encapsulation header.
 
-    ``items``: (format, constant values or None, number of variable values).
+    ``items``: (format, constant values or None, number of variable values; 0 for a group
+    that is a single scalar rather than a sequence of values).
     """
 
     def __init__(self) -> None:
@@ -107,7 +108,7 @@ def compile_packer(layouts: Sequence[Layout], heads: Sequence[tuple] = (),
     """One function that packs several messages (each optionally preceded by a constant-prefixed
     record head, e.g. an MCAP message record) in one ``struct.pack`` call.
 
-    ``heads[i]`` = (format, constants, n_vars) put before message i (may be empty). The packer
+    ``heads[i]`` = items as in :class:`Layout` put before message i (may be empty). The packer
     takes one argument per variable group, in order (head groups, then the message's groups);
     with ``tail`` the last group of the last message is a float64 ndarray appended as raw bytes
     (no per-value packing). Generated code, so the per-call cost is one Python call and one
@@ -148,7 +149,7 @@ def compile_packer(layouts: Sequence[Layout], heads: Sequence[tuple] = (),
             name = f'g{n_groups}'
             n_groups += 1
             args.append(name)
-            expr.append(f'*{name}' if n != 1 else name)
+            expr.append(name if n == 0 else f'*{name}')
         else:
             run_fmt.append(f)
             run_values.extend(c)

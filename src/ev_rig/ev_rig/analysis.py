@@ -45,6 +45,9 @@ from ev_common.topics import (
 
 STEP_MIN_RAD_PER_S = 0.5
 STEADY_WINDOW_S = 0.5
+#: A step counts for rise time and overshoot only if the speed was within this fraction of the
+#: step of the old reference when it came.
+SETTLED_FRACTION = 0.05
 #: Periods this soon after a reference step are transients, not ripple.
 TRANSIENT_S = 0.3
 #: The paper's Table 3 (PI speed controller with conventional DTC; FL and ANN for issue 5).
@@ -261,9 +264,13 @@ def analyze(path: str | Path) -> tuple[RunMetrics, RunData]:
             tt = d.t_plant[a:b + 1]
             yy = d.wheel_speed[a:b + 1, i]
             rising = delta > 0
-            t10 = _crossing(tt, yy, w0 + 0.1 * delta, rising)
-            t90 = _crossing(tt, yy, w0 + 0.9 * delta, rising)
-            over = max(0.0, float(np.max((yy - w1) * np.sign(delta))) / abs(delta) * 100.0)
+            # a step taken before the speed had settled at the old reference has no
+            # meaningful rise time or overshoot (vehicle mode at the torque limit)
+            settled = abs(yy[0] - w0) <= SETTLED_FRACTION * abs(delta)
+            t10 = _crossing(tt, yy, w0 + 0.1 * delta, rising) if settled else float('nan')
+            t90 = _crossing(tt, yy, w0 + 0.9 * delta, rising) if settled else float('nan')
+            over = (max(0.0, float(np.max((yy - w1) * np.sign(delta))) / abs(delta) * 100.0)
+                    if settled else float('nan'))
             steps.append(StepResponse(w, float(t[a]), float(w0), float(w1), t90 - t10, over,
                                       errors[-1] if errors else float('nan')))
         sat = np.abs(d.torque_ref[:n, i]) >= limit - 1e-9
@@ -312,6 +319,11 @@ def analyze(path: str | Path) -> tuple[RunMetrics, RunData]:
         float(st['chemical_energy_j'][end]), err_max, tuple(excursions)), d
 
 
+def _mean(values) -> float:
+    v = np.asarray([x for x in values if not math.isnan(x)])
+    return float(v.mean()) if v.size else float('nan')
+
+
 def _fmt(x: float, spec: str) -> str:
     return 'n/a' if x is None or (isinstance(x, float) and math.isnan(x)) else format(x, spec)
 
@@ -346,8 +358,8 @@ def report(m: RunMetrics) -> str:
     for ts_, ss in sorted(by_t.items()):
         lines.append(f'  {ts_:6.2f}  {np.mean([s.from_rad_per_s for s in ss]) * r_w * KM_PER_H:6.1f}'
                      f' -> {np.mean([s.to_rad_per_s for s in ss]) * r_w * KM_PER_H:6.1f}'
-                     f'             {np.nanmean([s.rise_time_s for s in ss]):.4f}'
-                     f'     {np.nanmean([s.overshoot_percent for s in ss]):6.2f}')
+                     f'             {_fmt(_mean(s.rise_time_s for s in ss), ".4f")}'
+                     f'     {_fmt(_mean(s.overshoot_percent for s in ss), "6.2f")}')
     lines += ['', f'torque ripple on steady, unsaturated periods (band +/-{m.torque_band_n_m} N m)'
               f' and flux (reference {m.flux_reference_wb} Wb)',
               '  motor  T rms    T p2p    outside band  beyond band  |psi| rms  |psi| p2p'
@@ -371,7 +383,8 @@ def report(m: RunMetrics) -> str:
                       f'{len(m.vehicle_speed_excursions)} excursion(s) beyond +/-2 km/h']
         for a, b, e in m.vehicle_speed_excursions[:8]:
             lines.append(f'  {a:7.3f} - {b:7.3f} s  up to {e:.2f} km/h')
-    lines += ['', 'battery energy at the terminals',
+    lines += ['', 'battery energy at the terminals (instantaneous power: "returned" includes the '
+                  'reverse flow within switching periods)',
               f'  drawn {m.energy_drawn_j / 1e3:.1f} kJ, returned {m.energy_returned_j / 1e3:.1f}'
               f' kJ, net {m.energy_net_j / 1e3:.1f} kJ = {m.energy_net_j / 3.6e3:.2f} Wh '
               f'({_fmt(m.energy_net_kwh_per_100km, ".1f")} kWh/100 km)']

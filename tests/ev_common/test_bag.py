@@ -1,0 +1,114 @@
+"""MCAP files of the rig's lean writer open and decode with three independent readers
+(mcap, mcap-ros2-support, rosbags); schemas are the rosbag2 ros2msg texts; a tick frame writes
+the same bytes as message-by-message writing; an interrupted writer leaves no *.mcap."""
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+
+from ev_common.bag import BagError, BagWriter, message_definition, read_bag
+from ev_common.cdr import (
+    NS_PER_S,
+    Float64MultiArrayEncoder,
+    JointStateEncoder,
+    clock_layout,
+    encode_clock,
+    joint_state_layout,
+    multi_array_layout,
+)
+from ev_common.topics import Topic
+
+TOPICS = (Topic('/clock', 'rosgraph_msgs/msg/Clock', '', '', '', '', ''),
+          Topic('/w', 'sensor_msgs/msg/JointState', '', '', '', '', ''),
+          Topic('/s', 'std_msgs/msg/Float64MultiArray', '', '', '', '', ''))
+NAMES = ('fl', 'fr', 'rl', 'rr')
+
+
+def test_joint_state_definition_carries_its_dependencies():
+    text = message_definition('sensor_msgs/msg/JointState')
+    blocks = text.split('\n' + '=' * 80 + '\n')
+    assert 'float64[] effort' in blocks[0]
+    assert [b.splitlines()[0] for b in blocks[1:]] == ['MSG: std_msgs/Header',
+                                                       'MSG: builtin_interfaces/Time']
+    ma = message_definition('std_msgs/msg/Float64MultiArray')
+    assert 'MSG: std_msgs/MultiArrayLayout' in ma and 'MSG: std_msgs/MultiArrayDimension' in ma
+
+
+def _write_both_ways(tmp_path, n=300, chunk=4096):
+    """The same messages written one by one and as tick frames (small chunks: many of them)."""
+    rng = np.random.default_rng(1)
+    data = [(rng.normal(size=4).tolist(), rng.normal(size=4).tolist(),
+             rng.normal(size=(3, 5))) for _ in range(n)]
+    w_enc = JointStateEncoder(NAMES, '', 0, 4, 4)
+    s_enc = Float64MultiArrayEncoder('period', 'a,b,c,d,e', 5)
+    one = tmp_path / 'one.mcap'
+    with BagWriter(one, TOPICS, {'rig.test': {'yaml': 'a: 1'}}, chunk_size=chunk) as bag:
+        for k, (v, e, s) in enumerate(data):
+            t = k * 1_000_000
+            bag.write('/clock', t, encode_clock(t))
+            bag.write('/w', t, w_enc.encode(t, (), v, e))
+            bag.write('/s', t, s_enc.encode(s))
+    framed = tmp_path / 'framed.mcap'
+    with BagWriter(framed, TOPICS, {'rig.test': {'yaml': 'a: 1'}}, chunk_size=chunk) as bag:
+        frame = bag.frame([('/clock', clock_layout(), 0),
+                           ('/w', joint_state_layout(NAMES, '', 0, 4, 4), 0),
+                           ('/s', multi_array_layout('period', 'a,b,c,d,e', 3, 5), 0)],
+                          tail=True)
+        for k, (v, e, s) in enumerate(data):
+            t = k * 1_000_000
+            st = divmod(t, NS_PER_S)
+            frame.write(frame.pack(k + 1, (t, t), st, k + 1, (t, t), st, v, e, k + 1, (t, t),
+                                   s), (t,))
+    return one, framed, data
+
+
+def test_frames_write_the_same_bytes(tmp_path):
+    one, framed, _data = _write_both_ways(tmp_path)
+    assert one.read_bytes() == framed.read_bytes()
+
+
+def test_three_readers_decode_every_message(tmp_path):
+    path, _framed, data = _write_both_ways(tmp_path)
+    with path.open('rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        summary = reader.get_summary()
+        assert summary.statistics.message_count == 3 * len(data)
+        assert summary.statistics.chunk_count > 5
+        got = {'/clock': 0, '/w': 0, '/s': 0}
+        for _schema, channel, message, msg in reader.iter_decoded_messages(log_time_order=True):
+            k = got[channel.topic]
+            if channel.topic == '/w':
+                assert list(msg.velocity) == data[k][0] and list(msg.effort) == data[k][1]
+                assert msg.header.stamp.nanosec == (k * 1_000_000) % NS_PER_S
+            elif channel.topic == '/s':
+                assert np.array_equal(np.array(msg.data).reshape(3, 5), data[k][2])
+            got[channel.topic] += 1
+        assert got == {'/clock': len(data), '/w': len(data), '/s': len(data)}
+        assert {m.name for m in reader.iter_metadata()} == {'rig.test'}
+    from rosbags.highlevel import AnyReader
+    with AnyReader([path]) as reader:
+        n = 0
+        for connection, _t, raw in reader.messages():
+            msg = reader.deserialize(raw, connection.msgtype)
+            if connection.topic == '/w':
+                assert msg.name == list(NAMES)
+            n += 1
+        assert n == 3 * len(data)
+
+
+def test_interrupted_writer_leaves_a_complete_bag_and_no_partial(tmp_path):
+    path = tmp_path / 'x.mcap'
+    enc = JointStateEncoder(NAMES, '', 0, 4, 4)
+    with pytest.raises(KeyboardInterrupt):
+        with BagWriter(path, TOPICS) as bag:
+            for k in range(100):
+                bag.write('/w', k, enc.encode(k, (), [0.0] * 4, [0.0] * 4))
+            raise KeyboardInterrupt
+    assert not (tmp_path / 'x.mcap.partial').exists()
+    assert len(read_bag(path).topic('/w')) == 100
+
+
+def test_missing_bag_says_so(tmp_path):
+    (tmp_path / 'y.mcap.partial').write_bytes(b'')
+    with pytest.raises(BagError, match='did not finish'):
+        read_bag(tmp_path / 'y.mcap')

@@ -1,0 +1,95 @@
+"""The rig's CDR encoders against the ROS 2 serializer (rclpy, Fast CDR): each side decodes
+the other's bytes to the same fields. (Byte equality is not the test: Fast CDR leaves its
+alignment padding undefined; ours is zero, so recorded data is reproducible.)"""
+import numpy as np
+import pytest
+from rclpy.serialization import deserialize_message, serialize_message
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+from ev_common.cdr import (
+    NS_PER_S,
+    Float64MultiArrayEncoder,
+    JointStateEncoder,
+    compile_packer,
+    decode_clock,
+    decode_float64_multi_array,
+    decode_joint_state,
+    decode_joint_states,
+    encode_clock,
+    joint_state_layout,
+)
+
+T_NS = 12 * NS_PER_S + 345_678_901
+
+
+@pytest.mark.parametrize('names,frame,lengths', [
+    (('fl', 'fr', 'rl', 'rr'), '', (0, 4, 4)),
+    (('speed_reference_m_per_s', 'steering_angle_rad', 'x'), 'dtc', (3, 0, 0)),
+    (('a',), 'odd', (1, 1, 1)),
+    ((), '', (0, 0, 0)),
+])
+def test_joint_state_round_trips_with_rclpy(names, frame, lengths):
+    rng = np.random.default_rng(7)
+    arrays = [rng.normal(size=n).tolist() for n in lengths]
+    ours = JointStateEncoder(names, frame, *lengths).encode(T_NS, *arrays)
+    msg = deserialize_message(ours, JointState)
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (12, 345_678_901)
+    assert msg.header.frame_id == frame and list(msg.name) == list(names)
+    for got, want in zip((msg.position, msg.velocity, msg.effort), arrays):
+        assert list(got) == want
+    ref = JointState()
+    ref.header.stamp.sec, ref.header.stamp.nanosec = 12, 345_678_901
+    ref.header.frame_id = frame
+    ref.name = list(names)
+    ref.position, ref.velocity, ref.effort = arrays
+    theirs = serialize_message(ref)     # may carry trailing slack bytes: not compared
+    t, f, n, p, v, e = decode_joint_state(theirs)
+    assert (t, f, n) == (T_NS, frame, list(names))
+    assert [p.tolist(), v.tolist(), e.tolist()] == arrays
+
+
+def test_multi_array_round_trips_with_rclpy():
+    a = np.random.default_rng(3).normal(size=(20, 36))
+    ours = Float64MultiArrayEncoder('period', 'x,y', 36).encode(a)
+    msg = deserialize_message(ours, Float64MultiArray)
+    assert [(d.label, d.size, d.stride) for d in msg.layout.dim] == [('period', 20, 720),
+                                                                     ('x,y', 36, 36)]
+    assert np.array_equal(np.array(msg.data).reshape(20, 36), a)
+    ref = Float64MultiArray()
+    ref.layout.dim = [MultiArrayDimension(label='period', size=20, stride=720),
+                      MultiArrayDimension(label='x,y', size=36, stride=36)]
+    ref.data = a.ravel().tolist()
+    dims, back = decode_float64_multi_array(serialize_message(ref))
+    assert dims == [('period', 20, 720), ('x,y', 36, 36)] and np.array_equal(back, a)
+
+
+def test_clock_round_trips_with_rclpy():
+    assert deserialize_message(encode_clock(T_NS), Clock).clock.nanosec == 345_678_901
+    c = Clock()
+    c.clock.sec, c.clock.nanosec = 12, 345_678_901
+    assert decode_clock(serialize_message(c)) == T_NS
+    assert serialize_message(c) == encode_clock(T_NS)      # no padding in Clock
+
+
+def test_packed_frame_is_the_concatenation_of_single_messages():
+    """compile_packer over several layouts gives exactly the bytes of each encoder in turn."""
+    names = ('fl', 'fr', 'rl', 'rr')
+    e1 = JointStateEncoder(names, '', 0, 4, 4)
+    e2 = JointStateEncoder(('a', 'bcd'), 'dtc', 2, 0, 0)
+    pack = compile_packer([joint_state_layout(names, '', 0, 4, 4),
+                           joint_state_layout(('a', 'bcd'), 'dtc', 2, 0, 0)])
+    v, t, p = [1.0, 2, 3, 4], [5.0, 6, 7, 8], [9.0, 10.0]
+    assert pack(divmod(T_NS, NS_PER_S), v, t, divmod(T_NS, NS_PER_S), p) == \
+        e1.encode(T_NS, (), v, t) + e2.encode(T_NS, p)
+
+
+def test_batch_decoding_equals_one_by_one():
+    enc = JointStateEncoder(('a', 'b'), 'x', 2, 0, 2)
+    datas = [enc.encode(k * 1000, [k, -k], (), [2.0 * k, 3.5]) for k in range(50)]
+    t, f, n, p, v, e = decode_joint_states(datas)
+    for k, d in enumerate(datas):
+        tk, fk, nk, pk, vk, ek = decode_joint_state(d)
+        assert t[k] == tk and f == fk and n == nk
+        assert np.array_equal(p[k], pk) and np.array_equal(e[k], ek) and v.shape == (50, 0)

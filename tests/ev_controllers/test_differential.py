@@ -1,0 +1,34 @@
+"""Electronic differential against its closed form (paper eqs 20-22)."""
+import math
+
+import pytest
+
+from ev_controllers.differential import wheel_speed_references
+from ev_controllers.params import DifferentialParams
+
+P = DifferentialParams(wheelbase_m=2.5, track_width_m=1.5, wheel_radius_m=0.32)
+V = 50.0 / 3.6
+
+
+def test_straight_both_sides_equal_v_over_r():
+    left, right = wheel_speed_references(V, 0.0, P)
+    assert left == right == pytest.approx(V / 0.32, rel=1e-15)
+
+
+@pytest.mark.parametrize('delta_deg', (7.0, -7.0, 2.0))
+def test_turn_closed_form(delta_deg):
+    """d_omega = d_w tan(delta) / L_w * V / R_w; omega_L = V/R + d_omega/2 and
+    omega_R = V/R - d_omega/2; delta > 0 turns right, so the right (inner) side is slower."""
+    delta = math.radians(delta_deg)
+    left, right = wheel_speed_references(V, delta, P)
+    d_omega = 1.5 * math.tan(delta) / 2.5 * V / 0.32
+    assert left == pytest.approx(V / 0.32 + d_omega / 2, rel=1e-14)
+    assert right == pytest.approx(V / 0.32 - d_omega / 2, rel=1e-14)
+    assert (right < left) == (delta_deg > 0)
+    # the mean is the straight-line speed: the ED only redistributes
+    assert (left + right) / 2 == pytest.approx(V / 0.32, rel=1e-14)
+
+
+def test_nan_is_rejected():
+    with pytest.raises(ValueError, match='non-finite'):
+        wheel_speed_references(float('nan'), 0.0, P)

@@ -1,0 +1,155 @@
+"""The conventional DTC law against independent references: the published switching table,
+the sector geometry, the voltage-model integral in closed form, the torque rule and VMSC."""
+import math
+
+import numpy as np
+import pytest
+
+from ev_common.switching import MS_MOTOR, MS_VDC, N_MEAS, vector_index
+from ev_controllers import dtc as D
+from ev_controllers.params import load_inverter_controller_params
+
+# Takahashi & Noguchi (1986) / Buja & Kazmierkowski (2004) Table: rows (flux, torque) states,
+# columns sectors 1..6; written out by hand here, independently of ev_controllers.dtc.
+TAKAHASHI = {
+    (1, 1): (2, 3, 4, 5, 6, 1),
+    (1, 0): (7, 0, 7, 0, 7, 0),
+    (1, -1): (6, 1, 2, 3, 4, 5),
+    (0, 1): (3, 4, 5, 6, 1, 2),
+    (0, 0): (0, 7, 0, 7, 0, 7),
+    (0, -1): (5, 6, 1, 2, 3, 4),
+}
+TS = 5e-5
+
+
+@pytest.fixture(scope='module')
+def law():
+    return D.dtc(load_inverter_controller_params().dtc, TS)
+
+
+def run_once(law, psi_front, t_refs, master_mode=0, i_front=(0.0, 0.0, 0.0)):
+    """One law call with the front motor's flux estimate set by hand (state 'not started', so
+    the estimator does not integrate) and the given phase currents; returns the vector."""
+    law = law.copy()
+    law.params[D.P_MASTER_MODE] = master_mode
+    law.params[D.P_T_REF:D.P_T_REF + 2] = t_refs
+    law.state[D.S_PSI:D.S_PSI + 2] = psi_front
+    law.state[D.S_PSI + 2:D.S_PSI + 4] = psi_front
+    meas = np.zeros(N_MEAS)
+    meas[MS_VDC] = 600.0
+    meas[MS_MOTOR:MS_MOTOR + 3] = i_front
+    meas[MS_MOTOR + 4:MS_MOTOR + 7] = i_front
+    out = np.zeros(3, dtype=np.int64)
+    law.fn(law.state, law.params, meas, out)
+    return vector_index(*out), law
+
+
+@pytest.mark.parametrize('flux_state', (1, 0))
+@pytest.mark.parametrize('torque_state', (1, 0, -1))
+@pytest.mark.parametrize('sector', range(1, 7))
+def test_switching_table_is_takahashi(law, flux_state, torque_state, sector):
+    """All 36 combinations, through the compiled law: the flux estimate at the sector centre
+    with its magnitude outside the flux band on the side that sets the flux state, currents
+    zero (estimated torque 0) and torque references that set the torque state."""
+    psi_ref = law.params[D.P_PSI_REF]
+    band = law.params[D.P_PSI_BAND]
+    mag = psi_ref + (-2.0 if flux_state == 1 else 2.0) * band
+    angle = (sector - 1) * math.pi / 3
+    t_ref = 10.0 * torque_state     # 0 stays inside the +/-0.5 N m band: state 0
+    vector, after = run_once(law, (mag * math.cos(angle), mag * math.sin(angle)),
+                             (t_ref, t_ref))
+    assert after.state[D.S_SECTOR] == sector
+    assert after.state[D.S_C_PHI] == flux_state
+    assert after.state[D.S_C_T_COMBINED] == torque_state
+    assert vector == TAKAHASHI[(flux_state, torque_state)][sector - 1]
+
+
+def test_switching_table_array_is_takahashi():
+    for (f, t), row in TAKAHASHI.items():
+        assert tuple(D.SWITCHING_TABLE[f, t + 1]) == row
+
+
+@pytest.mark.parametrize('deg,sector', [(0, 1), (29.9, 1), (30.1, 2), (89.9, 2), (90.1, 3), (150.1, 4),
+                                        (180, 4), (-29.9, 1), (-30.1, 6), (240, 5), (330.1, 1)])
+def test_sector_boundaries(deg, sector):
+    """Sector k spans (k - 1) * 60 +/- 30 degrees."""
+    a = math.radians(deg)
+    assert D.sector_of(math.cos(a), math.sin(a)) == sector
+
+
+# crisp torque rule, written out: paper Table 1 made symmetric (module docstring of dtc)
+RULE = {(1, 1): 1, (1, 0): 1, (1, -1): 0, (0, 1): 1, (0, 0): 0, (0, -1): -1,
+        (-1, 1): 0, (-1, 0): -1, (-1, -1): -1}
+
+
+@pytest.mark.parametrize('c_front,c_rear', list(RULE))
+def test_torque_rule(law, c_front, c_rear):
+    _v, after = run_once(law, (law.params[D.P_PSI_REF], 0.0), (10.0 * c_front, 10.0 * c_rear))
+    assert (after.state[D.S_C_T], after.state[D.S_C_T + 1]) == (c_front, c_rear)
+    assert after.state[D.S_C_T_COMBINED] == RULE[(c_front, c_rear)]
+
+
+def test_torque_comparator_hysteresis():
+    """+1 at e >= b, held while 0 < e < b, back to 0 when e crosses zero; mirror for -1."""
+    b = 0.5
+    seq = [(0.0, 0.0), (0.6, 1.0), (0.3, 1.0), (0.0, 0.0), (-0.3, 0.0), (-0.5, -1.0),
+           (-0.1, -1.0), (0.1, 0.0)]
+    c = 0.0
+    for e, expected in seq:
+        c = D._torque_comparator(c, e, b)
+        assert c == expected, (e, c)
+
+
+def test_voltage_model_closed_form(law):
+    """Zero currents, V1 held at V_dc: psi_alpha after n periods is n Ts (2/3) V_dc exactly
+    without leak; with leak w_c the discrete recursion psi[n] = (1 - Ts w_c) psi[n-1] + Ts v
+    has the closed form v/w_c (1 - (1 - Ts w_c)^n)."""
+    for leak in (0.0, 2.0):
+        lw = law.copy()
+        lw.params[D.P_LEAK] = leak
+        lw.state[D.S_VECTOR] = 1          # V1 applied before every call
+        meas = np.zeros(N_MEAS)
+        meas[MS_VDC] = 600.0
+        out = np.zeros(3, dtype=np.int64)
+        n = 400
+        for _ in range(n + 1):              # the first call only starts the estimator
+            D.dtc_estimate(lw.state, lw.params, meas)
+            lw.state[D.S_VECTOR] = 1
+        v = 2.0 / 3.0 * 600.0
+        expected = n * TS * v if leak == 0.0 else v / leak * (1 - (1 - TS * leak) ** n)
+        assert lw.state[D.S_PSI] == pytest.approx(expected, rel=1e-12)
+        assert lw.state[D.S_PSI + 1] == pytest.approx(0.0, abs=1e-12)
+        del out
+
+
+def test_estimated_torque_formula(law):
+    """T = 3/2 p (psi_alpha i_beta - psi_beta i_alpha) with i_beta from the phase currents."""
+    i_a, i_b, i_c = 0.0, 10.0 * math.sqrt(3) / 2, -10.0 * math.sqrt(3) / 2   # i_beta = 10 A
+    _v, after = run_once(law, (0.9, 0.0), (0.0, 0.0), i_front=(i_a, i_b, i_c))
+    p = law.params[D.P_POLE_PAIRS]
+    assert after.state[D.S_T_EST] == pytest.approx(1.5 * p * 0.9 * 10.0, rel=1e-12)
+
+
+def test_vmsc_master_is_lower_torque_with_guard_and_dwell(law):
+    """The master moves to the motor with the lower |T| only when it is lower by more than
+    the guard and the master has held for the dwell; a difference inside the guard, however
+    long, never moves it (no chatter)."""
+    lw = law.copy()
+    lw.params[D.P_MASTER_MODE] = -1
+    guard = lw.params[D.P_GUARD]
+    dwell = int(lw.params[D.P_DWELL])
+    st = lw.state
+    st[D.S_MASTER] = 0
+    st[D.S_DWELL] = 0
+    st[D.S_T_EST], st[D.S_T_EST + 1] = 20.0, 20.0 - 0.9 * guard
+    for _ in range(10 * dwell):
+        assert D.vmsc_master(st, lw.params) == 0
+    st[D.S_DWELL] = 0
+    st[D.S_T_EST + 1] = 20.0 - 1.5 * guard
+    masters = [D.vmsc_master(st, lw.params) for _ in range(dwell + 2)]
+    assert masters[:dwell] == [0] * dwell
+    assert masters[dwell] == 1 and st[D.S_MASTER_CHANGES] == 1
+    # braking: lowest |T| again, not the most negative torque
+    st[D.S_DWELL] = dwell
+    st[D.S_T_EST], st[D.S_T_EST + 1] = -5.0, -30.0
+    assert D.vmsc_master(st, lw.params) == 0
