@@ -15,7 +15,8 @@ setup(
     zip_safe=True,
     maintainer='EV drive SIL rig maintainers',
     maintainer_email='rig@example.org',
-    description='EV drive SIL rig: shared contract (topics, switching-law interface, config loader, MCAP recording)',
+    description=('EV drive SIL rig: shared contract (topics, switching-law interface, config '
+                 'loader, MCAP recording)'),
     license='Apache-2.0',
     entry_points={'console_scripts': []},
 )

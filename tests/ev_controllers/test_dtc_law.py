@@ -69,7 +69,8 @@ def test_switching_table_array_is_takahashi():
         assert tuple(D.SWITCHING_TABLE[f, t + 1]) == row
 
 
-@pytest.mark.parametrize('deg,sector', [(0, 1), (29.9, 1), (30.1, 2), (89.9, 2), (90.1, 3), (150.1, 4),
+@pytest.mark.parametrize('deg,sector', [(0, 1), (29.9, 1), (30.1, 2), (89.9, 2), (90.1, 3),
+                                        (150.1, 4),
                                         (180, 4), (-29.9, 1), (-30.1, 6), (240, 5), (330.1, 1)])
 def test_sector_boundaries(deg, sector):
     """Sector k spans (k - 1) * 60 +/- 30 degrees."""

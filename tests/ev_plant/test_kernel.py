@@ -4,10 +4,10 @@ import math
 import numpy as np
 import pytest
 
-from ev_plant import laws
 from ev_common.jit import jit
-from ev_plant.layout import AY_FILT, DISTANCE, MS_MOTOR, MS_T, MS_VDC, SM_VECTOR, VX
 from ev_common.switching import LawError, SwitchingLaw
+from ev_plant import laws
+from ev_plant.layout import AY_FILT, DISTANCE, MS_MOTOR, MS_T, MS_VDC, SM_VECTOR, VX
 from ev_plant.plant import Plant, PlantError, RoadInput
 
 

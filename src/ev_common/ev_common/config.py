@@ -154,7 +154,7 @@ def config_dir() -> Path:
 
 
 def load_params(cls: type, path: str | Path, node_name: str) -> Any:
-    """Build ``cls`` from the ``node_name`` section of a ROS 2 params file; errors name the file."""
+    """``cls`` from the ``node_name`` section of a ROS 2 params file; errors name the file."""
     path = Path(path)
     try:
         return from_mapping(cls, read_ros_params(path, node_name))

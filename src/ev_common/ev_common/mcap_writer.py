@@ -239,7 +239,8 @@ class McapWriter:
             raise OSError(f'MCAP writer failed: {self._error!r}') from self._error
         self._write(_record(OP_DATA_END, struct.pack('<I', 0)))
         summary_start = self._offset
-        counts = b''.join(struct.pack('<HQ', c, n) for c, n in sorted(self._channel_counts.items()))
+        counts = b''.join(struct.pack('<HQ', c, n)
+                          for c, n in sorted(self._channel_counts.items()))
         stats = _record(OP_STATISTICS, struct.pack(
             '<QHIIIIQQ', self._message_count, len(self._schemas), len(self._channels), 0,
             len(self._metadata_index), self._chunk_count, self._t_min or 0, self._t_max)

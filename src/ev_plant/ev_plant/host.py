@@ -82,7 +82,8 @@ class PlantHost:
             idx = int(driver[_I_SURFACE])
             if idx != driver[_I_SURFACE] or not 0 <= idx < len(SURFACE_NAMES):
                 raise PlantError(f'driver command: surface_index {driver[_I_SURFACE]!r} is not '
-                                 f'one of 0..{len(SURFACE_NAMES) - 1} ({", ".join(SURFACE_NAMES)})')
+                                 f'one of 0..{len(SURFACE_NAMES) - 1} '
+                                 f'({", ".join(SURFACE_NAMES)})')
             name = SURFACE_NAMES[idx]
             tyre = self.params.tyre if name == 'default' else MagicFormulaParams(*SURFACES[name])
             if not (math.isfinite(key[0]) and math.isfinite(key[1])):

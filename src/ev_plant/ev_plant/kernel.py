@@ -21,9 +21,9 @@ import math
 
 import numpy as np
 
+from ev_common.jit import jit, jit_inline, jit_law_host
 from ev_plant.battery import open_circuit_voltage
 from ev_plant.inverter import alpha_beta_voltage, dc_current, phase_currents, vector_index
-from ev_common.jit import jit, jit_inline, jit_law_host
 from ev_plant.layout import (
     AX_FILT,
     AY_FILT,

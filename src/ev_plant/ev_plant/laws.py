@@ -10,10 +10,10 @@ import math
 
 import numpy as np
 
-from ev_plant.inverter import VECTOR_SWITCHES, vector_voltage
 from ev_common.jit import jit
-from ev_plant.layout import MS_T, MS_VDC
 from ev_common.switching import SwitchingLaw
+from ev_plant.inverter import VECTOR_SWITCHES, vector_voltage
+from ev_plant.layout import MS_T, MS_VDC
 
 _TWO_PI = 2.0 * math.pi
 

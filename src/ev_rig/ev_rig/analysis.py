@@ -226,7 +226,6 @@ def analyze(path: str | Path) -> tuple[RunMetrics, RunData]:
     tc = float(plant['sim']['tc_s'])
     n = len(d.t_cmd)
     t = d.t_cmd
-    speed = d.wheel_speed[:n]                     # the speed each command saw, at t_k
     speed_end = d.wheel_speed[1:n + 1]            # the speed after the tick
     per = d.samples.shape[0] // max(n, 1)
     if per * n != d.samples.shape[0]:
@@ -313,7 +312,8 @@ def analyze(path: str | Path) -> tuple[RunMetrics, RunData]:
         str(path), str(route), str(plant.get('sim', {}).get('mechanics', '')),
         str(ctl.get('torque_controller', '')), str(ctl.get('speed_controller', '')),
         float(d.t_plant[min(n, len(d.t_plant) - 1)]), float(st['distance_m'][end]), band,
-        psi_ref, limit, float(plant['vehicle']['wheel_radius_m']), tuple(motors), float(st['terminal_energy_out_j'][end]),
+        psi_ref, limit, float(plant['vehicle']['wheel_radius_m']), tuple(motors),
+        float(st['terminal_energy_out_j'][end]),
         float(st['terminal_energy_in_j'][end]),
         float(st['terminal_energy_out_j'][end] - st['terminal_energy_in_j'][end]),
         float(st['chemical_energy_j'][end]), err_max, tuple(excursions)), d
@@ -356,8 +356,9 @@ def report(m: RunMetrics) -> str:
             by_t.setdefault(round(s.t_step_s, 6), []).append(s)
     r_w = m.wheel_radius_m
     for ts_, ss in sorted(by_t.items()):
-        lines.append(f'  {ts_:6.2f}  {np.mean([s.from_rad_per_s for s in ss]) * r_w * KM_PER_H:6.1f}'
-                     f' -> {np.mean([s.to_rad_per_s for s in ss]) * r_w * KM_PER_H:6.1f}'
+        v_from = np.mean([s.from_rad_per_s for s in ss]) * r_w * KM_PER_H
+        v_to = np.mean([s.to_rad_per_s for s in ss]) * r_w * KM_PER_H
+        lines.append(f'  {ts_:6.2f}  {v_from:6.1f} -> {v_to:6.1f}'
                      f'             {_fmt(_mean(s.rise_time_s for s in ss), ".4f")}'
                      f'     {_fmt(_mean(s.overshoot_percent for s in ss), "6.2f")}')
     lines += ['', f'torque ripple on steady, unsaturated periods (band +/-{m.torque_band_n_m} N m)'
@@ -369,7 +370,8 @@ def report(m: RunMetrics) -> str:
                      f'{_fmt(mm.torque_ripple_p2p_n_m, "7.2f")}  '
                      f'{_fmt(100 * mm.torque_outside_band_fraction, "8.1f")} %   '
                      f'{_fmt(mm.torque_max_beyond_band_n_m, "7.2f")} N m  '
-                     f'{_fmt(mm.flux_ripple_rms_wb, "7.4f")}  {_fmt(mm.flux_ripple_p2p_wb, "7.4f")}'
+                     f'{_fmt(mm.flux_ripple_rms_wb, "7.4f")}  '
+                     f'{_fmt(mm.flux_ripple_p2p_wb, "7.4f")}'
                      f'  {_fmt(100 * mm.master_fraction, "5.1f")} %  '
                      f'{_fmt(mm.estimator_flux_error_rms_wb, "7.4f")} Wb')
     lines += ['', f'torque limit {m.torque_limit_n_m} N m: saturated time per motor']

@@ -1,0 +1,143 @@
+"""The composed runner's command line: named errors for bad input, a readable bag after
+Ctrl-C, bit-identical bags run after run, and bags every ROS bag reader decodes."""
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from ev_common.bag import read_bag
+from ev_common.topics import TOPICS
+from ev_driver.profiles import DATA_DIR
+from ev_plant.host import PlantHost
+from ev_plant.plant import PlantError
+from ev_rig.runner import run
+from ev_rig.scenario import Scenario, resolve
+
+CONFIG = Path(__file__).resolve().parents[2] / 'ros2_ws' / 'config'
+
+
+def cli(*args, timeout=120):
+    return subprocess.run([sys.executable, '-m', 'ev_rig.run', '--quiet', *args],
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def test_unknown_route_is_named():
+    r = cli('--route', 'paper_rout')
+    assert r.returncode == 2 and "unknown route or cycle 'paper_rout'" in r.stderr
+
+
+def test_route_with_time_going_backwards_is_named(tmp_path):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text((DATA_DIR / 'paper_route.yaml').read_text().replace('t_end_s: 12.0',
+                                                                        't_end_s: 9.0'))
+    r = cli('--route', str(bad))
+    assert r.returncode == 2 and 'phases[3].t_end_s: time must increase' in r.stderr
+
+
+def test_unknown_controller_is_named():
+    r = cli('--torque-controller', 'dtx')
+    assert r.returncode == 2 and "unknown torque controller 'dtx'" in r.stderr
+
+
+def test_parameter_file_with_a_wrong_key_is_named(tmp_path):
+    doc = yaml.safe_load((CONFIG / 'controllers.yaml').read_text())
+    doc['inverter_controller']['ros__parameters']['speed_pi']['kp_nm'] = 1.0
+    bad = tmp_path / 'controllers.yaml'
+    bad.write_text(yaml.safe_dump(doc))
+    r = cli('--controller-params', str(bad))
+    assert r.returncode == 2 and 'unknown parameter speed_pi.kp_nm' in r.stderr
+    doc = yaml.safe_load((CONFIG / 'plant.yaml').read_text())
+    doc['plant']['ros__parameters']['motor']['r_s'] = 0.2
+    bad = tmp_path / 'plant.yaml'
+    bad.write_text(yaml.safe_dump(doc))
+    r = cli('--plant-params', str(bad))
+    assert r.returncode == 2 and 'unknown parameter motor.r_s' in r.stderr
+
+
+def _check_complete(path: Path) -> int:
+    """Every tick's messages are there, consecutive, with no gaps: returns the tick count."""
+    bag = read_bag(path)
+    n = len(bag.topic('/driver/command'))
+    for topic in TOPICS:
+        msgs = bag.topic(topic.name)
+        plant_first = topic.name in ('/clock', '/plant/wheels', '/plant/state')
+        # an interrupted tick may have its inputs without the plant's reply: at most one short
+        assert len(msgs) - (1 if plant_first else 0) in (n, n - 1), topic.name
+        t = np.array([m[0] for m in msgs])
+        assert np.all(np.diff(t) == 1_000_000), topic.name
+    return n
+
+
+def test_ctrl_c_leaves_a_readable_bag(tmp_path):
+    """SIGINT while running: exit code 130, a complete bag of everything up to then."""
+    bag = tmp_path / 'run.mcap'
+    proc = subprocess.Popen([sys.executable, '-m', 'ev_rig.run', '--out', str(bag)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        # progress lines (not a terminal: one per 10 %) prove the loop is running
+        deadline = time.monotonic() + 90
+        line = ''
+        while 'sim' not in line and time.monotonic() < deadline:
+            line = proc.stderr.readline()
+        assert 'sim' in line, 'the run did not start'
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err
+    assert 'interrupted' in out
+    assert not (tmp_path / 'run.mcap.partial').exists()
+    n = _check_complete(bag)
+    assert 0 < n < 20000
+
+
+def test_same_configuration_gives_bit_identical_bags(tmp_path):
+    r = resolve(Scenario(duration_s=0.2))
+    a = run(r, tmp_path / 'a.mcap', progress=False).bag_path.read_bytes()
+    b = run(r, tmp_path / 'b.mcap', progress=False).bag_path.read_bytes()
+    assert a == b
+
+
+def test_bag_decodes_with_mcap_ros2_and_rosbags(tmp_path):
+    path = run(resolve(Scenario(duration_s=0.05)), tmp_path / 'c.mcap', progress=False).bag_path
+    assert _check_complete(path) == 50
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    counts = {}
+    with path.open('rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _s, channel, _m, msg in reader.iter_decoded_messages():
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            if channel.topic == '/plant/samples':
+                assert len(msg.data) == 20 * 36
+    assert counts == {t.name: 51 if t.name in ('/clock', '/plant/wheels', '/plant/state')
+                      else 50 for t in TOPICS}
+    from rosbags.highlevel import AnyReader
+    n = 0
+    with AnyReader([path]) as reader:
+        for connection, _t, raw in reader.messages():
+            msg = reader.deserialize(raw, connection.msgtype)
+            if connection.topic == '/plant/wheels':
+                assert msg.name == ['fl', 'fr', 'rl', 'rr']
+            n += 1
+    assert n == sum(counts.values())
+
+
+def test_nan_in_a_command_is_rejected_not_integrated():
+    r = resolve(Scenario(duration_s=0.01))
+    from ev_controllers.inverter_controller import make_law_by_name
+    host = PlantHost(r.plant, lambda n: make_law_by_name(n, r.controller, r.plant.sim.ts_s))
+    params = make_law_by_name('dtc', r.controller, r.plant.sim.ts_s).params.copy()
+    params[0] = np.nan
+    with pytest.raises(PlantError, match=r"inverter left: command for law 'dtc' has non-finite "
+                                         r"parameters at \[0\]; not integrated"):
+        host.set_law_command('left', 'dtc', params)
+    with pytest.raises(PlantError, match='no law command'):
+        host.step([0.0, 0.0, 0.0, 0.0])
+    assert host.plant.period_index == 0
