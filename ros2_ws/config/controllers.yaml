@@ -27,6 +27,9 @@ inverter_controller:
       torque_band_n_m: 0.5
       r_s_ohm: 0.2147
       pole_pairs: 2
-      estimator_leak_rad_per_s: 2.0
+      # Pure integrator: the measured volt-seconds are exact and the sensors have no offset; a
+      # 2 rad/s leak made the estimate 10 % wrong at the low frequencies of the start
+      # (docs/controllers.md).
+      estimator_leak_rad_per_s: 0.0
       master_guard_n_m: 1.0
       master_dwell_s: 0.001

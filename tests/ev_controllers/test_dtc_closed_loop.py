@@ -68,9 +68,21 @@ def test_flux_locus_is_a_circle_in_the_band(torque_run, cparams, params):
     r = np.hypot(a, b)
     angles = np.arctan2(b, a)
     assert np.ptp(angles) > 0.95 * 2 * math.pi
-    # the estimator's error (bus voltage seen once per period, no DC-link capacitor): < 5 %
-    assert np.all(np.abs(r - d.flux_reference_wb) <= d.flux_band_wb + step
-                  + 0.05 * d.flux_reference_wb)
+    # plus the estimator's error, bounded by the next test
+    assert np.all(np.abs(r - d.flux_reference_wb) <= d.flux_band_wb + step + 1e-3)
+
+
+def test_estimator_matches_the_plant_flux(torque_run):
+    """The voltage model (volt-seconds from the period-mean bus voltage, trapezoidal R_s i)
+    against the plant's own stator flux at the same instants: the law's estimate after a
+    tick's last call and the plant's flux in that period's sample row. 1e-3 Wb is 0.1 % of
+    the flux; the quadrature error of the trapezoid over 0.4 s is far below it."""
+    _plant, s, est = torque_run
+    from ev_plant.layout import SAMPLE_INDEX as I
+    last = s.reshape(len(est), -1, s.shape[1])[:, -1, :]
+    err_a = est[:, D.S_PSI] - last[:, I['psi_s_alpha_wb_fl']]
+    err_b = est[:, D.S_PSI + 1] - last[:, I['psi_s_beta_wb_fl']]
+    assert np.max(np.hypot(err_a, err_b)) < 1e-3
 
 
 def test_torque_tracks_within_one_period_of_slew(torque_run, params):

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from ev_common.switching import MS_MOTOR, MS_VDC, N_MEAS, vector_index
+from ev_common.switching import MS_MOTOR, MS_VDC, MS_VDC_MEAN, N_MEAS, vector_index
 from ev_controllers import dtc as D
 from ev_controllers.params import load_inverter_controller_params
 
@@ -36,7 +36,7 @@ def run_once(law, psi_front, t_refs, master_mode=0, i_front=(0.0, 0.0, 0.0)):
     law.state[D.S_PSI:D.S_PSI + 2] = psi_front
     law.state[D.S_PSI + 2:D.S_PSI + 4] = psi_front
     meas = np.zeros(N_MEAS)
-    meas[MS_VDC] = 600.0
+    meas[MS_VDC] = meas[MS_VDC_MEAN] = 600.0
     meas[MS_MOTOR:MS_MOTOR + 3] = i_front
     meas[MS_MOTOR + 4:MS_MOTOR + 7] = i_front
     out = np.zeros(3, dtype=np.int64)
@@ -110,7 +110,7 @@ def test_voltage_model_closed_form(law):
         lw.params[D.P_LEAK] = leak
         lw.state[D.S_VECTOR] = 1          # V1 applied before every call
         meas = np.zeros(N_MEAS)
-        meas[MS_VDC] = 600.0
+        meas[MS_VDC] = meas[MS_VDC_MEAN] = 600.0
         out = np.zeros(3, dtype=np.int64)
         n = 400
         for _ in range(n + 1):              # the first call only starts the estimator

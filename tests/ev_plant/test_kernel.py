@@ -91,3 +91,33 @@ def test_motor_only_leaves_every_body_state_untouched(params):
     body = [i for i in range(VX, AY_FILT + 1) if i != DISTANCE]
     assert np.all(plant.state[body] == 0.0)
     assert plant.distance_m() > 0.0
+
+
+def test_period_mean_bus_voltage_is_the_time_average(params):
+    """meas[MS_VDC_MEAN] (state V_DC_MEAN) against a second method: the same period integrated
+    with 200 small RK4 steps, v_dc sampled at every step and averaged by the trapezoid rule.
+    Tolerance 1e-6 relative: v_dc is linear in the currents, which RK4 resolves to ~1e-9."""
+    from ev_plant import kernel
+    from ev_plant.layout import N_STATE, V_DC_MEAN
+    p1 = params.with_sim(tc_s=params.sim.ts_s)            # one switching period per tick
+    plant = Plant(p1)
+    road = RoadInput.flat(params.tyre)
+    left, right = laws.six_step(20.0), laws.six_step(20.0, 1.0)
+    plant.advance(left, right, road, n_ticks=1234)        # currents flowing, vectors changing
+    x = plant.state.copy()
+    plant.advance(left, right, road)
+    sw = plant.switch_state.copy()                        # the vectors of that period
+    n = 200
+    h = params.sim.ts_s / n
+    k = np.zeros((5, N_STATE))
+    wk = np.zeros(kernel.N_WORK)
+    v = []
+    for i in range(n + 1):
+        v.append(kernel.electrical_outputs(x, sw, plant._mp, plant._vp, plant._soc_bp,
+                                           plant._ocv, wk)[2])
+        if i < n:
+            kernel.rk4_step(x, sw, plant._mp, plant._vp, plant._soc_bp, plant._ocv, road.packed,
+                            0, h, k, wk)
+    v_mean = (sum(v) - 0.5 * (v[0] + v[-1])) / n
+    assert plant.state[V_DC_MEAN] == pytest.approx(v_mean, rel=1e-6)
+    assert abs(v[-1] - v[0]) > 0.1      # the bus does move within the period

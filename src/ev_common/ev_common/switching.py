@@ -38,7 +38,11 @@ MS_T = 0                # time at the start of the switching period (s)
 MS_VDC = 1
 #: Motor k (0: front, 1: rear of this side) at MS_MOTOR + 4 k: i_a, i_b, i_c (A), omega_m (rad/s)
 MS_MOTOR = 2
-N_MEAS = 10
+#: DC-bus voltage averaged over the period that just ended (V): what an integrating (or
+#: anti-alias filtered) bus-voltage measurement gives. The plant has no DC-link capacitor, so
+#: the bus steps by R_b di_dc with every vector and a point sample misses the volt-seconds.
+MS_VDC_MEAN = 10
+N_MEAS = 11
 
 
 class LawError(ValueError):

@@ -8,13 +8,15 @@ One call per switching period Ts (the contract of :mod:`ev_common.switching`):
        psi_k[n] = psi_k[n-1] + Ts (v[n-1] - R_s (i_k[n-1] + i_k[n]) / 2) - Ts w_c psi_k[n-1]
 
    v[n-1] is the vector applied over the last period, from its switching state and the DC-bus
-   voltage measured at the end of that period (``meas[MS_VDC]``: the bus under that vector); the
+   voltage averaged over that period (``meas[MS_VDC_MEAN]``, see ev_common.switching); the
    currents come from the phase-current measurements (Clarke transform). Both motors share v.
-   Drift: the rig's current sensors have no offset, so the only drift sources are the R_s model
-   error and the O(Ts^2) quadrature error. ``w_c`` (``estimator_leak_rad_per_s``) turns the
-   integrator into 1/(s + w_c), which bounds any drift; its magnitude error at the stator
-   frequency w_e is 1 - w_e / sqrt(w_e^2 + w_c^2) (0.1 % for w_c = 2 rad/s at w_e = 45 rad/s,
-   the electrical speed at 20 km/h). Torque: T_k = 3/2 p (psi_alpha i_beta - psi_beta i_alpha).
+   Drift handling: with the period-mean bus voltage the integrand is the applied volt-seconds
+   exactly, and the rig's current sensors have no offset, so the default is a pure integrator
+   (measured: the estimate stays within 1e-4 Wb of the plant over the 20 s route). For studies
+   with sensor offsets, ``w_c`` (``estimator_leak_rad_per_s``) turns it into 1/(s + w_c),
+   bounding the drift at a magnitude error 1 - w_e / sqrt(w_e^2 + w_c^2) and a phase error
+   atan(w_c / w_e), large at the low stator frequencies of a start (docs/controllers.md).
+   Torque: T_k = 3/2 p (psi_alpha i_beta - psi_beta i_alpha).
 2. **VMSC** (paper 2.3): the master is the motor with the lowest torque; its stator flux is
    regulated, the slave's flux evolves freely. "Lowest" is |T| (the lighter-loaded motor, in
    motoring and braking alike). Anti-chatter guard: the master changes only when the slave's
@@ -48,7 +50,7 @@ import numpy as np
 from ev_common.jit import jit
 from ev_common.switching import (
     MS_MOTOR,
-    MS_VDC,
+    MS_VDC_MEAN,
     VECTOR_SWITCHES,
     SwitchingLaw,
     clarke,
@@ -136,8 +138,9 @@ def dtc_estimate(state, params, meas):
     rs = params[P_RS]
     leak = params[P_LEAK]
     started = state[S_STARTED] > 0.0
-    # the bus at the end of the period, still under the vector that was applied over it
-    v_a, v_b = vector_voltage(int(state[S_VECTOR]), meas[MS_VDC])
+    # the volt-seconds of the vector applied over the period that just ended, from the bus
+    # voltage averaged over that period
+    v_a, v_b = vector_voltage(int(state[S_VECTOR]), meas[MS_VDC_MEAN])
     state[S_V_PREV] = v_a
     state[S_V_PREV + 1] = v_b
     for k in range(2):

@@ -47,6 +47,7 @@ from ev_plant.layout import (
     MS_MOTOR,
     MS_T,
     MS_VDC,
+    MS_VDC_MEAN,
     N_MEAS,
     N_STATE,
     OMEGA_W,
@@ -74,6 +75,7 @@ from ev_plant.layout import (
     SM_VDC,
     SM_VECTOR,
     SOC,
+    V_DC_MEAN,
     VP_CAP_AS,
     VP_CF,
     VP_CR,
@@ -288,6 +290,7 @@ def derivative(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, dx, wk):
     dx[Q_DC] = i_dc_l
     dx[Q_DC + 1] = i_dc_r
     dx[E_EXT] = p_ext
+    dx[V_DC_MEAN] = 0.0
 
 
 @jit
@@ -317,6 +320,7 @@ def measure(x, sw, mp, vp, soc_bp, ocv_v, t, meas_l, meas_r, wk):
         meas = meas_l if inv == 0 else meas_r
         meas[MS_T] = t
         meas[MS_VDC] = v_dc
+        meas[MS_VDC_MEAN] = x[V_DC_MEAN]
         for k in range(2):
             m = inv + 2 * k
             ia, ib, ic = phase_currents(wk[WK_I + 4 * m], wk[WK_I + 4 * m + 1])
@@ -389,8 +393,14 @@ def advance_tick(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, period0, n_pe
         q_l, q_r = x[Q_DC], x[Q_DC + 1]
         for _s in range(n_sub):
             rk4_step(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, h, k, wk)
-        row[SM_I_DC_MEAN] = (x[Q_DC] - q_l) / ts
-        row[SM_I_DC_MEAN + 1] = (x[Q_DC + 1] - q_r) / ts
+        i_mean_l = (x[Q_DC] - q_l) / ts
+        i_mean_r = (x[Q_DC + 1] - q_r) / ts
+        row[SM_I_DC_MEAN] = i_mean_l
+        row[SM_I_DC_MEAN + 1] = i_mean_r
+        # v_dc = OCV(SOC) - R_b i_dc: its period mean from the charge integrals, exact up to
+        # the OCV change over one period (~1e-9 relative)
+        x[V_DC_MEAN] = open_circuit_voltage(x[SOC], soc_bp, ocv_v) \
+            - vp[VP_RB] * (i_mean_l + i_mean_r)
     return np.all(np.isfinite(x))
 
 

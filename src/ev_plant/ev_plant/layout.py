@@ -6,7 +6,13 @@ feeds fl and rl, the right inverter fr and rr.
 """
 from __future__ import annotations
 
-from ev_common.switching import MS_MOTOR, MS_T, MS_VDC, N_MEAS  # noqa: F401  (re-exported)
+from ev_common.switching import (  # noqa: F401  (re-exported)
+    MS_MOTOR,
+    MS_T,
+    MS_VDC,
+    MS_VDC_MEAN,
+    N_MEAS,
+)
 
 WHEEL_NAMES = ('fl', 'fr', 'rl', 'rr')
 N_MOTORS = 4
@@ -41,7 +47,9 @@ E_TERM_OUT = 40         # integral of max(v_dc i_bat, 0): terminal energy drawn 
 E_TERM_IN = 41          # integral of max(-v_dc i_bat, 0): terminal energy returned (J)
 Q_DC = 42               # 2 charge integrals of the inverters' DC currents (C)
 E_EXT = 44              # work of the external wheel torques (J), an input like the battery's
-N_STATE = 45
+#: Mean DC-bus voltage over the last switching period (V); set per period, not integrated.
+V_DC_MEAN = 45
+N_STATE = 46
 
 # --- per-motor parameter row (motor_p[m, :]) ---------------------------------------------
 MP_RS, MP_RR, MP_LS, MP_LR, MP_LM, MP_P, MP_J, MP_F, MP_DET = range(9)

@@ -18,7 +18,7 @@ import numpy as np
 
 from ev_common.switching import SwitchingLaw
 from ev_plant import kernel
-from ev_plant.battery import pack_battery
+from ev_plant.battery import open_circuit_voltage, pack_battery
 from ev_plant.layout import (
     AX_FILT,
     AY_FILT,
@@ -49,6 +49,7 @@ from ev_plant.layout import (
     RD_WIND,
     SAMPLE_INDEX,
     SOC,
+    V_DC_MEAN,
     VX,
     VY,
     YAW_RATE,
@@ -155,6 +156,9 @@ class Plant:
         self._vehicle_mode = int(params.sim.mechanics == 'vehicle')
         self.state = np.zeros(N_STATE)
         self.state[SOC] = params.battery.soc_initial
+        # the bus at rest: no current, so the open-circuit voltage
+        self.state[V_DC_MEAN] = open_circuit_voltage(params.battery.soc_initial, self._soc_bp,
+                                                     self._ocv)
         self.switch_state = np.zeros(6, dtype=np.int64)
         self.period_index = 0
         self._initial_state = self.state.copy()
@@ -188,6 +192,17 @@ class Plant:
             raise PlantError(f'plant state became non-finite (slots {bad.tolist()}) by '
                              f't = {self.time_s:.6f} s')
         return Samples(samples)
+
+    def compile(self, law_left: SwitchingLaw, law_right: SwitchingLaw, road: RoadInput) -> None:
+        """Compile the kernel for this pair of laws now (a run's first tick would otherwise
+        pay it, ~2 s: ev_common.jit.jit_law_host), without advancing."""
+        sim = self.params.sim
+        samples = np.empty((0, N_SAMPLE))
+        args = (self.state, self.switch_state, self._mp, self._vp, self._soc_bp, self._ocv,
+                road.packed, self._vehicle_mode, self.period_index, 0,
+                sim.substeps_per_period, sim.ts_s, law_left.fn, law_left.state, law_left.params,
+                law_right.fn, law_right.state, law_right.params, samples)
+        self._entry_point(law_left.fn, law_right.fn, args)
 
     def _entry_point(self, fn_left: Callable, fn_right: Callable, args: tuple) -> Callable:
         """The compiled kernel for this pair of laws, without the dispatcher's per-call typing.

@@ -203,11 +203,14 @@ def step_windows(t: np.ndarray, ref: np.ndarray) -> list[tuple[int, int]]:
     return [(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
 
 
-def _intervals(t: np.ndarray, mask: np.ndarray, dt: float) -> list[tuple[float, float]]:
+def _intervals(t: np.ndarray, mask: np.ndarray, dt: float, merge_s: float = 0.02
+               ) -> list[tuple[float, float]]:
+    """[start, end) of the runs of ``mask``; runs closer than ``merge_s`` are one interval
+    (a torque reference that leaves its limit for a tick or two has not left saturation)."""
     out = []
     idx = np.flatnonzero(mask)
     if idx.size:
-        breaks = np.flatnonzero(np.diff(idx) > 1)
+        breaks = np.flatnonzero(np.diff(idx) > 1 + int(round(merge_s / dt)))
         starts = np.r_[idx[0], idx[breaks + 1]]
         ends = np.r_[idx[breaks], idx[-1]]
         out = [(float(t[a]), float(t[b] + dt)) for a, b in zip(starts, ends)]

@@ -61,7 +61,8 @@ def main(argv: list[str] | None = None) -> int:
     result = run(resolved, bag_path, progress=not args.quiet, compression=args.compression)
     status = 'interrupted' if result.interrupted else 'done'
     print(f'{status}: {result.sim_time_s:.3f} s simulated in {result.wall_time_s:.2f} s '
-          f'({result.real_time_factor:.1f}x real time); bag: {result.bag_path}')
+          f'({result.real_time_factor:.1f}x real time, after {result.compile_s:.1f} s of '
+          f'compilation); bag: {result.bag_path}')
     if args.analyze:
         from ev_rig.analysis import analyze_and_report
         analyze_and_report(result.bag_path)

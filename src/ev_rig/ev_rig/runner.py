@@ -63,8 +63,9 @@ class RunResult:
     bag_path: Path
     ticks: int
     sim_time_s: float
-    wall_time_s: float
+    wall_time_s: float       # the tick loop with recording, not the compilation before it
     interrupted: bool
+    compile_s: float = 0.0
 
     @property
     def real_time_factor(self) -> float:
@@ -147,6 +148,9 @@ def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
     enc_wheels = JointStateEncoder(WHEEL_NAMES, n_velocity=4, n_effort=4)
     enc_state = JointStateEncoder(PLANT_STATE_CHANNELS, n_position=len(PLANT_STATE_CHANNELS))
 
+    t_compile = time.perf_counter()
+    host.prepare(law_name, driver.command(0.0))
+    compile_s = time.perf_counter() - t_compile
     n_ticks = r.n_ticks
     prog = Progress(n_ticks * sim.tc_s, progress)
     t_start = time.perf_counter()
@@ -197,4 +201,5 @@ def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
         except KeyboardInterrupt:
             interrupted = True
     prog.done()
-    return RunResult(Path(bag_path), k, k * sim.tc_s, time.perf_counter() - t_start, interrupted)
+    return RunResult(Path(bag_path), k, k * sim.tc_s, time.perf_counter() - t_start, interrupted,
+                     compile_s)

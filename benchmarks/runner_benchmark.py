@@ -1,0 +1,79 @@
+"""Composed-runner benchmark: real-time factor on the paper route with switching-level DTC at
+the configured Ts (ros2_ws/config/plant.yaml), both mechanics modes, recording included.
+
+Each mode runs in a fresh process: the kernel is compiled first (timed separately), then the
+route runs 3 times; the table gives the median, min and max real-time factor (this shared
+2-core machine varies by ~20 % run to run), the cost per tick, and for comparison the kernel
+alone (the same two DTC laws, no driver, controllers or recording). Prints; no assertion.
+
+    .venv/bin/python benchmarks/runner_benchmark.py [--seconds 20]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+
+def child(mode: str, seconds: float) -> dict:
+    from ev_controllers.inverter_controller import make_law
+    from ev_plant.plant import Plant, RoadInput
+    from ev_rig.runner import run
+    from ev_rig.scenario import Scenario, resolve
+
+    r = resolve(Scenario(mechanics=mode, duration_s=seconds))
+    walls, compile_s, size = [], 0.0, 0
+    with tempfile.TemporaryDirectory() as tmp:
+        for rep in range(3):
+            res = run(r, Path(tmp) / f'{rep}.mcap', progress=False)
+            walls.append(res.wall_time_s)
+            compile_s = compile_s or res.compile_s
+            size = res.bag_path.stat().st_size
+    plant = Plant(r.plant)
+    laws = [make_law(r.controller, r.plant.sim.ts_s) for _ in range(2)]
+    road = RoadInput.flat(r.plant.tyre)
+    plant.advance(*laws, road)
+    n = int(round(seconds / r.plant.sim.tc_s))
+    t0 = time.perf_counter()
+    for _ in range(n):
+        plant.advance(*laws, road)
+    kernel = time.perf_counter() - t0
+    walls.sort()
+    return {'mode': mode, 'sim_s': seconds, 'rtf': seconds / walls[1],
+            'rtf_min': seconds / walls[-1], 'rtf_max': seconds / walls[0],
+            'us_per_tick': walls[1] / n * 1e6, 'kernel_rtf': seconds / kernel,
+            'kernel_us_per_tick': kernel / n * 1e6, 'compile_s': compile_s,
+            'bag_mb': size / 1e6}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument('--seconds', type=float, default=20.0)
+    ap.add_argument('--child', help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.child:
+        print(json.dumps(child(args.child, args.seconds)))
+        return
+    rows = []
+    for mode in ('motor_only', 'vehicle'):
+        out = subprocess.run([sys.executable, __file__, '--child', mode, '--seconds',
+                              str(args.seconds)], check=True, capture_output=True, text=True)
+        rows.append(json.loads(out.stdout.strip().splitlines()[-1]))
+    print(f'composed runner, paper route ({args.seconds:g} s), DTC at Ts from plant.yaml, '
+          'recording to MCAP (zstd); median of 3 [min - max]')
+    print(f'{"mode":11s} {"real-time factor":>24s} {"us/tick":>8s} {"kernel only":>12s} '
+          f'{"kernel us/tick":>15s} {"compile s":>9s} {"bag MB":>7s}')
+    for r in rows:
+        print(f'{r["mode"]:11s} {r["rtf"]:8.1f}x [{r["rtf_min"]:5.1f} - {r["rtf_max"]:5.1f}]x '
+              f'{r["us_per_tick"]:8.1f} {r["kernel_rtf"]:11.1f}x {r["kernel_us_per_tick"]:15.1f} '
+              f'{r["compile_s"]:9.1f} {r["bag_mb"]:7.1f}')
+    print('target >= 10x real time (goal 20x)')
+
+
+if __name__ == '__main__':
+    main()
