@@ -23,21 +23,13 @@ import time
 from pathlib import Path
 from typing import Callable
 
+from ev_common import messages
 from ev_common.bag import BagWriter
-from ev_common.cdr import (
-    NS_PER_S,
-    JointStateEncoder,
-    clock_layout,
-    encode_clock,
-    joint_state_layout,
-    multi_array_layout,
-)
+from ev_common.cdr import NS_PER_S, clock_layout, encode_clock
 from ev_common.topics import (
     CLOCK_TOPIC,
     DIFFERENTIAL_TOPIC,
-    DRIVER_CHANNELS,
     DRIVER_TOPIC,
-    PLANT_STATE_CHANNELS,
     PLANT_STATE_TOPIC,
     SAMPLES_TOPIC,
     SIDE_WHEELS,
@@ -52,10 +44,11 @@ from ev_controllers.differential import wheel_speed_references
 from ev_controllers.inverter_controller import InverterController, law_names, make_law_by_name
 from ev_driver.driver import Driver
 from ev_plant.host import PlantHost
-from ev_plant.layout import N_SAMPLE, SAMPLE_FIELDS
+from ev_plant.layout import SAMPLE_FIELDS
 from ev_rig.scenario import ResolvedScenario
 
 _WHEEL_INDEX = {w: i for i, w in enumerate(WHEEL_NAMES)}
+SAMPLE_NAMES = tuple(n for n, _u in SAMPLE_FIELDS)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -132,21 +125,19 @@ def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
     i_lf, i_lr = front_rear['left']
     i_rf, i_rr = front_rear['right']
 
-    lay_wheels = joint_state_layout(WHEEL_NAMES, '', 0, 4, 4)
-    lay_state = joint_state_layout(PLANT_STATE_CHANNELS, '', len(PLANT_STATE_CHANNELS), 0, 0)
-    lay_cmd = joint_state_layout(param_names, law_name, len(param_names), 0, 0)
-    lay_law = joint_state_layout(state_names, law_name, len(state_names), 0, 0)
+    enc_wheels = messages.wheels_encoder()
+    enc_state = messages.plant_state_encoder()
+    lay_cmd = messages.command_encoder(law_name, param_names).layout
+    lay_law = messages.law_state_encoder(law_name, state_names).layout
     frame_messages = [
-        (DRIVER_TOPIC, joint_state_layout(DRIVER_CHANNELS, '', len(DRIVER_CHANNELS), 0, 0), 0),
-        (DIFFERENTIAL_TOPIC, joint_state_layout(WHEEL_NAMES, '', 0, 4, 0), 0),
+        (DRIVER_TOPIC, messages.driver_encoder().layout, 0),
+        (DIFFERENTIAL_TOPIC, messages.reference_encoder().layout, 0),
         (command_topic('left'), lay_cmd, 0), (command_topic('right'), lay_cmd, 0),
-        (CLOCK_TOPIC, clock_layout(), 1), (WHEELS_TOPIC, lay_wheels, 1),
-        (PLANT_STATE_TOPIC, lay_state, 1), (law_state_topic('left'), lay_law, 1),
+        (CLOCK_TOPIC, clock_layout(), 1), (WHEELS_TOPIC, enc_wheels.layout, 1),
+        (PLANT_STATE_TOPIC, enc_state.layout, 1), (law_state_topic('left'), lay_law, 1),
         (law_state_topic('right'), lay_law, 1),
-        (SAMPLES_TOPIC, multi_array_layout('period', ','.join(n for n, _u in SAMPLE_FIELDS),
-                                           sim.periods_per_tick, N_SAMPLE), 1)]
-    enc_wheels = JointStateEncoder(WHEEL_NAMES, n_velocity=4, n_effort=4)
-    enc_state = JointStateEncoder(PLANT_STATE_CHANNELS, n_position=len(PLANT_STATE_CHANNELS))
+        (SAMPLES_TOPIC, messages.samples_encoder(SAMPLE_NAMES).layout(sim.periods_per_tick),
+         1)]
 
     t_compile = time.perf_counter()
     host.prepare(law_name, driver.command(0.0))

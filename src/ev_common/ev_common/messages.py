@@ -1,0 +1,45 @@
+"""The encoders of every topic in the contract (ev_common.topics), in one place: the nodes
+publish with them and the composed runner packs its tick frames from their layouts, so both
+produce the same bytes for the same values."""
+from __future__ import annotations
+
+from typing import Sequence
+
+from ev_common.cdr import Float64MultiArrayEncoder, JointStateEncoder
+from ev_common.topics import DRIVER_CHANNELS, PLANT_STATE_CHANNELS, WHEEL_NAMES
+
+
+def driver_encoder() -> JointStateEncoder:
+    """/driver/command: position = DRIVER_CHANNELS values."""
+    return JointStateEncoder(DRIVER_CHANNELS, n_position=len(DRIVER_CHANNELS))
+
+
+def reference_encoder() -> JointStateEncoder:
+    """/differential/wheel_speed_reference: velocity per wheel fl fr rl rr."""
+    return JointStateEncoder(WHEEL_NAMES, n_velocity=len(WHEEL_NAMES))
+
+
+def command_encoder(law_name: str, param_names: Sequence[str]) -> JointStateEncoder:
+    """/inverter/<side>/command: frame_id = law name, position = the law's parameters."""
+    return JointStateEncoder(param_names, law_name, n_position=len(param_names))
+
+
+def law_state_encoder(law_name: str, state_names: Sequence[str]) -> JointStateEncoder:
+    """/inverter/<side>/law_state: frame_id = law name, position = the law's state."""
+    return JointStateEncoder(state_names, law_name, n_position=len(state_names))
+
+
+def wheels_encoder() -> JointStateEncoder:
+    """/plant/wheels: velocity = wheel speeds, effort = motor torques, fl fr rl rr."""
+    return JointStateEncoder(WHEEL_NAMES, n_velocity=len(WHEEL_NAMES),
+                             n_effort=len(WHEEL_NAMES))
+
+
+def plant_state_encoder() -> JointStateEncoder:
+    """/plant/state: position = PLANT_STATE_CHANNELS values."""
+    return JointStateEncoder(PLANT_STATE_CHANNELS, n_position=len(PLANT_STATE_CHANNELS))
+
+
+def samples_encoder(field_names: Sequence[str]) -> Float64MultiArrayEncoder:
+    """/plant/samples: rows = switching periods of the tick, columns = the sample fields."""
+    return Float64MultiArrayEncoder('period', ','.join(field_names), len(field_names))
