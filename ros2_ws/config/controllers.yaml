@@ -7,7 +7,7 @@ differential:
     track_width_m: 1.5
     wheel_radius_m: 0.32
 
-inverter_controller:
+/**/inverter_controller:
   ros__parameters:
     torque_controller: dtc
     speed_controller: pi

@@ -17,5 +17,8 @@ setup(
     maintainer_email='rig@example.org',
     description='EV drive SIL rig: electronic differential, speed and DTC controllers',
     license='Apache-2.0',
-    entry_points={'console_scripts': []},
+    entry_points={'console_scripts': [
+        'differential_node = ev_controllers.differential_node:main',
+        'inverter_controller_node = ev_controllers.inverter_controller_node:main',
+    ]},
 )

@@ -18,5 +18,5 @@ setup(
     maintainer_email='rig@example.org',
     description='EV drive SIL rig: the paper route and drive cycles as references',
     license='Apache-2.0',
-    entry_points={'console_scripts': []},
+    entry_points={'console_scripts': ['driver_node = ev_driver.driver_node:main']},
 )

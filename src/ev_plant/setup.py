@@ -17,5 +17,5 @@ setup(
     maintainer_email='rig@example.org',
     description='EV drive SIL rig: plant (motors, inverters, battery, mechanics, kernel)',
     license='Apache-2.0',
-    entry_points={'console_scripts': []},
+    entry_points={'console_scripts': ['plant_node = ev_plant.plant_node:main']},
 )

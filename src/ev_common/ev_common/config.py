@@ -111,7 +111,8 @@ def to_mapping(obj: Any) -> dict:
 
 
 def read_ros_params(path: str | Path, node_name: str) -> dict:
-    """The ``ros__parameters`` mapping of ``node_name`` (or of ``/**``) in a ROS 2 params file."""
+    """The ``ros__parameters`` mapping of ``node_name`` (as ``name``, ``/name``, ``/**/name``
+    or ``/**``) in a ROS 2 params file."""
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f'parameter file not found: {path}')
@@ -121,7 +122,7 @@ def read_ros_params(path: str | Path, node_name: str) -> dict:
         raise ConfigError(f'{path}: not valid YAML: {exc}') from None
     if not isinstance(doc, Mapping):
         raise ConfigError(f'{path}: expected a mapping of node names at the top level')
-    for key in (node_name, f'/{node_name}', '/**'):
+    for key in (node_name, f'/{node_name}', f'/**/{node_name}', '/**'):
         if key in doc:
             section = doc[key]
             if not isinstance(section, Mapping) or 'ros__parameters' not in section:

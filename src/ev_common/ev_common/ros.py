@@ -1,0 +1,128 @@
+"""What every rig node shares: QoS, parameter loading, matching, and the Jazzy main pattern.
+
+The nodes are thin adapters (message in, core call, message out). They publish the contract's
+CDR bytes (ev_common.messages) as serialized messages and subscribe raw, so a node's output is
+byte for byte what the composed runner records, and no time goes to building rclpy messages.
+"""
+from __future__ import annotations
+
+import sys
+import time
+from typing import Any, Callable
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from ev_common.config import ConfigError, from_mapping
+
+#: Inside the lockstep loop one message per topic is in flight.
+LOOP_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                      history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
+#: Publishers keep a deep history, so that a recorder outside the loop that falls behind for
+#: a while still gets every message (it checks completeness at the end).
+PUBLISH_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                         history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
+RECORD_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                        history=HistoryPolicy.KEEP_ALL, durability=DurabilityPolicy.VOLATILE)
+
+#: Parameters every rclpy node declares itself (not part of a rig parameter set).
+_ROS_BUILTIN_PARAMS = ('use_sim_time', 'start_type_description_service')
+#: Exit codes of a node process.
+EXIT_OK, EXIT_CONFIG, EXIT_FAULT = 0, 2, 3
+
+
+class NodeFault(RuntimeError):
+    """The run cannot go on (a missing node, a bad message); the node exits with EXIT_FAULT."""
+
+
+def unflatten(flat: dict[str, Any]) -> dict[str, Any]:
+    """{'motor.r_s_ohm': 1} -> {'motor': {'r_s_ohm': 1}} (ROS flattens nested parameters)."""
+    out: dict[str, Any] = {}
+    for key, value in flat.items():
+        parts = key.split('.')
+        d = out
+        for p in parts[:-1]:
+            d = d.setdefault(p, {})
+        d[parts[-1]] = list(value) if isinstance(value, (list, tuple)) else value
+    return out
+
+
+def load_node_params(node: Node, cls: type, exclude: tuple[str, ...] = ()) -> Any:
+    """Build ``cls`` strictly from the node's parameter overrides (its --params-file section):
+    an unknown, missing or mistyped key raises ConfigError naming it, as for the runner."""
+    flat = {name: p.value for name, p in node.get_parameters_by_prefix('').items()
+            if name not in exclude and name not in _ROS_BUILTIN_PARAMS
+            and not name.startswith('qos_overrides.')}
+    try:
+        return from_mapping(cls, unflatten(flat))
+    except ConfigError as exc:
+        raise ConfigError(f'node {node.get_name()}: {exc}') from None
+
+
+def declare(node: Node, name: str, default: Any, description: str) -> Any:
+    """Declare a node-level parameter with its description and return its value."""
+    from rcl_interfaces.msg import ParameterDescriptor
+    if node.has_parameter(name):
+        return node.get_parameter(name).value
+    return node.declare_parameter(name, default, ParameterDescriptor(description=description)
+                                  ).value
+
+
+def wait_for(predicate: Callable[[], bool], node: Node, timeout_s: float, what: str,
+             executor=None) -> None:
+    """Spin until ``predicate()`` holds; NodeFault naming ``what`` after ``timeout_s``."""
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        if time.monotonic() > deadline:
+            raise NodeFault(f'{node.get_name()}: timed out after {timeout_s:g} s waiting for '
+                            f'{what}')
+        if executor is not None:
+            executor.spin_once(timeout_sec=0.02)
+        else:
+            rclpy.spin_once(node, timeout_sec=0.02)
+
+
+def run_node(make: Callable[[], Node], spin: Callable[[Node], None] | None = None) -> int:
+    """The Jazzy main pattern: init, build, spin, and always destroy and shut down.
+
+    ConfigError -> exit 2 with the message; NodeFault -> exit 3; Ctrl-C / SIGTERM (external
+    shutdown) -> exit 0 after ``node.close()`` if it has one (a recorder closes its bag).
+    """
+    rclpy.init(args=sys.argv)
+    node = None
+    code = EXIT_OK
+    try:
+        node = make()
+        if spin is None:
+            rclpy.spin(node)
+        else:
+            spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ConfigError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        code = EXIT_CONFIG
+    except NodeFault as exc:
+        print(f'fault: {exc}', file=sys.stderr)
+        code = EXIT_FAULT
+    finally:
+        if node is not None:
+            close = getattr(node, 'close', None)
+            if close is not None:
+                try:
+                    close()
+                except NodeFault as exc:
+                    print(f'fault: {exc}', file=sys.stderr)
+                    code = EXIT_FAULT
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+def stamp_ns(data: bytes) -> int:
+    """Header stamp of a CDR message that starts with std_msgs/Header (or a Clock)."""
+    sec = int.from_bytes(data[4:8], 'little', signed=True)
+    nsec = int.from_bytes(data[8:12], 'little')
+    return sec * 1_000_000_000 + nsec

@@ -1,0 +1,228 @@
+"""Plant node: the time master of the graph (tick exchange mode).
+
+Startup: waits until every node of ``expected_nodes`` is up and every topic it publishes or
+reads is matched, so that no message is lost to discovery. Then, per control tick k:
+
+1. publishes /clock, /plant/wheels and /plant/state stamped t_k (and, from k = 1, the previous
+   tick's /plant/samples and /inverter/<side>/law_state, stamped t_k);
+2. waits for /driver/command and both /inverter/<side>/command stamped t_k; a node that does
+   not answer within ``step_timeout_s`` stops the run with an error naming it;
+3. advances one tick, hosting both switching laws (ev_plant.host.PlantHost): the state
+   changes only when every input of the step is in, and a NaN in a command is rejected.
+
+Parameters: the ``plant`` section of ros2_ws/config/plant.yaml (strict: a wrong key stops the
+node naming it) plus ``duration_s``, ``step_timeout_s``, ``start_timeout_s``, ``expected_nodes``.
+"""
+from __future__ import annotations
+
+import sys
+import time
+
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from ev_common import messages
+from ev_common.cdr import decode_joint_state, encode_clock
+from ev_common.ros import (
+    LOOP_QOS,
+    PUBLISH_QOS,
+    NodeFault,
+    declare,
+    load_node_params,
+    run_node,
+    stamp_ns,
+)
+from ev_common.topics import (
+    CLOCK_TOPIC,
+    DIFFERENTIAL_TOPIC,
+    DRIVER_CHANNELS,
+    DRIVER_TOPIC,
+    PLANT_STATE_TOPIC,
+    SAMPLES_TOPIC,
+    SIDES,
+    WHEELS_TOPIC,
+    command_topic,
+    law_state_topic,
+)
+from ev_controllers.inverter_controller import law_names, make_law_by_name
+from ev_controllers.params import load_inverter_controller_params
+from ev_plant.host import PlantHost
+from ev_plant.layout import SAMPLE_FIELDS
+from ev_plant.params import PlantParams
+from ev_plant.plant import PlantError
+
+_NODE_PARAMS = ('duration_s', 'step_timeout_s', 'start_timeout_s', 'expected_nodes',
+                'controllers_file')
+#: Who publishes each input (for the error that names a missing node).
+_INPUT_OWNERS = {DRIVER_TOPIC: '/driver', command_topic('left'): '/left/inverter_controller',
+                 command_topic('right'): '/right/inverter_controller'}
+
+
+class PlantNode(Node):
+    def __init__(self) -> None:
+        super().__init__('plant', automatically_declare_parameters_from_overrides=True)
+        self.duration_s = declare(self, 'duration_s', 20.0, 'simulated time to run (s)')
+        self.step_timeout_s = declare(self, 'step_timeout_s', 2.0,
+                                      'wall time a step may wait for its commands (s)')
+        self.start_timeout_s = declare(self, 'start_timeout_s', 60.0,
+                                       'wall time to wait for the other nodes at start (s)')
+        self.expected_nodes = list(declare(
+            self, 'expected_nodes', ['/driver', '/differential', '/left/inverter_controller',
+                                     '/right/inverter_controller', '/recorder'],
+            'fully qualified names of the nodes the run needs'))
+        controllers_file = declare(
+            self, 'controllers_file', '',
+            'controllers.yaml whose torque_controller the kernel is compiled for at start '
+            '(empty: ros2_ws/config/controllers.yaml)')
+        params: PlantParams = load_node_params(self, PlantParams, exclude=_NODE_PARAMS)
+        ts = params.sim.ts_s
+        # the host instantiates the law a command names; its parameters come with every command
+        ctl = load_inverter_controller_params(controllers_file or None)
+        self.law_name = ctl.torque_controller
+        self.host = PlantHost(params, lambda name: make_law_by_name(name, ctl, ts))
+        self.tc_ns = int(round(params.sim.tc_s * 1e9))
+        self._pubs = {t: self.create_publisher(m, t, PUBLISH_QOS) for t, m in (
+            (CLOCK_TOPIC, Clock), (WHEELS_TOPIC, JointState), (PLANT_STATE_TOPIC, JointState),
+            (SAMPLES_TOPIC, Float64MultiArray), (law_state_topic('left'), JointState),
+            (law_state_topic('right'), JointState))}
+        self._inputs: dict[str, bytes] = {}
+        for topic in _INPUT_OWNERS:
+            self.create_subscription(JointState, topic, self._store(topic), LOOP_QOS, raw=True)
+        self._enc_wheels = messages.wheels_encoder()
+        self._enc_state = messages.plant_state_encoder()
+        self._enc_samples = messages.samples_encoder([n for n, _u in SAMPLE_FIELDS])
+        self._enc_law: dict[str, object] = {}
+
+    def _store(self, topic: str):
+        def cb(data: bytes) -> None:
+            self._inputs[topic] = data
+        return cb
+
+    # --- startup --------------------------------------------------------------------------
+    def _graph_ready(self) -> list[str]:
+        """What is still missing before the first step (empty when ready): the expected nodes,
+        and on every topic of the loop as many publishers and subscribers as the contract has
+        (graph-wide counts, so matches between the other nodes are seen too)."""
+        names = {f'{ns.rstrip("/")}/{n}' for n, ns in self.get_node_names_and_namespaces()}
+        missing = [n for n in self.expected_nodes if n not in names]
+        rec = int('/recorder' in self.expected_nodes)
+        subs = {CLOCK_TOPIC: 1 + rec, DRIVER_TOPIC: 2 + rec, DIFFERENTIAL_TOPIC: 2 + rec,
+                WHEELS_TOPIC: 2 + rec, command_topic('left'): 1 + rec,
+                command_topic('right'): 1 + rec}
+        for topic, n in subs.items():
+            if self.count_subscribers(topic) < n:
+                missing.append(f'{n} subscribers on {topic}')
+            if self.count_publishers(topic) < 1:
+                missing.append(f'a publisher on {topic}')
+        if rec:
+            for topic in (PLANT_STATE_TOPIC, SAMPLES_TOPIC, *map(law_state_topic, SIDES)):
+                if self.count_subscribers(topic) < 1:
+                    missing.append(f'the recorder on {topic}')
+        return missing
+
+    def wait_for_graph(self, spin_once) -> None:
+        deadline = time.monotonic() + self.start_timeout_s
+        while True:
+            missing = self._graph_ready()
+            if not missing:
+                break
+            if time.monotonic() > deadline:
+                raise NodeFault(f'plant: after {self.start_timeout_s:g} s still missing: '
+                                f'{", ".join(missing)}')
+            spin_once(0.05)
+        # a publisher seen here may not see us yet: let discovery settle on both sides
+        end = time.monotonic() + 0.5
+        while time.monotonic() < end:
+            spin_once(0.05)
+
+    # --- the loop ---------------------------------------------------------------------------
+    def publish_state(self, t_ns: int) -> None:
+        speeds, torques = self.host.wheel_outputs()
+        self._last_state = (encode_clock(t_ns),
+                            self._enc_wheels.encode(t_ns, (), speeds.tolist(), torques.tolist()),
+                            self._enc_state.encode(t_ns, self.host.state_channels()))
+        self.republish_state()
+
+    def republish_state(self) -> None:
+        clock, wheels, state = self._last_state
+        self._pubs[CLOCK_TOPIC].publish(clock)
+        self._pubs[WHEELS_TOPIC].publish(wheels)
+        self._pubs[PLANT_STATE_TOPIC].publish(state)
+
+    def wait_inputs(self, t_ns: int, spin_once, republish) -> dict[str, bytes]:
+        """The three commands of step t_ns. The step's state is published again every quarter
+        of the timeout while they are missing (a message lost to a late match); the other
+        nodes answer a repeated step from their cache, so nothing runs twice."""
+        start = time.monotonic()
+        deadline = start + self.step_timeout_s
+        next_resend = start + 0.25 * self.step_timeout_s
+        while True:
+            ready = {t: d for t, d in self._inputs.items() if stamp_ns(d) == t_ns}
+            if len(ready) == len(_INPUT_OWNERS):
+                return ready
+            now = time.monotonic()
+            if now > next_resend and now < deadline:
+                republish()
+                next_resend = now + 0.25 * self.step_timeout_s
+            if now > deadline:
+                missing = [f'{_INPUT_OWNERS[t]} ({t})' for t in _INPUT_OWNERS if t not in ready]
+                raise NodeFault(f'plant: no command for t = {t_ns * 1e-9:.6f} s within '
+                                f'{self.step_timeout_s:g} s from {", ".join(missing)}; '
+                                'stopping the run')
+            spin_once(0.01)
+
+    def step(self, t_ns: int, inputs: dict[str, bytes]) -> None:
+        _t, _f, names, driver, _v, _e = decode_joint_state(inputs[DRIVER_TOPIC])
+        if tuple(names) != DRIVER_CHANNELS:
+            raise NodeFault(f'plant: {DRIVER_TOPIC} channels {names}, expected '
+                            f'{list(DRIVER_CHANNELS)}')
+        try:
+            for side in SIDES:
+                _t, law, _n, params, _v, _e = decode_joint_state(inputs[command_topic(side)])
+                self.host.set_law_command(side, law, params)
+                if side not in self._enc_law or self._enc_law[side][0] != law:
+                    self._enc_law[side] = (law, messages.law_state_encoder(law,
+                                                                           law_names(law)[1]))
+            samples = self.host.step(driver.tolist())
+        except (PlantError, ValueError) as exc:
+            raise NodeFault(f'plant: {exc}') from None
+        t_next = t_ns + self.tc_ns
+        self.publish_state(t_next)
+        for side in SIDES:
+            self._pubs[law_state_topic(side)].publish(
+                self._enc_law[side][1].encode(t_next, self.host.laws[side].state.tolist()))
+        self._pubs[SAMPLES_TOPIC].publish(self._enc_samples.encode(samples.array))
+
+
+def spin(node: PlantNode) -> None:
+    from rclpy.executors import SingleThreadedExecutor
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+
+    def spin_once(timeout: float) -> None:
+        executor.spin_once(timeout_sec=timeout)
+
+    node.wait_for_graph(spin_once)
+    n_ticks = int(round(node.duration_s * 1e9 / node.tc_ns))
+    # compile the kernel for the configured law before the first step, not inside it
+    node.host.prepare(node.law_name, [0.0, 0.0, 0.0, 0.0])
+    node.get_logger().info(f'starting: {n_ticks} ticks of {node.tc_ns * 1e-6:g} ms')
+    node.publish_state(0)
+    t0 = time.perf_counter()
+    for k in range(n_ticks):
+        t_ns = k * node.tc_ns
+        node.step(t_ns, node.wait_inputs(t_ns, spin_once, node.republish_state))
+    wall = time.perf_counter() - t0
+    node.get_logger().info(f'done: {n_ticks} ticks in {wall:.2f} s '
+                           f'({node.duration_s / wall if wall else 0:.2f}x real time)')
+    executor.remove_node(node)
+
+
+def main() -> None:
+    sys.exit(run_node(PlantNode, spin))
+
+
+if __name__ == '__main__':
+    main()

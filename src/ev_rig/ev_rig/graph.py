@@ -1,0 +1,129 @@
+"""Start the whole ROS graph for a scenario, wait for the run, stop everything, analyse.
+
+    python -m ev_rig.graph [--route paper_route] [--mechanics ...] [--duration S]
+                           [--out out/graph.mcap] [--no-analyze]
+
+(``ros2_ws/run_graph.sh`` calls this.) Each node is its own process, started through its
+script in ros2_ws/nodes/ with the parameter files of ros2_ws/config/. The plant is started
+last and is the time master; when it exits (run complete or a fault) every other process
+this launcher started is stopped (SIGINT, then SIGKILL after a grace period), the recorder's
+completeness check is reported and the bag is analysed. Only processes started here are
+signalled. DDS stays on this machine (scripts/env.sh).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[3]
+NODES = ROOT / 'ros2_ws' / 'nodes'
+
+
+def _start(script: str, args: list[str], env: dict, log_dir: Path, log_name: str = ''
+           ) -> subprocess.Popen:
+    log = (log_dir / f'{log_name or script}.log').open('w')
+    return subprocess.Popen(['bash', str(NODES / f'{script}.sh'), *args], stdout=log,
+                            stderr=subprocess.STDOUT, env=env, start_new_session=True)
+
+
+def _stop(procs: dict[str, subprocess.Popen], grace_s: float = 10.0) -> None:
+    for p in procs.values():
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGINT)
+    deadline = time.monotonic() + grace_s
+    for p in procs.values():
+        try:
+            p.wait(timeout=max(0.1, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+
+
+def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: Path,
+              log_dir: Path, plant_params: str | None = None,
+              controller_params: str | None = None, recorder_delay_s: float = 0.0,
+              step_timeout_s: float = 2.0) -> dict[str, int]:
+    """Run the graph; returns every process's exit code (plant, recorder, ...)."""
+    from ev_rig.scenario import Scenario, resolve
+    r = resolve(Scenario(route=route, mechanics=mechanics, duration_s=duration_s,
+                         plant_params_file=plant_params, controllers_file=controller_params))
+    sim = r.plant.sim
+    log_dir.mkdir(parents=True, exist_ok=True)
+    bag.parent.mkdir(parents=True, exist_ok=True)
+    env = dict(os.environ)
+    env['RIG_PLANT_PARAMS'] = plant_params or str(ROOT / 'ros2_ws' / 'config' / 'plant.yaml')
+    env['RIG_CONTROLLER_PARAMS'] = controller_params or str(ROOT / 'ros2_ws' / 'config'
+                                                            / 'controllers.yaml')
+    common: list[str] = []
+    procs: dict[str, subprocess.Popen] = {}
+    try:
+        rec = ['-p', f'bag:={bag}', '-p', f'route:={route}', '-p', f'duration_s:={r.duration_s}',
+               '-p', f'delay_per_message_s:={recorder_delay_s}']
+        for name, value in (('mechanics', mechanics), ('plant_params_file', plant_params),
+                            ('controllers_file', controller_params)):
+            if value:
+                rec += ['-p', f'{name}:={value}']
+        procs['recorder'] = _start('recorder', rec, env, log_dir)
+        procs['driver'] = _start('driver', ['-p', f'route:={route}'], env, log_dir)
+        procs['differential'] = _start('differential', common, env, log_dir)
+        for side in ('left', 'right'):
+            procs[f'inverter_controller_{side}'] = _start('inverter_controller', [
+                side, '-p', f'tc_s:={sim.tc_s}', '-p', f'ts_s:={sim.ts_s}'], env, log_dir,
+                f'inverter_controller_{side}')
+        plant_args = ['-p', f'duration_s:={r.duration_s}',
+                      '-p', f'step_timeout_s:={step_timeout_s}']
+        if mechanics:
+            plant_args += ['-p', f'sim.mechanics:={mechanics}']
+        if controller_params:
+            plant_args += ['-p', f'controllers_file:={controller_params}']
+        procs['plant'] = _start('plant', plant_args, env, log_dir)
+        while procs['plant'].poll() is None:
+            dead = [n for n, p in procs.items() if n != 'plant' and p.poll() is not None]
+            if dead and procs['plant'].poll() is None:
+                # the plant notices a silent controller itself (step timeout); a crashed
+                # recorder or driver it may not: give it the step timeout, then stop
+                time.sleep(step_timeout_s + 1.0)
+                break
+            time.sleep(0.1)
+    finally:
+        _stop(procs)
+    return {n: p.returncode for n, p in procs.items()}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog='python -m ev_rig.graph', description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument('--route', default='paper_route')
+    ap.add_argument('--mechanics', choices=('motor_only', 'vehicle'))
+    ap.add_argument('--duration', type=float)
+    ap.add_argument('--plant-params')
+    ap.add_argument('--controller-params')
+    ap.add_argument('--out', type=Path, default=ROOT / 'out' / 'graph.mcap')
+    ap.add_argument('--no-analyze', action='store_true')
+    args = ap.parse_args(argv)
+    log_dir = args.out.with_suffix('.logs')
+    t0 = time.monotonic()
+    codes = run_graph(args.route, args.mechanics, args.duration, args.out, log_dir,
+                      args.plant_params, args.controller_params)
+    print(f'graph: finished in {time.monotonic() - t0:.1f} s; exit codes {codes}; logs in '
+          f'{log_dir}')
+    for name, code in codes.items():
+        if code not in (0, -signal.SIGINT):
+            print(f'graph: {name} failed (exit {code}); last lines of its log:', file=sys.stderr)
+            lines = (log_dir / f'{name}.log').read_text().splitlines()
+            print('\n'.join('  ' + x for x in lines[-8:]), file=sys.stderr)
+    if codes.get('plant') != 0 or codes.get('recorder') != 0:
+        return 1
+    if not args.no_analyze:
+        from ev_rig.analysis import analyze_and_report
+        analyze_and_report(args.out)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,120 @@
+"""Recorder node: writes every rig topic to MCAP and checks the recording is complete.
+
+Subscribes to every topic of the contract (ev_common.topics) raw, reliable, keep-all, and
+writes each message with its stamp as log time (the samples, which have no header, get the
+end of their tick: first row's time + rows x Ts) through the same writer as the composed
+runner (profile ros2, cdr, ros2msg schemas; the run's parameters as metadata). On shutdown
+(Ctrl-C / SIGTERM from the launcher) it closes the bag and checks completeness: every topic
+must have one message per tick, consecutive, up to the last /clock. A gap or a short topic is
+an error (exit 3) that names the topics and the first missing stamp, rather than a short bag
+passing as a good one.
+
+Parameters: ``bag`` (path), ``compression``, ``route``, ``plant_params_file``,
+``controllers_file`` (the metadata), ``delay_per_message_s`` (a test hook that makes the
+recorder deliberately slow).
+"""
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from ev_common.bag import BagWriter
+from ev_common.cdr import decode_float64_multi_array
+from ev_common.ros import RECORD_QOS, NodeFault, declare, run_node, stamp_ns
+from ev_common.topics import CLOCK, CLOCK_TOPIC, MULTI_ARRAY, TOPICS
+from ev_rig.scenario import Scenario, resolve
+
+_TYPES = {CLOCK: Clock, MULTI_ARRAY: Float64MultiArray}
+#: Topics the plant publishes once more than the others (its initial state at t_0).
+PLANT_FIRST = ('/clock', '/plant/wheels', '/plant/state')
+
+
+def samples_stamp_ns(data: bytes) -> int:
+    dims, rows = decode_float64_multi_array(data)
+    t0 = rows[0, 0]
+    ts = rows[1, 0] - t0 if rows.shape[0] > 1 else 0.0
+    return int(round((t0 + rows.shape[0] * ts) * 1e9))
+
+
+#: Topics stamped at the start of each tick (t_0 .. t_N-1, and t_N if the graph answered the
+#: plant's final state) and the plant's tick outputs (t_1 .. t_N); the rest is PLANT_FIRST.
+INPUT_TOPICS = ('/driver/command', '/differential/wheel_speed_reference',
+                '/inverter/left/command', '/inverter/right/command')
+
+
+def completeness(stamps: dict[str, list[int]], tc_ns: int) -> list[str]:
+    """What is missing from a recording (empty: complete). N = last /clock tick."""
+    clock = stamps.get(CLOCK_TOPIC, [])
+    if not clock:
+        return ['no /clock was recorded']
+    n = max(clock) // tc_ns
+    problems = []
+    for topic in (t.name for t in TOPICS):
+        got = sorted(set(stamps.get(topic, [])))
+        first = tc_ns if topic not in PLANT_FIRST and topic not in INPUT_TOPICS else 0
+        ends = (n - 1, n) if topic in INPUT_TOPICS else (n,)
+        if not any(got == list(range(first, e * tc_ns + 1, tc_ns)) for e in ends):
+            want = set(range(first, ends[-1] * tc_ns + 1, tc_ns))
+            missing = sorted(want - set(got))
+            where = f'; first missing at {missing[0] * 1e-9:.6f} s' if missing else ''
+            problems.append(f'{topic}: {len(got)} of {len(want)} ticks{where}')
+    return problems
+
+
+class RecorderNode(Node):
+    def __init__(self) -> None:
+        super().__init__('recorder')
+        bag = declare(self, 'bag', 'out/graph.mcap', 'MCAP file to write')
+        compression = declare(self, 'compression', 'zstd', 'zstd, lz4 or none')
+        route = declare(self, 'route', 'paper_route', 'the route, for the bag metadata')
+        plant_file = declare(self, 'plant_params_file', '', 'plant.yaml of the run (metadata)')
+        ctl_file = declare(self, 'controllers_file', '', 'controllers.yaml of the run')
+        duration = declare(self, 'duration_s', 20.0, 'the run duration (metadata)')
+        self.delay_s = declare(self, 'delay_per_message_s', 0.0,
+                               'test hook: sleep this long per message (a slow recorder)')
+        mechanics = declare(self, 'mechanics', '', 'mechanics override of the run (metadata)')
+        scenario = resolve(Scenario(route=route, mechanics=mechanics or None,
+                                    duration_s=duration, plant_params_file=plant_file or None,
+                                    controllers_file=ctl_file or None))
+        self.tc_ns = int(round(scenario.plant.sim.tc_s * 1e9))
+        self.bag = BagWriter(Path(bag), TOPICS, scenario.metadata(), compression=compression)
+        self.stamps: dict[str, list[int]] = {t.name: [] for t in TOPICS}
+        for topic in TOPICS:
+            msg_type = _TYPES.get(topic.type, JointState)
+            self.create_subscription(msg_type, topic.name, self._writer(topic.name),
+                                     RECORD_QOS, raw=True)
+
+    def _writer(self, topic: str):
+        samples = topic == '/plant/samples'
+
+        def cb(data: bytes) -> None:
+            t_ns = samples_stamp_ns(data) if samples else stamp_ns(data)
+            self.bag.write(topic, t_ns, data)
+            self.stamps[topic].append(t_ns)
+            if self.delay_s:
+                time.sleep(self.delay_s)
+        return cb
+
+    def close(self) -> None:
+        path = self.bag.close()
+        problems = completeness(self.stamps, self.tc_ns)
+        if problems:
+            raise NodeFault('recorder: the recording is incomplete (data was lost): '
+                            + '; '.join(problems) + f'. Bag: {path}')
+        n = len(self.stamps[CLOCK_TOPIC])
+        print(f'recorder: {path}: complete, {n} clock ticks, '
+              f'{sum(len(v) for v in self.stamps.values())} messages', file=sys.stderr)
+
+
+def main() -> None:
+    sys.exit(run_node(RecorderNode))
+
+
+if __name__ == '__main__':
+    main()
