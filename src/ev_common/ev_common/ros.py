@@ -84,13 +84,34 @@ def wait_for(predicate: Callable[[], bool], node: Node, timeout_s: float, what: 
             rclpy.spin_once(node, timeout_sec=0.02)
 
 
-def run_node(make: Callable[[], Node], spin: Callable[[Node], None] | None = None) -> int:
+class StopFlag:
+    """Set by SIGINT / SIGTERM for a node that handles its own shutdown (``own_signals``)."""
+
+    def __init__(self) -> None:
+        self.set = False
+
+
+def run_node(make: Callable[[], Node], spin: Callable[[Node], None] | None = None,
+             own_signals: StopFlag | None = None) -> int:
     """The Jazzy main pattern: init, build, spin, and always destroy and shut down.
 
     ConfigError -> exit 2 with the message; NodeFault -> exit 3; Ctrl-C / SIGTERM (external
     shutdown) -> exit 0 after ``node.close()`` if it has one (a recorder closes its bag).
+    With ``own_signals`` rclpy's signal handlers are off and the signals only set the flag,
+    so the node's ``spin`` can finish its work (drain, close) with the context still alive.
     """
-    rclpy.init(args=sys.argv)
+    if own_signals is not None:
+        import signal
+
+        from rclpy.signals import SignalHandlerOptions
+
+        def stop(_sig, _frame) -> None:
+            own_signals.set = True
+        rclpy.init(args=sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+        signal.signal(signal.SIGINT, stop)
+        signal.signal(signal.SIGTERM, stop)
+    else:
+        rclpy.init(args=sys.argv)
     node = None
     code = EXIT_OK
     try:

@@ -19,6 +19,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Callable
 
 ROOT = Path(__file__).resolve().parents[3]
 NODES = ROOT / 'ros2_ws' / 'nodes'
@@ -47,8 +48,14 @@ def _stop(procs: dict[str, subprocess.Popen], grace_s: float = 10.0) -> None:
 def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: Path,
               log_dir: Path, plant_params: str | None = None,
               controller_params: str | None = None, recorder_delay_s: float = 0.0,
-              step_timeout_s: float = 2.0) -> dict[str, int]:
-    """Run the graph; returns every process's exit code (plant, recorder, ...)."""
+              step_timeout_s: float = 1.5,
+              on_running: Callable[[dict[str, subprocess.Popen]], None] | None = None
+              ) -> dict[str, int]:
+    """Run the graph; returns every process's exit code (plant, recorder, ...).
+
+    ``step_timeout_s``: how long the plant waits for a step's commands before it stops the run
+    naming the silent node (1.5 s: a dead node stops the run within 2 s). ``on_running(procs)``
+    is called once when the plant has started stepping (tests inject faults with it)."""
     from ev_rig.scenario import Scenario, resolve
     r = resolve(Scenario(route=route, mechanics=mechanics, duration_s=duration_s,
                          plant_params_file=plant_params, controllers_file=controller_params))
@@ -82,7 +89,11 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
         if controller_params:
             plant_args += ['-p', f'controllers_file:={controller_params}']
         procs['plant'] = _start('plant', plant_args, env, log_dir)
+        plant_log = log_dir / 'plant.log'
         while procs['plant'].poll() is None:
+            if on_running is not None and 'starting:' in plant_log.read_text():
+                on_running(procs)
+                on_running = None
             dead = [n for n, p in procs.items() if n != 'plant' and p.poll() is not None]
             if dead and procs['plant'].poll() is None:
                 # the plant notices a silent controller itself (step timeout); a crashed

@@ -26,7 +26,7 @@ from std_msgs.msg import Float64MultiArray
 
 from ev_common.bag import BagWriter
 from ev_common.cdr import decode_float64_multi_array
-from ev_common.ros import RECORD_QOS, NodeFault, declare, run_node, stamp_ns
+from ev_common.ros import RECORD_QOS, NodeFault, StopFlag, declare, run_node, stamp_ns
 from ev_common.topics import CLOCK, CLOCK_TOPIC, MULTI_ARRAY, TOPICS
 from ev_rig.scenario import Scenario, resolve
 
@@ -48,13 +48,17 @@ INPUT_TOPICS = ('/driver/command', '/differential/wheel_speed_reference',
                 '/inverter/left/command', '/inverter/right/command')
 
 
-def completeness(stamps: dict[str, list[int]], tc_ns: int) -> list[str]:
-    """What is missing from a recording (empty: complete). N = last /clock tick."""
+def completeness(stamps: dict[str, list[int]], tc_ns: int, n_expected: int) -> list[str]:
+    """What is missing from a recording of a run of ``n_expected`` ticks (empty: complete)."""
     clock = stamps.get(CLOCK_TOPIC, [])
     if not clock:
         return ['no /clock was recorded']
     n = max(clock) // tc_ns
     problems = []
+    if n < n_expected:
+        problems.append(f'the recording ends at t = {n * tc_ns * 1e-9:.6f} s of '
+                        f'{n_expected * tc_ns * 1e-9:.6f} s (the run stopped early, or the '
+                        'recorder lost the rest)')
     for topic in (t.name for t in TOPICS):
         got = sorted(set(stamps.get(topic, [])))
         first = tc_ns if topic not in PLANT_FIRST and topic not in INPUT_TOPICS else 0
@@ -83,6 +87,7 @@ class RecorderNode(Node):
                                     duration_s=duration, plant_params_file=plant_file or None,
                                     controllers_file=ctl_file or None))
         self.tc_ns = int(round(scenario.plant.sim.tc_s * 1e9))
+        self.n_expected = scenario.n_ticks
         self.bag = BagWriter(Path(bag), TOPICS, scenario.metadata(), compression=compression)
         self.stamps: dict[str, list[int]] = {t.name: [] for t in TOPICS}
         for topic in TOPICS:
@@ -101,9 +106,24 @@ class RecorderNode(Node):
                 time.sleep(self.delay_s)
         return cb
 
+    def drain(self, quiet_s: float = 0.5, limit_s: float = 5.0) -> None:
+        """Take what is still queued (the run just ended): until nothing came for quiet_s."""
+        from rclpy.executors import SingleThreadedExecutor
+        executor = SingleThreadedExecutor()
+        executor.add_node(self)
+        end = time.monotonic() + limit_s
+        last = time.monotonic()
+        count = sum(map(len, self.stamps.values()))
+        while time.monotonic() < end and time.monotonic() - last < quiet_s:
+            executor.spin_once(timeout_sec=0.05)
+            now_count = sum(map(len, self.stamps.values()))
+            if now_count != count:
+                count, last = now_count, time.monotonic()
+        executor.remove_node(self)
+
     def close(self) -> None:
         path = self.bag.close()
-        problems = completeness(self.stamps, self.tc_ns)
+        problems = completeness(self.stamps, self.tc_ns, self.n_expected)
         if problems:
             raise NodeFault('recorder: the recording is incomplete (data was lost): '
                             + '; '.join(problems) + f'. Bag: {path}')
@@ -113,7 +133,18 @@ class RecorderNode(Node):
 
 
 def main() -> None:
-    sys.exit(run_node(RecorderNode))
+    stop = StopFlag()
+
+    def spin(node: RecorderNode) -> None:
+        from rclpy.executors import SingleThreadedExecutor
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while not stop.set:
+            executor.spin_once(timeout_sec=0.1)
+        executor.remove_node(node)
+        node.drain()
+
+    sys.exit(run_node(RecorderNode, spin, own_signals=stop))
 
 
 if __name__ == '__main__':

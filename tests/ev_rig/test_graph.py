@@ -1,0 +1,109 @@
+"""SIL integration tests: the real node processes (ros2_ws/nodes/*.sh) on this machine's DDS
+(localhost only, this worker's ROS_DOMAIN_ID, set in tests/conftest.py). Every test starts
+its own processes through ev_rig.graph and stops only those."""
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from ev_common.bag import read_bag
+from ev_rig.graph import NODES, run_graph
+from ev_rig.runner import run
+from ev_rig.scenario import Scenario, resolve
+
+CONFIG = Path(__file__).resolve().parents[2] / 'ros2_ws' / 'config'
+WINDOW_S = 0.1
+
+
+def _per_topic(path: Path) -> dict[str, list[tuple[int, bytes]]]:
+    bag = read_bag(path)
+    return {t: sorted(m) for t, m in bag.messages.items()}, bag.metadata
+
+
+@pytest.fixture(scope='module')
+def graph_bag(tmp_path_factory):
+    d = tmp_path_factory.mktemp('graph')
+    codes = run_graph('paper_route', None, WINDOW_S, d / 'graph.mcap', d / 'logs')
+    assert codes['plant'] == 0 and codes['recorder'] == 0, codes
+    return d / 'graph.mcap'
+
+
+def test_graph_equals_the_composed_runner(graph_bag, tmp_path):
+    """Same configuration, same window: the graph's bag holds, topic by topic and message by
+    message, the bytes the composed runner records (and the same metadata). The graph may
+    also answer the plant's final state (inputs stamped t_N), which the runner never asks."""
+    composed = run(resolve(Scenario(duration_s=WINDOW_S)), tmp_path / 'c.mcap',
+                   progress=False).bag_path
+    g, g_meta = _per_topic(graph_bag)
+    c, c_meta = _per_topic(composed)
+    assert g.keys() == c.keys() and g_meta == c_meta
+    for topic in c:
+        assert g[topic][:len(c[topic])] == c[topic], topic
+        assert len(g[topic]) - len(c[topic]) in (0, 1), topic
+
+
+def test_two_graph_runs_are_bit_identical(graph_bag, tmp_path):
+    codes = run_graph('paper_route', None, WINDOW_S, tmp_path / 'again.mcap', tmp_path / 'l')
+    assert codes['plant'] == 0 and codes['recorder'] == 0, codes
+    a, _ = _per_topic(graph_bag)
+    b, _ = _per_topic(tmp_path / 'again.mcap')
+    n_ticks = int(round(WINDOW_S / 1e-3))
+    for topic in a:
+        # the answer to the final state (t_N) may or may not make it before the stop
+        assert [m for m in a[topic] if m[0] < n_ticks * 1_000_000] == \
+            [m for m in b[topic] if m[0] < n_ticks * 1_000_000], topic
+
+
+def test_killing_a_controller_stops_the_plant_naming_it(tmp_path):
+    """SIGKILL the left inverter controller mid-run: the plant stops within 2 s with an error
+    that names the node, and the bag up to then is complete and readable."""
+    killed = {}
+
+    def kill(procs):
+        time.sleep(0.3)
+        os.killpg(procs['inverter_controller_left'].pid, signal.SIGKILL)
+        killed['t'] = time.monotonic()
+
+    bag = tmp_path / 'fault.mcap'
+    codes = run_graph('paper_route', None, 30.0, bag, tmp_path / 'logs', on_running=kill)
+    stopped = time.monotonic()
+    log = (tmp_path / 'logs' / 'plant.log').read_text()
+    assert codes['plant'] == 3, log
+    assert '/left/inverter_controller (/inverter/left/command)' in log
+    # the launcher polls at 0.1 s and then stops the others: the plant itself stops well
+    # inside 2 s (its step timeout is 1.5 s); allow the launcher's own teardown on top
+    assert stopped - killed['t'] < 2.0 + 3.0
+    # the recorder closes a readable bag and says the run ended early, with no gap before
+    rec_log = (tmp_path / 'logs' / 'recorder.log').read_text()
+    assert codes['recorder'] == 3 and 'the recording ends at' in rec_log
+    assert 'first missing' not in rec_log
+    ticks = len(read_bag(bag).topic('/clock'))
+    assert 10 < ticks < 30000
+
+
+def test_bad_parameter_file_names_the_key(tmp_path):
+    doc = yaml.safe_load((CONFIG / 'plant.yaml').read_text())
+    doc['plant']['ros__parameters']['battery']['capacity_amp_h'] = 60.0
+    bad = tmp_path / 'plant.yaml'
+    bad.write_text(yaml.safe_dump(doc))
+    env = dict(os.environ, RIG_PLANT_PARAMS=str(bad))
+    r = subprocess.run(['bash', str(NODES / 'plant.sh')], env=env, capture_output=True,
+                       text=True, timeout=60)
+    assert r.returncode == 2
+    assert 'unknown parameter battery.capacity_amp_h' in r.stderr
+
+
+def test_slow_recorder_is_detected_not_short(tmp_path):
+    """A recorder that cannot keep up (10 ms per message) is stopped at the end of the run
+    with data still unwritten: it reports the recording as incomplete (exit 3) instead of
+    leaving a short bag that looks complete."""
+    codes = run_graph('paper_route', None, 0.2, tmp_path / 'slow.mcap', tmp_path / 'logs',
+                      recorder_delay_s=0.01)
+    log = (tmp_path / 'logs' / 'recorder.log').read_text()
+    assert codes['plant'] == 0
+    assert codes['recorder'] == 3, log
+    assert 'incomplete' in log and 'the recording ends at' in log
