@@ -46,7 +46,7 @@ def test_unknown_controller_is_named():
 
 def test_parameter_file_with_a_wrong_key_is_named(tmp_path):
     doc = yaml.safe_load((CONFIG / 'controllers.yaml').read_text())
-    doc['inverter_controller']['ros__parameters']['speed_pi']['kp_nm'] = 1.0
+    doc['/**/inverter_controller']['ros__parameters']['speed_pi']['kp_nm'] = 1.0
     bad = tmp_path / 'controllers.yaml'
     bad.write_text(yaml.safe_dump(doc))
     r = cli('--controller-params', str(bad))
