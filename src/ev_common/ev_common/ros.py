@@ -17,8 +17,9 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from ev_common.config import ConfigError, from_mapping
 
-#: Inside the lockstep loop one message per topic is in flight.
-LOOP_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+#: Inside the lockstep loop at most two messages per topic are in flight (the driver previews
+#: one tick); a little depth keeps both.
+LOOP_QOS = QoSProfile(depth=8, reliability=ReliabilityPolicy.RELIABLE,
                       history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
 #: Publishers keep a deep history, so that a recorder outside the loop that falls behind for
 #: a while still gets every message (it checks completeness at the end).

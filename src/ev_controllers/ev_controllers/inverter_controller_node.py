@@ -55,13 +55,13 @@ class InverterControllerNode(Node):
         self.create_subscription(JointState, DIFFERENTIAL_TOPIC, self._on_ref, LOOP_QOS,
                                  raw=True)
         self.create_subscription(JointState, WHEELS_TOPIC, self._on_wheels, LOOP_QOS, raw=True)
-        self._ref: tuple | None = None
+        self._refs: dict[int, float] = {}      # references may run a tick ahead
         self._wheels: tuple | None = None
         self._last = (None, b'')
 
     def _on_ref(self, data: bytes) -> None:
         t_ns, _f, _n, _p, vel, _e = decode_joint_state(data)
-        self._ref = (t_ns, float(vel[self._i_ref]))
+        self._refs[t_ns] = float(vel[self._i_ref])
         self._try_step()
 
     def _on_wheels(self, data: bytes) -> None:
@@ -70,12 +70,17 @@ class InverterControllerNode(Node):
         self._try_step()
 
     def _try_step(self) -> None:
-        if self._ref is None or self._wheels is None or self._ref[0] != self._wheels[0]:
+        if self._wheels is None or self._wheels[0] not in self._refs:
             return
-        t_ns = self._ref[0]
+        t_ns = self._wheels[0]
         if t_ns != self._last[0]:
-            params = self.core.tick(self._ref[1], self._wheels[1], self._wheels[2]).tolist()
+            if self._last[0] is not None and t_ns < self._last[0]:
+                return              # an old step: its answer went out already
+            params = self.core.tick(self._refs[t_ns], self._wheels[1],
+                                    self._wheels[2]).tolist()
             self._last = (t_ns, self._enc.encode(t_ns, params))
+            for old in [t for t in self._refs if t < t_ns]:
+                del self._refs[old]
         self._pub.publish(self._last[1])
 
 

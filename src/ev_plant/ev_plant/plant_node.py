@@ -87,7 +87,7 @@ class PlantNode(Node):
             (CLOCK_TOPIC, Clock), (WHEELS_TOPIC, JointState), (PLANT_STATE_TOPIC, JointState),
             (SAMPLES_TOPIC, Float64MultiArray), (law_state_topic('left'), JointState),
             (law_state_topic('right'), JointState))}
-        self._inputs: dict[str, bytes] = {}
+        self._inputs: dict[str, dict[int, bytes]] = {t: {} for t in _INPUT_OWNERS}
         for topic in _INPUT_OWNERS:
             self.create_subscription(JointState, topic, self._store(topic), LOOP_QOS, raw=True)
         self._enc_wheels = messages.wheels_encoder()
@@ -96,8 +96,10 @@ class PlantNode(Node):
         self._enc_law: dict[str, object] = {}
 
     def _store(self, topic: str):
+        box = self._inputs[topic]
+
         def cb(data: bytes) -> None:
-            self._inputs[topic] = data
+            box[stamp_ns(data)] = data
         return cb
 
     # --- startup --------------------------------------------------------------------------
@@ -159,8 +161,11 @@ class PlantNode(Node):
         deadline = start + self.step_timeout_s
         next_resend = start + 0.25 * self.step_timeout_s
         while True:
-            ready = {t: d for t, d in self._inputs.items() if stamp_ns(d) == t_ns}
+            ready = {t: box[t_ns] for t, box in self._inputs.items() if t_ns in box}
             if len(ready) == len(_INPUT_OWNERS):
+                for box in self._inputs.values():
+                    for old in [s for s in box if s <= t_ns]:
+                        del box[old]
                 return ready
             now = time.monotonic()
             if now > next_resend and now < deadline:
