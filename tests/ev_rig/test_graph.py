@@ -107,3 +107,49 @@ def test_slow_recorder_is_detected_not_short(tmp_path):
     assert codes['plant'] == 0
     assert codes['recorder'] == 3, log
     assert 'incomplete' in log and 'the recording ends at' in log
+
+
+def test_replayed_bag_drives_the_differential_alone(graph_bag, tmp_path):
+    """Replay the recorded driver commands (and /clock) into a lone differential node, in
+    lockstep with its output: every reference it sends equals the recorded one, byte for
+    byte."""
+    import threading
+
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from sensor_msgs.msg import JointState
+
+    from ev_common.ros import RECORD_QOS, stamp_ns
+    from ev_common.topics import DIFFERENTIAL_TOPIC
+
+    rclpy.init()
+    node = rclpy.create_node('replay_test_capture')
+    got = {}
+    node.create_subscription(JointState, DIFFERENTIAL_TOPIC,
+                             lambda d: got.setdefault(stamp_ns(d), d), RECORD_QOS, raw=True)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    stop = threading.Event()
+    spinner = threading.Thread(target=lambda: [executor.spin_once(timeout_sec=0.05)
+                                               for _ in iter(stop.is_set, True)])
+    spinner.start()
+    logs = {n: (tmp_path / f'{n}.log').open('w') for n in ('differential', 'replay')}
+    ed = subprocess.Popen(['bash', str(NODES / 'differential.sh')], stdout=logs['differential'],
+                          stderr=subprocess.STDOUT, start_new_session=True)
+    try:
+        rp = subprocess.run(['bash', str(NODES / 'replay.sh'), '-p', f'bag:={graph_bag}',
+                             '-p', 'topics:=[/driver/command, /clock]',
+                             '-p', f'await_topic:={DIFFERENTIAL_TOPIC}'],
+                            stdout=logs['replay'], stderr=subprocess.STDOUT, timeout=120)
+        assert rp.returncode == 0, (tmp_path / 'replay.log').read_text()
+        time.sleep(0.3)
+    finally:
+        os.killpg(ed.pid, signal.SIGINT)
+        ed.wait(timeout=20)
+        stop.set()
+        spinner.join()
+        node.destroy_node()
+        rclpy.shutdown()
+    recorded = dict(read_bag(graph_bag).topic(DIFFERENTIAL_TOPIC))
+    assert len(recorded) >= int(round(WINDOW_S / 1e-3))
+    assert {t: got[t] for t in recorded} == recorded

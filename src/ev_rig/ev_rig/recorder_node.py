@@ -2,7 +2,8 @@
 
 Subscribes to every topic of the contract (ev_common.topics) raw, reliable, keep-all, and
 writes each message with its stamp as log time (the samples, which have no header, get the
-end of their tick: first row's time + rows x Ts) through the same writer as the composed
+end of their tick: first row's time + rows x Ts); a repeated step's re-sent answer (same
+topic, stamp and bytes) is written once through the same writer as the composed
 runner (profile ros2, cdr, ros2msg schemas; the run's parameters as metadata). On shutdown
 (Ctrl-C / SIGTERM from the launcher) it closes the bag and checks completeness: every topic
 must have one message per tick, consecutive, up to the last /clock. A gap or a short topic is
@@ -90,6 +91,7 @@ class RecorderNode(Node):
         self.n_expected = scenario.n_ticks
         self.bag = BagWriter(Path(bag), TOPICS, scenario.metadata(), compression=compression)
         self.stamps: dict[str, list[int]] = {t.name: [] for t in TOPICS}
+        self.resent = 0
         for topic in TOPICS:
             msg_type = _TYPES.get(topic.type, JointState)
             self.create_subscription(msg_type, topic.name, self._writer(topic.name),
@@ -98,8 +100,17 @@ class RecorderNode(Node):
     def _writer(self, topic: str):
         samples = topic == '/plant/samples'
 
+        recent: dict[int, bytes] = {}
+
         def cb(data: bytes) -> None:
             t_ns = samples_stamp_ns(data) if samples else stamp_ns(data)
+            if recent.get(t_ns) == data:
+                # a repeated step's re-sent answer: the same message again, recorded once
+                self.resent += 1
+                return
+            recent[t_ns] = data
+            if len(recent) > 8:
+                del recent[min(recent)]
             self.bag.write(topic, t_ns, data)
             self.stamps[topic].append(t_ns)
             if self.delay_s:
@@ -129,7 +140,8 @@ class RecorderNode(Node):
                             + '; '.join(problems) + f'. Bag: {path}')
         n = len(self.stamps[CLOCK_TOPIC])
         print(f'recorder: {path}: complete, {n} clock ticks, '
-              f'{sum(len(v) for v in self.stamps.values())} messages', file=sys.stderr)
+              f'{sum(len(v) for v in self.stamps.values())} messages ({self.resent} re-sent '
+              'duplicates of repeated steps not written twice)', file=sys.stderr)
 
 
 def main() -> None:
