@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
-# The rig's main job, today: the paper's 20 s route in closed loop (conventional DTC with VMSC,
-# PI speed loops, electronic differential) in both mechanics modes, each run recorded to MCAP
-# and analysed from its bag (metrics summary, metrics JSON, PNG plots under out/). The
-# components run composed in one process; the ROS node graph (issue 4) takes over this job.
-# Bootstraps the environment first if it is missing or stale. Extra arguments go to every run
-# (e.g. --duration 2).
+# The rig's main job: the SIL run of the paper's 20 s route (Table 2) with every node as its own
+# process (driver, electronic differential, two inverter controllers with conventional DTC and
+# VMSC, the batched switching-level plant, the recorder), recorded to MCAP and analysed from the
+# bag (metrics summary, JSON, PNG plots under out/). Then the same route in vehicle mechanics
+# through the composed runner (the same components in one process, ~10x faster), analysed the
+# same way. Bootstraps the environment first if it is missing or stale. Extra arguments go to
+# the graph run (e.g. --duration 2).
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 bash "$here/setup.sh"
@@ -12,9 +13,12 @@ source "$here/env.sh"
 cd "$RIG_ROOT"
 out="${RIG_OUT:-$RIG_ROOT/out}"
 "$RIG_VENV/bin/python" -m ev_rig.warmup
-for mechanics in motor_only vehicle; do
-  echo
-  echo "=== paper route, $mechanics mechanics ==="
-  "$RIG_VENV/bin/python" -m ev_rig.run --route paper_route --mechanics "$mechanics" \
-    --out "$out/paper_route_${mechanics}_dtc_pi.mcap" --analyze "$@"
-done
+echo
+echo "=== SIL: paper route through the ROS graph (motor_only, the paper's mechanics) ==="
+echo "    (about 70 s: the graph runs at ~0.3x real time on this machine, docs/graph.md)"
+bash "$RIG_ROOT/ros2_ws/run_graph.sh" --route paper_route \
+  --out "$out/paper_route_graph_motor_only_dtc_pi.mcap" "$@"
+echo
+echo "=== composed runner: paper route in vehicle mechanics ==="
+"$RIG_VENV/bin/python" -m ev_rig.run --route paper_route --mechanics vehicle \
+  --out "$out/paper_route_vehicle_dtc_pi.mcap" --analyze

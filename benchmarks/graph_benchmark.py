@@ -1,0 +1,54 @@
+"""ROS-graph benchmark (tick exchange mode): the paper route through the real node processes.
+
+Runs ``--seconds`` of the paper route through ev_rig.graph (six processes: driver,
+differential, two inverter controllers, plant, recorder), reads the plant's own timing of its
+stepping loop from its log, and runs the composed runner on the same window for comparison.
+Prints the real-time factor, the wall time per lockstep exchange (one control tick) and the
+overhead against the composed runner. No assertion.
+
+    .venv/bin/python benchmarks/graph_benchmark.py [--seconds 2]
+"""
+from __future__ import annotations
+
+import argparse
+import re
+import tempfile
+import time
+from pathlib import Path
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument('--seconds', type=float, default=2.0)
+    args = ap.parse_args()
+    from ev_rig.graph import run_graph
+    from ev_rig.runner import run
+    from ev_rig.scenario import Scenario, resolve
+
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.monotonic()
+        codes = run_graph('paper_route', None, args.seconds, Path(tmp) / 'g.mcap',
+                          Path(tmp) / 'logs')
+        total = time.monotonic() - t0
+        log = (Path(tmp) / 'logs' / 'plant.log').read_text()
+        m = re.search(r'done: (\d+) ticks in ([\d.]+) s', log)
+        if codes['plant'] != 0 or m is None:
+            raise SystemExit(f'graph run failed: {codes}\n{log}')
+        ticks, loop_s = int(m.group(1)), float(m.group(2))
+        composed = run(resolve(Scenario(duration_s=args.seconds)), Path(tmp) / 'c.mcap',
+                       progress=False)
+    print(f'ROS graph, tick mode, paper route {args.seconds:g} s ({ticks} ticks of 1 ms), '
+          'six processes on this machine')
+    print(f'  stepping loop      {loop_s:8.2f} s   {args.seconds / loop_s:6.2f}x real time')
+    print(f'  per lockstep tick  {loop_s / ticks * 1e3:8.3f} ms')
+    print(f'  whole run          {total:8.2f} s   (process start, discovery, compile, stop)')
+    print(f'  composed runner    {composed.wall_time_s:8.2f} s   '
+          f'{composed.real_time_factor:6.2f}x real time; graph overhead '
+          f'{(loop_s - composed.wall_time_s) / ticks * 1e3:.3f} ms per tick')
+    print('  switching exchange mode: not implemented yet')
+    print('target (tick mode) >= 1.5x real time')
+
+
+if __name__ == '__main__':
+    main()
