@@ -85,6 +85,55 @@ def wait_for(predicate: Callable[[], bool], node: Node, timeout_s: float, what: 
             rclpy.spin_once(node, timeout_sec=0.02)
 
 
+class WaitLoop:
+    """A lean wait loop over a node's raw subscriptions, in place of an executor.
+
+    The default executor rebuilds its wait set and walks generators, tasks and guard
+    conditions for every message (~0.1 ms of Python per callback here); this loop keeps one
+    rcl wait set, waits, and takes the next message of every ready subscription straight into
+    its callback. The rig's nodes have raw subscriptions only (no timers, services or
+    actions), which is all it handles. A shut-down context (Ctrl-C, SIGTERM) ends
+    :meth:`spin` with ExternalShutdownException, as rclpy.spin would.
+    """
+
+    def __init__(self, node: Node) -> None:
+        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+        self.node = node
+        self._subs = [(s.handle, s.msg_type, s.callback) for s in node.subscriptions]
+        if not all(s.raw for s in node.subscriptions):
+            raise ValueError('WaitLoop handles raw subscriptions only')
+        self._context = node.context
+        with self._context.handle:
+            self._ws = _rclpy.WaitSet(len(self._subs), 0, 0, 0, 0, 0, self._context.handle)
+
+    def spin_once(self, timeout_s: float) -> int:
+        """Wait up to ``timeout_s`` and run the callbacks of everything that came; returns how
+        many messages were handled."""
+        if not self._context.ok():
+            raise ExternalShutdownException()
+        ws = self._ws
+        ws.clear_entities()
+        for handle, _t, _cb in self._subs:
+            ws.add_subscription(handle)
+        ws.wait(int(timeout_s * 1e9))
+        ready = ws.get_ready_entities('subscription')
+        n = 0
+        if ready:
+            # one message per ready subscription per call, so that a caller's stop flag is
+            # seen between messages even when a slow node has a long queue
+            for handle, msg_type, cb in self._subs:
+                if handle.pointer in ready:
+                    info = handle.take_message(msg_type, True)
+                    if info is not None:
+                        cb(info[0])
+                        n += 1
+        return n
+
+    def spin(self, stop: 'StopFlag | None' = None) -> None:
+        while stop is None or not stop.set:
+            self.spin_once(0.1)
+
+
 class StopFlag:
     """Set by SIGINT / SIGTERM for a node that handles its own shutdown (``own_signals``)."""
 
@@ -118,7 +167,7 @@ def run_node(make: Callable[[], Node], spin: Callable[[Node], None] | None = Non
     try:
         node = make()
         if spin is None:
-            rclpy.spin(node)
+            WaitLoop(node).spin()
         else:
             spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):

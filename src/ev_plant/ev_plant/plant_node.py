@@ -29,6 +29,7 @@ from ev_common.ros import (
     LOOP_QOS,
     PUBLISH_QOS,
     NodeFault,
+    WaitLoop,
     declare,
     load_node_params,
     run_node,
@@ -202,12 +203,10 @@ class PlantNode(Node):
 
 
 def spin(node: PlantNode) -> None:
-    from rclpy.executors import SingleThreadedExecutor
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
+    loop = WaitLoop(node)
 
     def spin_once(timeout: float) -> None:
-        executor.spin_once(timeout_sec=timeout)
+        loop.spin_once(timeout)
 
     node.wait_for_graph(spin_once)
     n_ticks = int(round(node.duration_s * 1e9 / node.tc_ns))
@@ -222,7 +221,6 @@ def spin(node: PlantNode) -> None:
     wall = time.perf_counter() - t0
     node.get_logger().info(f'done: {n_ticks} ticks in {wall:.2f} s '
                            f'({node.duration_s / wall if wall else 0:.2f}x real time)')
-    executor.remove_node(node)
 
 
 def main() -> None:

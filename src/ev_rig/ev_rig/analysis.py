@@ -161,7 +161,8 @@ def load_run(bag: Bag) -> RunData:
     t_s, _f, names_s, pos_s, _v, _e = js(PLANT_STATE_TOPIC)
     order_r = [names_r.index(w) for w in WHEEL_NAMES]
     order_w = [names_w.index(w) for w in WHEEL_NAMES]
-    n_cmd = min(len(t_d), len(t_r))
+    # the ticks the plant advanced: a graph may also have answered the final state (t_N)
+    n_cmd = min(len(t_d), len(t_r), len(t_w) - 1)
     torque_ref = np.zeros((n_cmd, 4))
     law_state = {}
     for side in SIDES:

@@ -27,7 +27,15 @@ from std_msgs.msg import Float64MultiArray
 
 from ev_common.bag import BagWriter
 from ev_common.cdr import decode_float64_multi_array
-from ev_common.ros import RECORD_QOS, NodeFault, StopFlag, declare, run_node, stamp_ns
+from ev_common.ros import (
+    RECORD_QOS,
+    NodeFault,
+    StopFlag,
+    WaitLoop,
+    declare,
+    run_node,
+    stamp_ns,
+)
 from ev_common.topics import CLOCK, CLOCK_TOPIC, MULTI_ARRAY, TOPICS
 from ev_rig.scenario import Scenario, resolve
 
@@ -119,18 +127,15 @@ class RecorderNode(Node):
 
     def drain(self, quiet_s: float = 0.5, limit_s: float = 5.0) -> None:
         """Take what is still queued (the run just ended): until nothing came for quiet_s."""
-        from rclpy.executors import SingleThreadedExecutor
-        executor = SingleThreadedExecutor()
-        executor.add_node(self)
+        loop = WaitLoop(self)
         end = time.monotonic() + limit_s
         last = time.monotonic()
         count = sum(map(len, self.stamps.values()))
         while time.monotonic() < end and time.monotonic() - last < quiet_s:
-            executor.spin_once(timeout_sec=0.05)
+            loop.spin_once(0.05)
             now_count = sum(map(len, self.stamps.values()))
             if now_count != count:
                 count, last = now_count, time.monotonic()
-        executor.remove_node(self)
 
     def close(self) -> None:
         path = self.bag.close()
@@ -148,12 +153,7 @@ def main() -> None:
     stop = StopFlag()
 
     def spin(node: RecorderNode) -> None:
-        from rclpy.executors import SingleThreadedExecutor
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        while not stop.set:
-            executor.spin_once(timeout_sec=0.1)
-        executor.remove_node(node)
+        WaitLoop(node).spin(stop)
         node.drain()
 
     sys.exit(run_node(RecorderNode, spin, own_signals=stop))
