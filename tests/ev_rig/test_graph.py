@@ -153,3 +153,35 @@ def test_replayed_bag_drives_the_differential_alone(graph_bag, tmp_path):
     recorded = dict(read_bag(graph_bag).topic(DIFFERENTIAL_TOPIC))
     assert len(recorded) >= int(round(WINDOW_S / 1e-3))
     assert {t: got[t] for t in recorded} == recorded
+
+
+def test_switching_mode_equals_tick_mode(graph_bag, tmp_path):
+    """Switching exchange mode (one exchange per 50 us period, the controllers run the laws on
+    the plant's measurement) against tick mode (the plant hosts the laws): every tick topic is
+    bit-identical. The law is the same compiled function on the same float64 measurement, in
+    the same order, so nothing can differ; the test proves the graph keeps it so."""
+    window = 0.02
+    codes = run_graph('paper_route', None, window, tmp_path / 'sw.mcap', tmp_path / 'logs',
+                      exchange='switching')
+    assert codes['plant'] == 0 and codes['recorder'] == 0, codes
+    sw, _ = _per_topic(tmp_path / 'sw.mcap')
+    tick, _ = _per_topic(graph_bag)
+    end = int(round(window / 1e-3)) * 1_000_000
+    for topic, msgs in tick.items():
+        assert [m for m in sw[topic] if m[0] < end] == [m for m in msgs if m[0] < end], topic
+    periods = int(round(window / 5e-5))
+    assert len(sw['/inverter/left/switching']) == periods
+
+
+@pytest.mark.parametrize('script', sorted(p.name for p in NODES.glob('*.sh')
+                                          if not p.name.startswith('_')))
+def test_every_node_script_keeps_dds_on_this_machine(script):
+    """Each node script sources the rig environment: localhost-only discovery and a domain."""
+    text = (NODES / script).read_text()
+    assert '_common.sh' in text
+    out = subprocess.run(['bash', '-c', f'source {NODES / "_common.sh"}; '
+                          'echo "$ROS_AUTOMATIC_DISCOVERY_RANGE $ROS_DOMAIN_ID"'],
+                         capture_output=True, text=True, env={'PATH': os.environ['PATH'],
+                                                              'HOME': os.environ['HOME']})
+    rng, domain = out.stdout.split()
+    assert rng == 'LOCALHOST' and 0 <= int(domain) <= 232

@@ -6,7 +6,13 @@ from __future__ import annotations
 from typing import Sequence
 
 from ev_common.cdr import Float64MultiArrayEncoder, JointStateEncoder
-from ev_common.topics import DRIVER_CHANNELS, PLANT_STATE_CHANNELS, WHEEL_NAMES
+from ev_common.topics import (
+    DRIVER_CHANNELS,
+    MEASUREMENT_CHANNELS,
+    PLANT_STATE_CHANNELS,
+    SWITCHING_CHANNELS,
+    WHEEL_NAMES,
+)
 
 
 def driver_encoder() -> JointStateEncoder:
@@ -43,3 +49,13 @@ def plant_state_encoder() -> JointStateEncoder:
 def samples_encoder(field_names: Sequence[str]) -> Float64MultiArrayEncoder:
     """/plant/samples: rows = switching periods of the tick, columns = the sample fields."""
     return Float64MultiArrayEncoder('period', ','.join(field_names), len(field_names))
+
+
+def measurement_encoder() -> JointStateEncoder:
+    """/inverter/<side>/measurement: position = the law's meas vector (MS_* layout)."""
+    return JointStateEncoder(MEASUREMENT_CHANNELS, n_position=len(MEASUREMENT_CHANNELS))
+
+
+def switching_encoder() -> JointStateEncoder:
+    """/inverter/<side>/switching: position = (S_a, S_b, S_c)."""
+    return JointStateEncoder(SWITCHING_CHANNELS, n_position=len(SWITCHING_CHANNELS))

@@ -37,6 +37,18 @@ PLANT_STATE_CHANNELS = (
     'tyre_loss_j', 'external_work_j', 'magnetic_energy_j', 'kinetic_energy_j')
 
 
+#: Channels of /inverter/<side>/measurement: the switching-law measurement, layout MS_* of
+#: ev_common.switching (front motor k = 0, rear k = 1).
+MEASUREMENT_CHANNELS = ('t_s', 'v_dc_v', 'i_a_a_front', 'i_b_a_front', 'i_c_a_front',
+                        'omega_m_rad_per_s_front', 'i_a_a_rear', 'i_b_a_rear', 'i_c_a_rear',
+                        'omega_m_rad_per_s_rear', 'v_dc_mean_v')
+#: Channels of /inverter/<side>/switching.
+SWITCHING_CHANNELS = ('s_a', 's_b', 's_c')
+#: Topics that exist only in switching exchange mode (one message per switching period).
+SWITCHING_MODE_TOPICS = ('/inverter/left/measurement', '/inverter/right/measurement',
+                         '/inverter/left/switching', '/inverter/right/switching')
+
+
 @dataclasses.dataclass(frozen=True)
 class Topic:
     name: str
@@ -54,6 +66,14 @@ def command_topic(side: str) -> str:
 
 def law_state_topic(side: str) -> str:
     return f'/inverter/{side}/law_state'
+
+
+def measurement_topic(side: str) -> str:
+    return f'/inverter/{side}/measurement'
+
+
+def switching_topic(side: str) -> str:
+    return f'/inverter/{side}/switching'
 
 
 CLOCK_TOPIC = '/clock'
@@ -87,8 +107,16 @@ TOPICS: tuple[Topic, ...] = (
           'of the tick', 'as named', 'per tick (end), Tc/Ts rows', 'plant', 'recorder'),
     *(Topic(law_state_topic(side), JOINT_STATE, 'header.frame_id: law name; name/position: '
             'the law\'s state (estimated fluxes and torques, comparator states, master)',
-            'as named', 'per tick (end)', 'the law\'s host (plant in tick mode)', 'recorder')
+            'as named', 'per tick (end)', 'the law\'s host (plant in tick mode, controller in '
+            'switching mode)', 'recorder')
       for side in SIDES),
+    *(Topic(measurement_topic(side), JOINT_STATE, 'name/position: '
+            + ', '.join(MEASUREMENT_CHANNELS), 's, V, A, rad/s (the law\'s meas vector)',
+            'per switching period, switching mode only', 'plant',
+            f'inverter controller {side}, recorder') for side in SIDES),
+    *(Topic(switching_topic(side), JOINT_STATE, 'name/position: s_a, s_b, s_c', '1 (0 or 1)',
+            'per switching period, switching mode only', f'inverter controller {side}',
+            'plant, recorder') for side in SIDES),
 )
 TOPIC_BY_NAME = {t.name: t for t in TOPICS}
 

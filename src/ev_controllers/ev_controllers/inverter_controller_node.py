@@ -20,6 +20,7 @@ from ev_common import messages
 from ev_common.cdr import decode_joint_state
 from ev_common.config import ConfigError
 from ev_common.ros import LOOP_QOS, PUBLISH_QOS, declare, load_node_params, run_node
+from ev_common.switching import N_MEAS
 from ev_common.topics import (
     DIFFERENTIAL_TOPIC,
     SIDE_WHEELS,
@@ -27,11 +28,14 @@ from ev_common.topics import (
     WHEEL_NAMES,
     WHEELS_TOPIC,
     command_topic,
+    law_state_topic,
+    measurement_topic,
+    switching_topic,
 )
 from ev_controllers.inverter_controller import InverterController, law_names
 from ev_controllers.params import InverterControllerParams
 
-_NODE_PARAMS = ('side', 'tc_s', 'ts_s')
+_NODE_PARAMS = ('side', 'tc_s', 'ts_s', 'exchange')
 
 
 class InverterControllerNode(Node):
@@ -44,6 +48,12 @@ class InverterControllerNode(Node):
         if side not in SIDES:
             raise ConfigError(f'node {self.get_fully_qualified_name()}: parameter side must be '
                               f'one of {SIDES}, got {side!r}')
+        exchange = declare(self, 'exchange', 'tick',
+                           'tick: send the law parameters each tick (the plant runs the law); '
+                           'switching: run the law here on each period\'s measurement')
+        if exchange not in ('tick', 'switching'):
+            raise ConfigError(f'node {self.get_fully_qualified_name()}: parameter exchange '
+                              f'must be tick or switching, got {exchange!r}')
         params = load_node_params(self, InverterControllerParams, exclude=_NODE_PARAMS)
         self.core = InverterController(params, side, tc_s, ts_s)
         self.side = side
@@ -55,6 +65,20 @@ class InverterControllerNode(Node):
         self.create_subscription(JointState, DIFFERENTIAL_TOPIC, self._on_ref, LOOP_QOS,
                                  raw=True)
         self.create_subscription(JointState, WHEELS_TOPIC, self._on_wheels, LOOP_QOS, raw=True)
+        if exchange == 'switching':
+            import numpy as np
+            self._out = np.zeros(3, dtype=np.int64)
+            self._meas = np.zeros(N_MEAS)
+            self._ts_ns = int(round(ts_s * 1e9))
+            self._periods = int(round(tc_s / ts_s))
+            self._enc_sw = messages.switching_encoder()
+            self._enc_law = messages.law_state_encoder(name, law_names(name)[1])
+            self._pub_sw = self.create_publisher(JointState, switching_topic(side), PUBLISH_QOS)
+            self._pub_law = self.create_publisher(JointState, law_state_topic(side),
+                                                  PUBLISH_QOS)
+            self.create_subscription(JointState, measurement_topic(side), self._on_meas,
+                                     LOOP_QOS, raw=True)
+            self._last_sw = (None, b'')
         self._refs: dict[int, float] = {}      # references may run a tick ahead
         self._wheels: tuple | None = None
         self._last = (None, b'')
@@ -68,6 +92,20 @@ class InverterControllerNode(Node):
         t_ns, _f, _n, _p, vel, _e = decode_joint_state(data)
         self._wheels = (t_ns, float(vel[self._i[0]]), float(vel[self._i[1]]))
         self._try_step()
+
+    def _on_meas(self, data: bytes) -> None:
+        """Switching mode: the law once per period on the plant's measurement (a repeated
+        period gets the cached answer); after a tick's last period, the law state."""
+        t_ns, _f, _n, meas, _v, _e = decode_joint_state(data)
+        if t_ns != self._last_sw[0]:
+            law = self.core.law
+            self._meas[:] = meas
+            law.fn(law.state, law.params, self._meas, self._out)
+            self._last_sw = (t_ns, self._enc_sw.encode(t_ns, [float(v) for v in self._out]))
+            if (t_ns // self._ts_ns) % self._periods == self._periods - 1:
+                self._pub_law.publish(self._enc_law.encode(t_ns + self._ts_ns,
+                                                           law.state.tolist()))
+        self._pub_sw.publish(self._last_sw[1])
 
     def _try_step(self) -> None:
         if self._wheels is None or self._wheels[0] not in self._refs:

@@ -125,8 +125,13 @@ class PlantHost:
         if missing:
             raise PlantError(f'no law command from inverter controller(s) {missing}')
         samples = self.plant.advance(self.laws['left'], self.laws['right'], self.road(driver))
-        self._last_vdc = float(samples.array[-1, SM_VDC])
+        self.tick_done(samples.array)
         return samples
+
+    def tick_done(self, samples: np.ndarray) -> None:
+        """Note a finished tick's samples (the bus voltage of /plant/state comes from them);
+        switching exchange mode, which advances period by period, calls this itself."""
+        self._last_vdc = float(samples[-1, SM_VDC])
 
     def wheel_outputs(self) -> tuple[np.ndarray, np.ndarray]:
         """(wheel speeds rad/s, motor torques N m), fl fr rl rr, of the present state."""

@@ -118,3 +118,17 @@ def vf_sigma_delta(f_start_hz: float, f_end_hz: float, ramp_s: float, volts_per_
                         np.array([f_start_hz, f_end_hz, t_ramp_start_s, ramp_s, volts_per_hz,
                                   boost_v, ts_s, v_dc_model_v]),
                         np.zeros(3))
+
+
+@jit
+def fixed_switches_law(state, params, meas, out):
+    """Apply the switching state params[0:3] (S_a, S_b, S_c): what the plant applies in
+    switching exchange mode, where the controller chose it from the measurement it was sent."""
+    out[0] = int(params[0])
+    out[1] = int(params[1])
+    out[2] = int(params[2])
+
+
+def fixed_switches() -> SwitchingLaw:
+    """A law whose output is set from outside each period (``law.params[:3] = s_a, s_b, s_c``)."""
+    return SwitchingLaw(fixed_switches_law, np.zeros(3), np.zeros(1))

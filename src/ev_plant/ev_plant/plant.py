@@ -33,6 +33,7 @@ from ev_plant.layout import (
     E_TERM_IN,
     E_TERM_OUT,
     E_TYRE,
+    N_MEAS,
     N_ROAD,
     N_SAMPLE,
     N_STATE,
@@ -178,8 +179,13 @@ class Plant:
     def advance(self, law_left: SwitchingLaw, law_right: SwitchingLaw, road: RoadInput,
                 n_ticks: int = 1) -> Samples:
         """Advance ``n_ticks`` control ticks with the given laws and road; return the samples."""
+        return self.advance_periods(law_left, law_right, road,
+                                    n_ticks * self.params.sim.periods_per_tick)
+
+    def advance_periods(self, law_left: SwitchingLaw, law_right: SwitchingLaw, road: RoadInput,
+                        n_periods: int) -> Samples:
+        """Advance ``n_periods`` switching periods (switching exchange mode steps one)."""
         sim = self.params.sim
-        n_periods = n_ticks * sim.periods_per_tick
         samples = np.empty((n_periods, N_SAMPLE))
         args = (self.state, self.switch_state, self._mp, self._vp, self._soc_bp, self._ocv,
                 road.packed, self._vehicle_mode, self.period_index, n_periods,
@@ -219,6 +225,15 @@ class Plant:
             entry = kernel.advance_tick.overloads[sig].entry_point
             self._entry_points[key] = entry
         return entry
+
+    def measure(self) -> tuple[np.ndarray, np.ndarray]:
+        """What each inverter's controller measures at the start of the next switching period
+        (layout ``MS_*``), exactly as the kernel computes it before calling the laws."""
+        meas_l, meas_r = np.empty(N_MEAS), np.empty(N_MEAS)
+        kernel.measure(self.state, self.switch_state, self._mp, self._vp, self._soc_bp,
+                       self._ocv, self.period_index * self.params.sim.ts_s, meas_l, meas_r,
+                       np.zeros(kernel.N_WORK))
+        return meas_l, meas_r
 
     def hold_vector(self, road: RoadInput, seconds: float) -> None:
         """Integrate ``seconds`` with the present switching state held (V0 from rest: inverters

@@ -18,6 +18,7 @@ from __future__ import annotations
 import sys
 import time
 
+import numpy as np
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -25,6 +26,7 @@ from std_msgs.msg import Float64MultiArray
 
 from ev_common import messages
 from ev_common.cdr import decode_joint_state, encode_clock
+from ev_common.config import ConfigError
 from ev_common.ros import (
     LOOP_QOS,
     PUBLISH_QOS,
@@ -46,19 +48,24 @@ from ev_common.topics import (
     WHEELS_TOPIC,
     command_topic,
     law_state_topic,
+    measurement_topic,
+    switching_topic,
 )
 from ev_controllers.inverter_controller import law_names, make_law_by_name
 from ev_controllers.params import load_inverter_controller_params
 from ev_plant.host import PlantHost
+from ev_plant.laws import fixed_switches
 from ev_plant.layout import SAMPLE_FIELDS
 from ev_plant.params import PlantParams
 from ev_plant.plant import PlantError
 
 _NODE_PARAMS = ('duration_s', 'step_timeout_s', 'start_timeout_s', 'expected_nodes',
-                'controllers_file')
+                'controllers_file', 'exchange')
 #: Who publishes each input (for the error that names a missing node).
 _INPUT_OWNERS = {DRIVER_TOPIC: '/driver', command_topic('left'): '/left/inverter_controller',
                  command_topic('right'): '/right/inverter_controller'}
+_OWNERS = {**_INPUT_OWNERS, switching_topic('left'): '/left/inverter_controller',
+           switching_topic('right'): '/right/inverter_controller'}
 
 
 class PlantNode(Node):
@@ -69,6 +76,12 @@ class PlantNode(Node):
                                       'wall time a step may wait for its commands (s)')
         self.start_timeout_s = declare(self, 'start_timeout_s', 60.0,
                                        'wall time to wait for the other nodes at start (s)')
+        self.exchange = declare(self, 'exchange', 'tick',
+                                'tick: host the laws, one exchange per tick; switching: one '
+                                'exchange per switching period, the controllers run the laws')
+        if self.exchange not in ('tick', 'switching'):
+            raise ConfigError(f'node plant: parameter exchange must be tick or switching, got '
+                              f'{self.exchange!r}')
         self.expected_nodes = list(declare(
             self, 'expected_nodes', ['/driver', '/differential', '/left/inverter_controller',
                                      '/right/inverter_controller', '/recorder'],
@@ -95,10 +108,22 @@ class PlantNode(Node):
         self._enc_state = messages.plant_state_encoder()
         self._enc_samples = messages.samples_encoder([n for n, _u in SAMPLE_FIELDS])
         self._enc_law: dict[str, object] = {}
+        if self.exchange == 'switching':
+            self._fixed = {side: fixed_switches() for side in SIDES}
+            self._enc_meas = messages.measurement_encoder()
+            self.ts_ns = int(round(ts * 1e9))
+            for side in SIDES:
+                self._pubs[measurement_topic(side)] = self.create_publisher(
+                    JointState, measurement_topic(side), PUBLISH_QOS)
+                box = self._inputs[switching_topic(side)] = {}
+                self.create_subscription(JointState, switching_topic(side), self._put(box),
+                                         LOOP_QOS, raw=True)
 
     def _store(self, topic: str):
-        box = self._inputs[topic]
+        return self._put(self._inputs[topic])
 
+    @staticmethod
+    def _put(box: dict):
         def cb(data: bytes) -> None:
             box[stamp_ns(data)] = data
         return cb
@@ -119,6 +144,12 @@ class PlantNode(Node):
                 missing.append(f'{n} subscribers on {topic}')
             if self.count_publishers(topic) < 1:
                 missing.append(f'a publisher on {topic}')
+        if self.exchange == 'switching':
+            for side in SIDES:
+                if self.count_subscribers(measurement_topic(side)) < 1 + rec:
+                    missing.append(f'{1 + rec} subscribers on {measurement_topic(side)}')
+                if self.count_publishers(switching_topic(side)) < 1:
+                    missing.append(f'a publisher on {switching_topic(side)}')
         if rec:
             for topic in (PLANT_STATE_TOPIC, SAMPLES_TOPIC, *map(law_state_topic, SIDES)):
                 if self.count_subscribers(topic) < 1:
@@ -154,17 +185,20 @@ class PlantNode(Node):
         self._pubs[WHEELS_TOPIC].publish(wheels)
         self._pubs[PLANT_STATE_TOPIC].publish(state)
 
-    def wait_inputs(self, t_ns: int, spin_once, republish) -> dict[str, bytes]:
-        """The three commands of step t_ns. The step's state is published again every quarter
-        of the timeout while they are missing (a message lost to a late match); the other
-        nodes answer a repeated step from their cache, so nothing runs twice."""
+    def wait_inputs(self, t_ns: int, spin_once, republish,
+                    topics: tuple[str, ...] = tuple(_INPUT_OWNERS)) -> dict[str, bytes]:
+        """The inputs of step t_ns (default: the three commands). The step's outputs are
+        published again every quarter of the timeout while inputs are missing (a message lost
+        to a late match); the other nodes answer a repeated step from their cache, so nothing
+        runs twice."""
         start = time.monotonic()
         deadline = start + self.step_timeout_s
         next_resend = start + 0.25 * self.step_timeout_s
         while True:
-            ready = {t: box[t_ns] for t, box in self._inputs.items() if t_ns in box}
-            if len(ready) == len(_INPUT_OWNERS):
-                for box in self._inputs.values():
+            ready = {t: self._inputs[t][t_ns] for t in topics if t_ns in self._inputs[t]}
+            if len(ready) == len(topics):
+                for t in topics:
+                    box = self._inputs[t]
                     for old in [s for s in box if s <= t_ns]:
                         del box[old]
                 return ready
@@ -173,13 +207,13 @@ class PlantNode(Node):
                 republish()
                 next_resend = now + 0.25 * self.step_timeout_s
             if now > deadline:
-                missing = [f'{_INPUT_OWNERS[t]} ({t})' for t in _INPUT_OWNERS if t not in ready]
-                raise NodeFault(f'plant: no command for t = {t_ns * 1e-9:.6f} s within '
+                missing = [f'{_OWNERS[t]} ({t})' for t in topics if t not in ready]
+                raise NodeFault(f'plant: no input for t = {t_ns * 1e-9:.6f} s within '
                                 f'{self.step_timeout_s:g} s from {", ".join(missing)}; '
                                 'stopping the run')
             spin_once(0.01)
 
-    def step(self, t_ns: int, inputs: dict[str, bytes]) -> None:
+    def step(self, t_ns: int, inputs: dict[str, bytes], spin_once=None) -> None:
         _t, _f, names, driver, _v, _e = decode_joint_state(inputs[DRIVER_TOPIC])
         if tuple(names) != DRIVER_CHANNELS:
             raise NodeFault(f'plant: {DRIVER_TOPIC} channels {names}, expected '
@@ -191,15 +225,47 @@ class PlantNode(Node):
                 if side not in self._enc_law or self._enc_law[side][0] != law:
                     self._enc_law[side] = (law, messages.law_state_encoder(law,
                                                                            law_names(law)[1]))
-            samples = self.host.step(driver.tolist())
+            if self.exchange == 'tick':
+                samples = self.host.step(driver.tolist()).array
+            else:
+                samples = self.switching_periods(driver.tolist(), spin_once)
         except (PlantError, ValueError) as exc:
             raise NodeFault(f'plant: {exc}') from None
         t_next = t_ns + self.tc_ns
         self.publish_state(t_next)
-        for side in SIDES:
-            self._pubs[law_state_topic(side)].publish(
-                self._enc_law[side][1].encode(t_next, self.host.laws[side].state.tolist()))
-        self._pubs[SAMPLES_TOPIC].publish(self._enc_samples.encode(samples.array))
+        if self.exchange == 'tick':     # in switching mode the controllers host the laws
+            for side in SIDES:
+                self._pubs[law_state_topic(side)].publish(
+                    self._enc_law[side][1].encode(t_next, self.host.laws[side].state.tolist()))
+        self._pubs[SAMPLES_TOPIC].publish(self._enc_samples.encode(samples))
+
+    def switching_periods(self, driver: list[float], spin_once):
+        """One tick in switching exchange mode: per period, send each controller what its law
+        measures, wait for its switching state, advance one period with those states. The
+        measurement is the kernel's own (Plant.measure), so the law sees exactly the values it
+        would see hosted in the kernel."""
+        plant = self.host.plant
+        road = self.host.road(driver)
+        rows = []
+        for _j in range(plant.params.sim.periods_per_tick):
+            t_p = plant.period_index * self.ts_ns
+            meas = dict(zip(SIDES, plant.measure()))
+            msgs = {side: self._enc_meas.encode(t_p, meas[side].tolist()) for side in SIDES}
+
+            def send() -> None:
+                for side in SIDES:
+                    self._pubs[measurement_topic(side)].publish(msgs[side])
+            send()
+            got = self.wait_inputs(t_p, spin_once, send,
+                                   tuple(switching_topic(s) for s in SIDES))
+            for side in SIDES:
+                _t, _f, _n, sw, _v, _e = decode_joint_state(got[switching_topic(side)])
+                self._fixed[side].params[:3] = sw
+            rows.append(plant.advance_periods(self._fixed['left'], self._fixed['right'], road,
+                                              1).array)
+        samples = np.concatenate(rows)
+        self.host.tick_done(samples)
+        return samples
 
 
 def spin(node: PlantNode) -> None:
@@ -217,7 +283,7 @@ def spin(node: PlantNode) -> None:
     t0 = time.perf_counter()
     for k in range(n_ticks):
         t_ns = k * node.tc_ns
-        node.step(t_ns, node.wait_inputs(t_ns, spin_once, node.republish_state))
+        node.step(t_ns, node.wait_inputs(t_ns, spin_once, node.republish_state), spin_once)
     wall = time.perf_counter() - t0
     node.get_logger().info(f'done: {n_ticks} ticks in {wall:.2f} s '
                            f'({node.duration_s / wall if wall else 0:.2f}x real time)')

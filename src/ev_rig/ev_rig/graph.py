@@ -49,8 +49,8 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
               log_dir: Path, plant_params: str | None = None,
               controller_params: str | None = None, recorder_delay_s: float = 0.0,
               step_timeout_s: float = 1.5,
-              on_running: Callable[[dict[str, subprocess.Popen]], None] | None = None
-              ) -> dict[str, int]:
+              on_running: Callable[[dict[str, subprocess.Popen]], None] | None = None,
+              exchange: str = 'tick') -> dict[str, int]:
     """Run the graph; returns every process's exit code (plant, recorder, ...).
 
     ``step_timeout_s``: how long the plant waits for a step's commands before it stops the run
@@ -80,10 +80,11 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
         procs['differential'] = _start('differential', common, env, log_dir)
         for side in ('left', 'right'):
             procs[f'inverter_controller_{side}'] = _start('inverter_controller', [
-                side, '-p', f'tc_s:={sim.tc_s}', '-p', f'ts_s:={sim.ts_s}'], env, log_dir,
+                side, '-p', f'tc_s:={sim.tc_s}', '-p', f'ts_s:={sim.ts_s}',
+                '-p', f'exchange:={exchange}'], env, log_dir,
                 f'inverter_controller_{side}')
         plant_args = ['-p', f'duration_s:={r.duration_s}',
-                      '-p', f'step_timeout_s:={step_timeout_s}']
+                      '-p', f'step_timeout_s:={step_timeout_s}', '-p', f'exchange:={exchange}']
         if mechanics:
             plant_args += ['-p', f'sim.mechanics:={mechanics}']
         if controller_params:
@@ -115,12 +116,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--plant-params')
     ap.add_argument('--controller-params')
     ap.add_argument('--out', type=Path, default=ROOT / 'out' / 'graph.mcap')
+    ap.add_argument('--exchange', choices=('tick', 'switching'), default='tick',
+                    help='tick: the plant hosts the laws (default); switching: one exchange '
+                         'per switching period, the controllers run the laws')
     ap.add_argument('--no-analyze', action='store_true')
     args = ap.parse_args(argv)
     log_dir = args.out.with_suffix('.logs')
     t0 = time.monotonic()
     codes = run_graph(args.route, args.mechanics, args.duration, args.out, log_dir,
-                      args.plant_params, args.controller_params)
+                      args.plant_params, args.controller_params, exchange=args.exchange)
     print(f'graph: finished in {time.monotonic() - t0:.1f} s; exit codes {codes}; logs in '
           f'{log_dir}')
     for name, code in codes.items():

@@ -36,7 +36,7 @@ from ev_common.ros import (
     run_node,
     stamp_ns,
 )
-from ev_common.topics import CLOCK, CLOCK_TOPIC, MULTI_ARRAY, TOPICS
+from ev_common.topics import CLOCK, CLOCK_TOPIC, MULTI_ARRAY, SWITCHING_MODE_TOPICS, TOPICS
 from ev_rig.scenario import Scenario, resolve
 
 _TYPES = {CLOCK: Clock, MULTI_ARRAY: Float64MultiArray}
@@ -68,7 +68,7 @@ def completeness(stamps: dict[str, list[int]], tc_ns: int, n_expected: int) -> l
         problems.append(f'the recording ends at t = {n * tc_ns * 1e-9:.6f} s of '
                         f'{n_expected * tc_ns * 1e-9:.6f} s (the run stopped early, or the '
                         'recorder lost the rest)')
-    for topic in (t.name for t in TOPICS):
+    for topic in (t.name for t in TOPICS if t.name not in SWITCHING_MODE_TOPICS):
         got = sorted(set(stamps.get(topic, [])))
         first = tc_ns if topic not in PLANT_FIRST and topic not in INPUT_TOPICS else 0
         ends = (n - 1, n) if topic in INPUT_TOPICS else (n,)
