@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 from ev_common.bag import read_bag
-from ev_common.topics import TOPICS
+from ev_common.topics import SWITCHING_MODE_TOPICS, TOPICS
 from ev_driver.profiles import DATA_DIR
 from ev_plant.host import PlantHost
 from ev_plant.plant import PlantError
@@ -19,6 +19,8 @@ from ev_rig.runner import run
 from ev_rig.scenario import Scenario, resolve
 
 CONFIG = Path(__file__).resolve().parents[2] / 'ros2_ws' / 'config'
+#: The topics of a tick-mode run (the per-period ones exist only in switching mode).
+TICK_TOPICS = [t for t in TOPICS if t.name not in SWITCHING_MODE_TOPICS]
 
 
 def cli(*args, timeout=120):
@@ -63,7 +65,7 @@ def _check_complete(path: Path) -> int:
     """Every tick's messages are there, consecutive, with no gaps: returns the tick count."""
     bag = read_bag(path)
     n = len(bag.topic('/driver/command'))
-    for topic in TOPICS:
+    for topic in TICK_TOPICS:
         msgs = bag.topic(topic.name)
         plant_first = topic.name in ('/clock', '/plant/wheels', '/plant/state')
         # an interrupted tick may have its inputs without the plant's reply: at most one short
@@ -117,7 +119,7 @@ def test_bag_decodes_with_mcap_ros2_and_rosbags(tmp_path):
             if channel.topic == '/plant/samples':
                 assert len(msg.data) == 20 * 36
     assert counts == {t.name: 51 if t.name in ('/clock', '/plant/wheels', '/plant/state')
-                      else 50 for t in TOPICS}
+                      else 50 for t in TICK_TOPICS}
     from rosbags.highlevel import AnyReader
     n = 0
     with AnyReader([path]) as reader:
