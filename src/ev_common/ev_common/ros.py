@@ -21,12 +21,17 @@ from ev_common.config import ConfigError, from_mapping
 #: one tick); a little depth keeps both.
 LOOP_QOS = QoSProfile(depth=8, reliability=ReliabilityPolicy.RELIABLE,
                       history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
-#: Publishers keep a deep history, so that a recorder outside the loop that falls behind for
-#: a while still gets every message (it checks completeness at the end).
+#: Publishers keep a deep, transient-local history, so that a recorder outside the loop that
+#: falls behind for a while, or whose match with a publisher completes only after that
+#: publisher's first messages (discovery is not symmetric in time under load), still gets
+#: every message (it checks completeness at the end). The loop's own subscriptions are
+#: volatile, so a late match there never replays old steps into the loop.
 PUBLISH_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                         history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
+                         history=HistoryPolicy.KEEP_LAST,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 RECORD_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                        history=HistoryPolicy.KEEP_ALL, durability=DurabilityPolicy.VOLATILE)
+                        history=HistoryPolicy.KEEP_ALL,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 #: Parameters every rclpy node declares itself (not part of a rig parameter set).
 _ROS_BUILTIN_PARAMS = ('use_sim_time', 'start_type_description_service')

@@ -285,6 +285,10 @@ def spin(node: PlantNode) -> None:
         t_ns = k * node.tc_ns
         node.step(t_ns, node.wait_inputs(t_ns, spin_once, node.republish_state), spin_once)
     wall = time.perf_counter() - t0
+    # the last state must reach the recorder before this process exits
+    from rclpy.duration import Duration
+    for pub in node._pubs.values():
+        pub.wait_for_all_acked(Duration(seconds=5.0))
     node.get_logger().info(f'done: {n_ticks} ticks in {wall:.2f} s '
                            f'({node.duration_s / wall if wall else 0:.2f}x real time)')
 

@@ -33,16 +33,21 @@ def _start(script: str, args: list[str], env: dict, log_dir: Path, log_name: str
 
 
 def _stop(procs: dict[str, subprocess.Popen], grace_s: float = 10.0) -> None:
-    for p in procs.values():
-        if p.poll() is None:
-            os.killpg(p.pid, signal.SIGINT)
-    deadline = time.monotonic() + grace_s
-    for p in procs.values():
-        try:
-            p.wait(timeout=max(0.1, deadline - time.monotonic()))
-        except subprocess.TimeoutExpired:
-            os.killpg(p.pid, signal.SIGKILL)
-            p.wait()
+    """Stop the recorder first and let it drain while the publishers are still alive (a
+    publisher that exits takes its unacknowledged messages with it), then the others."""
+    order = [n for n in ('recorder',) if n in procs] + [n for n in procs if n != 'recorder']
+    for group in (order[:1], order[1:]):
+        for name in group:
+            if procs[name].poll() is None:
+                os.killpg(procs[name].pid, signal.SIGINT)
+        deadline = time.monotonic() + grace_s
+        for name in group:
+            p = procs[name]
+            try:
+                p.wait(timeout=max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, signal.SIGKILL)
+                p.wait()
 
 
 def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: Path,
