@@ -185,3 +185,69 @@ def test_every_node_script_keeps_dds_on_this_machine(script):
                                                               'HOME': os.environ['HOME']})
     rng, domain = out.stdout.split()
     assert rng == 'LOCALHOST' and 0 <= int(domain) <= 232
+
+
+def test_nan_in_a_command_stops_the_plant_before_integrating(tmp_path):
+    """A controller that sends a NaN torque reference (here a stand-in for the left one, in
+    this test process): the plant rejects the command with an error that names the inverter,
+    the law and the parameter, and publishes no state after t_0 (nothing was integrated)."""
+    import math
+
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from sensor_msgs.msg import JointState
+
+    from ev_common import messages
+    from ev_common.ros import LOOP_QOS, PUBLISH_QOS, stamp_ns
+    from ev_common.topics import CLOCK_TOPIC, WHEELS_TOPIC, command_topic
+    from ev_controllers.dtc import PARAM_NAMES
+    from ev_controllers.inverter_controller import make_law
+    from ev_controllers.params import load_inverter_controller_params
+
+    params = make_law(load_inverter_controller_params(), 5e-5).params.tolist()
+    params[0] = math.nan
+    enc = messages.command_encoder('dtc', PARAM_NAMES)
+    rclpy.init()
+    node = rclpy.create_node('inverter_controller', namespace='left')
+    pub = node.create_publisher(JointState, command_topic('left'), PUBLISH_QOS)
+    clocks = []
+    node.create_subscription(JointState, WHEELS_TOPIC,
+                             lambda d: pub.publish(enc.encode(stamp_ns(d), params)), LOOP_QOS,
+                             raw=True)
+    node.create_subscription(JointState, '/differential/wheel_speed_reference',
+                             lambda d: None, LOOP_QOS, raw=True)
+    from rosgraph_msgs.msg import Clock
+    node.create_subscription(Clock, CLOCK_TOPIC, lambda d: clocks.append(stamp_ns(d)),
+                             LOOP_QOS, raw=True)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    procs = {}
+    try:
+        for name, args in (('driver', []), ('differential', []),
+                           ('inverter_controller', ['right']),
+                           ('plant', ['-p', 'expected_nodes:=[/driver, /differential, '
+                                      '/left/inverter_controller, /right/inverter_controller]',
+                                      '-p', 'duration_s:=1.0'])):
+            log = (tmp_path / f'{name}.log').open('w')
+            procs[name] = subprocess.Popen(['bash', str(NODES / f'{name}.sh'), *args],
+                                           stdout=log, stderr=subprocess.STDOUT,
+                                           start_new_session=True)
+        deadline = time.monotonic() + 90
+        while procs['plant'].poll() is None and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+    finally:
+        for p in procs.values():
+            if p.poll() is None:
+                os.killpg(p.pid, signal.SIGINT)
+        for p in procs.values():
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, signal.SIGKILL)
+        node.destroy_node()
+        rclpy.shutdown()
+    log = (tmp_path / 'plant.log').read_text()
+    assert procs['plant'].returncode == 3, log
+    assert ("inverter left: command for law 'dtc' has non-finite parameters at [0]; "
+            "not integrated") in log
+    assert set(clocks) <= {0}
