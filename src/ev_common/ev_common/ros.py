@@ -7,7 +7,6 @@ byte for byte what the composed runner records, and no time goes to building rcl
 from __future__ import annotations
 
 import sys
-import time
 from typing import Any, Callable
 
 import rclpy
@@ -74,20 +73,6 @@ def declare(node: Node, name: str, default: Any, description: str) -> Any:
         return node.get_parameter(name).value
     return node.declare_parameter(name, default, ParameterDescriptor(description=description)
                                   ).value
-
-
-def wait_for(predicate: Callable[[], bool], node: Node, timeout_s: float, what: str,
-             executor=None) -> None:
-    """Spin until ``predicate()`` holds; NodeFault naming ``what`` after ``timeout_s``."""
-    deadline = time.monotonic() + timeout_s
-    while not predicate():
-        if time.monotonic() > deadline:
-            raise NodeFault(f'{node.get_name()}: timed out after {timeout_s:g} s waiting for '
-                            f'{what}')
-        if executor is not None:
-            executor.spin_once(timeout_sec=0.02)
-        else:
-            rclpy.spin_once(node, timeout_sec=0.02)
 
 
 class WaitLoop:
