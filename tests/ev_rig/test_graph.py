@@ -66,17 +66,17 @@ def test_killing_a_controller_stops_the_plant_naming_it(tmp_path):
     def kill(procs):
         time.sleep(0.3)
         os.killpg(procs['inverter_controller_left'].pid, signal.SIGKILL)
-        killed['t'] = time.monotonic()
+        killed['wall'] = time.time()
 
     bag = tmp_path / 'fault.mcap'
     codes = run_graph('paper_route', None, 30.0, bag, tmp_path / 'logs', on_running=kill)
-    stopped = time.monotonic()
     log = (tmp_path / 'logs' / 'plant.log').read_text()
     assert codes['plant'] == 3, log
     assert '/left/inverter_controller (/inverter/left/command)' in log
-    # the launcher polls at 0.1 s and then stops the others: the plant itself stops well
-    # inside 2 s (its step timeout is 1.5 s); allow the launcher's own teardown on top
-    assert stopped - killed['t'] < 2.0 + 3.0
+    # the plant logs the fault after its 1 s step timeout; the log file's mtime is when it
+    # wrote it (the stop of the other nodes comes later), so that is "the plant stopped"
+    stopped_wall = (tmp_path / 'logs' / 'plant.log').stat().st_mtime
+    assert stopped_wall - killed['wall'] < 2.0
     # the recorder closes a readable bag and says the run ended early, with no gap before
     rec_log = (tmp_path / 'logs' / 'recorder.log').read_text()
     assert codes['recorder'] == 3 and 'the recording ends at' in rec_log

@@ -72,7 +72,7 @@ class PlantNode(Node):
     def __init__(self) -> None:
         super().__init__('plant', automatically_declare_parameters_from_overrides=True)
         self.duration_s = declare(self, 'duration_s', 20.0, 'simulated time to run (s)')
-        self.step_timeout_s = declare(self, 'step_timeout_s', 1.5,
+        self.step_timeout_s = declare(self, 'step_timeout_s', 1.0,
                                       'wall time a step may wait for its commands (s)')
         self.start_timeout_s = declare(self, 'start_timeout_s', 60.0,
                                        'wall time to wait for the other nodes at start (s)')

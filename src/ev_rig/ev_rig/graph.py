@@ -53,13 +53,13 @@ def _stop(procs: dict[str, subprocess.Popen], grace_s: float = 10.0) -> None:
 def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: Path,
               log_dir: Path, plant_params: str | None = None,
               controller_params: str | None = None, recorder_delay_s: float = 0.0,
-              step_timeout_s: float = 1.5,
+              step_timeout_s: float = 1.0,
               on_running: Callable[[dict[str, subprocess.Popen]], None] | None = None,
               exchange: str = 'tick') -> dict[str, int]:
     """Run the graph; returns every process's exit code (plant, recorder, ...).
 
     ``step_timeout_s``: how long the plant waits for a step's commands before it stops the run
-    naming the silent node (1.5 s: a dead node stops the run within 2 s). ``on_running(procs)``
+    naming the silent node (1 s: a dead node stops the run within 2 s). ``on_running(procs)``
     is called once when the plant has started stepping (tests inject faults with it)."""
     from ev_rig.scenario import Scenario, resolve
     r = resolve(Scenario(route=route, mechanics=mechanics, duration_s=duration_s,
@@ -102,9 +102,12 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
                 on_running = None
             dead = [n for n, p in procs.items() if n != 'plant' and p.poll() is not None]
             if dead and procs['plant'].poll() is None:
-                # the plant notices a silent controller itself (step timeout); a crashed
-                # recorder or driver it may not: give it the step timeout, then stop
-                time.sleep(step_timeout_s + 1.0)
+                # the plant notices a silent node itself (step timeout) and stops naming it;
+                # a dead recorder it does not notice: wait a bounded time for the plant to
+                # stop on its own (generous: a loaded machine may be slow), then stop it
+                give_up = time.monotonic() + step_timeout_s + 5.0
+                while procs['plant'].poll() is None and time.monotonic() < give_up:
+                    time.sleep(0.05)
                 break
             time.sleep(0.1)
     finally:
