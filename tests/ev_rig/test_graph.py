@@ -251,3 +251,19 @@ def test_nan_in_a_command_stops_the_plant_before_integrating(tmp_path):
     assert ("inverter left: command for law 'dtc' has non-finite parameters at [0]; "
             "not integrated") in log
     assert set(clocks) <= {0}
+
+
+def test_graph_equals_composed_in_vehicle_mode_on_a_cycle(tmp_path):
+    """The scenario options reach every node: a drive cycle (driver parameter) in vehicle
+    mechanics (a plant parameter override) gives the composed runner's bytes too."""
+    window = 0.05
+    codes = run_graph('wltc_class3b', 'vehicle', window, tmp_path / 'g.mcap', tmp_path / 'l')
+    assert codes['plant'] == 0 and codes['recorder'] == 0, codes
+    composed = run(resolve(Scenario(route='wltc_class3b', mechanics='vehicle',
+                                    duration_s=window)), tmp_path / 'c.mcap',
+                   progress=False).bag_path
+    g, g_meta = _per_topic(tmp_path / 'g.mcap')
+    c, c_meta = _per_topic(composed)
+    assert g_meta == c_meta
+    for topic in c:
+        assert g[topic][:len(c[topic])] == c[topic], topic
