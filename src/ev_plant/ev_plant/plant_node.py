@@ -190,9 +190,12 @@ class PlantNode(Node):
         """The inputs of step t_ns (default: the three commands). The step's outputs are
         published again every quarter of the timeout while inputs are missing (a message lost
         to a late match); the other nodes answer a repeated step from their cache, so nothing
-        runs twice."""
+        runs twice. The first step may wait ``start_timeout_s``: a publisher the plant sees in
+        the graph may not have matched its subscription yet, and a late match drops what was
+        sent before it (the re-sends then get through)."""
         start = time.monotonic()
-        deadline = start + self.step_timeout_s
+        timeout = self.start_timeout_s if t_ns == 0 else self.step_timeout_s
+        deadline = start + timeout
         next_resend = start + 0.25 * self.step_timeout_s
         while True:
             ready = {t: self._inputs[t][t_ns] for t in topics if t_ns in self._inputs[t]}
@@ -209,7 +212,7 @@ class PlantNode(Node):
             if now > deadline:
                 missing = [f'{_OWNERS[t]} ({t})' for t in topics if t not in ready]
                 raise NodeFault(f'plant: no input for t = {t_ns * 1e-9:.6f} s within '
-                                f'{self.step_timeout_s:g} s from {", ".join(missing)}; '
+                                f'{timeout:g} s from {", ".join(missing)}; '
                                 'stopping the run')
             spin_once(0.01)
 
