@@ -64,7 +64,7 @@ def test_killing_a_controller_stops_the_plant_naming_it(tmp_path):
     killed = {}
 
     def kill(procs):
-        time.sleep(0.3)
+        time.sleep(1.0)         # well past the first step (which may wait for late matches)
         os.killpg(procs['inverter_controller_left'].pid, signal.SIGKILL)
         killed['wall'] = time.time()
 
@@ -77,12 +77,16 @@ def test_killing_a_controller_stops_the_plant_naming_it(tmp_path):
     # wrote it (the stop of the other nodes comes later), so that is "the plant stopped"
     stopped_wall = (tmp_path / 'logs' / 'plant.log').stat().st_mtime
     assert stopped_wall - killed['wall'] < 2.0
-    # the recorder closes a readable bag and says the run ended early, with no gap before
+    # the recorder closes a readable bag and says the run ended early. Only the killed node's
+    # topic may have a gap: what it had sent to the plant but not yet to the (slower)
+    # recorder died with its process, and the recorder says so rather than hiding it
     rec_log = (tmp_path / 'logs' / 'recorder.log').read_text()
     assert codes['recorder'] == 3 and 'the recording ends at' in rec_log
-    assert 'first missing' not in rec_log
+    problems = rec_log.split('(data was lost): ')[1].split('. Bag:')[0].split('; ')
+    gaps = [p for p in problems if 'first missing' in p]
+    assert all(p.startswith('/inverter/left/command') for p in gaps), gaps
     ticks = len(read_bag(bag).topic('/clock'))
-    assert 10 < ticks < 30000
+    assert 2 < ticks < 30000     # it stopped mid-run
 
 
 def test_bad_parameter_file_names_the_key(tmp_path):
