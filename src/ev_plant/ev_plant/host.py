@@ -67,7 +67,6 @@ class PlantHost:
         self.law_names: dict[str, str] = {side: '' for side in SIDES}
         self._roads: dict[tuple, RoadInput] = {}
         self._out = np.zeros(kernel.N_TICK_OUT)
-        self._vehicle_mode = int(params.sim.mechanics == 'vehicle')
         self._last_vdc = float('nan')
 
     @property
@@ -135,8 +134,7 @@ class PlantHost:
 
     def wheel_outputs(self) -> tuple[np.ndarray, np.ndarray]:
         """(wheel speeds rad/s, motor torques N m), fl fr rl rr, of the present state."""
-        kernel.tick_outputs(self.plant.state, self.plant._mp, self.plant._vp,
-                            self._vehicle_mode, self._out)
+        self.plant.tick_outputs(out=self._out)
         return self.plant.state[OMEGA_W:OMEGA_W + 4].copy(), self._out[kernel.TO_TORQUE:4].copy()
 
     def state_channels(self) -> list[float]:

@@ -38,7 +38,6 @@ from ev_plant.layout import (
     N_SAMPLE,
     N_STATE,
     OMEGA_W,
-    PSI,
     RD_COS_GRADE,
     RD_COS_STEER,
     RD_EXT_TORQUE,
@@ -52,11 +51,9 @@ from ev_plant.layout import (
     SOC,
     V_DC_MEAN,
     VX,
-    VY,
-    YAW_RATE,
 )
 from ev_plant.mechanics import normal_loads, pack_vehicle
-from ev_plant.motor import currents, pack_motor
+from ev_plant.motor import pack_motor
 from ev_plant.params import MagicFormulaParams, PlantParams
 
 
@@ -264,26 +261,22 @@ class Plant:
                      math.sin(road.grade_rad), self._vp, out)
         return out
 
+    def tick_outputs(self, x: np.ndarray | None = None, out: np.ndarray | None = None
+                     ) -> np.ndarray:
+        """Motor torques, magnetic and kinetic energy of state ``x`` (layout
+        ``kernel.TO_*``, formulas in :func:`ev_plant.kernel.tick_outputs`)."""
+        x = self.state if x is None else x
+        out = np.zeros(kernel.N_TICK_OUT) if out is None else out
+        kernel.tick_outputs(x, self._mp, self._vp, self._vehicle_mode, out)
+        return out
+
     def magnetic_energy_j(self, x: np.ndarray | None = None) -> float:
         """W = 0.75 sum (psi_s . i_s + psi_r . i_r): 1/2 i^T L i with the 3/2 of alpha-beta."""
-        x = self.state if x is None else x
-        w = 0.0
-        for m in range(4):
-            b = PSI + 4 * m
-            isa, isb, ira, irb = currents(x[b], x[b + 1], x[b + 2], x[b + 3], self._mp[m])
-            w += 0.75 * (x[b] * isa + x[b + 1] * isb + x[b + 2] * ira + x[b + 3] * irb)
-        return w
+        return float(self.tick_outputs(x)[kernel.TO_MAGNETIC])
 
     def kinetic_energy_j(self, x: np.ndarray | None = None) -> float:
         """Rotating parts at the wheels, plus the body's translation and yaw in vehicle mode."""
-        x = self.state if x is None else x
-        v = self.params.vehicle
-        j_eq = v.wheel_inertia_kg_m2 + v.gear_ratio ** 2 * self.params.motor.j_kg_m2
-        e = 0.5 * j_eq * float(np.sum(x[OMEGA_W:OMEGA_W + 4] ** 2))
-        if self._vehicle_mode:
-            e += 0.5 * v.mass_kg * (x[VX] ** 2 + x[VY] ** 2) + 0.5 * v.yaw_inertia_kg_m2 \
-                * x[YAW_RATE] ** 2
-        return e
+        return float(self.tick_outputs(x)[kernel.TO_KINETIC])
 
     def energy_ledger(self, since: np.ndarray | None = None) -> EnergyLedger:
         """Energy flows from state ``since`` (default: the initial state) to now."""

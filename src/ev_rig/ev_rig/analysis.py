@@ -256,11 +256,13 @@ def analyze(path: str | Path) -> tuple[RunMetrics, RunData]:
                 continue
             tail = max(a, b - int(round(STEADY_WINDOW_S / tc)))
             r_tail = ref[tail:b]
+            window_error = float('nan')
             if np.all(np.abs(r_tail) > 1.0):
-                errors.append(float(np.mean(np.abs(r_tail - speed_end[tail:b, i])
-                                            / np.abs(r_tail)) * 100.0))
+                window_error = float(np.mean(np.abs(r_tail - speed_end[tail:b, i])
+                                             / np.abs(r_tail)) * 100.0)
+                errors.append(window_error)
             steady_tick[a + min(int(round(TRANSIENT_S / tc)), b - a):b] = True
-            if a == 0 or a not in [wa for wa, _wb in windows]:
+            if a == 0:          # the stretch before the first step is not a step response
                 continue
             w0, w1 = ref[a - 1], ref[a]
             delta = w1 - w0
@@ -275,7 +277,7 @@ def analyze(path: str | Path) -> tuple[RunMetrics, RunData]:
             over = (max(0.0, float(np.max((yy - w1) * np.sign(delta))) / abs(delta) * 100.0)
                     if settled else float('nan'))
             steps.append(StepResponse(w, float(t[a]), float(w0), float(w1), t90 - t10, over,
-                                      errors[-1] if errors else float('nan')))
+                                      window_error))
         sat = np.abs(d.torque_ref[:n, i]) >= limit - 1e-9
         steady_tick &= ~sat
         mask = np.repeat(steady_tick, per)

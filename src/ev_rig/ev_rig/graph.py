@@ -71,7 +71,6 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
     env['RIG_PLANT_PARAMS'] = plant_params or str(ROOT / 'ros2_ws' / 'config' / 'plant.yaml')
     env['RIG_CONTROLLER_PARAMS'] = controller_params or str(ROOT / 'ros2_ws' / 'config'
                                                             / 'controllers.yaml')
-    common: list[str] = []
     procs: dict[str, subprocess.Popen] = {}
     try:
         rec = ['-p', f'bag:={bag}', '-p', f'route:={route}', '-p', f'duration_s:={r.duration_s}',
@@ -82,7 +81,7 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
                 rec += ['-p', f'{name}:={value}']
         procs['recorder'] = _start('recorder', rec, env, log_dir)
         procs['driver'] = _start('driver', ['-p', f'route:={route}'], env, log_dir)
-        procs['differential'] = _start('differential', common, env, log_dir)
+        procs['differential'] = _start('differential', [], env, log_dir)
         for side in ('left', 'right'):
             procs[f'inverter_controller_{side}'] = _start('inverter_controller', [
                 side, '-p', f'tc_s:={sim.tc_s}', '-p', f'ts_s:={sim.ts_s}',
