@@ -1,5 +1,7 @@
 """Composed-runner benchmark: real-time factor on the paper route with switching-level DTC at
-the configured Ts (ros2_ws/config/plant.yaml), both mechanics modes, recording included.
+the configured Ts (ros2_ws/config/plant.yaml), both mechanics modes, recording included; then
+each torque controller (DTC, DTFC, DTNC with the PI speed loop) in motor_only, with its cost
+against conventional DTC (issue 5's budget: the fuzzy and neural laws within 2x).
 
 Each mode runs in a fresh process: the kernel is compiled first (timed separately), then the
 route runs 3 times; the table gives the median, min and max real-time factor (this shared
@@ -19,13 +21,14 @@ import time
 from pathlib import Path
 
 
-def child(mode: str, seconds: float) -> dict:
+def child(mode: str, seconds: float, torque: str = 'dtc') -> dict:
     from ev_controllers.inverter_controller import make_law
     from ev_plant.plant import Plant, RoadInput
     from ev_rig.runner import run
     from ev_rig.scenario import Scenario, resolve
 
-    r = resolve(Scenario(mechanics=mode, duration_s=seconds))
+    r = resolve(Scenario(mechanics=mode, duration_s=seconds, torque_controller=torque,
+                         speed_controller='pi'))
     walls, compile_s, size = [], 0.0, 0
     with tempfile.TemporaryDirectory() as tmp:
         for rep in range(3):
@@ -43,7 +46,7 @@ def child(mode: str, seconds: float) -> dict:
         plant.advance(*laws, road)
     kernel = time.perf_counter() - t0
     walls.sort()
-    return {'mode': mode, 'sim_s': seconds, 'rtf': seconds / walls[1],
+    return {'mode': mode, 'torque': torque, 'sim_s': seconds, 'rtf': seconds / walls[1],
             'rtf_min': seconds / walls[-1], 'rtf_max': seconds / walls[0],
             'us_per_tick': walls[1] / n * 1e6, 'kernel_rtf': seconds / kernel,
             'kernel_us_per_tick': kernel / n * 1e6, 'compile_s': compile_s,
@@ -55,24 +58,33 @@ def main() -> None:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument('--seconds', type=float, default=20.0)
     ap.add_argument('--child', help=argparse.SUPPRESS)
+    ap.add_argument('--torque', default='dtc', help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
-        print(json.dumps(child(args.child, args.seconds)))
+        print(json.dumps(child(args.child, args.seconds, args.torque)))
         return
     rows = []
-    for mode in ('motor_only', 'vehicle'):
+    for mode, torque in (('motor_only', 'dtc'), ('vehicle', 'dtc'), ('motor_only', 'dtfc'),
+                         ('motor_only', 'dtnc')):
         out = subprocess.run([sys.executable, __file__, '--child', mode, '--seconds',
-                              str(args.seconds)], check=True, capture_output=True, text=True)
+                              str(args.seconds), '--torque', torque], check=True,
+                             capture_output=True, text=True)
         rows.append(json.loads(out.stdout.strip().splitlines()[-1]))
     print(f'composed runner, paper route ({args.seconds:g} s), DTC at Ts from plant.yaml, '
           'recording to MCAP (zstd); median of 3 [min - max]')
-    print(f'{"mode":11s} {"real-time factor":>24s} {"us/tick":>8s} {"kernel only":>12s} '
-          f'{"kernel us/tick":>15s} {"compile s":>9s} {"bag MB":>7s}')
+    print(f'{"mode":11s} {"law":5s} {"real-time factor":>24s} {"us/tick":>8s} '
+          f'{"kernel only":>12s} {"kernel us/tick":>15s} {"compile s":>9s} {"bag MB":>7s}')
     for r in rows:
-        print(f'{r["mode"]:11s} {r["rtf"]:8.1f}x [{r["rtf_min"]:5.1f} - {r["rtf_max"]:5.1f}]x '
+        print(f'{r["mode"]:11s} {r["torque"]:5s} {r["rtf"]:8.1f}x '
+              f'[{r["rtf_min"]:5.1f} - {r["rtf_max"]:5.1f}]x '
               f'{r["us_per_tick"]:8.1f} {r["kernel_rtf"]:11.1f}x {r["kernel_us_per_tick"]:15.1f} '
               f'{r["compile_s"]:9.1f} {r["bag_mb"]:7.1f}')
     print('target >= 10x real time (goal 20x)')
+    base = rows[0]
+    for r in rows[2:]:
+        print(f'{r["torque"].upper()} costs {base["rtf"] / r["rtf"]:.2f}x the time of DTC in the '
+              f'whole runner, {base["kernel_rtf"] / r["kernel_rtf"]:.2f}x in the kernel alone '
+              f'(budget 2x)')
 
 
 if __name__ == '__main__':

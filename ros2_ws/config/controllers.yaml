@@ -19,6 +19,26 @@ differential:
       ki_n_m_per_rad: 564.0
       # ~1.5 x the 98 N m rated torque: the short-time rating of the drive.
       torque_limit_n_m: 150.0
+    # Fuzzy PI (Mamdani, 5 x 5 MacVicar-Whelan rules, ev_controllers/fuzzy.py), velocity form.
+    # The surface's slope at the origin is a = 1.41 per input, so near zero it is the PI
+    # above: K_u = kp DE / a = 6.38 N m, E = K_u a / (ki Tc) = 16 rad/s. DE = 0.2 rad/s per
+    # tick lets the error change at the full-torque acceleration (150 N m / 0.9 kg m2 = 0.17
+    # rad/s per tick) without saturating that input (docs/controllers.md).
+    speed_fl:
+      error_scale_rad_per_s: 16.0
+      error_change_scale_rad_per_s: 0.2
+      output_scale_n_m: 6.38
+      torque_limit_n_m: 150.0
+      surface_file: fl_speed_surface.npz
+    # Neural speed controller: a 2-8-1 net trained by Levenberg-Marquardt on the fuzzy PI's
+    # map (python -m ev_rig.train speed_ann), with the same scales.
+    speed_ann:
+      error_scale_rad_per_s: 16.0
+      error_change_scale_rad_per_s: 0.2
+      output_scale_n_m: 6.38
+      torque_limit_n_m: 150.0
+      weights_file: ann_speed_weights.npz
+    # The estimator, flux reference, bands and VMSC of all three torque controllers.
     dtc:
       # Rated stator flux: 326.6 V peak / 314.2 rad/s = 1.04 Wb less the R_s drop.
       flux_reference_wb: 0.95
@@ -33,3 +53,10 @@ differential:
       estimator_leak_rad_per_s: 0.0
       master_guard_n_m: 1.0
       master_dwell_s: 0.001
+    # Fuzzy DTC: Table 1 as printed (rules: paper); dtfc_surface_symmetric.npz is the
+    # symmetric form that conventional DTC uses (python -m ev_controllers.fuzzy rebuilds both).
+    dtfc:
+      surface_file: dtfc_surface_paper.npz
+    # Neural DTC: 4-10-10-3, trained on conventional-DTC bags (python -m ev_rig.train dtnc).
+    dtnc:
+      weights_file: dtnc_weights.npz

@@ -40,7 +40,7 @@ def run_once(law, psi_front, t_refs, master_mode=0, i_front=(0.0, 0.0, 0.0)):
     meas[MS_MOTOR:MS_MOTOR + 3] = i_front
     meas[MS_MOTOR + 4:MS_MOTOR + 7] = i_front
     out = np.zeros(3, dtype=np.int64)
-    law.fn(law.state, law.params, meas, out)
+    law.fn(law.state, law.params, law.table, meas, out)
     return vector_index(*out), law
 
 

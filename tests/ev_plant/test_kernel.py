@@ -36,14 +36,14 @@ def test_six_step_applies_each_vector_for_a_sixth_of_the_period(params):
 
 
 @jit
-def _broken_law(state, params, meas, out):
+def _broken_law(state, params, table, meas, out):
     out[0] = 2
     out[1] = 0
     out[2] = 0
 
 
 @jit
-def _echo_law(state, params, meas, out):
+def _echo_law(state, params, table, meas, out):
     # records what it was shown: time, bus voltage and the phase-current sum of both motors
     state[0] = meas[MS_T]
     state[1] = meas[MS_VDC]

@@ -271,3 +271,23 @@ def test_graph_equals_composed_in_vehicle_mode_on_a_cycle(tmp_path):
     assert g_meta == c_meta
     for topic in c:
         assert g[topic][:len(c[topic])] == c[topic], topic
+
+
+@pytest.mark.parametrize('exchange', ['tick', 'switching'])
+def test_intelligent_controllers_through_the_graph(tmp_path, exchange):
+    """DTFC with the fuzzy speed controller, chosen by node parameter: the graph in tick mode
+    (the plant hosts the fuzzy law with its table, checked by CRC) and in switching mode (the
+    controllers run it) gives the composed runner's bytes on every tick topic."""
+    window = 0.02
+    codes = run_graph('paper_route', None, window, tmp_path / 'g.mcap', tmp_path / 'l',
+                      exchange=exchange, torque_controller='dtfc', speed_controller='fl')
+    assert codes['plant'] == 0 and codes['recorder'] == 0, codes
+    composed = run(resolve(Scenario(duration_s=window, torque_controller='dtfc',
+                                    speed_controller='fl')), tmp_path / 'c.mcap',
+                   progress=False).bag_path
+    g, g_meta = _per_topic(tmp_path / 'g.mcap')
+    c, c_meta = _per_topic(composed)
+    assert g_meta == c_meta
+    end = int(round(window / 1e-3)) * 1_000_000
+    for topic in c:
+        assert [m for m in g[topic] if m[0] < end] == [m for m in c[topic] if m[0] < end], topic

@@ -10,17 +10,24 @@ V6 = 101, V7 = 111; V1..V6 point at 0, 60, ..., 300 degrees.
 
 A switching law is a compiled (:data:`ev_common.jit.jit`) function
 
-    law(state: float64[:], params: float64[:], meas: float64[:], out: int64[3]) -> None
+    law(state: float64[:], params: float64[:], table: float64[:], meas: float64[:],
+        out: int64[3]) -> None
 
 evaluated at the start of every switching period Ts. It reads what the inverter's controller can
 measure (``meas``, layout ``MS_*`` below), may update its own ``state`` and writes (S_a, S_b, S_c)
 into ``out``; the vector is held for the period. The same function runs in the plant kernel (tick
 exchange mode: the controller sends ``params`` once per control tick) and in the controller
 process (switching exchange mode), with identical results.
+
+``table`` is the law's constant data (compiled fuzzy surfaces, neural-network weights). It is
+never sent: both hosts build it from the same shipped file. A law with a non-empty table carries
+the table's CRC-32 (:func:`table_crc32`) as its *last* parameter, so that the host of a law
+can check that it runs the table the controller configured (:meth:`SwitchingLaw.check_table`).
 """
 from __future__ import annotations
 
 import dataclasses
+import zlib
 from typing import Callable
 
 import numpy as np
@@ -86,10 +93,13 @@ class SwitchingLaw:
     fn: Callable
     params: np.ndarray
     state: np.ndarray
+    table: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
 
     def __post_init__(self) -> None:
         self.params = np.ascontiguousarray(self.params, dtype=np.float64)
         self.state = np.ascontiguousarray(self.state, dtype=np.float64)
+        self.table = np.ascontiguousarray(self.table, dtype=np.float64)
+        self.table.flags.writeable = False
         if not np.all(np.isfinite(self.params)):
             raise LawError(f'switching law {self.name}: parameters contain NaN or inf: '
                            f'{self.params}')
@@ -98,5 +108,21 @@ class SwitchingLaw:
     def name(self) -> str:
         return getattr(self.fn, '__name__', repr(self.fn))
 
+    def check_table(self, params) -> None:
+        """Raise :class:`LawError` unless ``params`` (a command for this law) names this law's
+        table by its CRC-32 in its last slot (laws without a table: nothing to check)."""
+        if self.table.size == 0:
+            return
+        mine = table_crc32(self.table)
+        if params[-1] != mine:
+            raise LawError(f'switching law {self.name}: the command names table CRC-32 '
+                           f'{params[-1]!r}, this host has {mine} (the controller and the '
+                           f'plant loaded different surface or weights files)')
+
     def copy(self) -> 'SwitchingLaw':
-        return SwitchingLaw(self.fn, self.params.copy(), self.state.copy())
+        return SwitchingLaw(self.fn, self.params.copy(), self.state.copy(), self.table)
+
+
+def table_crc32(table: np.ndarray) -> float:
+    """CRC-32 of a law table's float64 bytes, as a float (exact: it is < 2**32)."""
+    return float(zlib.crc32(np.ascontiguousarray(table, dtype=np.float64).tobytes()))

@@ -209,7 +209,7 @@ def apply_vector(state, vector, out):
 
 
 @jit
-def dtc_law(state, params, meas, out):
+def dtc_law(state, params, table, meas, out):
     """Conventional two-motor DTC with VMSC (module docstring); the kernel's law contract."""
     dtc_estimate(state, params, meas)
     master = vmsc_master(state, params)

@@ -11,9 +11,11 @@ import numpy as np
 
 from ev_common.switching import SwitchingLaw
 from ev_controllers import dtc as _dtc
+from ev_controllers import dtfc as _dtfc
+from ev_controllers import dtnc as _dtnc
 from ev_controllers.dtc import P_T_REF
-from ev_controllers.params import InverterControllerParams
-from ev_controllers.speed import SpeedPi
+from ev_controllers.params import TORQUE_CONTROLLERS, InverterControllerParams
+from ev_controllers.speed import make_speed_controller
 
 SIDES = ('left', 'right')
 
@@ -24,14 +26,23 @@ def make_law_by_name(name: str, p: InverterControllerParams, ts_s: float,
     the plant does when it hosts the law a controller names in its command (tick mode)."""
     if name == 'dtc':
         return _dtc.dtc(p.dtc, ts_s, master_mode)
-    raise ValueError(f'unknown torque controller {name!r}')
+    if name == 'dtfc':
+        return _dtfc.dtfc(p.dtc, p.dtfc, ts_s, master_mode)
+    if name == 'dtnc':
+        return _dtnc.dtnc(p.dtc, p.dtnc, ts_s, master_mode)
+    raise ValueError(f'unknown torque controller {name!r}; '
+                     f'known: {", ".join(TORQUE_CONTROLLERS)}')
+
+
+_MODULES = {'dtc': _dtc, 'dtfc': _dtfc, 'dtnc': _dtnc}
 
 
 def law_names(name: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
     """(parameter names, state names) of law ``name``: the channel names of its topics."""
-    if name == 'dtc':
-        return _dtc.PARAM_NAMES, _dtc.STATE_NAMES
-    raise ValueError(f'unknown torque controller {name!r}')
+    if name not in _MODULES:
+        raise ValueError(f'unknown torque controller {name!r}; '
+                         f'known: {", ".join(TORQUE_CONTROLLERS)}')
+    return _MODULES[name].PARAM_NAMES, _MODULES[name].STATE_NAMES
 
 
 def make_law(p: InverterControllerParams, ts_s: float, master_mode: int = -1) -> SwitchingLaw:
@@ -48,7 +59,7 @@ class InverterController:
             raise ValueError(f'inverter side must be one of {SIDES}, got {side!r}')
         self.p = p
         self.side = side
-        self.speed_loops = (SpeedPi(p.speed_pi, tc_s), SpeedPi(p.speed_pi, tc_s))
+        self.speed_loops = (make_speed_controller(p, tc_s), make_speed_controller(p, tc_s))
         self.law = make_law(p, ts_s, master_mode)
 
     def tick(self, omega_ref_rad_per_s: float, omega_front_rad_per_s: float,

@@ -100,7 +100,7 @@ class InverterControllerNode(Node):
         if t_ns != self._last_sw[0]:
             law = self.core.law
             self._meas[:] = meas
-            law.fn(law.state, law.params, self._meas, self._out)
+            law.fn(law.state, law.params, law.table, self._meas, self._out)
             self._last_sw = (t_ns, self._enc_sw.encode(t_ns, [float(v) for v in self._out]))
             if (t_ns // self._ts_ns) % self._periods == self._periods - 1:
                 self._pub_law.publish(self._enc_law.encode(t_ns + self._ts_ns,

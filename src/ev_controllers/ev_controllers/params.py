@@ -13,10 +13,10 @@ from pathlib import Path
 
 from ev_common.config import config_dir, load_params, require
 
-#: Torque (switching-law) controllers; issue 5 adds 'dtfc' and 'dtnc'.
-TORQUE_CONTROLLERS = ('dtc',)
-#: Speed controllers; issue 5 adds 'fl' and 'ann'.
-SPEED_CONTROLLERS = ('pi',)
+#: Torque (switching-law) controllers: conventional DTC, fuzzy DTFC, neural DTNC.
+TORQUE_CONTROLLERS = ('dtc', 'dtfc', 'dtnc')
+#: Speed controllers (paper Table 3): PI, fuzzy PI (FL), neural (ANN).
+SPEED_CONTROLLERS = ('pi', 'fl', 'ann')
 
 
 def _positive(obj, *names: str) -> None:
@@ -41,6 +41,61 @@ class SpeedPiParams:
         _positive(self, 'kp_n_m_s_per_rad', 'torque_limit_n_m')
         require(self.ki_n_m_per_rad >= 0.0, 'ki_n_m_per_rad',
                 f'must be >= 0, got {self.ki_n_m_per_rad!r}')
+
+
+@dataclasses.dataclass(frozen=True)
+class IncrementalSpeedParams:
+    """An incremental (velocity-form) speed controller run every tick Tc (see :mod:`.speed`):
+
+        T*[k] = clip(T*[k-1] + K_u f(clip(e / E), clip((e[k] - e[k-1]) / DE)), +/- T_max)
+
+    with f a normalised two-input map on [-1, 1]^2 (fuzzy surface or neural net). Near e = 0,
+    f ~ a (e_n + de_n), so it acts as a PI with kp = K_u a / DE, ki = K_u a / (E Tc).
+    """
+
+    #: E: the speed error (rad/s) at which the error input saturates.
+    error_scale_rad_per_s: float
+    #: DE: the change of the speed error per tick (rad/s) at which that input saturates.
+    error_change_scale_rad_per_s: float
+    #: K_u: the torque increment per tick (N m) of a unit map output.
+    output_scale_n_m: float
+    torque_limit_n_m: float
+
+    def __post_init__(self) -> None:
+        _positive(self, 'error_scale_rad_per_s', 'error_change_scale_rad_per_s',
+                  'output_scale_n_m', 'torque_limit_n_m')
+
+
+@dataclasses.dataclass(frozen=True)
+class SpeedFlParams(IncrementalSpeedParams):
+    """Fuzzy PI speed controller (Mamdani, ev_controllers.fuzzy stage 3)."""
+
+    #: Compiled surface: absolute, or relative to ev_controllers/data.
+    surface_file: str
+
+
+@dataclasses.dataclass(frozen=True)
+class SpeedAnnParams(IncrementalSpeedParams):
+    """Neural speed controller: a 2-8-1 perceptron trained on the fuzzy PI's map."""
+
+    #: Weights: absolute, or relative to ev_controllers/data.
+    weights_file: str
+
+
+@dataclasses.dataclass(frozen=True)
+class DtfcParams:
+    """Fuzzy DTC (see :mod:`.dtfc`); estimator, flux reference and VMSC come from ``dtc``."""
+
+    #: Compiled stage-1 surface with the stage-2 thresholds (ev_controllers/data or absolute).
+    surface_file: str
+
+
+@dataclasses.dataclass(frozen=True)
+class DtncParams:
+    """Neural DTC (see :mod:`.dtnc`); estimator, flux reference and VMSC come from ``dtc``."""
+
+    #: 4-10-10-3 weights (ev_controllers/data or absolute).
+    weights_file: str
 
 
 @dataclasses.dataclass(frozen=True)
@@ -77,7 +132,12 @@ class InverterControllerParams:
     torque_controller: str
     speed_controller: str
     speed_pi: SpeedPiParams
+    speed_fl: SpeedFlParams
+    speed_ann: SpeedAnnParams
+    #: The estimator, flux reference, bands and VMSC of all three torque controllers.
     dtc: DtcParams
+    dtfc: DtfcParams
+    dtnc: DtncParams
 
     def __post_init__(self) -> None:
         require(self.torque_controller in TORQUE_CONTROLLERS, 'torque_controller',
@@ -86,6 +146,11 @@ class InverterControllerParams:
         require(self.speed_controller in SPEED_CONTROLLERS, 'speed_controller',
                 f'unknown speed controller {self.speed_controller!r}; '
                 f'known: {", ".join(SPEED_CONTROLLERS)}')
+
+    @property
+    def torque_limit_n_m(self) -> float:
+        """The torque limit of the configured speed controller."""
+        return getattr(self, f'speed_{self.speed_controller}').torque_limit_n_m
 
 
 @dataclasses.dataclass(frozen=True)

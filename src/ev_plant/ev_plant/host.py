@@ -14,7 +14,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from ev_common.switching import SwitchingLaw
+from ev_common.switching import LawError, SwitchingLaw
 from ev_common.topics import DRIVER_CHANNELS, PLANT_STATE_CHANNELS, SIDES, SURFACE_NAMES
 from ev_plant import kernel
 from ev_plant.layout import (
@@ -101,6 +101,10 @@ class PlantHost:
         if len(params) != law.params.size:
             raise PlantError(f'inverter {side}: law {law_name!r} takes {law.params.size} '
                              f'parameters, the command has {len(params)}')
+        try:
+            law.check_table(params)
+        except LawError as exc:
+            raise PlantError(f'inverter {side}: {exc}') from None
         law.params[:] = params
         # one reduction instead of an elementwise test: any NaN or inf makes the sum non-finite
         if not math.isfinite(law.params.sum()):

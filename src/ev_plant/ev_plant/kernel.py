@@ -9,11 +9,13 @@ row per period (layout ``SAMPLE_FIELDS``) for ripple analysis.
 
 A switching law is any ``numba.njit`` function
 
-    law(state: float64[:], params: float64[:], meas: float64[:], out: int64[3]) -> None
+    law(state: float64[:], params: float64[:], table: float64[:], meas: float64[:],
+        out: int64[3]) -> None
 
-that writes (S_a, S_b, S_c) into ``out`` and may update its own ``state``; ``meas`` has the layout
-``MS_*`` of :mod:`ev_plant.layout`. The same function runs unchanged in a controller process
-(switching exchange mode) and inside this kernel (tick mode).
+that writes (S_a, S_b, S_c) into ``out`` and may update its own ``state``; ``table`` is its
+constant data (fuzzy surfaces, network weights); ``meas`` has the layout ``MS_*`` of
+:mod:`ev_plant.layout` (contract: :mod:`ev_common.switching`). The same function runs
+unchanged in a controller process (switching exchange mode) and inside this kernel (tick mode).
 """
 from __future__ import annotations
 
@@ -367,7 +369,8 @@ def _apply_law_output(out, sw, offset):
 
 @jit_law_host
 def advance_tick(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, period0, n_periods, n_sub,
-                 ts, law_l, state_l, params_l, law_r, state_r, params_r, samples):
+                 ts, law_l, state_l, params_l, table_l, law_r, state_r, params_r, table_r,
+                 samples):
     """Advance the plant by ``n_periods`` switching periods, in place.
 
     ``x`` state (N_STATE), ``sw`` switching state (6: left S_a S_b S_c, right S_a S_b S_c), held
@@ -384,9 +387,9 @@ def advance_tick(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, period0, n_pe
     for j in range(n_periods):
         t = (period0 + j) * ts
         measure(x, sw, mp, vp, soc_bp, ocv_v, t, meas_l, meas_r, wk)
-        law_l(state_l, params_l, meas_l, out)
+        law_l(state_l, params_l, table_l, meas_l, out)
         _apply_law_output(out, sw, 0)
-        law_r(state_r, params_r, meas_r, out)
+        law_r(state_r, params_r, table_r, meas_r, out)
         _apply_law_output(out, sw, 3)
         row = samples[j]
         record(x, sw, mp, vp, soc_bp, ocv_v, t, row, wk)

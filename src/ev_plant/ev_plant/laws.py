@@ -1,6 +1,6 @@
 """Open-loop switching laws for the plant kernel (the DTC laws live in ev_controllers).
 
-Each law has the kernel's law signature ``law(state, params, meas, out)`` (see
+Each law has the kernel's law signature ``law(state, params, table, meas, out)`` (see
 :mod:`ev_plant.kernel`) and a constructor that returns a :class:`~ev_plant.plant.SwitchingLaw`
 with its parameter and state arrays, so the layout of ``params`` is documented in one place.
 """
@@ -32,7 +32,7 @@ def _write_vector(index, out):
 
 
 @jit
-def vector_sequence_law(state, params, meas, out):
+def vector_sequence_law(state, params, table, meas, out):
     """Apply vectors params[1 : 1 + n] cyclically, one per period; n = params[0]."""
     n = int(params[0])
     k = int(state[0])
@@ -50,7 +50,7 @@ def vector_sequence(vectors) -> SwitchingLaw:
 
 
 @jit
-def six_step_law(state, params, meas, out):
+def six_step_law(state, params, table, meas, out):
     """Six-step (square-wave) operation at params[0] Hz, phase params[1] rad.
 
     The vector whose direction is nearest the rotating angle 2 pi f t + phase is applied, so each
@@ -67,7 +67,7 @@ def six_step(f_hz: float, phase_rad: float = 0.0) -> SwitchingLaw:
 
 
 @jit
-def vf_sigma_delta_law(state, params, meas, out):
+def vf_sigma_delta_law(state, params, table, meas, out):
     """Open-loop V/f with a space-vector sigma-delta modulator, one vector per period.
 
     params: f_start_hz, f_end_hz, t_ramp_start_s, ramp_s, volts_per_hz, boost_v, ts_s,
@@ -121,7 +121,7 @@ def vf_sigma_delta(f_start_hz: float, f_end_hz: float, ramp_s: float, volts_per_
 
 
 @jit
-def fixed_switches_law(state, params, meas, out):
+def fixed_switches_law(state, params, table, meas, out):
     """Apply the switching state params[0:3] (S_a, S_b, S_c): what the plant applies in
     switching exchange mode, where the controller chose it from the measurement it was sent."""
     out[0] = int(params[0])

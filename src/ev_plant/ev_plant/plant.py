@@ -187,7 +187,8 @@ class Plant:
         args = (self.state, self.switch_state, self._mp, self._vp, self._soc_bp, self._ocv,
                 road.packed, self._vehicle_mode, self.period_index, n_periods,
                 sim.substeps_per_period, sim.ts_s, law_left.fn, law_left.state, law_left.params,
-                law_right.fn, law_right.state, law_right.params, samples)
+                law_left.table, law_right.fn, law_right.state, law_right.params,
+                law_right.table, samples)
         finite = self._entry_point(law_left.fn, law_right.fn, args)(*args)
         self.period_index += n_periods
         if not finite:
@@ -204,7 +205,8 @@ class Plant:
         args = (self.state, self.switch_state, self._mp, self._vp, self._soc_bp, self._ocv,
                 road.packed, self._vehicle_mode, self.period_index, 0,
                 sim.substeps_per_period, sim.ts_s, law_left.fn, law_left.state, law_left.params,
-                law_right.fn, law_right.state, law_right.params, samples)
+                law_left.table, law_right.fn, law_right.state, law_right.params,
+                law_right.table, samples)
         self._entry_point(law_left.fn, law_right.fn, args)
 
     def _entry_point(self, fn_left: Callable, fn_right: Callable, args: tuple) -> Callable:

@@ -60,7 +60,7 @@ from ev_plant.params import PlantParams
 from ev_plant.plant import PlantError
 
 _NODE_PARAMS = ('duration_s', 'step_timeout_s', 'start_timeout_s', 'expected_nodes',
-                'controllers_file', 'exchange')
+                'controllers_file', 'exchange', 'torque_controller')
 #: Who publishes each input (for the error that names a missing node).
 _INPUT_OWNERS = {DRIVER_TOPIC: '/driver', command_topic('left'): '/left/inverter_controller',
                  command_topic('right'): '/right/inverter_controller'}
@@ -93,7 +93,11 @@ class PlantNode(Node):
         params: PlantParams = load_node_params(self, PlantParams, exclude=_NODE_PARAMS)
         ts = params.sim.ts_s
         # the host instantiates the law a command names; its parameters come with every command
-        ctl = load_inverter_controller_params(controllers_file or None)
+        torque = declare(self, 'torque_controller', '',
+                         'law to compile the kernel for at start (empty: the controllers '
+                         'file\'s); any law a command names is hosted')
+        ctl = load_inverter_controller_params(controllers_file or None,
+                                              **({'torque_controller': torque} if torque else {}))
         self.law_name = ctl.torque_controller
         self.host = PlantHost(params, lambda name: make_law_by_name(name, ctl, ts))
         self.tc_ns = int(round(params.sim.tc_s * 1e9))

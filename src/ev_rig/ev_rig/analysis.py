@@ -226,7 +226,7 @@ def analyze(path: str | Path) -> tuple[RunMetrics, RunData]:
     plant = d.metadata.get('rig.plant', {})
     band = float(ctl['dtc']['torque_band_n_m'])
     psi_ref = float(ctl['dtc']['flux_reference_wb'])
-    limit = float(ctl['speed_pi']['torque_limit_n_m'])
+    limit = float(ctl[f"speed_{ctl['speed_controller']}"]['torque_limit_n_m'])
     tc = float(plant['sim']['tc_s'])
     n = len(d.t_cmd)
     t = d.t_cmd

@@ -21,6 +21,8 @@ import time
 from pathlib import Path
 from typing import Callable
 
+from ev_controllers.params import SPEED_CONTROLLERS, TORQUE_CONTROLLERS
+
 ROOT = Path(__file__).resolve().parents[3]
 NODES = ROOT / 'ros2_ws' / 'nodes'
 
@@ -55,14 +57,19 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
               controller_params: str | None = None, recorder_delay_s: float = 0.0,
               step_timeout_s: float = 1.0,
               on_running: Callable[[dict[str, subprocess.Popen]], None] | None = None,
-              exchange: str = 'tick') -> dict[str, int]:
+              exchange: str = 'tick', torque_controller: str | None = None,
+              speed_controller: str | None = None) -> dict[str, int]:
     """Run the graph; returns every process's exit code (plant, recorder, ...).
 
     ``step_timeout_s``: how long the plant waits for a step's commands before it stops the run
     naming the silent node (1 s: a dead node stops the run within 2 s). ``on_running(procs)``
-    is called once when the plant has started stepping (tests inject faults with it)."""
+    is called once when the plant has started stepping (tests inject faults with it).
+    ``torque_controller`` / ``speed_controller``: overrides of the controllers file for both
+    inverter controllers (each node also takes them as its own parameters, so one inverter can
+    run another controller than the other: the plant hosts whichever law a command names)."""
     from ev_rig.scenario import Scenario, resolve
     r = resolve(Scenario(route=route, mechanics=mechanics, duration_s=duration_s,
+                         torque_controller=torque_controller, speed_controller=speed_controller,
                          plant_params_file=plant_params, controllers_file=controller_params))
     sim = r.plant.sim
     log_dir.mkdir(parents=True, exist_ok=True)
@@ -75,17 +82,23 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
     try:
         rec = ['-p', f'bag:={bag}', '-p', f'route:={route}', '-p', f'duration_s:={r.duration_s}',
                '-p', f'delay_per_message_s:={recorder_delay_s}']
+        selection = []
+        for name, value in (('torque_controller', torque_controller),
+                            ('speed_controller', speed_controller)):
+            if value:
+                selection += ['-p', f'{name}:={value}']
         for name, value in (('mechanics', mechanics), ('plant_params_file', plant_params),
                             ('controllers_file', controller_params)):
             if value:
                 rec += ['-p', f'{name}:={value}']
+        rec += selection
         procs['recorder'] = _start('recorder', rec, env, log_dir)
         procs['driver'] = _start('driver', ['-p', f'route:={route}'], env, log_dir)
         procs['differential'] = _start('differential', [], env, log_dir)
         for side in ('left', 'right'):
             procs[f'inverter_controller_{side}'] = _start('inverter_controller', [
                 side, '-p', f'tc_s:={sim.tc_s}', '-p', f'ts_s:={sim.ts_s}',
-                '-p', f'exchange:={exchange}'], env, log_dir,
+                '-p', f'exchange:={exchange}', *selection], env, log_dir,
                 f'inverter_controller_{side}')
         plant_args = ['-p', f'duration_s:={r.duration_s}',
                       '-p', f'step_timeout_s:={step_timeout_s}', '-p', f'exchange:={exchange}']
@@ -93,6 +106,8 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
             plant_args += ['-p', f'sim.mechanics:={mechanics}']
         if controller_params:
             plant_args += ['-p', f'controllers_file:={controller_params}']
+        if torque_controller:       # the law it compiles before the first step
+            plant_args += ['-p', f'torque_controller:={torque_controller}']
         procs['plant'] = _start('plant', plant_args, env, log_dir)
         plant_log = log_dir / 'plant.log'
         while procs['plant'].poll() is None:
@@ -126,12 +141,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--exchange', choices=('tick', 'switching'), default='tick',
                     help='tick: the plant hosts the laws (default); switching: one exchange '
                          'per switching period, the controllers run the laws')
+    ap.add_argument('--torque-controller', choices=TORQUE_CONTROLLERS,
+                    help='both inverters (default: as in the controllers file)')
+    ap.add_argument('--speed-controller', choices=SPEED_CONTROLLERS,
+                    help='both inverters (default: as in the controllers file)')
     ap.add_argument('--no-analyze', action='store_true')
     args = ap.parse_args(argv)
     log_dir = args.out.with_suffix('.logs')
     t0 = time.monotonic()
     codes = run_graph(args.route, args.mechanics, args.duration, args.out, log_dir,
-                      args.plant_params, args.controller_params, exchange=args.exchange)
+                      args.plant_params, args.controller_params, exchange=args.exchange,
+                      torque_controller=args.torque_controller,
+                      speed_controller=args.speed_controller)
     print(f'graph: finished in {time.monotonic() - t0:.1f} s; exit codes {codes}; logs in '
           f'{log_dir}')
     for name, code in codes.items():

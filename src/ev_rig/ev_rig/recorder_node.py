@@ -92,7 +92,11 @@ class RecorderNode(Node):
         self.delay_s = declare(self, 'delay_per_message_s', 0.0,
                                'test hook: sleep this long per message (a slow recorder)')
         mechanics = declare(self, 'mechanics', '', 'mechanics override of the run (metadata)')
+        torque = declare(self, 'torque_controller', '', 'torque controller override (metadata)')
+        speed = declare(self, 'speed_controller', '', 'speed controller override (metadata)')
         scenario = resolve(Scenario(route=route, mechanics=mechanics or None,
+                                    torque_controller=torque or None,
+                                    speed_controller=speed or None,
                                     duration_s=duration, plant_params_file=plant_file or None,
                                     controllers_file=ctl_file or None))
         self.tc_ns = int(round(scenario.plant.sim.tc_s * 1e9))

@@ -10,16 +10,18 @@ import time
 import numpy as np
 
 from ev_common.switching import N_MEAS
-from ev_controllers.inverter_controller import make_law
-from ev_controllers.params import load_inverter_controller_params
+from ev_controllers.inverter_controller import make_law_by_name
+from ev_controllers.params import TORQUE_CONTROLLERS, load_inverter_controller_params
 from ev_plant.warmup import warm_up as warm_up_plant
 
 
 def warm_up() -> float:
     t0 = time.perf_counter()
     warm_up_plant()
-    law = make_law(load_inverter_controller_params(), 5e-5)
-    law.fn(law.state, law.params, np.zeros(N_MEAS), np.zeros(3, dtype=np.int64))
+    p = load_inverter_controller_params()
+    for name in TORQUE_CONTROLLERS:
+        law = make_law_by_name(name, p, 5e-5)
+        law.fn(law.state, law.params, law.table, np.zeros(N_MEAS), np.zeros(3, dtype=np.int64))
     return time.perf_counter() - t0
 
 

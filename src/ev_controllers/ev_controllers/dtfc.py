@@ -1,0 +1,112 @@
+"""Direct torque fuzzy control (DTFC, paper 3.2) of two motors on one inverter, with VMSC.
+
+Per switching period, with the estimator, VMSC master choice and sectors of conventional DTC
+(:mod:`ev_controllers.dtc`, steps 1, 2 and 5):
+
+1. stage 1 (Mamdani, paper Table 1): e_T = F(eTem1, eTem2), eTem_k = T*_k - T_k (N m), from the
+   compiled surface of :func:`ev_controllers.fuzzy.build_dtfc_surface` (bilinear);
+2. stage 2 (Mamdani, max-firing): torque state -1 if e_T <= t_lo, +1 if e_T > t_hi, else 0;
+   flux state 1 if e_phi = phi* - |psi_master| > phi_0, else 0 (thresholds compiled from the
+   memberships, exact: :mod:`ev_controllers.fuzzy`); the vector from the switching table.
+
+Unlike the comparators of conventional DTC the fuzzy stages have no memory (no hysteresis): the
+decision is a function of the present errors only. State layout: that of conventional DTC
+(``torque_state_front/rear`` hold the argmax set of each motor's error, -1 N, 0 Z, 1 P).
+Table layout: [n, lo, hi, t_lo, t_hi, phi_0, surface (n x n, row-major over eTem1)]; the last
+parameter is the table's CRC-32 (ev_common.switching).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ev_common.jit import jit
+from ev_common.switching import SwitchingLaw, table_crc32
+from ev_controllers import dtc as _dtc
+from ev_controllers.dtc import (
+    P_PSI_REF,
+    P_T_REF,
+    S_C_PHI,
+    S_C_T,
+    S_C_T_COMBINED,
+    S_PSI,
+    S_PSI_MAG,
+    S_SECTOR,
+    S_T_EST,
+    SWITCHING_TABLE,
+    apply_vector,
+    dtc_estimate,
+    sector_of,
+    vmsc_master,
+)
+from ev_controllers.fuzzy import data_file, load_surface
+from ev_controllers.params import DtcParams, DtfcParams
+
+P_TABLE_CRC = _dtc.N_PARAMS
+N_PARAMS = _dtc.N_PARAMS + 1
+PARAM_NAMES = _dtc.PARAM_NAMES + ('table_crc32',)
+STATE_NAMES = _dtc.STATE_NAMES
+N_STATE = _dtc.N_STATE
+T_N, T_LO, T_HI, T_TLO, T_THI, T_PHI0, T_SURFACE = range(7)
+STAGE = 'dtfc_torque_combiner'
+
+
+@jit
+def bilinear_flat(table, off, n, lo, hi, x, y):
+    """:func:`ev_controllers.fuzzy.bilinear` on the n x n grid stored row-major at
+    ``table[off:]`` (same operation order, so the two agree to the last bit)."""
+    step = (hi - lo) / (n - 1)
+    fx = (min(max(x, lo), hi) - lo) / step
+    fy = (min(max(y, lo), hi) - lo) / step
+    i = min(int(fx), n - 2)
+    j = min(int(fy), n - 2)
+    a = fx - i
+    b = fy - j
+    k = off + i * n + j
+    return ((1.0 - a) * (1.0 - b) * table[k] + a * (1.0 - b) * table[k + n]
+            + (1.0 - a) * b * table[k + 1] + a * b * table[k + n + 1])
+
+
+@jit
+def _set_index(e, z):
+    # the set of largest membership of a stage-1 input: N, Z, P cross at -z/2, z/2
+    if e <= -0.5 * z:
+        return -1.0
+    if e > 0.5 * z:
+        return 1.0
+    return 0.0
+
+
+@jit
+def dtfc_law(state, params, table, meas, out):
+    """DTFC with VMSC (module docstring); the kernel's law contract."""
+    dtc_estimate(state, params, meas)
+    master = vmsc_master(state, params)
+    n = int(table[T_N])
+    e1 = params[P_T_REF] - state[S_T_EST]
+    e2 = params[P_T_REF + 1] - state[S_T_EST + 1]
+    z = 0.5 * table[T_HI]
+    state[S_C_T] = _set_index(e1, z)
+    state[S_C_T + 1] = _set_index(e2, z)
+    e_t = bilinear_flat(table, T_SURFACE, n, table[T_LO], table[T_HI], e1, e2)
+    c_t = 1 if e_t > table[T_THI] else (-1 if e_t <= table[T_TLO] else 0)
+    c_phi = 1 if params[P_PSI_REF] - state[S_PSI_MAG + master] > table[T_PHI0] else 0
+    state[S_C_PHI] = c_phi
+    state[S_C_T_COMBINED] = c_t
+    pa = S_PSI + 2 * master
+    sector = sector_of(state[pa], state[pa + 1])
+    state[S_SECTOR] = sector
+    apply_vector(state, SWITCHING_TABLE[c_phi, c_t + 1, sector - 1], out)
+
+
+def dtfc_table(p: DtfcParams) -> np.ndarray:
+    """The law's table from the configured surface file (errors name the file)."""
+    surface, (t_lo, t_hi, phi0) = load_surface(data_file(p.surface_file), STAGE, 3)
+    return np.concatenate([[surface.n, surface.lo, surface.hi, t_lo, t_hi, phi0],
+                           surface.values.ravel()])
+
+
+def dtfc(p_dtc: DtcParams, p: DtfcParams, ts_s: float, master_mode: int = -1) -> SwitchingLaw:
+    """A fresh DTFC law: conventional DTC's estimator and VMSC parameters, the fuzzy table."""
+    table = dtfc_table(p)
+    params = np.append(_dtc.pack_dtc_params(p_dtc, ts_s, master_mode), table_crc32(table))
+    return SwitchingLaw(dtfc_law, params, np.zeros(N_STATE), table)

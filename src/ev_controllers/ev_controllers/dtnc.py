@@ -1,0 +1,101 @@
+"""Direct torque neural control (DTNC, paper 3.1, Fig 4) of two motors on one inverter, with VMSC.
+
+Per switching period, with the estimator and VMSC master choice of conventional DTC
+(:mod:`ev_controllers.dtc`, steps 1 and 2): the 4-10-10-3 perceptron of
+:mod:`ev_controllers.neural` maps
+
+    (eTem1, eTem2, e_phi, theta_s) -> (y_a, y_b, y_c),   S_x = 1 if y_x > 0.5 else 0
+
+with eTem_k = T*_k - T_k (N m), e_phi = phi* - |psi_master| (Wb) and theta_s the angle of the
+master's estimated stator flux in (-pi, pi] (rad); the inputs are scaled by 1 N m, 1 N m,
+0.01 Wb and pi (the comparator bands and the angle's range), the three errors clipped to
++/- ``CLIP`` scaled units (beyond a few bands the vector no longer depends on the size of an
+error; unclipped, the start's 95-band flux error lies far outside anything learnt). The
+paper's "3 input neurons" is a slip: section 3.1 lists these four inputs. The net has no
+memory: it learns, from
+conventional-DTC data, the vector that DTC's hysteresis comparators chose, as a function of the
+present errors (training: ev_rig.train; weights ship as data/dtnc_weights.npz).
+
+State layout: that of conventional DTC (``vector`` and ``sector`` as chosen; the comparator
+slots stay 0). The last parameter is the weight table's CRC-32 (ev_common.switching).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ev_common.jit import jit
+from ev_common.switching import SwitchingLaw, table_crc32, vector_index
+from ev_controllers import dtc as _dtc
+from ev_controllers.dtc import (
+    P_PSI_REF,
+    P_T_REF,
+    S_PSI,
+    S_PSI_MAG,
+    S_SECTOR,
+    S_T_EST,
+    S_VECTOR,
+    dtc_estimate,
+    sector_of,
+    vmsc_master,
+)
+from ev_controllers.fuzzy import data_file
+from ev_controllers.neural import load_mlp, mlp_forward
+from ev_controllers.params import DtcParams, DtncParams
+
+SIZES = (4, 10, 10, 3)
+INPUT_SCALE = np.array([1.0, 1.0, 0.01, math.pi])
+INPUT_NAMES = ('e_tem1_n_m', 'e_tem2_n_m', 'e_phi_wb', 'theta_s_rad')
+CLIP = 5.0
+_LIMITS = INPUT_SCALE[:3] * CLIP
+
+
+def clip_inputs(x: np.ndarray) -> np.ndarray:
+    """The law's input clipping (see dtnc_inputs) on an N x 4 array, for training data."""
+    out = np.array(x, dtype=float)
+    out[:, :3] = np.clip(out[:, :3], -_LIMITS, _LIMITS)
+    return out
+N_PARAMS = _dtc.N_PARAMS + 1
+PARAM_NAMES = _dtc.PARAM_NAMES + ('table_crc32',)
+STATE_NAMES = _dtc.STATE_NAMES
+N_STATE = _dtc.N_STATE
+
+
+@jit
+def dtnc_inputs(state, params, master, x):
+    """The net's inputs (unscaled) from the law state after steps 1 and 2."""
+    pa = S_PSI + 2 * master
+    x[0] = params[P_T_REF] - state[S_T_EST]
+    x[1] = params[P_T_REF + 1] - state[S_T_EST + 1]
+    x[2] = params[P_PSI_REF] - state[S_PSI_MAG + master]
+    x[3] = math.atan2(state[pa + 1], state[pa])
+    for i in range(3):
+        x[i] = min(max(x[i], -_LIMITS[i]), _LIMITS[i])
+
+
+@jit
+def dtnc_law(state, params, table, meas, out):
+    """DTNC with VMSC (module docstring); the kernel's law contract."""
+    dtc_estimate(state, params, meas)
+    master = vmsc_master(state, params)
+    x = np.empty(4)
+    y = np.empty(3)
+    dtnc_inputs(state, params, master, x)
+    mlp_forward(table, x, y)
+    for j in range(3):
+        out[j] = 1 if y[j] > 0.5 else 0
+    pa = S_PSI + 2 * master
+    state[S_SECTOR] = sector_of(state[pa], state[pa + 1])
+    state[S_VECTOR] = vector_index(out[0], out[1], out[2])
+
+
+def dtnc_table(p: DtncParams) -> np.ndarray:
+    return load_mlp(data_file(p.weights_file), SIZES).table()
+
+
+def dtnc(p_dtc: DtcParams, p: DtncParams, ts_s: float, master_mode: int = -1) -> SwitchingLaw:
+    """A fresh DTNC law: conventional DTC's estimator and VMSC parameters, the net's table."""
+    table = dtnc_table(p)
+    params = np.append(_dtc.pack_dtc_params(p_dtc, ts_s, master_mode), table_crc32(table))
+    return SwitchingLaw(dtnc_law, params, np.zeros(N_STATE), table)

@@ -1,0 +1,235 @@
+"""The paper's comparison (Table 3, Figs 11-14): the paper route in motor_only mechanics for the
+3 x 3 grid of torque controllers (DTC, DTFC, DTNC) x speed controllers (PI, FL, ANN).
+
+    python -m ev_rig.compare [--out out/compare] [--torque dtc,dtfc] [--speed pi]
+
+Each combination runs in the composed runner (the ROS graph gives the same bags: tests) and is
+recorded; every figure below is computed from those bags by ev_rig.analysis. Prints a table in
+the layout of the paper's Table 3 (rise time, overshoot, steady-state speed error per speed
+controller) with the paper's values beside ours, then torque ripple against the +/- 0.5 N m band,
+flux ripple and energy; writes ``table.md``, ``compare.json`` and the comparison plots
+``speed_zoom.png`` (Fig 12), ``torque.png`` (Fig 11) and ``energy.png`` (Figs 13-14).
+
+The paper's Table 3 gives one value per speed controller and does not say which torque
+controller each was measured with; its values are printed beside every row.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from ev_common.bag import read_bag
+from ev_controllers.params import SPEED_CONTROLLERS, TORQUE_CONTROLLERS
+from ev_rig.analysis import PAPER_TABLE3, RunMetrics, analyze, load_run
+
+WHEEL = 'fr'      # the paper's Fig 12 shows the right front motor
+
+
+@dataclasses.dataclass(frozen=True)
+class Cell:
+    torque_controller: str
+    speed_controller: str
+    bag: str
+    rise_time_s: float
+    overshoot_percent: float
+    steady_state_error_percent: float
+    torque_ripple_rms_n_m: float
+    torque_outside_band_fraction: float
+    flux_ripple_rms_wb: float
+    energy_net_wh: float
+    energy_drawn_wh: float
+
+
+def _mean(xs) -> float:
+    v = [x for x in xs if not math.isnan(x)]
+    return float(np.mean(v)) if v else float('nan')
+
+
+def cell_of(m: RunMetrics) -> Cell:
+    """The grid cell of one run: the headline step (first rising reference step) and the
+    ripple figures, each the mean over the four motors."""
+    steps = [m.headline_step(mm) for mm in m.motors]
+    steps = [s for s in steps if s is not None]
+    return Cell(m.torque_controller, m.speed_controller, m.bag,
+                _mean(s.rise_time_s for s in steps), _mean(s.overshoot_percent for s in steps),
+                _mean(mm.steady_state_error_percent for mm in m.motors),
+                _mean(mm.torque_ripple_rms_n_m for mm in m.motors),
+                _mean(mm.torque_outside_band_fraction for mm in m.motors),
+                _mean(mm.flux_ripple_rms_wb for mm in m.motors),
+                m.energy_net_j / 3600.0, m.energy_drawn_j / 3600.0)
+
+
+def run_grid(out: Path, torques, speeds, progress: bool = False) -> list[Cell]:
+    from ev_rig.runner import run
+    from ev_rig.scenario import Scenario, resolve
+    cells = []
+    for tc in torques:
+        for sc in speeds:
+            r = resolve(Scenario(route='paper_route', mechanics='motor_only',
+                                 torque_controller=tc, speed_controller=sc))
+            bag = out / f'paper_route_motor_only_{tc}_{sc}.mcap'
+            result = run(r, bag, progress=progress)
+            print(f'  {tc.upper():5s}+ {sc.upper():4s} {result.sim_time_s:.1f} s simulated at '
+                  f'{result.real_time_factor:.1f}x real time -> {bag}', flush=True)
+            cells.append(cell_of(analyze(bag)[0]))
+    return cells
+
+
+def _f(x: float, spec: str) -> str:
+    return 'n/a' if math.isnan(x) else format(x, spec)
+
+
+def table(cells: list[Cell]) -> str:
+    """Table 3's layout (columns per speed controller) and the ripple/energy table."""
+    speeds = [s for s in SPEED_CONTROLLERS if any(c.speed_controller == s for c in cells)]
+    torques = [t for t in TORQUE_CONTROLLERS if any(c.torque_controller == t for c in cells)]
+    by = {(c.torque_controller, c.speed_controller): c for c in cells}
+    head = ' / '.join(s.upper() for s in speeds)
+    lines = ['Speed response, first rising reference step (9.5 s, 50 -> 70 km/h), mean of the '
+             'four motors; paper Table 3 in the last row',
+             '',
+             f'| torque ctl | rise time (s): {head} | overshoot (%): {head} | '
+             f'speed error (%): {head} |',
+             '|---|' + '---|' * 3]
+
+    def row(label, get):
+        parts = []
+        for k in range(3):
+            parts.append(' / '.join(get(s, k) for s in speeds))
+        return f'| {label} | ' + ' | '.join(parts) + ' |'
+    fmt = ('.4f', '.2f', '.3f')
+    fields = ('rise_time_s', 'overshoot_percent', 'steady_state_error_percent')
+    for t in torques:
+        lines.append(row(t.upper(), lambda s, k, t=t: _f(getattr(by[(t, s)], fields[k]), fmt[k])
+                         if (t, s) in by else '-'))
+    lines.append(row('paper', lambda s, k: format(PAPER_TABLE3[s.upper()][k], fmt[k])))
+    lines += ['', 'Ripple on steady, unsaturated switching periods (band +/- 0.5 N m) and '
+              'battery energy over the 20 s route', '',
+              '| torque + speed | T ripple rms (N m) | outside band | |psi| ripple rms (Wb) | '
+              'drawn (Wh) | net (Wh) |', '|---|---|---|---|---|---|']
+    for t in torques:
+        for s in speeds:
+            c = by.get((t, s))
+            if c is None:
+                continue
+            lines.append(f'| {t.upper()} + {s.upper()} | {_f(c.torque_ripple_rms_n_m, ".2f")} | '
+                         f'{_f(100 * c.torque_outside_band_fraction, ".1f")} % | '
+                         f'{_f(c.flux_ripple_rms_wb, ".4f")} | {_f(c.energy_drawn_wh, ".2f")} | '
+                         f'{_f(c.energy_net_wh, ".2f")} |')
+    return '\n'.join(lines)
+
+
+def write_plots(cells: list[Cell], out: Path) -> list[Path]:
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    runs = {(c.torque_controller, c.speed_controller): load_run(read_bag(c.bag)) for c in cells}
+    files = []
+    i_w = ['fl', 'fr', 'rl', 'rr'].index(WHEEL)
+
+    def save(fig, name):
+        path = out / name
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        files.append(path)
+
+    # Fig 12 (b): speed zoom on the 9.5 s step, right front motor
+    fig, ax = plt.subplots(figsize=(9, 5))
+    ref_drawn = False
+    for (t, s), d in runs.items():
+        sel = (d.t_plant >= 9.45) & (d.t_plant <= 9.9)
+        ax.plot(d.t_plant[sel], d.wheel_speed[sel, i_w], lw=1, label=f'{t.upper()} + {s.upper()}')
+        if not ref_drawn:
+            sc = (d.t_cmd >= 9.45) & (d.t_cmd <= 9.9)
+            ax.plot(d.t_cmd[sc], d.wheel_ref[sc, i_w], 'k--', lw=1, label='reference')
+            ref_drawn = True
+    ax.set_xlabel('time (s)')
+    ax.set_ylabel(f'{WHEEL} wheel speed (rad/s)')
+    ax.set_title('Speed response at the 9.5 s step (cf. paper Fig 12 b)')
+    ax.legend(fontsize=8, ncol=3)
+    save(fig, 'speed_zoom.png')
+    # Fig 11: torque against its reference over 20 ms of the straight at 70 km/h
+    fig, ax = plt.subplots(figsize=(9, 5))
+    for (t, s), d in runs.items():
+        if s != cells[0].speed_controller:      # the torque controllers, one speed loop
+            continue
+        ts = d.sample('t_s')
+        sel = (ts >= 11.0) & (ts < 11.02)
+        ax.step(ts[sel], d.sample(f'torque_n_m_{WHEEL}')[sel], where='post', lw=0.8,
+                label=f'{t.upper()} + {s.upper()}')
+    d0 = next(iter(runs.values()))
+    sc = (d0.t_cmd >= 11.0) & (d0.t_cmd < 11.02)
+    ax.step(d0.t_cmd[sc], d0.torque_ref[sc, i_w], 'k--', where='post', lw=1,
+            label='reference (first run)')
+    ax.set_xlabel('time (s)')
+    ax.set_ylabel(f'{WHEEL} motor torque (N m)')
+    ax.set_title('Electromagnetic torque, 20 ms at 70 km/h (cf. paper Fig 11)')
+    ax.legend(fontsize=8)
+    save(fig, 'torque.png')
+    # Figs 13-14: battery energy
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.5))
+    for (t, s), d in runs.items():
+        e = (d.state['terminal_energy_out_j'] - d.state['terminal_energy_in_j']) / 3600.0
+        for a in (a1, a2):
+            a.plot(d.t_plant, e, lw=1, label=f'{t.upper()} + {s.upper()}')
+    a1.set_title('Net battery energy (cf. Fig 13)')
+    a2.set_title('Zoom, last 2 s (cf. Fig 14)')
+    a2.set_xlim(18.0, 20.0)
+    ends = [((d.state['terminal_energy_out_j'] - d.state['terminal_energy_in_j']) / 3600.0)
+            for d in runs.values()]
+    lo = min(float(np.min(e[d.t_plant >= 18.0])) for e, d in zip(ends, runs.values()))
+    hi = max(float(np.max(e)) for e in ends)
+    a2.set_ylim(lo - 0.2, hi + 0.2)
+    for a in (a1, a2):
+        a.set_xlabel('time (s)')
+        a.set_ylabel('energy (Wh)')
+    a1.legend(fontsize=7)
+    save(fig, 'energy.png')
+    return files
+
+
+def _names(value: str, known: tuple[str, ...], what: str) -> list[str]:
+    names = [v.strip() for v in value.split(',') if v.strip()]
+    bad = [n for n in names if n not in known]
+    if bad or not names:
+        raise SystemExit(f'error: unknown {what} {bad}; known: {", ".join(known)}')
+    return names
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog='python -m ev_rig.compare', description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument('--out', type=Path, default=Path('out/compare'))
+    ap.add_argument('--torque', default=','.join(TORQUE_CONTROLLERS),
+                    help='comma-separated torque controllers (default: all)')
+    ap.add_argument('--speed', default=','.join(SPEED_CONTROLLERS),
+                    help='comma-separated speed controllers (default: all)')
+    ap.add_argument('--no-plots', action='store_true')
+    args = ap.parse_args(argv)
+    torques = _names(args.torque, TORQUE_CONTROLLERS, 'torque controller(s)')
+    speeds = _names(args.speed, SPEED_CONTROLLERS, 'speed controller(s)')
+    args.out.mkdir(parents=True, exist_ok=True)
+    print(f'comparison: paper route, motor_only, {len(torques) * len(speeds)} runs -> '
+          f'{args.out}', flush=True)
+    cells = run_grid(args.out, torques, speeds)
+    text = table(cells)
+    print()
+    print(text)
+    (args.out / 'table.md').write_text(text + '\n')
+    (args.out / 'compare.json').write_text(json.dumps([dataclasses.asdict(c) for c in cells],
+                                                      indent=1))
+    if not args.no_plots:
+        files = write_plots(cells, args.out)
+        print('\nplots: ' + ', '.join(str(f) for f in files))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

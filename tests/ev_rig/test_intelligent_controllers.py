@@ -1,0 +1,137 @@
+"""DTFC, DTNC and the FL / ANN speed controllers in closed loop, the DTNC and ANN training
+recipes, and named errors for bad controller files or names."""
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from ev_common.bag import read_bag
+from ev_common.config import ConfigError
+from ev_controllers import dtc, dtnc
+from ev_controllers.fuzzy import data_file
+from ev_controllers.inverter_controller import make_law
+from ev_controllers.neural import NetworkError, load_mlp
+from ev_controllers.params import DtncParams, load_inverter_controller_params
+from ev_controllers.speed import ANN_SIZES
+from ev_plant.host import PlantHost
+from ev_plant.plant import PlantError
+from ev_rig.analysis import load_run
+from ev_rig.runner import run
+from ev_rig.scenario import Scenario, resolve
+from ev_rig.train import (
+    DTNC_DEFAULTS,
+    dtnc_dataset,
+    speed_ann_dataset,
+    split,
+    train_dtnc,
+    vector_agreement,
+)
+
+
+@pytest.fixture(scope='module')
+def dtc_bag(tmp_path_factory):
+    """The DTNC training recipe's step 1: the conventional DTC + PI paper route."""
+    path = tmp_path_factory.mktemp('dtc') / 'paper_route_motor_only_dtc_pi.mcap'
+    run(resolve(Scenario(route='paper_route', mechanics='motor_only', torque_controller='dtc',
+                         speed_controller='pi')), path, progress=False)
+    return path
+
+
+@pytest.mark.parametrize('torque, speed', [('dtfc', 'pi'), ('dtnc', 'fl'), ('dtc', 'ann')])
+def test_closed_loop_tracks_torque_and_speed(tmp_path, torque, speed):
+    """The paper route's start and first straight (70 km/h from 2 s). On the straight
+    [2.5, 3.5) s the speed is constant, so the mean electromagnetic torque of each motor must
+    equal its closed-form load: T_L = R_w (m g C_rr + rho C_d A v^2 / 2) / 4 + f omega
+    (within 2 %: the rolling-resistance smoothing near standstill and the small speed ripple).
+    The torque follows its reference within the sampled comparator's reach (rms < 25 N m: one
+    50 us period moves it by ~30 N m) and the wheels hold their reference within 0.5 %."""
+    bag = tmp_path / 'run.mcap'
+    r = resolve(Scenario(route='paper_route', mechanics='motor_only', torque_controller=torque,
+                         speed_controller=speed, duration_s=3.5))
+    run(r, bag, progress=False)
+    d = load_run(read_bag(bag))
+    v, m = r.plant.vehicle, r.plant.motor
+    speed_m_per_s = 70.0 / 3.6
+    load = (v.wheel_radius_m * (v.mass_kg * 9.81 * v.rolling_resistance_coefficient
+                                + 0.5 * v.air_density_kg_per_m3 * v.drag_coefficient
+                                * v.frontal_area_m2 * speed_m_per_s ** 2) / 4
+            + m.friction_n_m_s_per_rad * speed_m_per_s / v.wheel_radius_m)
+    n = len(d.t_cmd)
+    per = d.samples.shape[0] // n
+    steady = np.repeat(d.t_cmd >= 2.5, per)
+    for i, w in enumerate(('fl', 'fr', 'rl', 'rr')):
+        torque_n_m = d.sample(f'torque_n_m_{w}')[:n * per]
+        assert torque_n_m[steady].mean() == pytest.approx(load, rel=0.02)
+        t_ref = np.repeat(d.torque_ref[:n, i], per)
+        assert np.sqrt(np.mean((torque_n_m[steady] - t_ref[steady]) ** 2)) < 25.0
+        hold = d.t_cmd >= 2.5
+        speed_err = np.abs(d.wheel_speed[1:n + 1, i] - d.wheel_ref[:n, i])[hold]
+        assert np.max(speed_err / d.wheel_ref[:n, i][hold]) < 5e-3
+
+
+def test_dtnc_agrees_with_dtc_on_held_out_samples(dtc_bag):
+    """The shipped net against DTC's own choices on samples it was not trained on. A memoryless
+    map cannot reproduce DTC's hysteresis (inside the flux band the choice depends on the
+    comparator's memory): the conventional table itself with memoryless comparators agrees on
+    ~68 % here, the ceiling. The net must reach 90 % of that table's agreement and 55 %."""
+    x, _targets, vectors = dtnc_dataset(dtc_bag)
+    _tr, te = split(len(x), DTNC_DEFAULTS['seed'], DTNC_DEFAULTS['train'],
+                    DTNC_DEFAULTS['test'])
+    net = load_mlp(data_file('dtnc_weights.npz'), dtnc.SIZES)
+    rate = vector_agreement(net, x[te], vectors[te])
+    sector = (np.floor(x[te, 3] / (np.pi / 3) + 0.5).astype(int) % 6) + 1
+    c_t = np.sign(np.sign(x[te, 0]) + np.sign(x[te, 1])).astype(int)
+    table = dtc.SWITCHING_TABLE[(x[te, 2] > 0).astype(int), c_t + 1, sector - 1]
+    ceiling = float(np.mean(table == vectors[te]))
+    assert rate >= 0.55 and rate >= 0.9 * ceiling, (rate, ceiling)
+
+
+def test_dtnc_training_reproduces_the_shipped_accuracy(dtc_bag):
+    """The documented recipe and seed reproduce the shipped weights' held-out agreement
+    (within 1 %: the bag is bit-identical, a different BLAS may round the LM solves apart)."""
+    shipped = load_mlp(data_file('dtnc_weights.npz'), dtnc.SIZES).info
+    _net, _acc_train, acc_test = train_dtnc(dtc_bag, DTNC_DEFAULTS['seed'],
+                                            DTNC_DEFAULTS['train'], DTNC_DEFAULTS['test'],
+                                            DTNC_DEFAULTS['iterations'])
+    assert acc_test == pytest.approx(shipped['agreement_test'], abs=0.01)
+
+
+def test_ann_speed_net_approximates_the_fuzzy_map():
+    """The shipped 2-8-1 net against its training data, the FL map: RMS error below 0.05 of
+    the map's +/-0.83 range (the map's kinks limit an 8-neuron net; measured 0.044)."""
+    x, d = speed_ann_dataset()
+    net = load_mlp(data_file('ann_speed_weights.npz'), ANN_SIZES)
+    assert np.sqrt(np.mean((net.forward(x) - d) ** 2)) < 0.05
+    assert json.dumps(net.info)       # provenance recorded with the weights
+
+
+def test_missing_or_corrupt_weights_are_named_before_any_simulation(tmp_path):
+    p = load_inverter_controller_params(torque_controller='dtnc')
+    missing = dataclasses.replace(p, dtnc=DtncParams(str(tmp_path / 'none.npz')))
+    with pytest.raises(NetworkError, match='none.npz: not found'):
+        make_law(missing, 5e-5)
+    bad = tmp_path / 'bad.npz'
+    bad.write_bytes(b'garbage')
+    with pytest.raises(NetworkError, match='bad.npz: unreadable'):
+        make_law(dataclasses.replace(p, dtnc=DtncParams(str(bad))), 5e-5)
+
+
+def test_unknown_controller_name_is_named():
+    with pytest.raises(ConfigError, match="unknown torque controller 'dtxc'"):
+        load_inverter_controller_params(torque_controller='dtxc')
+    with pytest.raises(ConfigError, match="unknown speed controller 'pid'"):
+        load_inverter_controller_params(speed_controller='pid')
+
+
+def test_plant_refuses_a_command_for_another_table():
+    """The plant hosts the law the controller names; a command whose table CRC differs from
+    the plant's (different weights files) is refused, not run with the wrong net."""
+    r = resolve(Scenario(torque_controller='dtnc'))
+    host = PlantHost(r.plant, lambda name: make_law(r.controller, r.plant.sim.ts_s))
+    law = make_law(r.controller, r.plant.sim.ts_s)
+    host.set_law_command('left', 'dtnc', law.params.tolist())
+    params = law.params.copy()
+    params[-1] += 1.0
+    with pytest.raises(PlantError, match='table CRC-32'):
+        host.set_law_command('left', 'dtnc', params.tolist())
