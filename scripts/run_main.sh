@@ -4,7 +4,8 @@
 # VMSC, the batched switching-level plant, the recorder), recorded to MCAP and analysed from the
 # bag (metrics summary, JSON, PNG plots under out/). Then the same route in vehicle mechanics
 # through the composed runner (the same components in one process, ~10x faster), analysed the
-# same way. Bootstraps the environment first if it is missing or stale. Extra arguments go to
+# same way, and the 3 x 3 controller comparison of the paper (python -m ev_rig.compare).
+# Bootstraps the environment first if it is missing or stale. Extra arguments go to
 # the graph run (e.g. --duration 2).
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -22,3 +23,6 @@ echo
 echo "=== composed runner: paper route in vehicle mechanics ==="
 "$RIG_VENV/bin/python" -m ev_rig.run --route paper_route --mechanics vehicle \
   --out "$out/paper_route_vehicle_dtc_pi.mcap" --analyze
+echo
+echo "=== the paper's comparison: 3 torque x 3 speed controllers, paper route (Table 3) ==="
+"$RIG_VENV/bin/python" -m ev_rig.compare --out "$out/compare"

@@ -78,7 +78,10 @@ def _check_complete(path: Path) -> int:
 def test_ctrl_c_leaves_a_readable_bag(tmp_path):
     """SIGINT while running: exit code 130, a complete bag of everything up to then."""
     bag = tmp_path / 'run.mcap'
-    proc = subprocess.Popen([sys.executable, '-m', 'ev_rig.run', '--out', str(bag)],
+    # a 1800 s cycle: it cannot end on its own before the signal (the 20 s route at ~11x real
+    # time could, on a fast moment, between the progress line and the signal)
+    proc = subprocess.Popen([sys.executable, '-m', 'ev_rig.run', '--route', 'wltc_class3b',
+                             '--out', str(bag)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         # progress lines (not a terminal: one per 10 %) prove the loop is running
@@ -96,7 +99,7 @@ def test_ctrl_c_leaves_a_readable_bag(tmp_path):
     assert 'interrupted' in out
     assert not (tmp_path / 'run.mcap.partial').exists()
     n = _check_complete(bag)
-    assert 0 < n < 20000
+    assert 0 < n < 1_800_000
 
 
 def test_same_configuration_gives_bit_identical_bags(tmp_path):

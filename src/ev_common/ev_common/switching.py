@@ -100,6 +100,9 @@ class SwitchingLaw:
         self.state = np.ascontiguousarray(self.state, dtype=np.float64)
         self.table = np.ascontiguousarray(self.table, dtype=np.float64)
         self.table.flags.writeable = False
+        # once: a host checks every tick's command against it (a 6.5k-value surface costs
+        # ~20 us to hash, a third of a tick)
+        self._table_crc = table_crc32(self.table) if self.table.size else 0.0
         if not np.all(np.isfinite(self.params)):
             raise LawError(f'switching law {self.name}: parameters contain NaN or inf: '
                            f'{self.params}')
@@ -113,7 +116,7 @@ class SwitchingLaw:
         table by its CRC-32 in its last slot (laws without a table: nothing to check)."""
         if self.table.size == 0:
             return
-        mine = table_crc32(self.table)
+        mine = self._table_crc
         if params[-1] != mine:
             raise LawError(f'switching law {self.name}: the command names table CRC-32 '
                            f'{params[-1]!r}, this host has {mine} (the controller and the '

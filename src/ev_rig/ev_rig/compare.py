@@ -111,7 +111,7 @@ def table(cells: list[Cell]) -> str:
     lines.append(row('paper', lambda s, k: format(PAPER_TABLE3[s.upper()][k], fmt[k])))
     lines += ['', 'Ripple on steady, unsaturated switching periods (band +/- 0.5 N m) and '
               'battery energy over the 20 s route', '',
-              '| torque + speed | T ripple rms (N m) | outside band | |psi| ripple rms (Wb) | '
+              '| torque + speed | T ripple rms (N m) | outside band | flux ripple rms (Wb) | '
               'drawn (Wh) | net (Wh) |', '|---|---|---|---|---|---|']
     for t in torques:
         for s in speeds:
