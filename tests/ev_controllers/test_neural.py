@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from ev_controllers.neural import Mlp, NetworkError, load_mlp, mlp_forward, train_lm
+from ev_controllers.neural import WORK_SIZE, Mlp, NetworkError, load_mlp, mlp_forward, train_lm
 
 
 def _random_net(rng, sizes=(4, 10, 10, 3)):
@@ -19,7 +19,7 @@ def test_compiled_forward_equals_numpy_forward():
     y = np.zeros(3)
     ref = net.forward(x)
     for i in range(50):
-        mlp_forward(table, x[i], y)
+        mlp_forward(table, x[i], y, np.zeros(WORK_SIZE))
         # same operations in a different summation order: agreement to rounding
         np.testing.assert_allclose(y, ref[i], rtol=1e-12, atol=1e-12)
 

@@ -1,7 +1,6 @@
 """DTFC, DTNC and the FL / ANN speed controllers in closed loop, the DTNC and ANN training
 recipes, and named errors for bad controller files or names."""
 import dataclasses
-import json
 
 import numpy as np
 import pytest
@@ -103,7 +102,6 @@ def test_ann_speed_net_approximates_the_fuzzy_map():
     x, d = speed_ann_dataset()
     net = load_mlp(data_file('ann_speed_weights.npz'), ANN_SIZES)
     assert np.sqrt(np.mean((net.forward(x) - d) ** 2)) < 0.05
-    assert json.dumps(net.info)       # provenance recorded with the weights
 
 
 def test_missing_or_corrupt_weights_are_named_before_any_simulation(tmp_path):

@@ -54,6 +54,7 @@ from ev_common.switching import (
     VECTOR_SWITCHES,
     SwitchingLaw,
     clarke,
+    table_crc32,
     vector_voltage,
 )
 from ev_controllers.params import DtcParams
@@ -236,6 +237,18 @@ def pack_dtc_params(p: DtcParams, ts_s: float, master_mode: int = -1) -> np.ndar
     params[P_DWELL] = round(p.master_dwell_s / ts_s)
     params[P_MASTER_MODE] = master_mode
     return params
+
+
+#: Parameter names of a DTC-family law with a table (DTFC, DTNC): DTC's and the table CRC.
+TABLE_PARAM_NAMES = PARAM_NAMES + ('table_crc32',)
+
+
+def dtc_family(fn, p: DtcParams, ts_s: float, master_mode: int,
+               table: np.ndarray) -> SwitchingLaw:
+    """A fresh law ``fn`` with DTC's estimator, flux and VMSC parameters, the state layout of
+    DTC and a constant ``table`` whose CRC-32 is appended as the last parameter."""
+    params = np.append(pack_dtc_params(p, ts_s, master_mode), table_crc32(table))
+    return SwitchingLaw(fn, params, np.zeros(N_STATE), table)
 
 
 def dtc(p: DtcParams, ts_s: float, master_mode: int = -1) -> SwitchingLaw:

@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from ev_common.jit import jit
-from ev_common.switching import SwitchingLaw, table_crc32
+from ev_common.switching import SwitchingLaw
 from ev_controllers import dtc as _dtc
 from ev_controllers.dtc import (
     P_PSI_REF,
@@ -38,32 +38,13 @@ from ev_controllers.dtc import (
     sector_of,
     vmsc_master,
 )
-from ev_controllers.fuzzy import data_file, load_surface
+from ev_controllers.fuzzy import bilinear_flat, data_file, load_surface
 from ev_controllers.params import DtcParams, DtfcParams
 
-P_TABLE_CRC = _dtc.N_PARAMS
-N_PARAMS = _dtc.N_PARAMS + 1
-PARAM_NAMES = _dtc.PARAM_NAMES + ('table_crc32',)
+PARAM_NAMES = _dtc.TABLE_PARAM_NAMES
 STATE_NAMES = _dtc.STATE_NAMES
-N_STATE = _dtc.N_STATE
 T_N, T_LO, T_HI, T_TLO, T_THI, T_PHI0, T_SURFACE = range(7)
 STAGE = 'dtfc_torque_combiner'
-
-
-@jit
-def bilinear_flat(table, off, n, lo, hi, x, y):
-    """:func:`ev_controllers.fuzzy.bilinear` on the n x n grid stored row-major at
-    ``table[off:]`` (same operation order, so the two agree to the last bit)."""
-    step = (hi - lo) / (n - 1)
-    fx = (min(max(x, lo), hi) - lo) / step
-    fy = (min(max(y, lo), hi) - lo) / step
-    i = min(int(fx), n - 2)
-    j = min(int(fy), n - 2)
-    a = fx - i
-    b = fy - j
-    k = off + i * n + j
-    return ((1.0 - a) * (1.0 - b) * table[k] + a * (1.0 - b) * table[k + n]
-            + (1.0 - a) * b * table[k + 1] + a * b * table[k + n + 1])
 
 
 @jit
@@ -107,6 +88,4 @@ def dtfc_table(p: DtfcParams) -> np.ndarray:
 
 def dtfc(p_dtc: DtcParams, p: DtfcParams, ts_s: float, master_mode: int = -1) -> SwitchingLaw:
     """A fresh DTFC law: conventional DTC's estimator and VMSC parameters, the fuzzy table."""
-    table = dtfc_table(p)
-    params = np.append(_dtc.pack_dtc_params(p_dtc, ts_s, master_mode), table_crc32(table))
-    return SwitchingLaw(dtfc_law, params, np.zeros(N_STATE), table)
+    return _dtc.dtc_family(dtfc_law, p_dtc, ts_s, master_mode, dtfc_table(p))

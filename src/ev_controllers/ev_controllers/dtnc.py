@@ -26,7 +26,7 @@ import math
 import numpy as np
 
 from ev_common.jit import jit
-from ev_common.switching import SwitchingLaw, table_crc32, vector_index
+from ev_common.switching import SwitchingLaw, vector_index
 from ev_controllers import dtc as _dtc
 from ev_controllers.dtc import (
     P_PSI_REF,
@@ -41,7 +41,7 @@ from ev_controllers.dtc import (
     vmsc_master,
 )
 from ev_controllers.fuzzy import data_file
-from ev_controllers.neural import load_mlp, mlp_forward
+from ev_controllers.neural import WORK_SIZE, load_mlp, mlp_forward
 from ev_controllers.params import DtcParams, DtncParams
 
 SIZES = (4, 10, 10, 3)
@@ -56,10 +56,8 @@ def clip_inputs(x: np.ndarray) -> np.ndarray:
     out = np.array(x, dtype=float)
     out[:, :3] = np.clip(out[:, :3], -_LIMITS, _LIMITS)
     return out
-N_PARAMS = _dtc.N_PARAMS + 1
-PARAM_NAMES = _dtc.PARAM_NAMES + ('table_crc32',)
+PARAM_NAMES = _dtc.TABLE_PARAM_NAMES
 STATE_NAMES = _dtc.STATE_NAMES
-N_STATE = _dtc.N_STATE
 
 
 @jit
@@ -79,10 +77,11 @@ def dtnc_law(state, params, table, meas, out):
     """DTNC with VMSC (module docstring); the kernel's law contract."""
     dtc_estimate(state, params, meas)
     master = vmsc_master(state, params)
-    x = np.empty(4)
-    y = np.empty(3)
+    work = np.empty(WORK_SIZE + 7)       # one allocation per period: scratch, inputs, outputs
+    x = work[WORK_SIZE:WORK_SIZE + 4]
+    y = work[WORK_SIZE + 4:]
     dtnc_inputs(state, params, master, x)
-    mlp_forward(table, x, y)
+    mlp_forward(table, x, y, work[:WORK_SIZE])
     for j in range(3):
         out[j] = 1 if y[j] > 0.5 else 0
     pa = S_PSI + 2 * master
@@ -96,6 +95,4 @@ def dtnc_table(p: DtncParams) -> np.ndarray:
 
 def dtnc(p_dtc: DtcParams, p: DtncParams, ts_s: float, master_mode: int = -1) -> SwitchingLaw:
     """A fresh DTNC law: conventional DTC's estimator and VMSC parameters, the net's table."""
-    table = dtnc_table(p)
-    params = np.append(_dtc.pack_dtc_params(p_dtc, ts_s, master_mode), table_crc32(table))
-    return SwitchingLaw(dtnc_law, params, np.zeros(N_STATE), table)
+    return _dtc.dtc_family(dtnc_law, p_dtc, ts_s, master_mode, dtnc_table(p))

@@ -37,6 +37,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ev_common.jit import jit
+
 DATA_DIR = Path(__file__).resolve().parent / 'data'
 
 #: Stage 1: the Z set of a torque error is the triangle (-z, 0, z). z is twice the paper's
@@ -212,17 +214,17 @@ class Surface:
         return self.values.shape[0]
 
     def __call__(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """Bilinear interpolation (vectorised), the same arithmetic as :func:`bilinear`."""
-        x = np.asarray(x, dtype=float)
-        y = np.asarray(y, dtype=float)
-        return np.vectorize(lambda a, b: bilinear(self.values, self.lo, self.hi, a, b))(x, y)
+        """Bilinear interpolation (vectorised) by the kernel's own :func:`bilinear_flat`."""
+        flat = np.ascontiguousarray(self.values.ravel())
+        return np.vectorize(lambda a, b: bilinear_flat(flat, 0, self.n, self.lo, self.hi,
+                                                       float(a), float(b)))(x, y)
 
 
-def bilinear(values: np.ndarray, lo: float, hi: float, x: float, y: float) -> float:
-    """Bilinear interpolation on the regular grid ``values`` (n x n) over [lo, hi]^2, inputs
-    clamped: f = (1-a)(1-b) v00 + a(1-b) v10 + (1-a) b v01 + a b v11. Also compiled
-    (ev_controllers.dtfc.bilinear_flat) for the kernel; both use this operation order."""
-    n = values.shape[0]
+@jit
+def bilinear_flat(table, off, n, lo, hi, x, y):
+    """Bilinear interpolation on the regular n x n grid stored row-major at ``table[off:]``
+    over [lo, hi]^2, inputs clamped: f = (1-a)(1-b) v00 + a(1-b) v10 + (1-a) b v01 + a b v11.
+    The one implementation: the DTFC kernel law, the FL speed loop and the tests call it."""
     step = (hi - lo) / (n - 1)
     fx = (min(max(x, lo), hi) - lo) / step
     fy = (min(max(y, lo), hi) - lo) / step
@@ -230,8 +232,9 @@ def bilinear(values: np.ndarray, lo: float, hi: float, x: float, y: float) -> fl
     j = min(int(fy), n - 2)
     a = fx - i
     b = fy - j
-    return ((1.0 - a) * (1.0 - b) * values[i, j] + a * (1.0 - b) * values[i + 1, j]
-            + (1.0 - a) * b * values[i, j + 1] + a * b * values[i + 1, j + 1])
+    k = off + i * n + j
+    return ((1.0 - a) * (1.0 - b) * table[k] + a * (1.0 - b) * table[k + n]
+            + (1.0 - a) * b * table[k + 1] + a * b * table[k + n + 1])
 
 
 def _grid_surface(evaluate, lo: float, hi: float, n: int) -> np.ndarray:

@@ -24,25 +24,29 @@ def make_law_by_name(name: str, p: InverterControllerParams, ts_s: float,
                      master_mode: int = -1) -> SwitchingLaw:
     """A fresh switching law of torque controller ``name`` with the parameters of ``p``: what
     the plant does when it hosts the law a controller names in its command (tick mode)."""
-    if name == 'dtc':
-        return _dtc.dtc(p.dtc, ts_s, master_mode)
-    if name == 'dtfc':
-        return _dtfc.dtfc(p.dtc, p.dtfc, ts_s, master_mode)
-    if name == 'dtnc':
-        return _dtnc.dtnc(p.dtc, p.dtnc, ts_s, master_mode)
-    raise ValueError(f'unknown torque controller {name!r}; '
-                     f'known: {", ".join(TORQUE_CONTROLLERS)}')
+    return _registered(name)[1](p, ts_s, master_mode)
 
 
-_MODULES = {'dtc': _dtc, 'dtfc': _dtfc, 'dtnc': _dtnc}
+#: name -> (module with PARAM_NAMES and STATE_NAMES, constructor from the controller params)
+_LAWS = {
+    'dtc': (_dtc, lambda p, ts, mode: _dtc.dtc(p.dtc, ts, mode)),
+    'dtfc': (_dtfc, lambda p, ts, mode: _dtfc.dtfc(p.dtc, p.dtfc, ts, mode)),
+    'dtnc': (_dtnc, lambda p, ts, mode: _dtnc.dtnc(p.dtc, p.dtnc, ts, mode)),
+}
+assert tuple(_LAWS) == TORQUE_CONTROLLERS
+
+
+def _registered(name: str):
+    if name not in _LAWS:
+        raise ValueError(f'unknown torque controller {name!r}; '
+                         f'known: {", ".join(TORQUE_CONTROLLERS)}')
+    return _LAWS[name]
 
 
 def law_names(name: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
     """(parameter names, state names) of law ``name``: the channel names of its topics."""
-    if name not in _MODULES:
-        raise ValueError(f'unknown torque controller {name!r}; '
-                         f'known: {", ".join(TORQUE_CONTROLLERS)}')
-    return _MODULES[name].PARAM_NAMES, _MODULES[name].STATE_NAMES
+    module = _registered(name)[0]
+    return module.PARAM_NAMES, module.STATE_NAMES
 
 
 def make_law(p: InverterControllerParams, ts_s: float, master_mode: int = -1) -> SwitchingLaw:

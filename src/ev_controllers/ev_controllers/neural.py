@@ -33,14 +33,20 @@ class NetworkError(ValueError):
     """A weights file is missing, unreadable or not the network the controller expects."""
 
 
+#: Size of the scratch array :func:`mlp_forward` needs (two layer buffers of up to 64).
+WORK_SIZE = 128
+
+
 @jit
-def mlp_forward(table, x, out):
-    """Forward pass of the network in ``table`` on inputs ``x``; outputs into ``out``."""
+def mlp_forward(table, x, out, work):
+    """Forward pass of the network in ``table`` on inputs ``x``; outputs into ``out``.
+    ``work`` (WORK_SIZE floats) is the caller's scratch: nothing is allocated per call, which
+    matters in the kernel (one call per switching period)."""
     n_layers = int(table[0])
     n_in = int(table[1])
     pos = 2 + n_layers + n_in
-    buf_a = np.empty(64)
-    buf_b = np.empty(64)
+    buf_a = work[:64]
+    buf_b = work[64:]
     for i in range(n_in):
         buf_a[i] = x[i] / table[2 + n_layers + i]
     width = n_in

@@ -147,11 +147,6 @@ class InverterControllerParams:
                 f'unknown speed controller {self.speed_controller!r}; '
                 f'known: {", ".join(SPEED_CONTROLLERS)}')
 
-    @property
-    def torque_limit_n_m(self) -> float:
-        """The torque limit of the configured speed controller."""
-        return getattr(self, f'speed_{self.speed_controller}').torque_limit_n_m
-
 
 @dataclasses.dataclass(frozen=True)
 class DifferentialParams:

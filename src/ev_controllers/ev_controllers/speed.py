@@ -10,8 +10,8 @@ from typing import Callable
 
 import numpy as np
 
-from ev_controllers.fuzzy import bilinear, data_file, load_surface
-from ev_controllers.neural import load_mlp, mlp_forward
+from ev_controllers.fuzzy import bilinear_flat, data_file, load_surface
+from ev_controllers.neural import WORK_SIZE, load_mlp, mlp_forward
 from ev_controllers.params import (
     IncrementalSpeedParams,
     InverterControllerParams,
@@ -91,8 +91,9 @@ class IncrementalSpeed:
 def fuzzy_speed_map(surface_file: str) -> Callable[[float, float], float]:
     """The compiled fuzzy PI surface as f(e_n, de_n)."""
     surface, _t = load_surface(data_file(surface_file), 'fuzzy_pi_speed')
-    values, lo, hi = surface.values, surface.lo, surface.hi
-    return lambda e_n, de_n: bilinear(values, lo, hi, e_n, de_n)
+    flat = np.ascontiguousarray(surface.values.ravel())
+    n, lo, hi = surface.n, surface.lo, surface.hi
+    return lambda e_n, de_n: bilinear_flat(flat, 0, n, lo, hi, e_n, de_n)
 
 
 def neural_speed_map(weights_file: str) -> Callable[[float, float], float]:
@@ -100,11 +101,12 @@ def neural_speed_map(weights_file: str) -> Callable[[float, float], float]:
     table = load_mlp(data_file(weights_file), ANN_SIZES).table()
     x = np.zeros(2)
     y = np.zeros(1)
+    work = np.zeros(WORK_SIZE)
 
     def f(e_n: float, de_n: float) -> float:
         x[0] = e_n
         x[1] = de_n
-        mlp_forward(table, x, y)
+        mlp_forward(table, x, y, work)
         return float(y[0])
     return f
 
