@@ -64,7 +64,10 @@ def test_killing_a_controller_stops_the_plant_naming_it(tmp_path):
     killed = {}
 
     def kill(procs):
-        time.sleep(1.0)         # well past the first step (which may wait for late matches)
+        # well past the first step, which may wait for late DDS matches: 1 s was once not
+        # enough on a loaded CI machine (the plant had done one tick). The 30 s run lasts
+        # about a minute at the graph's speed, so 3 s is still mid-run
+        time.sleep(3.0)
         os.killpg(procs['inverter_controller_left'].pid, signal.SIGKILL)
         killed['wall'] = time.time()
 
