@@ -60,3 +60,8 @@ differential:
     # Neural DTC: 4-10-10-3, trained on conventional-DTC bags (python -m ev_rig.train dtnc).
     dtnc:
       weights_file: dtnc_weights.npz
+    # The paper's drive has no friction brakes: the motors do all the braking (0 disables).
+    # controllers_vehicle.yaml gives the WLTP car its brakes.
+    friction_brake:
+      torque_limit_n_m: 0.0
+      gear_ratio: 1.0

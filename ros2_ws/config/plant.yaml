@@ -45,8 +45,14 @@ plant:
       rolling_resistance_speed_scale_m_per_s: 0.05
       # Slip denominators never fall below this speed: finite slip at rest and a bounded tyre
       # stiffness (R^2 N B C D / (J v_floor) ~ 8e3 /s), so RK4 at h = 50 us stays well inside
-      # its stability limit (h lambda ~ 0.4 < 2.8; docs/convergence.md).
+      # its stability limit (h lambda ~ 0.4 < 2.8; docs/plant.md).
       slip_speed_floor_m_per_s: 1.0
+      # Disc brakes of a 1.5 t car: ~1.0 g on dry asphalt needs ~1200 N m per wheel.
+      brake_torque_max_n_m: 1500.0
+      # Full brake torque above ~3 x 0.5 rad/s (0.5 km/h); the smooth sign's slope T/scale =
+      # 3000 N m s/rad on J_eq 0.9 kg m2 gives h lambda = 0.17 at h = 50 us: well inside RK4's
+      # stability limit.
+      brake_speed_scale_rad_per_s: 0.5
     # 168 cells in series (NMC-like OCV curve, 3.0 .. 4.18 V per cell), 60 Ah: 37 kWh, ~625 V.
     battery:
       capacity_ah: 60.0
@@ -54,10 +60,14 @@ plant:
       soc_breakpoints: [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0]
       ocv_v: [504.0, 580.0, 596.0, 608.0, 617.0, 625.0, 637.0, 650.0, 665.0, 682.0, 702.0]
       soc_initial: 0.9
+      # Film DC-link of two ~30 kW inverters (~0.5 mF each). R_b C = 0.25 ms = 5 Ts: the
+      # battery sees the period-mean current, the capacitor the 20 kHz ripple; 1 / (R_b C)
+      # = 4000 /s gives h lambda = 0.2 at h = 50 us, well inside RK4's stability limit.
+      dc_link_capacitance_f: 0.001
     sim:
       tc_s: 0.001
       ts_s: 5.0e-05
-      # One RK4 step per switching period: the convergence study (docs/convergence.md) shows
-      # 4th-order convergence and a torque error of ~3e-6 N m at h = ts.
+      # One RK4 step per switching period: the convergence study (docs/plant.md) shows
+      # 4th-order convergence and a torque error of ~2e-3 N m (0.4 % of the DTC band) at h = ts.
       h_s: 5.0e-05
       mechanics: motor_only

@@ -5,6 +5,16 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 source "$here/../../scripts/env.sh"
 CONFIG="${RIG_CONFIG_DIR:-$RIG_ROOT/ros2_ws/config}"
 
+# params_args FILES: "--params-file F" for each file of a ':'-separated list (a layered set:
+# later files override earlier ones key by key, as ROS 2 does with repeated --params-file).
+params_args() {
+  local IFS=:
+  local f
+  for f in $1; do printf '%s\n' --params-file "$f"; done
+}
+# The controllers' layered parameter files (the launcher sets the list for the mechanics mode).
+mapfile -t CONTROLLER_PARAMS_ARGS < <(params_args "${RIG_CONTROLLER_PARAMS:-$CONFIG/controllers.yaml}")
+
 # run_node PACKAGE EXECUTABLE MODULE [ros args...]
 run_node() {
   local pkg="$1" exe="$2" module="$3"

@@ -5,5 +5,5 @@ source "$(dirname "${BASH_SOURCE[0]}")/_common.sh"
 side="${1:?usage: inverter_controller.sh left|right [ROS arguments]}"
 shift
 run_node ev_controllers inverter_controller_node ev_controllers.inverter_controller_node \
-  -r "__ns:=/$side" --params-file "${RIG_CONTROLLER_PARAMS:-$CONFIG/controllers.yaml}" \
+  -r "__ns:=/$side" "${CONTROLLER_PARAMS_ARGS[@]}" \
   -p "side:=$side" "$@"

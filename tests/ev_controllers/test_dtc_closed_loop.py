@@ -108,15 +108,15 @@ def test_torque_tracks_within_one_period_of_slew(torque_run, params):
 
 def test_master_regulated_slave_drifts_speeds_follow(params, cparams):
     """Left inverter, front wheel lightly and rear wheel heavily loaded by external torques,
-    speed loops on a common reference: the lower-torque motor (front) is master, its flux
-    stays regulated while the slave's deviates more, and both speeds follow the reference.
+    the side's speed loop on its mean wheel speed: the lower-torque motor (front) is master, its
+    flux stays regulated while the slave's deviates more, and both speeds follow the reference.
 
     Two motors on one voltage share the stator frequency and (nearly) the flux, so at steady
     state their torque difference is carried by a slip difference: for small slip
     T = 3/2 p psi_r^2 w_slip / R_r with w_slip = p (w_s/p - w_m), hence
     w_front - w_rear = (T_rear - T_front) R_r / (3/2 p^2 psi_r^2), psi_r = psi_s L_m / L_r.
-    The master's speed meets the reference (its PI integrates the error away); the slave's
-    sits below by that closed-form slip difference.
+    The mean speed meets the reference (the PI integrates its error away); the wheels sit
+    either side of it, apart by that closed-form slip difference.
     """
     plant = Plant(params)
     plant.set_speed(10.0)
@@ -153,9 +153,9 @@ def test_master_regulated_slave_drifts_speeds_follow(params, cparams):
     assert np.mean(masters == 0) > 0.95
     assert dev_r > 1.5 * dev_f
     assert dev_f < cparams.dtc.flux_band_wb + 0.05
-    # master on the reference within 0.5 %; the slave below it by the slip difference, which
-    # matches the small-slip closed form within 30 % (the linear torque-slip law and the
-    # rotor-flux estimate from |psi_s| are the approximations)
-    assert abs(w_f - omega_ref) < 0.005 * omega_ref
+    # the mean on the reference within 0.5 %; the slave below the master by the slip
+    # difference, which matches the small-slip closed form within 30 % (the linear torque-slip
+    # law and the rotor-flux estimate from |psi_s| are the approximations)
+    assert abs(0.5 * (w_f + w_r) - omega_ref) < 0.005 * omega_ref
     assert w_f - w_r == pytest.approx(slip_diff, rel=0.3)
     assert w_f - w_r < 0.05 * omega_ref

@@ -4,10 +4,11 @@ import pytest
 from ev_plant.convergence import study
 from tests.conftest import replace
 
-# Bound documented in docs/convergence.md and ros2_ws/config/plant.yaml: at the chosen
-# h = ts = 50 us the torque trace is within 1e-4 N m of the reference at h = ts / 32, i.e. 2e-4
-# of the DTC hysteresis band (0.5 N m). Observed: ~3e-6 N m.
-BOUND_N_M = 1e-4
+# Bound documented in docs/plant.md and ros2_ws/config/plant.yaml: at the chosen h = ts = 50 us
+# the torque trace is within 5e-3 N m of the reference at h = ts / 16, i.e. 1 % of the DTC
+# hysteresis band (0.5 N m). Observed: 6e-4 N m (0.2 s), 1.7e-3 (0.3 s); the stiffest mode is
+# the DC-link capacitor's 1 / (R_b C) = 4000 /s (h lambda = 0.2).
+BOUND_N_M = 5e-3
 
 
 @pytest.mark.parametrize('mechanics', ['motor_only', 'vehicle'])

@@ -1,7 +1,7 @@
 """Energy balance of the whole plant over a run with acceleration and regenerative braking.
 
 battery chemistry + external work = battery loss + copper + friction + road + grade + tyre
-                                    + change of magnetic energy + change of kinetic energy
+                                    + brakes + change of magnetic, kinetic and DC-link energy
 
 The loss terms are integrated by the kernel; the stored energies are computed here from the end
 states with an independent inversion of the inductance matrix.
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from ev_plant import laws
-from ev_plant.layout import OMEGA_W, PSI, VX, VY, YAW_RATE
+from ev_plant.layout import OMEGA_W, PSI, V_C, VX, VY, YAW_RATE
 from ev_plant.plant import Plant, RoadInput
 from tests.conftest import replace
 
@@ -61,12 +61,16 @@ def test_energy_balance_accelerate_and_brake(params, mechanics, f_hz, t_up_s, st
     down_r.state[:] = up_r.state
     plant.advance(down_l, down_r, road, n_ticks=int(round(0.7 * t_up_s / p.sim.tc_s)))
     led = plant.energy_ledger()
-    assert led.terminal_in_j > 0.05 * led.terminal_out_j  # braking did return energy
+    # braking did return energy (the DC link filters the switching ripple, so "returned" is
+    # regeneration only: ~2 % of the drawn energy on the 5 % grade, more on the flat)
+    assert led.terminal_in_j > 0.01 * led.terminal_out_j
+    c = p.battery.dc_link_capacitance_f
     stored = (magnetic_energy(plant.state, p.motor) - magnetic_energy(x0, p.motor)
               + kinetic_energy(plant.state, p, mechanics == 'vehicle')
-              - kinetic_energy(x0, p, mechanics == 'vehicle'))
+              - kinetic_energy(x0, p, mechanics == 'vehicle')
+              + 0.5 * c * (plant.state[V_C] ** 2 - x0[V_C] ** 2))
     losses = (led.battery_loss_j + led.copper_j + led.friction_j + led.road_j + led.grade_j
-              + led.tyre_j)
+              + led.tyre_j + led.brake_j)
     supplied = led.chemical_j + led.external_j
     throughput = led.terminal_out_j + led.terminal_in_j
     # 0.5 % of the energy that crossed the terminals (the issue's bound); with RK4 at h = ts

@@ -46,6 +46,31 @@ def test_graph_equals_the_composed_runner(graph_bag, tmp_path):
         assert len(g[topic]) - len(c[topic]) in (0, 1), topic
 
 
+def test_vehicle_mode_graph_layers_the_overlay_and_keeps_the_recording_profile(tmp_path):
+    """Vehicle mechanics: every node reads controllers.yaml plus controllers_vehicle.yaml (two
+    --params-file, the later overriding), the recorder writes /plant/samples only in the
+    profile's window, and the bag equals the composed runner's with the same scenario (whose
+    speed loop, with the overlay's kp, differs from the base file's from the first tick)."""
+    window, rec = ((0.02, 0.05),), 'windows'
+    codes = run_graph('paper_route', 'vehicle', WINDOW_S, tmp_path / 'v.mcap', tmp_path / 'l',
+                      recording=rec, sample_windows_s=window)
+    assert codes['plant'] == 0 and codes['recorder'] == 0, codes
+    composed = run(resolve(Scenario(mechanics='vehicle', duration_s=WINDOW_S, recording=rec,
+                                    sample_windows_s=window)), tmp_path / 'c.mcap',
+                   progress=False).bag_path
+    g, g_meta = _per_topic(tmp_path / 'v.mcap')
+    c, c_meta = _per_topic(composed)
+    assert g_meta == c_meta
+    for topic in c:
+        assert g[topic][:len(c[topic])] == c[topic], topic
+    assert [t // 1_000_000 for t, _d in g['/plant/samples']] == list(range(21, 51))
+    base = run(resolve(Scenario(mechanics='vehicle', duration_s=WINDOW_S, recording=rec,
+                                sample_windows_s=window,
+                                controllers_file=str(CONFIG / 'controllers.yaml'))),
+               tmp_path / 'base.mcap', progress=False).bag_path
+    assert _per_topic(base)[0]['/inverter/left/command'][5] != c['/inverter/left/command'][5]
+
+
 def test_two_graph_runs_are_bit_identical(graph_bag, tmp_path):
     codes = run_graph('paper_route', None, WINDOW_S, tmp_path / 'again.mcap', tmp_path / 'l')
     assert codes['plant'] == 0 and codes['recorder'] == 0, codes
@@ -207,13 +232,12 @@ def test_nan_in_a_command_stops_the_plant_before_integrating(tmp_path):
     from ev_common import messages
     from ev_common.ros import LOOP_QOS, PUBLISH_QOS, stamp_ns
     from ev_common.topics import CLOCK_TOPIC, WHEELS_TOPIC, command_topic
-    from ev_controllers.dtc import PARAM_NAMES
-    from ev_controllers.inverter_controller import make_law
+    from ev_controllers.inverter_controller import command_names, make_law
     from ev_controllers.params import load_inverter_controller_params
 
-    params = make_law(load_inverter_controller_params(), 5e-5).params.tolist()
+    params = make_law(load_inverter_controller_params(), 5e-5).params.tolist() + [0.0, 0.0]
     params[0] = math.nan
-    enc = messages.command_encoder('dtc', PARAM_NAMES)
+    enc = messages.command_encoder('dtc', command_names('dtc'))
     rclpy.init()
     node = rclpy.create_node('inverter_controller', namespace='left')
     pub = node.create_publisher(JointState, command_topic('left'), PUBLISH_QOS)

@@ -5,7 +5,6 @@ import dataclasses
 import numpy as np
 import pytest
 
-from ev_common.bag import read_bag
 from ev_common.config import ConfigError
 from ev_controllers import dtc, dtnc
 from ev_controllers.fuzzy import data_file
@@ -49,7 +48,7 @@ def test_closed_loop_tracks_torque_and_speed(tmp_path, torque, speed):
     r = resolve(Scenario(route='paper_route', mechanics='motor_only', torque_controller=torque,
                          speed_controller=speed, duration_s=3.5))
     run(r, bag, progress=False)
-    d = load_run(read_bag(bag))
+    d = load_run(bag)
     v, m = r.plant.vehicle, r.plant.motor
     speed_m_per_s = 70.0 / 3.6
     load = (v.wheel_radius_m * (v.mass_kg * 9.81 * v.rolling_resistance_coefficient
@@ -128,8 +127,8 @@ def test_plant_refuses_a_command_for_another_table():
     r = resolve(Scenario(torque_controller='dtnc'))
     host = PlantHost(r.plant, lambda name: make_law(r.controller, r.plant.sim.ts_s))
     law = make_law(r.controller, r.plant.sim.ts_s)
-    host.set_law_command('left', 'dtnc', law.params.tolist())
+    host.set_law_command('left', 'dtnc', law.params.tolist() + [0.0, 0.0])
     params = law.params.copy()
     params[-1] += 1.0
     with pytest.raises(PlantError, match='table CRC-32'):
-        host.set_law_command('left', 'dtnc', params.tolist())
+        host.set_law_command('left', 'dtnc', params.tolist() + [0.0, 0.0])

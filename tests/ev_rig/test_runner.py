@@ -81,7 +81,7 @@ def test_ctrl_c_leaves_a_readable_bag(tmp_path):
     # a 1800 s cycle: it cannot end on its own before the signal (the 20 s route at ~11x real
     # time could, on a fast moment, between the progress line and the signal)
     proc = subprocess.Popen([sys.executable, '-m', 'ev_rig.run', '--route', 'wltc_class3b',
-                             '--out', str(bag)],
+                             '--record', 'full', '--out', str(bag)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         # progress lines (not a terminal: one per 10 %) prove the loop is running
@@ -138,7 +138,7 @@ def test_nan_in_a_command_is_rejected_not_integrated():
     r = resolve(Scenario(duration_s=0.01))
     from ev_controllers.inverter_controller import make_law_by_name
     host = PlantHost(r.plant, lambda n: make_law_by_name(n, r.controller, r.plant.sim.ts_s))
-    params = make_law_by_name('dtc', r.controller, r.plant.sim.ts_s).params.copy()
+    params = np.append(make_law_by_name('dtc', r.controller, r.plant.sim.ts_s).params, [0, 0])
     params[0] = np.nan
     with pytest.raises(PlantError, match=r"inverter left: command for law 'dtc' has non-finite "
                                          r"parameters at \[0\]; not integrated"):
@@ -146,3 +146,32 @@ def test_nan_in_a_command_is_rejected_not_integrated():
     with pytest.raises(PlantError, match='no law command'):
         host.step([0.0, 0.0, 0.0, 0.0])
     assert host.plant.period_index == 0
+
+
+def test_recording_profiles_keep_samples_only_where_asked(tmp_path):
+    """windows: /plant/samples exactly in the ticks that start inside a window, every other
+    topic every tick; ticks: no samples; full: every tick. The tick-rate topics of all three
+    bags are the same bytes (the profile changes what is kept, not the run)."""
+    base = dict(route='wltc_class3b', mechanics='motor_only', duration_s=0.3)
+    paths = {}
+    for rec, windows in (('full', ()), ('windows', ((0.05, 0.1), (0.2, 0.2505))),
+                         ('ticks', ())):
+        r = resolve(Scenario(**base, recording=rec, sample_windows_s=windows))
+        paths[rec] = run(r, tmp_path / f'{rec}.mcap', progress=False).bag_path
+    bags = {k: read_bag(p) for k, p in paths.items()}
+    t_ms = [t // 1_000_000 for t, _d in bags['windows'].topic('/plant/samples')]
+    # samples are stamped at the tick's end: ticks 50..99 and 200..250 (t_a = 250.0 ms is
+    # inside [0.2, 0.2505)), so stamps 51..100 and 201..251
+    assert t_ms == list(range(51, 101)) + list(range(201, 252))
+    assert len(bags['full'].topic('/plant/samples')) == 300
+    assert '/plant/samples' not in bags['ticks'].messages
+    full = dict(bags['full'].topic('/plant/samples'))
+    assert all(full[t] == d for t, d in bags['windows'].topic('/plant/samples'))
+    for topic in TICK_TOPICS:
+        if topic.name != '/plant/samples':
+            for k in ('windows', 'ticks'):
+                assert bags[k].topic(topic.name) == bags['full'].topic(topic.name), topic.name
+    with pytest.raises(ValueError, match='recording must be one of'):
+        resolve(Scenario(**base, recording='some'))
+    with pytest.raises(ValueError, match='sample window'):
+        resolve(Scenario(**base, recording='windows', sample_windows_s=((2.0, 1.0),)))

@@ -13,15 +13,18 @@ import collections
 import dataclasses
 import os
 import re
+import struct
 import sys
 from pathlib import Path
-from typing import Iterable, Mapping, Sequence
+from typing import Callable, Iterable, Iterator, Mapping, Sequence
 
+import numpy as np
 from mcap.reader import make_reader
 
 from ev_common import __version__
 from ev_common.cdr import Layout, compile_packer
-from ev_common.mcap_writer import _MESSAGE_FIELDS, OP_MESSAGE, McapWriter
+from ev_common.jit import jit
+from ev_common.mcap_writer import _MESSAGE_FIELDS, OP_CHUNK, OP_MESSAGE, McapWriter
 from ev_common.topics import Topic
 
 _PRIMITIVES = {'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16',
@@ -231,3 +234,110 @@ def read_bag(path: str | Path) -> Bag:
             messages[channel.topic].append((message.log_time, message.data))
         metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
     return Bag(path, dict(messages), types, metadata)
+
+
+@jit
+def _scan_messages(buf, cids, times, offsets, lengths):
+    """Message records (opcode 0x05) of a decompressed MCAP chunk: channel id, log time, data
+    offset and length, into the output arrays; returns their count. Other records (schemas,
+    channels) are skipped. Little-endian integers are assembled byte by byte (the buffer has no
+    alignment)."""
+    pos = 0
+    n = 0
+    end = buf.shape[0]
+    while pos + 9 <= end:
+        op = buf[pos]
+        length = 0
+        for k in range(8):
+            length |= np.int64(buf[pos + 1 + k]) << (8 * k)
+        body = pos + 9
+        if op == OP_MESSAGE:
+            cids[n] = np.int64(buf[body]) | (np.int64(buf[body + 1]) << 8)
+            t = 0
+            for k in range(8):
+                t |= np.int64(buf[body + 6 + k]) << (8 * k)
+            times[n] = t
+            offsets[n] = body + _MESSAGE_FIELDS
+            lengths[n] = length - _MESSAGE_FIELDS
+            n += 1
+        pos = body + length
+    return n
+
+
+def _decompress(compression: str, data: bytes, size: int) -> bytes:
+    if compression == '':
+        return data
+    if compression == 'zstd':
+        import zstandard
+        return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
+    if compression == 'lz4':
+        import lz4.frame
+        return lz4.frame.decompress(data)
+    raise BagError(f'unsupported chunk compression {compression!r}')
+
+
+def iter_topic_blocks(path: str | Path, topics: Iterable[str]
+                      ) -> Iterator[tuple[str, np.ndarray, np.ndarray | list[bytes]]]:
+    """For each chunk of a finished bag and each wanted topic in it: (topic, log times in ns,
+    messages), the messages as a (count, length) uint8 array when they have one length (every
+    rig topic: fixed names and sizes) and as a list of bytes otherwise. Chunks come in file
+    order, which is log-time order for the rig's writers.
+
+    This is the reader for long runs: it keeps one decompressed chunk at a time and hands the
+    caller fixed-layout blocks to decode in one vectorised pass (:mod:`ev_common.cdr`), where
+    :func:`read_bag` builds a Python object per message (a 30 min run has 16 million)."""
+    wanted = set(topics)
+    path = Path(path)
+    with path.open('rb') as f:
+        summary = make_reader(f).get_summary()
+        if summary is None or not summary.chunk_indexes:
+            raise BagError(f'{path}: no summary with chunk indexes (not a finished bag)')
+        by_id = {cid: ch.topic for cid, ch in summary.channels.items() if ch.topic in wanted}
+        for ci in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
+            f.seek(ci.chunk_start_offset)
+            raw = f.read(ci.chunk_length)
+            if raw[0] != OP_CHUNK:
+                raise BagError(f'{path}: no chunk at offset {ci.chunk_start_offset}')
+            # chunk body: start, end, uncompressed size (u64 x 3), crc (u32), compression
+            # (string), records (u64 length + bytes)
+            size = struct.unpack_from('<Q', raw, 9 + 16)[0]
+            clen = struct.unpack_from('<I', raw, 9 + 28)[0]
+            compression = raw[9 + 32:9 + 32 + clen].decode()
+            rec_at = 9 + 32 + clen
+            rec_len = struct.unpack_from('<Q', raw, rec_at)[0]
+            buf = np.frombuffer(_decompress(compression, raw[rec_at + 8:rec_at + 8 + rec_len],
+                                            size), dtype=np.uint8)
+            cap = buf.shape[0] // (9 + _MESSAGE_FIELDS) + 1
+            cids = np.empty(cap, np.int64)
+            times = np.empty(cap, np.int64)
+            offs = np.empty(cap, np.int64)
+            lens = np.empty(cap, np.int64)
+            n = _scan_messages(buf, cids, times, offs, lens)
+            cids, times, offs, lens = cids[:n], times[:n], offs[:n], lens[:n]
+            for cid, topic in by_id.items():
+                sel = np.flatnonzero(cids == cid)
+                if sel.size == 0:
+                    continue
+                ls = lens[sel]
+                if np.all(ls == ls[0]):
+                    block = buf[offs[sel, None] + np.arange(ls[0])]
+                    yield topic, times[sel], block
+                else:
+                    yield topic, times[sel], [buf[o:o + ln].tobytes()
+                                              for o, ln in zip(offs[sel], ls)]
+
+
+def read_topics(path: str | Path, decoders: Mapping[str, Callable]) -> dict[str, list]:
+    """Decode the wanted topics of a finished bag chunk by chunk: ``decoders[topic](block)``
+    (see :func:`iter_topic_blocks`) returns any value; the result maps each topic to the list of
+    (log times, value) of its chunks in order, so only decoded values stay in memory."""
+    out: dict[str, list] = {t: [] for t in decoders}
+    for topic, times, block in iter_topic_blocks(path, decoders):
+        out[topic].append((times, decoders[topic](block)))
+    return out
+
+
+def read_metadata(path: str | Path) -> dict[str, dict[str, str]]:
+    """The bag's metadata records (scenario, parameters), from its summary's index."""
+    with Path(path).open('rb') as f:
+        return {m.name: dict(m.metadata) for m in make_reader(f).iter_metadata()}

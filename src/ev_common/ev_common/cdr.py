@@ -293,19 +293,24 @@ def decode_clock(data: bytes) -> int:
     return sec * NS_PER_S + r.u32()
 
 
-def decode_joint_states(datas: Sequence[bytes]) -> tuple[np.ndarray, str, list[str],
-                                                          np.ndarray, np.ndarray, np.ndarray]:
+def decode_joint_states(datas: Sequence[bytes] | np.ndarray
+                        ) -> tuple[np.ndarray, str, list[str], np.ndarray, np.ndarray,
+                                   np.ndarray]:
     """Many JointState messages of one topic: (t_ns, frame_id, names, position, velocity,
-    effort) with one row per message. Messages of the same length and names (a rig topic) are
-    decoded in one vectorised pass; otherwise message by message (names must agree)."""
+    effort) with one row per message. ``datas``: the messages' bytes, or a (messages, bytes)
+    uint8 array of messages of one length (:func:`ev_common.bag.read_topics`). Messages of the
+    same length and names (a rig topic) are decoded in one vectorised pass; otherwise message by
+    message (names must agree)."""
+    block = isinstance(datas, np.ndarray)
     n = len(datas)
     if n == 0:
         raise ValueError('no messages to decode')
-    t0, frame, names, pos, vel, eff = decode_joint_state(datas[0])
-    length = len(datas[0])
-    if all(len(d) == length for d in datas):
+    first = datas[0].tobytes() if block else datas[0]
+    t0, frame, names, pos, vel, eff = decode_joint_state(first)
+    length = len(first)
+    if block or all(len(d) == length for d in datas):
         # same length and same names: every field sits at the same offset in every message
-        r = _Reader(datas[0])
+        r = _Reader(first)
         r.i32(), r.u32(), r.string()
         for _ in range(r.u32()):
             r.string()
@@ -316,7 +321,8 @@ def decode_joint_states(datas: Sequence[bytes]) -> tuple[np.ndarray, str, list[s
                 r.align(8)
             offsets.append((4 + r.pos, cnt))
             r.pos += 8 * cnt
-        raw = np.frombuffer(b''.join(datas), dtype=np.uint8).reshape(n, length)
+        raw = datas if block else np.frombuffer(b''.join(datas), dtype=np.uint8).reshape(
+            n, length)
         head = raw[0, 12:offsets[0][0]]
         if not np.all(raw[:, 12:offsets[0][0]] == head):
             raise ValueError('JointState messages of one topic have different names')
@@ -329,3 +335,14 @@ def decode_joint_states(datas: Sequence[bytes]) -> tuple[np.ndarray, str, list[s
         raise ValueError('JointState messages of one topic have different names')
     return (np.array([r[0] for r in rows]), frame, names, np.array([r[3] for r in rows]),
             np.array([r[4] for r in rows]), np.array([r[5] for r in rows]))
+
+
+def decode_float64_multi_arrays(block: np.ndarray) -> tuple[list[tuple[str, int, int]],
+                                                            np.ndarray]:
+    """Many Float64MultiArray messages of one shape, as a (messages, bytes) uint8 array: (the
+    first message's dims, the data of all of them stacked along the first dimension)."""
+    dims, first = decode_float64_multi_array(block[0].tobytes())
+    n_values = first.size
+    start = block.shape[1] - 8 * n_values
+    data = block[:, start:].copy().view('<f8')
+    return dims, data.reshape((-1,) + first.shape[1:]) if first.ndim > 1 else data.ravel()

@@ -19,7 +19,7 @@ import math
 import os
 import typing
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import yaml
 
@@ -110,9 +110,9 @@ def to_mapping(obj: Any) -> dict:
     return conv(obj)
 
 
-def read_ros_params(path: str | Path, node_name: str) -> dict:
+def read_ros_params(path: str | Path, node_name: str, required: bool = True) -> dict:
     """The ``ros__parameters`` mapping of ``node_name`` (as ``name``, ``/name``, ``/**/name``
-    or ``/**``) in a ROS 2 params file."""
+    or ``/**``) in a ROS 2 params file; ``{}`` if the file has none and not ``required``."""
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f'parameter file not found: {path}')
@@ -131,6 +131,8 @@ def read_ros_params(path: str | Path, node_name: str) -> dict:
             if not isinstance(params, Mapping):
                 raise ConfigError(f'{path}: {key}.ros__parameters must be a mapping')
             return dict(params)
+    if not required:
+        return {}
     raise ConfigError(f'{path}: no section for node {node_name!r} (nor "/**"); '
                       f'sections present: {", ".join(map(str, doc))}')
 
@@ -154,10 +156,47 @@ def config_dir() -> Path:
                       'set RIG_CONFIG_DIR to the directory that holds the parameter files')
 
 
-def load_params(cls: type, path: str | Path, node_name: str) -> Any:
-    """``cls`` from the ``node_name`` section of a ROS 2 params file; errors name the file."""
-    path = Path(path)
+def params_files(path: str | Path | Sequence[str | Path]) -> list[Path]:
+    """The files of a layered parameter set: a path, a ``os.pathsep``-separated list of paths
+    (``controllers.yaml:controllers_vehicle.yaml``, as the nodes' string parameters carry it)
+    or a sequence of paths. Later files override earlier ones key by key, as repeated
+    ``--params-file`` arguments do for a ROS 2 node."""
+    if isinstance(path, (str, Path)):
+        parts = [p for p in str(path).split(os.pathsep) if p]
+    else:
+        parts = [str(p) for p in path]
+    if not parts:
+        raise ConfigError('no parameter file given')
+    return [Path(p) for p in parts]
+
+
+def merge_params(base: Mapping, overlay: Mapping) -> dict:
+    """``base`` with ``overlay`` applied key by key (nested mappings merge, values replace):
+    the flattened ``a.b.c`` parameter names of ROS 2, where a later file wins."""
+    out = dict(base)
+    for key, value in overlay.items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
+            out[key] = merge_params(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def read_layered_params(path: str | Path | Sequence[str | Path], node_name: str) -> dict:
+    """The merged ``ros__parameters`` of ``node_name`` over the files of ``path``; a file of
+    an overlay need not have a section for the node."""
+    files = params_files(path)
+    merged = read_ros_params(files[0], node_name)
+    for f in files[1:]:
+        merged = merge_params(merged, read_ros_params(f, node_name, required=False))
+    return merged
+
+
+def load_params(cls: type, path: str | Path | Sequence[str | Path], node_name: str) -> Any:
+    """``cls`` from the ``node_name`` section of a ROS 2 params file, or of several layered
+    ones (:func:`params_files`); errors name the files."""
     try:
-        return from_mapping(cls, read_ros_params(path, node_name))
+        return from_mapping(cls, read_layered_params(path, node_name))
     except ConfigError as exc:
-        raise ConfigError(f'{path}: {exc}') from None
+        names = ' + '.join(str(f) for f in params_files(path))
+        raise ConfigError(f'{names}: {exc}') from None

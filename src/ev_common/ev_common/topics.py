@@ -29,12 +29,16 @@ SURFACE_NAMES = ('default', 'dry', 'wet', 'snow', 'ice')
 #: Channels of /driver/command (position[i]).
 DRIVER_CHANNELS = ('speed_reference_m_per_s', 'steering_angle_rad', 'grade_rad',
                    'surface_index')
+#: The last two channels of /inverter/<side>/command, after the law's parameters: friction
+#: brake torque of the side's front and rear wheel (N m at the wheel, >= 0).
+BRAKE_CHANNELS = ('brake_torque_n_m_front', 'brake_torque_n_m_rear')
 #: Channels of /plant/state (position[i]).
 PLANT_STATE_CHANNELS = (
     'distance_m', 'soc', 'v_dc_v', 'vx_m_per_s', 'vy_m_per_s', 'yaw_rate_rad_per_s', 'x_m',
     'y_m', 'heading_rad', 'chemical_energy_j', 'battery_loss_j', 'terminal_energy_out_j',
     'terminal_energy_in_j', 'copper_loss_j', 'friction_loss_j', 'road_work_j', 'grade_work_j',
-    'tyre_loss_j', 'external_work_j', 'magnetic_energy_j', 'kinetic_energy_j')
+    'tyre_loss_j', 'external_work_j', 'magnetic_energy_j', 'kinetic_energy_j', 'brake_loss_j',
+    'body_kinetic_energy_j', 'dc_link_energy_j')
 
 
 #: Channels of /inverter/<side>/measurement: the switching-law measurement, layout MS_* of
@@ -93,8 +97,10 @@ TOPICS: tuple[Topic, ...] = (
           'rad/s', 'per tick (start)', 'differential', 'inverter controllers'),
     *(Topic(command_topic(side), JOINT_STATE,
             'header.frame_id: law name; name/position: the law\'s parameters (torque '
-            'references of the front and rear motor first)', 'as named (N m, Wb, s, ohm)',
-            'per tick (start)', f'inverter controller {side}', 'plant (tick mode)')
+            'references of the front and rear motor first), then '
+            + ', '.join(BRAKE_CHANNELS), 'as named (N m, Wb, s, ohm)',
+            'per tick (start)', f'inverter controller {side}',
+            'plant (the law in tick mode, the brakes in both)')
       for side in SIDES),
     Topic(WHEELS_TOPIC, JOINT_STATE, 'name: fl fr rl rr; velocity: wheel speed; effort: motor '
           'electromagnetic torque', 'rad/s, N m', 'per tick (end)', 'plant',

@@ -1,15 +1,28 @@
 """The core of one inverter's controller (left or right side): what its node wraps.
 
-Every control tick it runs the speed loops of its two motors (front, rear) against the wheel
-speed reference of its side and writes the torque references into its switching law's
-parameters. Those parameters are the tick's command: in tick exchange mode they go to the plant,
-which evaluates the law every Ts; in switching mode the controller evaluates the law itself.
+Every control tick it runs one speed loop on the mean speed of its two wheels (front, rear)
+against the wheel speed reference of its side, splits the loop's output into the motors' torque
+reference (within +/- T_max) and the friction brakes' torque (what braking demand the motors
+cannot regenerate), and writes the torque reference of both motors into its switching law's
+parameters.
+
+One loop per inverter, not per motor: the two motors of a side share one voltage vector, so at
+equal speeds they make equal torques whatever their references. Two loops with integrators would
+then each integrate its own wheel's small speed error with nothing to correct their difference:
+in vehicle mode (front and rear wheels slip differently) their references drift apart without
+bound, the torque comparators disagree (one asks for more torque, the other for less) and the
+law holds zero vectors while the torque leaves the band (seen on WLTC 3b before this design).
+When both wheels turn alike (motor_only, straight or turning: front and rear of a side see the
+same reference and load) the mean is either speed and the loop equals a per-motor one bit for
+bit. The tick's
+command is the law's parameters followed by the two brake torques (:func:`command_names`): in
+tick exchange mode the plant evaluates the law every Ts; in switching mode the controller
+evaluates the law itself and the plant takes only the brake torques from the command.
 """
 from __future__ import annotations
 
-import numpy as np
-
 from ev_common.switching import SwitchingLaw
+from ev_common.topics import BRAKE_CHANNELS
 from ev_controllers import dtc as _dtc
 from ev_controllers import dtfc as _dtfc
 from ev_controllers import dtnc as _dtnc
@@ -49,6 +62,21 @@ def law_names(name: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
     return module.PARAM_NAMES, module.STATE_NAMES
 
 
+def command_names(name: str) -> tuple[str, ...]:
+    """Channel names of /inverter/<side>/command for law ``name``: its parameters, then the
+    brake torques of the front and rear wheel (N m at the wheel, >= 0)."""
+    return law_names(name)[0] + BRAKE_CHANNELS
+
+
+def split_brake(u_n_m: float, torque_limit_n_m: float, gear_ratio: float) -> tuple[float, float]:
+    """(motor torque reference, wheel brake torque) of a speed-loop output ``u`` (N m at the
+    motor shaft): the motor takes all of u down to -T_max, the brake
+    G max(0, -T_max - u) beyond it (series regenerative braking)."""
+    if u_n_m >= -torque_limit_n_m:
+        return u_n_m, 0.0
+    return -torque_limit_n_m, gear_ratio * (-torque_limit_n_m - u_n_m)
+
+
 def make_law(p: InverterControllerParams, ts_s: float, master_mode: int = -1) -> SwitchingLaw:
     """A fresh switching law of the configured torque controller."""
     return make_law_by_name(p.torque_controller, p, ts_s, master_mode)
@@ -63,14 +91,22 @@ class InverterController:
             raise ValueError(f'inverter side must be one of {SIDES}, got {side!r}')
         self.p = p
         self.side = side
-        self.speed_loops = (make_speed_controller(p, tc_s), make_speed_controller(p, tc_s))
+        self.speed_loop = make_speed_controller(p, tc_s)
         self.law = make_law(p, ts_s, master_mode)
+        self._limit_n_m = p.speed_params.torque_limit_n_m
+        self._gear = p.friction_brake.gear_ratio
 
     def tick(self, omega_ref_rad_per_s: float, omega_front_rad_per_s: float,
-             omega_rear_rad_per_s: float) -> np.ndarray:
-        """Torque references from the speed loops, into the law parameters; returns them."""
+             omega_rear_rad_per_s: float) -> list[float]:
+        """The tick's command (:func:`command_names`): the speed loop's torque reference for
+        both motors in the law parameters, then the front and rear brake torques."""
         params = self.law.params
-        params[P_T_REF] = self.speed_loops[0].step(omega_ref_rad_per_s, omega_front_rad_per_s)
-        params[P_T_REF + 1] = self.speed_loops[1].step(omega_ref_rad_per_s,
-                                                        omega_rear_rad_per_s)
-        return params
+        omega = 0.5 * (omega_front_rad_per_s + omega_rear_rad_per_s)
+        t_ref, brake = split_brake(self.speed_loop.step(omega_ref_rad_per_s, omega),
+                                   self._limit_n_m, self._gear)
+        params[P_T_REF] = t_ref
+        params[P_T_REF + 1] = t_ref
+        command = params.tolist()
+        command.append(brake)
+        command.append(brake)
+        return command

@@ -32,7 +32,7 @@ from ev_common.topics import (
     measurement_topic,
     switching_topic,
 )
-from ev_controllers.inverter_controller import InverterController, law_names
+from ev_controllers.inverter_controller import InverterController, command_names, law_names
 from ev_controllers.params import InverterControllerParams
 
 _NODE_PARAMS = ('side', 'tc_s', 'ts_s', 'exchange')
@@ -58,7 +58,7 @@ class InverterControllerNode(Node):
         self.core = InverterController(params, side, tc_s, ts_s)
         self.side = side
         name = params.torque_controller
-        self._enc = messages.command_encoder(name, law_names(name)[0])
+        self._enc = messages.command_encoder(name, command_names(name))
         self._i = tuple(WHEEL_NAMES.index(w) for w in SIDE_WHEELS[side])
         self._i_ref = WHEEL_NAMES.index(SIDE_WHEELS[side][0])
         self._pub = self.create_publisher(JointState, command_topic(side), PUBLISH_QOS)
@@ -114,9 +114,8 @@ class InverterControllerNode(Node):
         if t_ns != self._last[0]:
             if self._last[0] is not None and t_ns < self._last[0]:
                 return              # an old step: its answer went out already
-            params = self.core.tick(self._refs[t_ns], self._wheels[1],
-                                    self._wheels[2]).tolist()
-            self._last = (t_ns, self._enc.encode(t_ns, params))
+            command = self.core.tick(self._refs[t_ns], self._wheels[1], self._wheels[2])
+            self._last = (t_ns, self._enc.encode(t_ns, command))
             for old in [t for t in self._refs if t < t_ns]:
                 del self._refs[old]
         self._pub.publish(self._last[1])

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from pathlib import Path
 
 from ev_common.config import config_dir, load_params, require
@@ -126,6 +127,32 @@ class DtcParams:
 
 
 @dataclasses.dataclass(frozen=True)
+class FrictionBrakeParams:
+    """Series blending of the friction brakes with regeneration, per wheel.
+
+    The speed controller's output may go below -T_max by ``torque_limit_n_m / gear_ratio``
+    (motor-shaft equivalent): the motor regenerates up to -T_max and the friction brake takes
+    the rest, T_brake,wheel = G max(0, -T_max - u) <= ``torque_limit_n_m``. 0 disables the
+    brakes (the paper's drive has none).
+    """
+
+    #: The most friction torque one wheel's brake applies (N m at the wheel).
+    torque_limit_n_m: float
+    #: The controller's model of the motor-to-wheel gear (equal to plant.yaml's).
+    gear_ratio: float
+
+    def __post_init__(self) -> None:
+        require(self.torque_limit_n_m >= 0.0, 'torque_limit_n_m',
+                f'must be >= 0, got {self.torque_limit_n_m!r}')
+        _positive(self, 'gear_ratio')
+
+    @property
+    def reach_n_m(self) -> float:
+        """How far below -T_max the speed controller's output may go (motor-shaft N m)."""
+        return self.torque_limit_n_m / self.gear_ratio
+
+
+@dataclasses.dataclass(frozen=True)
 class InverterControllerParams:
     """One inverter's controller: speed loops of its two motors and the switching law."""
 
@@ -138,6 +165,12 @@ class InverterControllerParams:
     dtc: DtcParams
     dtfc: DtfcParams
     dtnc: DtncParams
+    friction_brake: FrictionBrakeParams
+
+    @property
+    def speed_params(self) -> SpeedPiParams | IncrementalSpeedParams:
+        """The section of the configured speed controller."""
+        return getattr(self, f'speed_{self.speed_controller}')
 
     def __post_init__(self) -> None:
         require(self.torque_controller in TORQUE_CONTROLLERS, 'torque_controller',
@@ -162,6 +195,20 @@ class DifferentialParams:
 
 def default_controllers_file() -> Path:
     return config_dir() / 'controllers.yaml'
+
+
+#: Overlays of controllers.yaml per mechanics mode: the speed loops are tuned for the plant
+#: they see (a shaft alone, or a wheel that carries a quarter of the car).
+MECHANICS_OVERLAYS = {'vehicle': 'controllers_vehicle.yaml'}
+
+
+def default_controllers_files(mechanics: str) -> str:
+    """The rig's layered controller files for a mechanics mode, ``os.pathsep``-separated:
+    controllers.yaml, then its overlay for the mode if it has one."""
+    files = [default_controllers_file()]
+    if mechanics in MECHANICS_OVERLAYS:
+        files.append(config_dir() / MECHANICS_OVERLAYS[mechanics])
+    return os.pathsep.join(str(f) for f in files)
 
 
 def load_inverter_controller_params(path: str | Path | None = None,

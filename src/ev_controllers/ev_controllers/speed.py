@@ -25,19 +25,23 @@ ANN_SIZES = (2, 8, 1)
 class SpeedPi:
     """Discrete PI with output limit and clamping anti-windup (conditional integration).
 
-        e = omega* - omega,   u = kp e + I,   T* = clip(u, -T_max, T_max)
+        e = omega* - omega,   u = kp e + I,   T* = clip(u, -T_max - B, T_max)
         I <- I + ki tc e      unless u is beyond the limit and e would drive it further
+
+    B (``brake_reach_n_m``) is the friction brakes' share below -T_max (motor-shaft N m,
+    ev_controllers.params.FrictionBrakeParams); 0 without brakes.
 
     Explicit state: ``integral_n_m``. Forward-Euler integration at the tick ``tc_s``; with the
     clamping rule |I| never exceeds T_max + kp |e| of the tick it saturated in, so the recovery
     after a long saturation is immediate (no windup), which is what a PI without the rule lacks.
     """
 
-    __slots__ = ('p', 'tc_s', 'integral_n_m')
+    __slots__ = ('p', 'tc_s', 'lower_n_m', 'integral_n_m')
 
-    def __init__(self, p: SpeedPiParams, tc_s: float) -> None:
+    def __init__(self, p: SpeedPiParams, tc_s: float, brake_reach_n_m: float = 0.0) -> None:
         self.p = p
         self.tc_s = tc_s
+        self.lower_n_m = -p.torque_limit_n_m - brake_reach_n_m
         self.integral_n_m = 0.0
 
     def step(self, omega_ref_rad_per_s: float, omega_rad_per_s: float) -> float:
@@ -46,10 +50,10 @@ class SpeedPi:
         _check_error(e, omega_ref_rad_per_s, omega_rad_per_s, 'PI')
         p = self.p
         u = p.kp_n_m_s_per_rad * e + self.integral_n_m
-        limit = p.torque_limit_n_m
-        if not ((u >= limit and e > 0.0) or (u <= -limit and e < 0.0)):
+        limit, lower = p.torque_limit_n_m, self.lower_n_m
+        if not ((u >= limit and e > 0.0) or (u <= lower and e < 0.0)):
             self.integral_n_m += p.ki_n_m_per_rad * self.tc_s * e
-        return min(max(u, -limit), limit)
+        return min(max(u, lower), limit)
 
 
 def _check_error(e: float, omega_ref: float, omega: float, name: str) -> None:
@@ -60,17 +64,19 @@ def _check_error(e: float, omega_ref: float, omega: float, name: str) -> None:
 
 class IncrementalSpeed:
     """Velocity-form controller on a normalised map (ev_controllers.params
-    .IncrementalSpeedParams): T*[k] = clip(T*[k-1] + K_u f(e_n, de_n), +/- T_max). The torque
-    reference itself is the state, so the limit cannot wind anything up. The first tick has
-    de = 0. Explicit state: ``torque_n_m``, ``error_prev_rad_per_s``."""
+    .IncrementalSpeedParams): T*[k] = clip(T*[k-1] + K_u f(e_n, de_n), -T_max - B, T_max),
+    B the friction brakes' reach as for :class:`SpeedPi`. The torque reference itself is the
+    state, so the limit cannot wind anything up. The first tick has de = 0. Explicit state:
+    ``torque_n_m``, ``error_prev_rad_per_s``."""
 
-    __slots__ = ('p', 'fn', 'name', 'torque_n_m', 'error_prev_rad_per_s')
+    __slots__ = ('p', 'fn', 'name', 'lower_n_m', 'torque_n_m', 'error_prev_rad_per_s')
 
     def __init__(self, p: IncrementalSpeedParams, fn: Callable[[float, float], float],
-                 name: str) -> None:
+                 name: str, brake_reach_n_m: float = 0.0) -> None:
         self.p = p
         self.fn = fn
         self.name = name
+        self.lower_n_m = -p.torque_limit_n_m - brake_reach_n_m
         self.torque_n_m = 0.0
         self.error_prev_rad_per_s = float('nan')
 
@@ -82,9 +88,8 @@ class IncrementalSpeed:
         self.error_prev_rad_per_s = e
         e_n = min(max(e / p.error_scale_rad_per_s, -1.0), 1.0)
         de_n = min(max(de / p.error_change_scale_rad_per_s, -1.0), 1.0)
-        limit = p.torque_limit_n_m
         self.torque_n_m = min(max(self.torque_n_m + p.output_scale_n_m * self.fn(e_n, de_n),
-                                  -limit), limit)
+                                  self.lower_n_m), p.torque_limit_n_m)
         return self.torque_n_m
 
 
@@ -112,11 +117,15 @@ def neural_speed_map(weights_file: str) -> Callable[[float, float], float]:
 
 
 def make_speed_controller(p: InverterControllerParams, tc_s: float):
-    """A fresh speed controller of the configured kind (files are read and checked here)."""
+    """A fresh speed controller of the configured kind (files are read and checked here), its
+    output range extended below -T_max by the friction brakes' reach."""
+    reach = p.friction_brake.reach_n_m
     if p.speed_controller == 'pi':
-        return SpeedPi(p.speed_pi, tc_s)
+        return SpeedPi(p.speed_pi, tc_s, reach)
     if p.speed_controller == 'fl':
-        return IncrementalSpeed(p.speed_fl, fuzzy_speed_map(p.speed_fl.surface_file), 'FL')
+        return IncrementalSpeed(p.speed_fl, fuzzy_speed_map(p.speed_fl.surface_file), 'FL',
+                                reach)
     if p.speed_controller == 'ann':
-        return IncrementalSpeed(p.speed_ann, neural_speed_map(p.speed_ann.weights_file), 'ANN')
+        return IncrementalSpeed(p.speed_ann, neural_speed_map(p.speed_ann.weights_file), 'ANN',
+                                reach)
     raise ValueError(f'unknown speed controller {p.speed_controller!r}')

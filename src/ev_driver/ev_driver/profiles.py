@@ -97,6 +97,10 @@ class Route:
     def phase_starts_s(self) -> tuple[float, ...]:
         return self._starts
 
+    def phase_bounds(self) -> tuple[tuple[str, float, float], ...]:
+        """(name, start s, end s) of each phase."""
+        return tuple((ph.name, a, ph.t_end_s) for ph, a in zip(self.phases, self._starts))
+
     def phase_at(self, t_s: float) -> int:
         """Index of the phase that holds time t (phase i holds [start_i, end_i))."""
         return min(bisect.bisect_right(self._ends, t_s), len(self.phases) - 1)
@@ -127,15 +131,20 @@ class Route:
 
 @dataclasses.dataclass(frozen=True)
 class SpeedTrace:
-    """A sampled speed trace, linear between samples, zero steering and grade."""
+    """A sampled speed trace, linear between samples, zero steering and grade. ``phases``:
+    (name, start s, end s) of the cycle's phases (data/phases.yaml), one phase if unknown."""
 
     name: str
     time_s: tuple[float, ...]
     speed_m_per_s: tuple[float, ...]
+    phases: tuple[tuple[str, float, float], ...] = ()
 
     @property
     def duration_s(self) -> float:
         return self.time_s[-1]
+
+    def phase_bounds(self) -> tuple[tuple[str, float, float], ...]:
+        return self.phases or ((self.name, self.time_s[0], self.time_s[-1]),)
 
     def setpoint(self, t_s: float) -> Setpoint:
         ts, vs = self.time_s, self.speed_m_per_s
@@ -205,7 +214,21 @@ def load_trace(path: str | Path) -> SpeedTrace:
         v.append(vi)
     if len(t) < 2:
         raise ProfileError(f'{path}: a trace needs at least two samples')
-    return SpeedTrace(path.stem, tuple(t), tuple(v))
+    return SpeedTrace(path.stem, tuple(t), tuple(v), cycle_phases(path.stem, t[-1]))
+
+
+def cycle_phases(name: str, duration_s: float) -> tuple[tuple[str, float, float], ...]:
+    """(name, start, end) of a shipped cycle's phases (data/phases.yaml); () if not listed or
+    if the listed phases do not end at ``duration_s`` (a file of the same name that is not the
+    shipped cycle)."""
+    table = yaml.safe_load((DATA_DIR / 'phases.yaml').read_text())
+    if name not in table:
+        return ()
+    out, start = [], 0.0
+    for phase, end in table[name]:
+        out.append((str(phase), start, float(end)))
+        start = float(end)
+    return tuple(out) if abs(start - duration_s) < 1e-9 else ()
 
 
 def available_profiles() -> list[str]:

@@ -1,11 +1,14 @@
-"""Battery on the shared DC bus: open-circuit voltage table and series resistance.
+"""The shared DC bus: battery (open-circuit voltage table, series resistance) and the
+inverters' DC-link capacitor C across its terminals.
 
-    v_dc = OCV(SOC) - R_b i_bat,    d SOC / dt = -i_bat / (3600 C_Ah)
+    i_bat = (OCV(SOC) - v_C) / R_b,   C dv_C/dt = i_bat - i_dc,l - i_dc,r,
+    d SOC / dt = -i_bat / (3600 C_Ah),   v_dc = v_C
 
-i_bat > 0 discharges; regeneration (i_bat < 0) charges through the same resistance. OCV is
-linear between the table points and held at the end values outside them (as np.interp, which
-numba makes three times slower than this loop over a dozen points). There is no
-DC-link capacitor: the bus voltage follows the battery current without delay.
+i_bat > 0 discharges; regeneration (i_bat < 0) charges through the same resistance. The
+capacitor takes the inverters' switching ripple (R_b C of a few switching periods), so the
+battery's resistive loss is that of the period-mean current, as in a real drive. OCV is linear
+between the table points and held at the end values outside them (as np.interp, which numba
+makes three times slower than this loop over a dozen points).
 """
 from __future__ import annotations
 

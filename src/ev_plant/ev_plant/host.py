@@ -15,11 +15,20 @@ from typing import Callable, Sequence
 import numpy as np
 
 from ev_common.switching import LawError, SwitchingLaw
-from ev_common.topics import DRIVER_CHANNELS, PLANT_STATE_CHANNELS, SIDES, SURFACE_NAMES
+from ev_common.topics import (
+    BRAKE_CHANNELS,
+    DRIVER_CHANNELS,
+    PLANT_STATE_CHANNELS,
+    SIDE_WHEELS,
+    SIDES,
+    SURFACE_NAMES,
+    WHEEL_NAMES,
+)
 from ev_plant import kernel
 from ev_plant.layout import (
     DISTANCE,
     E_BATT_LOSS,
+    E_BRAKE,
     E_CHEM,
     E_CU,
     E_EXT,
@@ -51,9 +60,12 @@ _I_SPEED, _I_STEER, _I_GRADE, _I_SURFACE = (DRIVER_CHANNELS.index(c) for c in (
 #: State slot of each PLANT_STATE_CHANNELS entry; the computed channels get a placeholder slot.
 _STATE_SLOTS = np.array([DISTANCE, SOC, SOC, VX, VY, YAW_RATE, POS_X, POS_Y, HEADING, E_CHEM,
                          E_BATT_LOSS, E_TERM_OUT, E_TERM_IN, E_CU, E_FRICTION, E_ROAD, E_GRADE,
-                         E_TYRE, E_EXT, SOC, SOC])
-_I_VDC, _I_CU, _I_MAG, _I_KIN = (PLANT_STATE_CHANNELS.index(c) for c in (
-    'v_dc_v', 'copper_loss_j', 'magnetic_energy_j', 'kinetic_energy_j'))
+                         E_TYRE, E_EXT, SOC, SOC, E_BRAKE, SOC, SOC])
+_I_VDC, _I_CU, _I_MAG, _I_KIN, _I_KIN_BODY, _I_DC_LINK = (PLANT_STATE_CHANNELS.index(c) for c in (
+    'v_dc_v', 'copper_loss_j', 'magnetic_energy_j', 'kinetic_energy_j',
+    'body_kinetic_energy_j', 'dc_link_energy_j'))
+#: Wheel index (fl fr rl rr) of each side's (front, rear) brake channel.
+_BRAKE_WHEELS = {side: tuple(WHEEL_NAMES.index(w) for w in SIDE_WHEELS[side]) for side in SIDES}
 assert len(_STATE_SLOTS) == len(PLANT_STATE_CHANNELS)
 
 
@@ -91,16 +103,34 @@ class PlantHost:
             self._roads[key] = road
         return road
 
-    def set_law_command(self, side: str, law_name: str, params: Sequence[float]) -> None:
-        """The inverter controller's command for this tick: its law and the law's parameters."""
+    def set_brake_command(self, side: str, command: Sequence[float]) -> None:
+        """The brake torques at the end of an inverter controller's command (BRAKE_CHANNELS),
+        for the side's front and rear wheel; switching exchange mode needs only these."""
+        front, rear = command[-2], command[-1]
+        if not (math.isfinite(front) and math.isfinite(rear) and front >= 0.0 and rear >= 0.0):
+            raise PlantError(f'inverter {side}: brake torques {BRAKE_CHANNELS} must be finite '
+                             f'and >= 0, got {[front, rear]}; not integrated')
+        i_f, i_r = _BRAKE_WHEELS[side]
+        brakes = self.plant.brake_torque_n_m
+        limit = self.params.vehicle.brake_torque_max_n_m
+        brakes[i_f] = min(front, limit)
+        brakes[i_r] = min(rear, limit)
+
+    def set_law_command(self, side: str, law_name: str, command: Sequence[float]) -> None:
+        """The inverter controller's command for this tick: its law, the law's parameters and
+        the two brake torques (ev_controllers.inverter_controller.command_names)."""
         law = self.laws[side]
         if law is None or self.law_names[side] != law_name:
             law = self._law_factory(law_name)
             self.laws[side] = law
             self.law_names[side] = law_name
-        if len(params) != law.params.size:
+        n_brake = len(BRAKE_CHANNELS)
+        if len(command) != law.params.size + n_brake:
             raise PlantError(f'inverter {side}: law {law_name!r} takes {law.params.size} '
-                             f'parameters, the command has {len(params)}')
+                             f'parameters and {n_brake} brake torques, the command has '
+                             f'{len(command)} values')
+        params = command[:-n_brake]
+        self.set_brake_command(side, command)
         try:
             law.check_table(params)
         except LawError as exc:
@@ -150,4 +180,6 @@ class PlantHost:
         values[_I_CU] = float(x[E_CU] + x[E_CU + 1] + x[E_CU + 2] + x[E_CU + 3])
         values[_I_MAG] = float(self._out[kernel.TO_MAGNETIC])
         values[_I_KIN] = float(self._out[kernel.TO_KINETIC])
+        values[_I_KIN_BODY] = float(self._out[kernel.TO_KINETIC_BODY])
+        values[_I_DC_LINK] = float(self._out[kernel.TO_DC_LINK])
         return values

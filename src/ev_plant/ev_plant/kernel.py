@@ -31,6 +31,7 @@ from ev_plant.layout import (
     AY_FILT,
     DISTANCE,
     E_BATT_LOSS,
+    E_BRAKE,
     E_CHEM,
     E_CU,
     E_EXT,
@@ -57,6 +58,8 @@ from ev_plant.layout import (
     POS_Y,
     PSI,
     Q_DC,
+    Q_VC,
+    RD_BRAKE,
     RD_COS_GRADE,
     RD_COS_STEER,
     RD_EXT_TORQUE,
@@ -77,7 +80,10 @@ from ev_plant.layout import (
     SM_VDC,
     SM_VECTOR,
     SOC,
+    V_C,
     V_DC_MEAN,
+    VP_BRAKE_W,
+    VP_C_DC,
     VP_CAP_AS,
     VP_CF,
     VP_CR,
@@ -127,15 +133,14 @@ def motor_currents(x, mp, wk):
 def bus(x, sw, vp, soc_bp, ocv_v, wk):
     """The inverters' DC currents and the bus voltage for vector ``sw``, from currents in ``wk``.
 
-    Returns (i_dc_left, i_dc_right, v_dc, ocv).
+    Returns (i_dc_left, i_dc_right, v_dc, ocv); v_dc is the DC-link capacitor's voltage.
     """
     i_dc_l = dc_current(sw[0], sw[1], sw[2], wk[WK_I + 0], wk[WK_I + 1], wk[WK_I + 8],
                         wk[WK_I + 9])
     i_dc_r = dc_current(sw[3], sw[4], sw[5], wk[WK_I + 4], wk[WK_I + 5], wk[WK_I + 12],
                         wk[WK_I + 13])
     ocv = open_circuit_voltage(x[SOC], soc_bp, ocv_v)
-    v_dc = ocv - vp[VP_RB] * (i_dc_l + i_dc_r)
-    return i_dc_l, i_dc_r, v_dc, ocv
+    return i_dc_l, i_dc_r, x[V_C], ocv
 
 
 @jit
@@ -153,7 +158,7 @@ def derivative(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, dx, wk):
     battery = losses + work + stored-energy change can be checked on the result.
     """
     i_dc_l, i_dc_r, v_dc, ocv = electrical_outputs(x, sw, mp, vp, soc_bp, ocv_v, wk)
-    i_bat = i_dc_l + i_dc_r
+    i_bat = (ocv - v_dc) / vp[VP_RB]
     val, vbl = alpha_beta_voltage(sw[0], sw[1], sw[2], v_dc)
     var, vbr = alpha_beta_voltage(sw[3], sw[4], sw[5], v_dc)
     gear = vp[VP_GEAR]
@@ -162,6 +167,8 @@ def derivative(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, dx, wk):
     p_cu = 0.0
     p_fric = 0.0
     p_ext = 0.0
+    p_brake = 0.0
+    w_brake = vp[VP_BRAKE_W]
     for m in range(4):
         b = PSI + 4 * m
         isa, isb = wk[WK_I + 4 * m], wk[WK_I + 4 * m + 1]
@@ -203,9 +210,11 @@ def derivative(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, dx, wk):
             t_load = r_w * (f_rr + f_wind + f_g) * 0.25
             f_visc = gear * gear * mp[i, MP_F]
             t_ext = road[RD_EXT_TORQUE + i]
-            dx[OMEGA_W + i] = (gear * torque[i] - f_visc * w - t_load + t_ext) \
+            t_brake = road[RD_BRAKE + i] * smooth_sign(w / w_brake)
+            dx[OMEGA_W + i] = (gear * torque[i] - f_visc * w - t_load + t_ext - t_brake) \
                 / wheel_inertia(vp, mp[i, MP_J])
             p_fric += f_visc * w * w
+            p_brake += t_brake * w
             p_road += 0.25 * (f_rr + f_wind) * v_i
             p_grade += 0.25 * f_g * v_i
             p_ext += t_ext * w
@@ -256,9 +265,11 @@ def derivative(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, dx, wk):
             mz += xi * fby - yi * fbx
             f_visc = gear * gear * mp[i, MP_F]
             t_ext = road[RD_EXT_TORQUE + i]
-            dx[OMEGA_W + i] = (gear * torque[i] - f_visc * w - r_w * fx + t_ext) \
+            t_brake = road[RD_BRAKE + i] * smooth_sign(w / w_brake)
+            dx[OMEGA_W + i] = (gear * torque[i] - f_visc * w - r_w * fx + t_ext - t_brake) \
                 / wheel_inertia(vp, mp[i, MP_J])
             p_fric += f_visc * w * w
+            p_brake += t_brake * w
             p_tyre += fx * (s - u) - fy * wl
             p_ext += t_ext * w
         f_rr, f_wind, f_g = road_load(vx, cg, sg, wind, vp)
@@ -293,6 +304,9 @@ def derivative(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, dx, wk):
     dx[Q_DC + 1] = i_dc_r
     dx[E_EXT] = p_ext
     dx[V_DC_MEAN] = 0.0
+    dx[E_BRAKE] = p_brake
+    dx[V_C] = (i_bat - i_dc_l - i_dc_r) / vp[VP_C_DC]
+    dx[Q_VC] = v_dc
 
 
 @jit
@@ -393,17 +407,14 @@ def advance_tick(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, period0, n_pe
         _apply_law_output(out, sw, 3)
         row = samples[j]
         record(x, sw, mp, vp, soc_bp, ocv_v, t, row, wk)
-        q_l, q_r = x[Q_DC], x[Q_DC + 1]
+        q_l, q_r, q_v = x[Q_DC], x[Q_DC + 1], x[Q_VC]
         for _s in range(n_sub):
             rk4_step(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, h, k, wk)
         i_mean_l = (x[Q_DC] - q_l) / ts
         i_mean_r = (x[Q_DC + 1] - q_r) / ts
         row[SM_I_DC_MEAN] = i_mean_l
         row[SM_I_DC_MEAN + 1] = i_mean_r
-        # v_dc = OCV(SOC) - R_b i_dc: its period mean from the charge integrals, exact up to
-        # the OCV change over one period (~1e-9 relative)
-        x[V_DC_MEAN] = open_circuit_voltage(x[SOC], soc_bp, ocv_v) \
-            - vp[VP_RB] * (i_mean_l + i_mean_r)
+        x[V_DC_MEAN] = (x[Q_VC] - q_v) / ts
     return np.all(np.isfinite(x))
 
 
@@ -417,11 +428,14 @@ def integrate_fixed_vector(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, h, 
 
 
 
-#: Layout of :func:`tick_outputs`: 4 motor torques (N m), magnetic and kinetic energy (J).
+#: Layout of :func:`tick_outputs`: 4 motor torques (N m), magnetic and kinetic energy and the
+#: body's share of the kinetic energy (J).
 TO_TORQUE = 0
 TO_MAGNETIC = 4
 TO_KINETIC = 5
-N_TICK_OUT = 6
+TO_KINETIC_BODY = 6
+TO_DC_LINK = 7
+N_TICK_OUT = 8
 
 
 @jit
@@ -430,7 +444,8 @@ def tick_outputs(x, mp, vp, vehicle_mode, out):
 
     T_m = 3/2 p (psi_s_alpha i_s_beta - psi_s_beta i_s_alpha);
     W_mag = 3/4 sum (psi_s . i_s + psi_r . i_r) (1/2 i^T L i with the 3/2 of alpha-beta);
-    W_kin = 1/2 J_eq sum w_i^2 (+ 1/2 m (vx^2 + vy^2) + 1/2 I_z r^2 in vehicle mode).
+    W_kin = 1/2 J_eq sum w_i^2 (+ W_body = 1/2 m (vx^2 + vy^2) + 1/2 I_z r^2 in vehicle mode);
+    W_C = 1/2 C v_C^2 in the DC link.
     """
     w_mag = 0.0
     w_kin = 0.0
@@ -441,8 +456,11 @@ def tick_outputs(x, mp, vp, vehicle_mode, out):
         w_mag += 0.75 * (x[b] * isa + x[b + 1] * isb + x[b + 2] * ira + x[b + 3] * irb)
         w = x[OMEGA_W + m]
         w_kin += 0.5 * wheel_inertia(vp, mp[m, MP_J]) * w * w
+    w_body = 0.0
     if vehicle_mode != 0:
-        w_kin += 0.5 * vp[VP_MASS] * (x[VX] * x[VX] + x[VY] * x[VY]) \
+        w_body = 0.5 * vp[VP_MASS] * (x[VX] * x[VX] + x[VY] * x[VY]) \
             + 0.5 * vp[VP_IZ] * x[YAW_RATE] * x[YAW_RATE]
     out[TO_MAGNETIC] = w_mag
-    out[TO_KINETIC] = w_kin
+    out[TO_KINETIC] = w_kin + w_body
+    out[TO_KINETIC_BODY] = w_body
+    out[TO_DC_LINK] = 0.5 * vp[VP_C_DC] * x[V_C] * x[V_C]

@@ -49,7 +49,10 @@ Q_DC = 42               # 2 charge integrals of the inverters' DC currents (C)
 E_EXT = 44              # work of the external wheel torques (J), an input like the battery's
 #: Mean DC-bus voltage over the last switching period (V); set per period, not integrated.
 V_DC_MEAN = 45
-N_STATE = 46
+E_BRAKE = 46            # friction-brake loss (J)
+V_C = 47                # DC-link capacitor voltage = the bus voltage (V)
+Q_VC = 48               # integral of V_C (V s): the period mean of the bus voltage
+N_STATE = 49
 
 # --- per-motor parameter row (motor_p[m, :]) ---------------------------------------------
 MP_RS, MP_RR, MP_LS, MP_LR, MP_LM, MP_P, MP_J, MP_F, MP_DET = range(9)
@@ -57,8 +60,9 @@ N_MP = 9
 
 # --- vehicle parameter vector (veh_p) ------------------------------------------------------
 (VP_MASS, VP_IZ, VP_R, VP_JW, VP_GEAR, VP_AREA, VP_CD, VP_CRR, VP_RHO, VP_L, VP_TRACK, VP_LF,
- VP_HCG, VP_CF, VP_CR, VP_TAU_LT, VP_V_ROLL, VP_V_FLOOR, VP_RB, VP_CAP_AS) = range(20)
-N_VP = 20
+ VP_HCG, VP_CF, VP_CR, VP_TAU_LT, VP_V_ROLL, VP_V_FLOOR, VP_RB, VP_CAP_AS,
+ VP_BRAKE_W, VP_C_DC) = range(22)
+N_VP = 22
 
 # --- road input (road) -----------------------------------------------------------------------
 RD_GRADE = 0            # road grade angle alpha (rad), > 0 uphill
@@ -72,7 +76,10 @@ RD_COS_GRADE = 23
 RD_SIN_GRADE = 24
 RD_COS_STEER = 25
 RD_SIN_STEER = 26
-N_ROAD = 27
+#: 4 friction-brake torques (N m at the wheel, >= 0, opposing the wheel's rotation): the
+#: inverter controllers' command, set per tick.
+RD_BRAKE = 27
+N_ROAD = 31
 
 # --- measurement vector of one inverter: the switching-law contract, MS_* (ev_common.switching)
 

@@ -30,7 +30,11 @@ Two modes (``SimParams.mechanics``):
       sign, so that a car at rest feels no rolling force and the force is full within a few
       v_roll, F_wind = 0.5 rho A C_d (v_x - v_w)|v_x - v_w| (eq 6), F_g = M g sin(alpha)
       (eq 7);
-    - wheels: J_eq d omega/dt = G T_e - G^2 f omega - R F_x + T_ext.
+    - wheels: J_eq d omega/dt = G T_e - G^2 f omega - R F_x + T_ext - T_brake.
+
+In both modes the friction brake of a wheel applies T_brake = T_b s(omega / omega_b) against
+the rotation (T_b the commanded brake torque, omega_b ``brake_speed_scale_rad_per_s``), and its
+power T_brake omega >= 0 is a loss.
 
 J_eq = J_wheel + G^2 J_motor is the inertia at the wheel for a gear ratio G (1 for in-wheel
 direct drive, the paper's layout).
@@ -45,6 +49,8 @@ from ev_common.jit import jit
 from ev_plant.layout import (
     N_VP,
     VP_AREA,
+    VP_BRAKE_W,
+    VP_C_DC,
     VP_CAP_AS,
     VP_CD,
     VP_CF,
@@ -93,6 +99,8 @@ def pack_vehicle(v: VehicleParams, b: BatteryParams) -> np.ndarray:
     p[VP_V_ROLL], p[VP_V_FLOOR] = v.rolling_resistance_speed_scale_m_per_s, \
         v.slip_speed_floor_m_per_s
     p[VP_RB], p[VP_CAP_AS] = b.r_internal_ohm, b.capacity_ah * 3600.0
+    p[VP_BRAKE_W] = v.brake_speed_scale_rad_per_s
+    p[VP_C_DC] = b.dc_link_capacitance_f
     return p
 
 

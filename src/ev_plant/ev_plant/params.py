@@ -95,6 +95,11 @@ class VehicleParams:
     load_transfer_time_constant_s: float
     rolling_resistance_speed_scale_m_per_s: float
     slip_speed_floor_m_per_s: float
+    #: The most torque one wheel's friction brake can apply (N m); commands beyond it saturate.
+    brake_torque_max_n_m: float
+    #: A brake's torque is T smooth_sign(omega / scale): full against the rotation above a few
+    #: scales, zero at rest (a smooth stand-in for Coulomb friction that RK4 can integrate).
+    brake_speed_scale_rad_per_s: float
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -114,18 +119,23 @@ class VehicleParams:
 
 @dataclasses.dataclass(frozen=True)
 class BatteryParams:
-    """Battery on the shared DC bus: OCV(SOC) table, series resistance, capacity."""
+    """The shared DC bus: battery (OCV(SOC) table, series resistance, capacity) and the
+    inverters' DC-link capacitor across it."""
 
     capacity_ah: float
     r_internal_ohm: float
     soc_breakpoints: tuple[float, ...]
     ocv_v: tuple[float, ...]
     soc_initial: float
+    #: Both inverters' DC-link capacitance (F): it carries the switching ripple of the DC
+    #: current, the battery the mean (time constant R_b C).
+    dc_link_capacitance_f: float
 
     def __post_init__(self) -> None:
         _positive(self.capacity_ah, 'capacity_ah')
-        require(self.r_internal_ohm >= 0.0, 'r_internal_ohm',
-                f'must be >= 0, got {self.r_internal_ohm}')
+        _positive(self.dc_link_capacitance_f, 'dc_link_capacitance_f')
+        # > 0: the battery current (OCV - v_C) / R_b is defined by it
+        _positive(self.r_internal_ohm, 'r_internal_ohm')
         require(len(self.soc_breakpoints) >= 2, 'soc_breakpoints', 'needs at least 2 points')
         require(len(self.soc_breakpoints) == len(self.ocv_v), 'ocv_v',
                 f'needs one value per SOC breakpoint ({len(self.soc_breakpoints)}), '

@@ -24,6 +24,7 @@ from ev_plant.layout import (
     AY_FILT,
     DISTANCE,
     E_BATT_LOSS,
+    E_BRAKE,
     E_CHEM,
     E_CU,
     E_EXT,
@@ -38,6 +39,7 @@ from ev_plant.layout import (
     N_SAMPLE,
     N_STATE,
     OMEGA_W,
+    RD_BRAKE,
     RD_COS_GRADE,
     RD_COS_STEER,
     RD_EXT_TORQUE,
@@ -49,6 +51,7 @@ from ev_plant.layout import (
     RD_WIND,
     SAMPLE_INDEX,
     SOC,
+    V_C,
     V_DC_MEAN,
     VX,
 )
@@ -117,8 +120,8 @@ class Samples:
 class EnergyLedger:
     """Energy flows between two plant states (J); the balance
 
-    chemical + external = battery_loss + copper + friction + road + grade + tyre
-                          + delta_magnetic + delta_kinetic + residual
+    chemical + external = battery_loss + copper + friction + road + grade + tyre + brake
+                          + delta_magnetic + delta_kinetic + delta_dc_link + residual
 
     holds with ``residual`` the integration error.
     """
@@ -133,14 +136,16 @@ class EnergyLedger:
     road_j: float
     grade_j: float
     tyre_j: float
+    brake_j: float
     delta_magnetic_j: float
     delta_kinetic_j: float
+    delta_dc_link_j: float
 
     @property
     def residual_j(self) -> float:
         return (self.chemical_j + self.external_j - self.battery_loss_j - self.copper_j
-                - self.friction_j - self.road_j - self.grade_j - self.tyre_j
-                - self.delta_magnetic_j - self.delta_kinetic_j)
+                - self.friction_j - self.road_j - self.grade_j - self.tyre_j - self.brake_j
+                - self.delta_magnetic_j - self.delta_kinetic_j - self.delta_dc_link_j)
 
 
 class Plant:
@@ -155,12 +160,16 @@ class Plant:
         self.state = np.zeros(N_STATE)
         self.state[SOC] = params.battery.soc_initial
         # the bus at rest: no current, so the open-circuit voltage
-        self.state[V_DC_MEAN] = open_circuit_voltage(params.battery.soc_initial, self._soc_bp,
-                                                     self._ocv)
+        self.state[V_C] = open_circuit_voltage(params.battery.soc_initial, self._soc_bp,
+                                               self._ocv)
+        self.state[V_DC_MEAN] = self.state[V_C]
         self.switch_state = np.zeros(6, dtype=np.int64)
         self.period_index = 0
         self._initial_state = self.state.copy()
         self._entry_points: dict = {}
+        #: the kernel's road array of the present tick: the road's, with the brake torques
+        self._road = np.zeros(N_ROAD)
+        self.brake_torque_n_m = np.zeros(4)
 
     @property
     def time_s(self) -> float:
@@ -179,13 +188,27 @@ class Plant:
         return self.advance_periods(law_left, law_right, road,
                                     n_ticks * self.params.sim.periods_per_tick)
 
+    def set_brakes(self, torque_n_m) -> None:
+        """Friction-brake torque command per wheel (fl fr rl rr, N m at the wheel, >= 0),
+        held until changed; a command beyond ``brake_torque_max_n_m`` saturates there."""
+        t = np.asarray(torque_n_m, dtype=np.float64)
+        if t.shape != (4,) or not np.all(np.isfinite(t)) or np.any(t < 0.0):
+            raise PlantError(f'brake torques must be 4 finite values >= 0 (N m), got '
+                             f'{t.tolist()}')
+        np.minimum(t, self.params.vehicle.brake_torque_max_n_m, out=self.brake_torque_n_m)
+
+    def _road_array(self, road: RoadInput) -> np.ndarray:
+        self._road[:] = road.packed
+        self._road[RD_BRAKE:RD_BRAKE + 4] = self.brake_torque_n_m
+        return self._road
+
     def advance_periods(self, law_left: SwitchingLaw, law_right: SwitchingLaw, road: RoadInput,
                         n_periods: int) -> Samples:
         """Advance ``n_periods`` switching periods (switching exchange mode steps one)."""
         sim = self.params.sim
         samples = np.empty((n_periods, N_SAMPLE))
         args = (self.state, self.switch_state, self._mp, self._vp, self._soc_bp, self._ocv,
-                road.packed, self._vehicle_mode, self.period_index, n_periods,
+                self._road_array(road), self._vehicle_mode, self.period_index, n_periods,
                 sim.substeps_per_period, sim.ts_s, law_left.fn, law_left.state, law_left.params,
                 law_left.table, law_right.fn, law_right.state, law_right.params,
                 law_right.table, samples)
@@ -239,7 +262,8 @@ class Plant:
         off) at the configured substep, without laws or samples: for mechanics-only studies."""
         h = self.params.sim.h_s
         kernel.integrate_fixed_vector(self.state, self.switch_state, self._mp, self._vp,
-                                      self._soc_bp, self._ocv, road.packed, self._vehicle_mode,
+                                      self._soc_bp, self._ocv, self._road_array(road),
+                                      self._vehicle_mode,
                                       h, int(round(seconds / h)))
         if not np.all(np.isfinite(self.state)):
             raise PlantError('plant state became non-finite while the vector was held')
@@ -290,6 +314,8 @@ class Plant:
             terminal_out_j=float(d[E_TERM_OUT]), terminal_in_j=float(d[E_TERM_IN]),
             battery_loss_j=float(d[E_BATT_LOSS]), copper_j=float(np.sum(d[E_CU:E_CU + 4])),
             friction_j=float(d[E_FRICTION]), road_j=float(d[E_ROAD]), grade_j=float(d[E_GRADE]),
-            tyre_j=float(d[E_TYRE]),
+            tyre_j=float(d[E_TYRE]), brake_j=float(d[E_BRAKE]),
             delta_magnetic_j=self.magnetic_energy_j(x1) - self.magnetic_energy_j(x0),
-            delta_kinetic_j=self.kinetic_energy_j(x1) - self.kinetic_energy_j(x0))
+            delta_kinetic_j=self.kinetic_energy_j(x1) - self.kinetic_energy_j(x0),
+            delta_dc_link_j=float(self.tick_outputs(x1)[kernel.TO_DC_LINK]
+                                  - self.tick_outputs(x0)[kernel.TO_DC_LINK]))

@@ -28,9 +28,10 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from ev_common.bag import Bag, BagError, read_bag
-from ev_common.cdr import NS_PER_S, decode_float64_multi_array, decode_joint_states
+from ev_common.bag import BagError, read_bag, read_metadata, read_topics
+from ev_common.cdr import NS_PER_S, decode_float64_multi_arrays, decode_joint_states
 from ev_common.topics import (
+    BRAKE_CHANNELS,
     DIFFERENTIAL_TOPIC,
     DRIVER_TOPIC,
     PLANT_STATE_TOPIC,
@@ -42,8 +43,22 @@ from ev_common.topics import (
     command_topic,
     law_state_topic,
 )
+from ev_driver.profiles import SpeedTrace, load_profile
+from ev_plant.layout import SAMPLE_FIELDS
+from ev_rig.energy import (
+    GTR15_SPEED_KM_PER_H,
+    EnergyBreakdown,
+    energy_between,
+    excursions,
+    gtr15_band,
+    road_load_work,
+)
+
+SAMPLE_NAMES = tuple(n for n, _u in SAMPLE_FIELDS)
 
 STEP_MIN_RAD_PER_S = 0.5
+#: Periods with |psi_s| below this fraction of the reference are an unmagnetised machine.
+MAGNETISED_FRACTION = 0.5
 STEADY_WINDOW_S = 0.5
 #: A step counts for rise time and overshoot only if the speed was within this fraction of the
 #: step of the old reference when it came.
@@ -104,7 +119,14 @@ class RunMetrics:
     energy_net_j: float
     energy_chemical_j: float
     vehicle_speed_error_max_km_per_h: float
+    #: (start s, end s, largest excursion beyond the band km/h) of each excursion
     vehicle_speed_excursions: tuple[tuple[float, float, float], ...]
+    speed_band: str
+    energy: EnergyBreakdown
+    energy_by_phase: tuple[EnergyBreakdown, ...]
+    #: (simulated tractive work, closed-form road-load work of the trace) in J, vehicle mode
+    tractive_check_j: tuple[float, float]
+    brake_torque_max_n_m: float
 
     @property
     def energy_net_kwh_per_100km(self) -> float:
@@ -134,9 +156,11 @@ class RunData:
     wheel_torque: np.ndarray
     state: dict[str, np.ndarray]
     torque_ref: np.ndarray           # (ticks, 4) N m
+    brake_torque: np.ndarray         # (ticks, 4) N m at the wheel, commanded
     law_state: dict[str, dict[str, np.ndarray]]
-    samples: np.ndarray              # (periods, fields)
+    samples: np.ndarray              # (periods, fields): the recorded ticks' periods only
     sample_fields: list[str]
+    sample_tick: np.ndarray          # tick index (into t_cmd) of each sample row
 
     def sample(self, name: str) -> np.ndarray:
         try:
@@ -149,38 +173,96 @@ def _channels(names: list[str], values: np.ndarray) -> dict[str, np.ndarray]:
     return {n: values[:, i] for i, n in enumerate(names)}
 
 
-def load_run(bag: Bag) -> RunData:
-    def js(topic: str):
-        msgs = bag.topic(topic)
-        return decode_joint_states([d for _t, d in msgs])
+#: Law-state channels the analysis and the trainer use (the rest are not kept in memory).
+LAW_STATE_KEPT = ('master', 'psi_wb_front', 'psi_wb_rear', 'psi_alpha_wb_front',
+                  'psi_beta_wb_front', 'psi_alpha_wb_rear', 'psi_beta_wb_rear',
+                  'torque_n_m_front', 'torque_n_m_rear', 'vector')
 
-    meta = {k: yaml.safe_load(v['yaml']) for k, v in bag.metadata.items() if 'yaml' in v}
-    t_d, _f, names_d, pos_d, _v, _e = js(DRIVER_TOPIC)
-    t_r, _f, names_r, _p, vel_r, _e = js(DIFFERENTIAL_TOPIC)
-    t_w, _f, names_w, _p, vel_w, eff_w = js(WHEELS_TOPIC)
-    t_s, _f, names_s, pos_s, _v, _e = js(PLANT_STATE_TOPIC)
+
+def _joint_states(keep: tuple[str, ...] | None = None, fields: str = 'position'):
+    """A chunk decoder: (t_ns, frame_id, names, values) of a block of JointState messages,
+    values the ``fields`` array(s) restricted to the channels in ``keep`` (all if None)."""
+    def decode(block):
+        t, frame, names, pos, vel, eff = decode_joint_states(block)
+        if fields == 'position':
+            if keep is None:
+                return t, frame, names, pos
+            idx = [names.index(k) for k in keep if k in names]
+            return t, frame, [names[i] for i in idx], pos[:, idx]
+        arrays = {'position': pos, 'velocity': vel, 'effort': eff}
+        return t, frame, names, tuple(arrays[f] for f in fields.split('+'))
+    return decode
+
+
+def _concat(parts: list, topic: str, path) -> tuple:
+    """Join a topic's per-chunk decoded parts: (t_ns, frame, names, values...)."""
+    if not parts:
+        raise BagError(f'{path}: no topic {topic!r} in the bag')
+    first = parts[0][1]
+    t = np.concatenate([p[1][0] for p in parts])
+    vals = first[3]
+    if isinstance(vals, tuple):
+        joined = tuple(np.concatenate([p[1][3][k] for p in parts]) for k in range(len(vals)))
+    else:
+        joined = np.concatenate([p[1][3] for p in parts])
+    return t, first[1], first[2], joined
+
+
+def load_run(path: str | Path) -> RunData:
+    """Decode a finished bag chunk by chunk (:func:`ev_common.bag.read_topics`): a 30 min run
+    loads in seconds and keeps only the numbers the analysis needs."""
+    path = Path(path)
+    if not path.is_file():
+        read_bag(path)              # the clear error (missing, or only a .partial)
+    meta = {k: yaml.safe_load(v['yaml']) for k, v in read_metadata(path).items() if 'yaml' in v}
+    cmd_keep = ('torque_reference_n_m_front', 'torque_reference_n_m_rear') + BRAKE_CHANNELS
+    decoders = {
+        DRIVER_TOPIC: _joint_states(),
+        DIFFERENTIAL_TOPIC: _joint_states(fields='velocity'),
+        WHEELS_TOPIC: _joint_states(fields='velocity+effort'),
+        PLANT_STATE_TOPIC: _joint_states(),
+        SAMPLES_TOPIC: decode_float64_multi_arrays,
+        **{command_topic(s): _joint_states(cmd_keep) for s in SIDES},
+        **{law_state_topic(s): _joint_states(LAW_STATE_KEPT) for s in SIDES},
+    }
+    raw = read_topics(path, decoders)
+    t_d, _f, names_d, pos_d = _concat(raw[DRIVER_TOPIC], DRIVER_TOPIC, path)
+    t_r, _f, names_r, (vel_r,) = _concat(raw[DIFFERENTIAL_TOPIC], DIFFERENTIAL_TOPIC, path)
+    t_w, _f, names_w, (vel_w, eff_w) = _concat(raw[WHEELS_TOPIC], WHEELS_TOPIC, path)
+    t_s, _f, names_s, pos_s = _concat(raw[PLANT_STATE_TOPIC], PLANT_STATE_TOPIC, path)
     order_r = [names_r.index(w) for w in WHEEL_NAMES]
     order_w = [names_w.index(w) for w in WHEEL_NAMES]
     # the ticks the plant advanced: a graph may also have answered the final state (t_N)
     n_cmd = min(len(t_d), len(t_r), len(t_w) - 1)
     torque_ref = np.zeros((n_cmd, 4))
+    brake = np.zeros((n_cmd, 4))
     law_state = {}
     for side in SIDES:
-        t_c, law, names_c, pos_c, _v, _e = js(command_topic(side))
+        t_c, _law, names_c, pos_c = _concat(raw[command_topic(side)], command_topic(side), path)
         n_cmd = min(n_cmd, len(t_c))
         front, rear = (WHEEL_NAMES.index(w) for w in SIDE_WHEELS[side])
-        torque_ref = torque_ref[:n_cmd]
+        torque_ref, brake = torque_ref[:n_cmd], brake[:n_cmd]
         torque_ref[:, front] = pos_c[:n_cmd, names_c.index('torque_reference_n_m_front')]
         torque_ref[:, rear] = pos_c[:n_cmd, names_c.index('torque_reference_n_m_rear')]
-        _t, _law, names_l, pos_l, _v, _e = js(law_state_topic(side))
+        if BRAKE_CHANNELS[0] in names_c:
+            brake[:, front] = pos_c[:n_cmd, names_c.index(BRAKE_CHANNELS[0])]
+            brake[:, rear] = pos_c[:n_cmd, names_c.index(BRAKE_CHANNELS[1])]
+        _t, _law, names_l, pos_l = _concat(raw[law_state_topic(side)], law_state_topic(side),
+                                           path)
         law_state[side] = _channels(names_l, pos_l)
-    rows = [decode_float64_multi_array(d) for _t, d in bag.topic(SAMPLES_TOPIC)]
-    fields = rows[0][0][1][0].split(',')
-    samples = np.concatenate([r[1] for r in rows]) if rows else np.zeros((0, len(fields)))
+    parts = raw[SAMPLES_TOPIC]
+    fields = list(SAMPLE_NAMES)
+    samples = np.zeros((0, len(fields)))
+    if parts:
+        fields = parts[0][1][0][1][0].split(',')
+        samples = np.concatenate([p[1][1] for p in parts])
+    tc = float(meta['rig.plant']['sim']['tc_s'])
+    t_col = samples[:, fields.index('t_s')] if samples.size else np.zeros(0)
+    sample_tick = np.floor(t_col / tc + 1e-6).astype(np.int64)
     return RunData(meta, t_d[:n_cmd] / NS_PER_S, _channels(names_d, pos_d[:n_cmd]),
                    vel_r[:n_cmd][:, order_r], t_w / NS_PER_S, vel_w[:, order_w],
-                   eff_w[:, order_w], _channels(names_s, pos_s), torque_ref, law_state,
-                   samples, fields)
+                   eff_w[:, order_w], _channels(names_s, pos_s), torque_ref, brake, law_state,
+                   samples, fields, sample_tick)
 
 
 def _crossing(t: np.ndarray, y: np.ndarray, level: float, rising: bool) -> float:
@@ -219,8 +301,7 @@ def _intervals(t: np.ndarray, mask: np.ndarray, dt: float, merge_s: float = 0.02
 
 
 def analyze(path: str | Path) -> tuple[RunMetrics, RunData]:
-    bag = read_bag(path)
-    d = load_run(bag)
+    d = load_run(path)
     scen = d.metadata.get('rig.scenario', {})
     ctl = d.metadata.get('rig.inverter_controller', {})
     plant = d.metadata.get('rig.plant', {})
@@ -231,10 +312,9 @@ def analyze(path: str | Path) -> tuple[RunMetrics, RunData]:
     n = len(d.t_cmd)
     t = d.t_cmd
     speed_end = d.wheel_speed[1:n + 1]            # the speed after the tick
-    per = d.samples.shape[0] // max(n, 1)
-    if per * n != d.samples.shape[0]:
-        n_full = d.samples.shape[0] // per if per else 0
-        n = min(n, n_full)
+    # sample rows of the ticks analysed (a recording profile may keep only some ticks)
+    rows = d.sample_tick < n
+    s_tick = d.sample_tick[rows]
     master_by_wheel = {}
     psi_est_by_wheel = {}
     for side in SIDES:
@@ -280,13 +360,18 @@ def analyze(path: str | Path) -> tuple[RunMetrics, RunData]:
                                       window_error))
         sat = np.abs(d.torque_ref[:n, i]) >= limit - 1e-9
         steady_tick &= ~sat
-        mask = np.repeat(steady_tick, per)
-        torque = d.sample(f'torque_n_m_{w}')[:n * per]
-        e_t = (torque - np.repeat(d.torque_ref[:n, i], per))[mask]
-        psi = d.sample(f'psi_s_wb_{w}')[:n * per]
+        psi = d.sample(f'psi_s_wb_{w}')[rows]
+        # ripple is a property of a running drive: periods of an unmagnetised machine (the
+        # DTC applies zero vectors at standstill with no torque demand) are not ripple
+        mask = steady_tick[s_tick] & (psi > MAGNETISED_FRACTION * psi_ref)
+        torque = d.sample(f'torque_n_m_{w}')[rows]
+        e_t = (torque - d.torque_ref[s_tick, i])[mask]
         e_psi = (psi - psi_ref)[mask]
-        psi_last = psi.reshape(n, per)[:, -1] if n else psi
-        est_err = psi_est_by_wheel[w] - psi_last
+        # the estimator's flux against the plant's at the end of each recorded tick
+        last = np.r_[s_tick[1:] != s_tick[:-1], True] if s_tick.size else s_tick.astype(bool)
+        est_tick = s_tick[last]
+        est_err = psi_est_by_wheel[w][est_tick] - psi[last]
+        est_ok = steady_tick[est_tick] & (psi[last] > MAGNETISED_FRACTION * psi_ref)
         empty = e_t.size == 0
         motors.append(MotorMetrics(
             w, tuple(steps), float(np.mean(errors)) if errors else float('nan'),
@@ -298,31 +383,63 @@ def analyze(path: str | Path) -> tuple[RunMetrics, RunData]:
             float('nan') if empty else float(np.ptp(e_psi)),
             float('nan') if empty else float(np.mean(psi[mask])),
             float(np.mean(master_by_wheel[w])) if n else float('nan'),
-            float(np.sqrt(np.mean(est_err[steady_tick] ** 2))) if steady_tick.any()
-            else float('nan'),
+            float(np.sqrt(np.mean(est_err[est_ok] ** 2))) if est_ok.any() else float('nan'),
             float(np.sum(sat) * tc), tuple(_intervals(t[:n], sat, tc))))
     st = d.state
-    end = -1
+    end = min(n, len(d.t_plant) - 1)
+    vehicle = plant.get('sim', {}).get('mechanics') == 'vehicle'
+    speed = _vehicle_speed(d, plant, vehicle)[1:n + 1]
     v_ref = d.driver['speed_reference_m_per_s'][:n]
-    excursions: list[tuple[float, float, float]] = []
-    err_max = float('nan')
-    if plant.get('sim', {}).get('mechanics') == 'vehicle':
-        vx = st['vx_m_per_s'][1:n + 1]
-        err = (vx - v_ref) * KM_PER_H
-        err_max = float(np.max(np.abs(err))) if n else float('nan')
-        for a, b in _intervals(t[:n], np.abs(err) > 2.0, tc):
-            sel = (t[:n] >= a) & (t[:n] < b)
-            excursions.append((a, b, float(np.max(np.abs(err[sel])))))
+    trace = _trace(scen)
+    err = (speed - v_ref) * KM_PER_H
+    err_max = float(np.max(np.abs(err))) if n else float('nan')
+    t_end = d.t_plant[1:n + 1]
+    if trace is not None:
+        band_kind = 'GTR 15: +/-2 km/h around the trace\'s extremes within +/-1 s'
+        lo, hi = gtr15_band(trace.time_s, trace.speed_m_per_s, t_end)
+        beyond = np.maximum(speed - hi, lo - speed)
+    else:
+        band_kind = '+/-2 km/h around the reference'
+        beyond = np.abs(speed - v_ref) - GTR15_SPEED_KM_PER_H / KM_PER_H
+    excursion_list = excursions(t_end, beyond, tc) if n else []
     route = scen.get('route', '')
+    profile = load_profile(route) if route else None
+    phases = profile.phase_bounds() if profile is not None else ()
+    t_last = float(d.t_plant[end])
+    phase_energy = tuple(energy_between(st, d.t_plant, name, a, min(b, t_last))
+                         for name, a, b in phases if a < t_last)
+    total = energy_between(st, d.t_plant, 'whole run', 0.0, t_last)
+    road_check = (float('nan'), float('nan'))
+    if vehicle and trace is not None:
+        w_trace, _pos, _dist = road_load_work(trace.time_s, trace.speed_m_per_s,
+                                              plant['vehicle'], 0.0, t_last)
+        road_check = (total.tractive_j, w_trace)
     return RunMetrics(
         str(path), str(route), str(plant.get('sim', {}).get('mechanics', '')),
         str(ctl.get('torque_controller', '')), str(ctl.get('speed_controller', '')),
-        float(d.t_plant[min(n, len(d.t_plant) - 1)]), float(st['distance_m'][end]), band,
+        float(d.t_plant[end]), float(st['distance_m'][end]), band,
         psi_ref, limit, float(plant['vehicle']['wheel_radius_m']), tuple(motors),
         float(st['terminal_energy_out_j'][end]),
         float(st['terminal_energy_in_j'][end]),
         float(st['terminal_energy_out_j'][end] - st['terminal_energy_in_j'][end]),
-        float(st['chemical_energy_j'][end]), err_max, tuple(excursions)), d
+        float(st['chemical_energy_j'][end]), err_max, tuple(excursion_list), band_kind,
+        total, phase_energy, road_check, float(np.max(d.brake_torque)) if n else 0.0), d
+
+
+def _vehicle_speed(d: RunData, plant: dict, vehicle: bool) -> np.ndarray:
+    """The car's speed (m/s) per /plant/state sample: the body's in vehicle mode, the mean
+    wheel surface speed in motor_only mode (no body there)."""
+    if vehicle:
+        return d.state['vx_m_per_s']
+    return d.wheel_speed.mean(axis=1) * float(plant['vehicle']['wheel_radius_m'])
+
+
+def _trace(scen: dict) -> SpeedTrace | None:
+    route = scen.get('route')
+    if not route:
+        return None
+    profile = load_profile(route)
+    return profile if isinstance(profile, SpeedTrace) else None
 
 
 def _mean(values) -> float:
@@ -385,17 +502,47 @@ def report(m: RunMetrics) -> str:
         iv = ', '.join(f'{a:.3f}-{b:.3f} s' for a, b in mm.saturation_intervals_s[:6])
         more = ' ...' if len(mm.saturation_intervals_s) > 6 else ''
         lines.append(f'  {mm.wheel:5s}  {mm.torque_saturated_s:6.3f} s  {iv}{more}')
-    if m.mechanics == 'vehicle':
-        lines += ['', f'vehicle speed vs reference: max error '
-                      f'{_fmt(m.vehicle_speed_error_max_km_per_h, ".2f")} km/h; '
-                      f'{len(m.vehicle_speed_excursions)} excursion(s) beyond +/-2 km/h']
-        for a, b, e in m.vehicle_speed_excursions[:8]:
-            lines.append(f'  {a:7.3f} - {b:7.3f} s  up to {e:.2f} km/h')
-    lines += ['', 'battery energy at the terminals (instantaneous power: "returned" includes the '
-                  'reverse flow within switching periods)',
-              f'  drawn {m.energy_drawn_j / 1e3:.1f} kJ, returned {m.energy_returned_j / 1e3:.1f}'
-              f' kJ, net {m.energy_net_j / 1e3:.1f} kJ = {m.energy_net_j / 3.6e3:.2f} Wh '
-              f'({_fmt(m.energy_net_kwh_per_100km, ".1f")} kWh/100 km)']
+    n_exc = len(m.vehicle_speed_excursions)
+    lines += ['', f'speed tolerance ({m.speed_band}): {n_exc} excursion(s); largest '
+                  f'|v - v*| {_fmt(m.vehicle_speed_error_max_km_per_h, ".2f")} km/h']
+    for a, b, e in m.vehicle_speed_excursions[:8]:
+        lines.append(f'  {a:8.3f} - {b:8.3f} s  up to {e:.2f} km/h beyond the band')
+    if n_exc > 8:
+        lines.append(f'  ... {n_exc - 8} more (metrics JSON has all)')
+    lines += ['', 'energy per phase (battery terminals; net kWh/100 km = (drawn - returned) / '
+                  'distance)',
+              '  phase          t (s)         km     drawn kWh  returned kWh  net kWh/100km  '
+              'SOC end']
+    for e in (*m.energy_by_phase, m.energy):
+        lines.append(f'  {e.name:12s} {e.t_start_s:6.0f}-{e.t_end_s:6.0f}  '
+                     f'{e.distance_m / 1e3:7.3f}  {e.drawn_j / 3.6e6:9.3f}  '
+                     f'{e.returned_j / 3.6e6:11.3f}  {_fmt(e.net_kwh_per_100km, "12.2f")}  '
+                     f'{100 * e.soc_end:6.2f} %')
+    e = m.energy
+    ref = max(e.chemical_j, 1e-9)
+    lines += ['', 'energy balance over the run (kJ; share of the cells\' energy)',
+              f'  cells (OCV x current)       {e.chemical_j / 1e3:10.2f}'
+              + (f'   + external work {e.external_j / 1e3:.2f}' if e.external_j else '')]
+    for label, value in (('battery resistance', e.battery_loss_j),
+                         ('motor copper', e.copper_loss_j),
+                         ('motor friction', e.friction_loss_j),
+                         ('tyre slip', e.tyre_loss_j), ('friction brakes', e.brake_loss_j),
+                         ('tractive work at the wheels', e.tractive_j),
+                         ('  of it road load', e.road_work_j), ('  of it grade', e.grade_work_j),
+                         ('  of it body kinetic', e.delta_body_kinetic_j),
+                         ('stored (rotors, fields, DC link)', e.delta_stored_j)):
+        lines.append(f'  {label:28s}{value / 1e3:10.2f}  {100 * value / ref:6.2f} %')
+    lines.append(f'  residual                    {e.residual_j / 1e3:10.4f}  '
+                 f'{100 * e.residual_j / ref:8.4f} %  (closes within 0.5 %: '
+                 f'{"yes" if abs(e.residual_j) <= 0.005 * ref else "NO"})')
+    sim_w, trace_w = m.tractive_check_j
+    if not math.isnan(trace_w):
+        lines.append(f'  tractive work vs closed-form road load of the trace: {sim_w / 1e3:.1f} '
+                     f'vs {trace_w / 1e3:.1f} kJ ({100 * (sim_w / trace_w - 1):+.2f} %)')
+    lines.append(f'  battery terminals: drawn {m.energy_drawn_j / 3.6e3:.2f} Wh, returned '
+                 f'{m.energy_returned_j / 3.6e3:.2f} Wh, net {m.energy_net_j / 3.6e3:.2f} Wh '
+                 f'({_fmt(m.energy_net_kwh_per_100km, ".1f")} kWh/100 km); friction brakes '
+                 f'peak {m.brake_torque_max_n_m:.0f} N m')
     return '\n'.join(lines)
 
 

@@ -24,7 +24,6 @@ from pathlib import Path
 
 import numpy as np
 
-from ev_common.bag import read_bag
 from ev_controllers.params import SPEED_CONTROLLERS, TORQUE_CONTROLLERS
 from ev_rig.analysis import PAPER_TABLE3, RunMetrics, analyze, load_run
 
@@ -129,7 +128,7 @@ def write_plots(cells: list[Cell], out: Path) -> list[Path]:
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    runs = {(c.torque_controller, c.speed_controller): load_run(read_bag(c.bag)) for c in cells}
+    runs = {(c.torque_controller, c.speed_controller): load_run(c.bag) for c in cells}
     files = []
     i_w = ['fl', 'fr', 'rl', 'rr'].index(WHEEL)
 

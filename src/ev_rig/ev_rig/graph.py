@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Callable
 
 from ev_controllers.params import SPEED_CONTROLLERS, TORQUE_CONTROLLERS
+from ev_rig.scenario import RECORDING, parse_window
 
 ROOT = Path(__file__).resolve().parents[3]
 NODES = ROOT / 'ros2_ws' / 'nodes'
@@ -58,7 +59,8 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
               step_timeout_s: float = 1.0,
               on_running: Callable[[dict[str, subprocess.Popen]], None] | None = None,
               exchange: str = 'tick', torque_controller: str | None = None,
-              speed_controller: str | None = None) -> dict[str, int]:
+              speed_controller: str | None = None, recording: str = 'auto',
+              sample_windows_s: tuple[tuple[float, float], ...] = ()) -> dict[str, int]:
     """Run the graph; returns every process's exit code (plant, recorder, ...).
 
     ``step_timeout_s``: how long the plant waits for a step's commands before it stops the run
@@ -70,18 +72,22 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
     from ev_rig.scenario import Scenario, resolve
     r = resolve(Scenario(route=route, mechanics=mechanics, duration_s=duration_s,
                          torque_controller=torque_controller, speed_controller=speed_controller,
-                         plant_params_file=plant_params, controllers_file=controller_params))
+                         plant_params_file=plant_params, controllers_file=controller_params,
+                         recording=recording, sample_windows_s=sample_windows_s))
     sim = r.plant.sim
     log_dir.mkdir(parents=True, exist_ok=True)
     bag.parent.mkdir(parents=True, exist_ok=True)
     env = dict(os.environ)
     env['RIG_PLANT_PARAMS'] = plant_params or str(ROOT / 'ros2_ws' / 'config' / 'plant.yaml')
-    env['RIG_CONTROLLER_PARAMS'] = controller_params or str(ROOT / 'ros2_ws' / 'config'
-                                                            / 'controllers.yaml')
+    # the layered controller files of the mechanics mode, for every node that reads them
+    env['RIG_CONTROLLER_PARAMS'] = r.controllers_files
     procs: dict[str, subprocess.Popen] = {}
     try:
         rec = ['-p', f'bag:={bag}', '-p', f'route:={route}', '-p', f'duration_s:={r.duration_s}',
-               '-p', f'delay_per_message_s:={recorder_delay_s}']
+               '-p', f'delay_per_message_s:={recorder_delay_s}', '-p', f'recording:={recording}']
+        if sample_windows_s:
+            flat = ', '.join(f'{float(x)!r}' for w in sample_windows_s for x in w)
+            rec += ['-p', f'sample_windows_s:=[{flat}]']
         selection = []
         for name, value in (('torque_controller', torque_controller),
                             ('speed_controller', speed_controller)):
@@ -104,8 +110,7 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
                       '-p', f'step_timeout_s:={step_timeout_s}', '-p', f'exchange:={exchange}']
         if mechanics:
             plant_args += ['-p', f'sim.mechanics:={mechanics}']
-        if controller_params:
-            plant_args += ['-p', f'controllers_file:={controller_params}']
+        plant_args += ['-p', f'controllers_file:={r.controllers_files}']
         if torque_controller:       # the law it compiles before the first step
             plant_args += ['-p', f'torque_controller:={torque_controller}']
         procs['plant'] = _start('plant', plant_args, env, log_dir)
@@ -145,6 +150,10 @@ def main(argv: list[str] | None = None) -> int:
                     help='both inverters (default: as in the controllers file)')
     ap.add_argument('--speed-controller', choices=SPEED_CONTROLLERS,
                     help='both inverters (default: as in the controllers file)')
+    ap.add_argument('--record', default='auto', choices=tuple(RECORDING),
+                    help='recording profile of /plant/samples (as python -m ev_rig.run)')
+    ap.add_argument('--sample-window', action='append', default=[], type=parse_window,
+                    metavar='START:END', help='a window (s) of the windows profile; repeatable')
     ap.add_argument('--no-analyze', action='store_true')
     args = ap.parse_args(argv)
     log_dir = args.out.with_suffix('.logs')
@@ -152,7 +161,8 @@ def main(argv: list[str] | None = None) -> int:
     codes = run_graph(args.route, args.mechanics, args.duration, args.out, log_dir,
                       args.plant_params, args.controller_params, exchange=args.exchange,
                       torque_controller=args.torque_controller,
-                      speed_controller=args.speed_controller)
+                      speed_controller=args.speed_controller, recording=args.record,
+                      sample_windows_s=tuple(args.sample_window))
     print(f'graph: finished in {time.monotonic() - t0:.1f} s; exit codes {codes}; logs in '
           f'{log_dir}')
     for name, code in codes.items():

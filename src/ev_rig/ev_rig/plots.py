@@ -15,9 +15,25 @@ from ev_rig.analysis import KM_PER_H, RunData, RunMetrics  # noqa: E402
 _COLORS = {'fl': 'tab:blue', 'fr': 'tab:orange', 'rl': 'tab:green', 'rr': 'tab:red'}
 
 
+def _thin(x: np.ndarray, most: int = 20000) -> np.ndarray:
+    """Every k-th point, at most ``most``: a 30 min run has 1.8 million ticks per line."""
+    return x[::max(1, len(x) // most)]
+
+
 def _zoom_window(m: RunMetrics, d: RunData) -> tuple[float, float]:
-    """A 40 ms window in the middle of the longest steady phase (for ripple plots)."""
+    """A 40 ms window in the middle of the longest steady phase (for ripple plots), inside
+    the recorded samples (a recording profile may keep only some windows)."""
     t = d.t_cmd
+    if len(d.sample_tick) and len(d.sample_tick) < 20 * len(t):
+        ts = d.sample('t_s')
+        # the middle of the recorded window with the highest mean torque demand
+        starts = np.r_[0, np.flatnonzero(np.diff(d.sample_tick) > 1) + 1]
+        ends = np.r_[starts[1:], len(ts)]
+        demand = [np.mean(np.abs(d.torque_ref[np.minimum(d.sample_tick[a:b], len(t) - 1), 0]))
+                  for a, b in zip(starts, ends)]
+        j = int(np.argmax(demand))
+        mid = 0.5 * (ts[starts[j]] + ts[ends[j] - 1])
+        return mid, mid + 0.04
     mid = t[len(t) // 2] if len(t) else 0.0
     steps = sorted({s.t_step_s for mm in m.motors for s in mm.steps})
     bounds = [0.0] + steps + [float(t[-1]) if len(t) else 0.0]
@@ -31,8 +47,6 @@ def _zoom_window(m: RunMetrics, d: RunData) -> tuple[float, float]:
 def write_plots(m: RunMetrics, d: RunData, out_stem: Path) -> list[Path]:
     out_stem.parent.mkdir(parents=True, exist_ok=True)
     files = []
-    n = len(d.t_cmd)
-    per = d.samples.shape[0] // max(n, 1)
     t_samp = d.sample('t_s')
     r_w = m.wheel_radius_m
     title = (f'{m.route}, {m.mechanics}, {m.torque_controller.upper()} + '
@@ -48,19 +62,22 @@ def write_plots(m: RunMetrics, d: RunData, out_stem: Path) -> list[Path]:
 
     # 1. speeds against references
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    tp, tcm = _thin(d.t_plant), _thin(d.t_cmd)
     for i, w in enumerate(WHEEL_NAMES):
-        a1.plot(d.t_plant, d.wheel_speed[:, i], color=_COLORS[w], lw=1, label=f'{w}')
-        a1.plot(d.t_cmd, d.wheel_ref[:, i], color=_COLORS[w], lw=0.8, ls='--')
+        a1.plot(tp, _thin(d.wheel_speed[:, i]), color=_COLORS[w], lw=1, label=f'{w}')
+        a1.plot(tcm, _thin(d.wheel_ref[:, i]), color=_COLORS[w], lw=0.8, ls='--')
     a1.set_ylabel('wheel speed (rad/s)')
     a1.legend(ncol=4, fontsize=8, title='measured (solid), reference (dashed)',
               title_fontsize=8)
     v_ref = d.driver['speed_reference_m_per_s'] * KM_PER_H
-    a2.plot(d.t_cmd, v_ref, 'k--', lw=1, label='driver reference')
+    a2.plot(tcm, _thin(v_ref), 'k--', lw=1, label='driver reference')
     if m.mechanics == 'vehicle':
-        a2.plot(d.t_plant, d.state['vx_m_per_s'] * KM_PER_H, 'k', lw=1, label='vehicle vx')
+        a2.plot(tp, _thin(d.state['vx_m_per_s']) * KM_PER_H, 'k', lw=1, label='vehicle vx')
     else:
-        a2.plot(d.t_plant, d.wheel_speed.mean(axis=1) * r_w * KM_PER_H, 'k', lw=1,
+        a2.plot(tp, _thin(d.wheel_speed.mean(axis=1)) * r_w * KM_PER_H, 'k', lw=1,
                 label='mean wheel surface speed')
+    for a, b, _e in m.vehicle_speed_excursions:
+        a2.axvspan(a, b, color='r', alpha=0.3, lw=0)
     a2.set_ylabel('speed (km/h)')
     a2.set_xlabel('time (s)')
     a2.legend(fontsize=8)
@@ -70,16 +87,15 @@ def write_plots(m: RunMetrics, d: RunData, out_stem: Path) -> list[Path]:
     t0, t1 = _zoom_window(m, d)
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 6))
     for i, w in enumerate(WHEEL_NAMES):
-        tq = d.sample(f'torque_n_m_{w}')[:n * per].reshape(n, per).mean(axis=1)
-        a1.plot(d.t_cmd, tq, color=_COLORS[w], lw=0.8, label=w)
-        a1.plot(d.t_cmd, d.torque_ref[:, i], color=_COLORS[w], lw=0.6, ls='--')
-    a1.set_ylabel('torque, tick mean (N m)')
+        a1.plot(tp, _thin(d.wheel_torque[:, i]), color=_COLORS[w], lw=0.8, label=w)
+        a1.plot(tcm, _thin(d.torque_ref[:, i]), color=_COLORS[w], lw=0.6, ls='--')
+    a1.set_ylabel('torque at tick ends (N m)')
     a1.legend(ncol=4, fontsize=8, title='electromagnetic (solid), reference (dashed)',
               title_fontsize=8)
     sel = (t_samp >= t0) & (t_samp < t1)
     w = 'fl'
     i = WHEEL_NAMES.index(w)
-    ref = np.repeat(d.torque_ref[:, i], per)[:len(t_samp)]
+    ref = d.torque_ref[np.minimum(d.sample_tick, len(d.t_cmd) - 1), i]
     a2.step(t_samp[sel], d.sample(f'torque_n_m_{w}')[sel], where='post', lw=0.8,
             color=_COLORS[w], label=f'{w} per switching period')
     a2.plot(t_samp[sel], ref[sel], 'k', lw=0.8, label='reference')
@@ -108,12 +124,12 @@ def write_plots(m: RunMetrics, d: RunData, out_stem: Path) -> list[Path]:
 
     # 4. electronic differential and steering
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 5), sharex=True)
-    a1.plot(d.t_cmd, d.wheel_ref[:, 0], label='left (fl, rl)')
-    a1.plot(d.t_cmd, d.wheel_ref[:, 1], label='right (fr, rr)')
+    a1.plot(tcm, _thin(d.wheel_ref[:, 0]), label='left (fl, rl)')
+    a1.plot(tcm, _thin(d.wheel_ref[:, 1]), label='right (fr, rr)')
     a1.set_ylabel('wheel speed ref (rad/s)')
     a1.legend(fontsize=8)
-    a2.plot(d.t_cmd, np.degrees(d.driver['steering_angle_rad']), label='steering (deg)')
-    a2.plot(d.t_cmd, np.tan(d.driver['grade_rad']) * 100, label='grade (%)')
+    a2.plot(tcm, np.degrees(_thin(d.driver['steering_angle_rad'])), label='steering (deg)')
+    a2.plot(tcm, np.tan(_thin(d.driver['grade_rad'])) * 100, label='grade (%)')
     a2.set_xlabel('time (s)')
     a2.legend(fontsize=8)
     save(fig, 'differential')
@@ -121,20 +137,27 @@ def write_plots(m: RunMetrics, d: RunData, out_stem: Path) -> list[Path]:
     # 5. energy
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 5), sharex=True)
     st = d.state
-    a1.plot(d.t_plant, (st['terminal_energy_out_j'] - st['terminal_energy_in_j']) / 1e3,
+    a1.plot(tp, _thin(st['terminal_energy_out_j'] - st['terminal_energy_in_j']) / 1e3,
             label='net from battery')
-    a1.plot(d.t_plant, st['copper_loss_j'] / 1e3, label='motor copper loss')
-    a1.plot(d.t_plant, st['kinetic_energy_j'] / 1e3, label='kinetic energy')
+    for key, label in (('copper_loss_j', 'motor copper loss'),
+                       ('road_work_j', 'road load work'),
+                       ('kinetic_energy_j', 'kinetic energy'),
+                       ('brake_loss_j', 'friction brakes'),
+                       ('battery_loss_j', 'battery loss')):
+        if key in st:
+            a1.plot(tp, _thin(st[key]) / 1e3, label=label)
+    for e in m.energy_by_phase[1:]:
+        a1.axvline(e.t_start_s, color='k', lw=0.5, ls=':')
     a1.set_ylabel('energy (kJ)')
     a1.legend(fontsize=8)
-    a2.plot(d.t_plant, st['soc'] * 100)
+    a2.plot(tp, _thin(st['soc']) * 100)
     a2.set_ylabel('state of charge (%)')
     a2.set_xlabel('time (s)')
     save(fig, 'energy')
 
     if m.mechanics == 'vehicle':
         fig, ax = plt.subplots(figsize=(6, 5))
-        ax.plot(st['x_m'], st['y_m'])
+        ax.plot(_thin(st['x_m']), _thin(st['y_m']))
         ax.set_aspect('equal')
         ax.set_xlabel('x (m)')
         ax.set_ylabel('y (m, right)')

@@ -11,8 +11,9 @@ an error (exit 3) that names the topics and the first missing stamp, rather than
 passing as a good one.
 
 Parameters: ``bag`` (path), ``compression``, ``route``, ``plant_params_file``,
-``controllers_file`` (the metadata), ``delay_per_message_s`` (a test hook that makes the
-recorder deliberately slow).
+``controllers_file`` (the metadata), ``recording`` and ``sample_windows_s`` (the recording
+profile: which ticks' /plant/samples are written; all are still received and checked),
+``delay_per_message_s`` (a test hook that makes the recorder deliberately slow).
 """
 from __future__ import annotations
 
@@ -37,7 +38,7 @@ from ev_common.ros import (
     stamp_ns,
 )
 from ev_common.topics import CLOCK, CLOCK_TOPIC, MULTI_ARRAY, SWITCHING_MODE_TOPICS, TOPICS
-from ev_rig.scenario import Scenario, resolve
+from ev_rig.scenario import Scenario, resolve, sample_ticks
 
 _TYPES = {CLOCK: Clock, MULTI_ARRAY: Float64MultiArray}
 #: Topics the plant publishes once more than the others (its initial state at t_0).
@@ -94,11 +95,22 @@ class RecorderNode(Node):
         mechanics = declare(self, 'mechanics', '', 'mechanics override of the run (metadata)')
         torque = declare(self, 'torque_controller', '', 'torque controller override (metadata)')
         speed = declare(self, 'speed_controller', '', 'speed controller override (metadata)')
+        recording = declare(self, 'recording', 'auto',
+                            'which ticks\' /plant/samples to keep: full, windows, ticks, auto '
+                            '(ev_rig.scenario.RECORDING)')
+        windows = declare(self, 'sample_windows_s', [-1.0],
+                          'windows of the windows profile as [start0, end0, start1, ...] (s); '
+                          '[-1.0]: the default windows')
+        pairs = () if list(windows) == [-1.0] else tuple(zip(windows[0::2], windows[1::2]))
         scenario = resolve(Scenario(route=route, mechanics=mechanics or None,
                                     torque_controller=torque or None,
                                     speed_controller=speed or None,
                                     duration_s=duration, plant_params_file=plant_file or None,
-                                    controllers_file=ctl_file or None))
+                                    controllers_file=ctl_file or None, recording=recording,
+                                    sample_windows_s=pairs))
+        # samples outside the profile's ticks are received (and checked for completeness)
+        # but not written
+        self.keep_samples = sample_ticks(scenario)
         self.tc_ns = int(round(scenario.plant.sim.tc_s * 1e9))
         self.n_expected = scenario.n_ticks
         self.bag = BagWriter(Path(bag), TOPICS, scenario.metadata(), compression=compression)
@@ -123,7 +135,9 @@ class RecorderNode(Node):
             recent[t_ns] = data
             if len(recent) > 8:
                 del recent[min(recent)]
-            self.bag.write(topic, t_ns, data)
+            k = t_ns // self.tc_ns - 1          # samples are stamped at their tick's end
+            if not samples or (0 <= k < len(self.keep_samples) and self.keep_samples[k]):
+                self.bag.write(topic, t_ns, data)
             self.stamps[topic].append(t_ns)
             if self.delay_s:
                 time.sleep(self.delay_s)

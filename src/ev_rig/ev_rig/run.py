@@ -13,7 +13,7 @@ from pathlib import Path
 
 from ev_common.config import ConfigError
 from ev_rig.runner import run
-from ev_rig.scenario import Scenario, default_bag_path, resolve
+from ev_rig.scenario import RECORDING, Scenario, default_bag_path, parse_window, resolve
 
 
 def parser() -> argparse.ArgumentParser:
@@ -29,10 +29,19 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument('--duration', type=float, help='simulated seconds (default: whole route)')
     ap.add_argument('--plant-params', help='plant parameter file (default: '
                                            'ros2_ws/config/plant.yaml)')
-    ap.add_argument('--controller-params', help='controller parameter file (default: '
-                                                'ros2_ws/config/controllers.yaml)')
+    ap.add_argument('--controller-params',
+                    help='controller parameter file(s), ":"-separated and layered, later ones '
+                         'overriding (default: ros2_ws/config/controllers.yaml, plus '
+                         'controllers_vehicle.yaml in vehicle mode)')
     ap.add_argument('--out', type=Path, help='bag path (.mcap) or directory (default: out/)')
     ap.add_argument('--compression', default='zstd', choices=('zstd', 'lz4', 'none'))
+    ap.add_argument('--record', default='auto', choices=tuple(RECORDING),
+                    help='what of the per-switching-period samples to keep: '
+                         + '; '.join(f'{k}: {v}' for k, v in RECORDING.items()))
+    ap.add_argument('--sample-window', action='append', default=[], type=parse_window,
+                    metavar='START:END',
+                    help='a window (s) of the windows profile; repeatable (default: 1 s every '
+                         '60 s from 30 s)')
     ap.add_argument('--analyze', action='store_true',
                     help='print the metrics summary and write plots next to the bag')
     ap.add_argument('--quiet', action='store_true', help='no progress display')
@@ -49,7 +58,8 @@ def main(argv: list[str] | None = None) -> int:
                         torque_controller=args.torque_controller,
                         speed_controller=args.speed_controller, duration_s=args.duration,
                         plant_params_file=args.plant_params,
-                        controllers_file=args.controller_params)
+                        controllers_file=args.controller_params, recording=args.record,
+                        sample_windows_s=tuple(args.sample_window))
     try:
         resolved = resolve(scenario)
     except (ConfigError, ValueError) as exc:
@@ -60,9 +70,11 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, _sigterm)
     result = run(resolved, bag_path, progress=not args.quiet, compression=args.compression)
     status = 'interrupted' if result.interrupted else 'done'
+    size_mb = result.bag_path.stat().st_size / 1e6
     print(f'{status}: {result.sim_time_s:.3f} s simulated in {result.wall_time_s:.2f} s '
           f'({result.real_time_factor:.1f}x real time, after {result.compile_s:.1f} s of '
-          f'compilation); bag: {result.bag_path}')
+          f'compilation); bag: {result.bag_path} ({size_mb:.1f} MB, recording '
+          f'{resolved.recording})')
     if args.analyze:
         from ev_rig.analysis import analyze_and_report
         analyze_and_report(result.bag_path)

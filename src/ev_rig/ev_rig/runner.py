@@ -41,11 +41,16 @@ from ev_common.topics import (
     law_state_topic,
 )
 from ev_controllers.differential import wheel_speed_references
-from ev_controllers.inverter_controller import InverterController, law_names, make_law_by_name
+from ev_controllers.inverter_controller import (
+    InverterController,
+    command_names,
+    law_names,
+    make_law_by_name,
+)
 from ev_driver.driver import Driver
 from ev_plant.host import PlantHost
 from ev_plant.layout import SAMPLE_FIELDS
-from ev_rig.scenario import ResolvedScenario
+from ev_rig.scenario import ResolvedScenario, sample_ticks
 
 _WHEEL_INDEX = {w: i for i, w in enumerate(WHEEL_NAMES)}
 SAMPLE_NAMES = tuple(n for n, _u in SAMPLE_FIELDS)
@@ -119,7 +124,7 @@ def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
     driver = Driver(r.profile)
     controllers = {s: InverterController(r.controller, s, sim.tc_s, sim.ts_s) for s in SIDES}
     law_name = r.controller.torque_controller
-    param_names, state_names = law_names(law_name)
+    state_names = law_names(law_name)[1]
     front_rear = {s: (_WHEEL_INDEX[SIDE_WHEELS[s][0]], _WHEEL_INDEX[SIDE_WHEELS[s][1]])
                   for s in SIDES}
     i_lf, i_lr = front_rear['left']
@@ -127,17 +132,18 @@ def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
 
     enc_wheels = messages.wheels_encoder()
     enc_state = messages.plant_state_encoder()
-    lay_cmd = messages.command_encoder(law_name, param_names).layout
+    lay_cmd = messages.command_encoder(law_name, command_names(law_name)).layout
     lay_law = messages.law_state_encoder(law_name, state_names).layout
-    frame_messages = [
+    tick_messages = [
         (DRIVER_TOPIC, messages.driver_encoder().layout, 0),
         (DIFFERENTIAL_TOPIC, messages.reference_encoder().layout, 0),
         (command_topic('left'), lay_cmd, 0), (command_topic('right'), lay_cmd, 0),
         (CLOCK_TOPIC, clock_layout(), 1), (WHEELS_TOPIC, enc_wheels.layout, 1),
         (PLANT_STATE_TOPIC, enc_state.layout, 1), (law_state_topic('left'), lay_law, 1),
-        (law_state_topic('right'), lay_law, 1),
-        (SAMPLES_TOPIC, messages.samples_encoder(SAMPLE_NAMES).layout(sim.periods_per_tick),
-         1)]
+        (law_state_topic('right'), lay_law, 1)]
+    samples_message = (SAMPLES_TOPIC,
+                       messages.samples_encoder(SAMPLE_NAMES).layout(sim.periods_per_tick), 1)
+    keep_samples = sample_ticks(r).tolist()
 
     t_compile = time.perf_counter()
     host.prepare(law_name, driver.command(0.0))
@@ -148,8 +154,11 @@ def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
     k = 0
     interrupted = False
     with BagWriter(bag_path, TOPICS, r.metadata(), compression=compression) as bag:
-        frame = bag.frame(frame_messages, tail=True)
+        frame = bag.frame(tick_messages + [samples_message], tail=True)
         pack, write_frame = frame.pack, frame.write
+        # the recording profile's ticks without /plant/samples
+        frame_ticks = bag.frame(tick_messages)
+        pack_ticks, write_ticks = frame_ticks.pack, frame_ticks.write
         try:
             # the plant's publication of its initial state, at t_0
             speeds_a, torques_a = host.wheel_outputs()
@@ -163,10 +172,9 @@ def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
                 t_b = t_a + tc_ns
                 cmd = driver.command(t_a * 1e-9)
                 w_left, w_right = wheel_speed_references(cmd[0], cmd[1], r.differential)
-                p_left = controllers['left'].tick(w_left, speeds[i_lf], speeds[i_lr]).tolist()
+                p_left = controllers['left'].tick(w_left, speeds[i_lf], speeds[i_lr])
                 host.set_law_command('left', law_name, p_left)
-                p_right = controllers['right'].tick(w_right, speeds[i_rf],
-                                                    speeds[i_rr]).tolist()
+                p_right = controllers['right'].tick(w_right, speeds[i_rf], speeds[i_rr])
                 host.set_law_command('right', law_name, p_right)
                 samples = host.step(cmd)
                 wheel_speeds, torques = host.wheel_outputs()
@@ -174,7 +182,7 @@ def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
                 seq_a, seq_b = k + 1, k + 2
                 tt_a, tt_b = (t_a, t_a), (t_b, t_b)
                 st_a, st_b = divmod(t_a, NS_PER_S), divmod(t_b, NS_PER_S)
-                write_frame(pack(
+                values = (
                     seq_a, tt_a, st_a, cmd,
                     seq_a, tt_a, st_a, (w_left, w_right, w_left, w_right),
                     seq_a, tt_a, st_a, p_left,
@@ -183,8 +191,11 @@ def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
                     seq_b, tt_b, st_b, speeds, torques.tolist(),
                     seq_b, tt_b, st_b, host.state_channels(),
                     seq_b, tt_b, st_b, host.laws['left'].state.tolist(),
-                    seq_b, tt_b, st_b, host.laws['right'].state.tolist(),
-                    seq_b, tt_b, samples.array), (t_a, t_b))
+                    seq_b, tt_b, st_b, host.laws['right'].state.tolist())
+                if keep_samples[k]:
+                    write_frame(pack(*values, seq_b, tt_b, samples.array), (t_a, t_b))
+                else:
+                    write_ticks(pack_ticks(*values), (t_a, t_b))
                 if on_tick is not None:
                     on_tick(k)
                 prog.update(t_b * 1e-9)

@@ -5,15 +5,20 @@ of it is stored in the run's bag (MCAP metadata), so a bag describes the run tha
 """
 from __future__ import annotations
 
+import argparse
 import dataclasses
+import math
+import os
 from pathlib import Path
 
+import numpy as np
 import yaml
 
 from ev_common.config import to_mapping
 from ev_controllers.params import (
     DifferentialParams,
     InverterControllerParams,
+    default_controllers_files,
     load_differential_params,
     load_inverter_controller_params,
 )
@@ -24,9 +29,11 @@ from ev_plant.params import PlantParams, load_plant_params
 @dataclasses.dataclass(frozen=True)
 class Scenario:
     """``route``: a shipped route or cycle name (paper_route, wltc_class3b, ...) or a file.
-    ``duration_s`` None: the whole profile. ``plant_params_file`` / ``controllers_file`` None:
-    the rig's ros2_ws/config files. ``mechanics``, ``torque_controller``, ``speed_controller``
-    None: as in those files."""
+    ``duration_s`` None: the whole profile. ``plant_params_file`` None: the rig's
+    ros2_ws/config/plant.yaml. ``controllers_file`` None: the rig's controllers.yaml with its
+    overlay for the mechanics mode (controllers_vehicle.yaml in vehicle mode); several files
+    separated by ``os.pathsep`` are layered, later ones overriding. ``mechanics``,
+    ``torque_controller``, ``speed_controller`` None: as in those files."""
 
     route: str = 'paper_route'
     mechanics: str | None = None
@@ -35,6 +42,24 @@ class Scenario:
     duration_s: float | None = None
     plant_params_file: str | None = None
     controllers_file: str | None = None
+    #: What of /plant/samples (the per-switching-period samples) the bag keeps: RECORDING.
+    recording: str = 'auto'
+    #: [start, end) windows (s) of the ``windows`` profile; empty: DEFAULT_WINDOWS.
+    sample_windows_s: tuple[tuple[float, float], ...] = ()
+
+
+#: Recording profiles: which ticks' /plant/samples go into the bag (every other topic is
+#: recorded every tick in every profile, so the lockstep record stays complete).
+RECORDING = {
+    'full': 'per-switching-period samples every tick (~2.5 MB per simulated second)',
+    'windows': 'samples only in the ticks that start inside sample_windows_s',
+    'ticks': 'no per-switching-period samples: tick-rate topics only',
+    'auto': f'full for runs up to {120:d} s, windows beyond',
+}
+AUTO_FULL_MAX_S = 120.0
+#: The windows profile's default: 1 s every 60 s, starting at 30 s (3 % of the samples).
+DEFAULT_WINDOW_PERIOD_S = 60.0
+DEFAULT_WINDOW_S = 1.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -47,6 +72,11 @@ class ResolvedScenario:
     controller: InverterControllerParams
     differential: DifferentialParams
     duration_s: float
+    #: The controller parameter files the run read, layered (``os.pathsep``-separated).
+    controllers_files: str
+    #: The recording profile in force (never 'auto') and its sample windows (s).
+    recording: str
+    sample_windows_s: tuple[tuple[float, float], ...]
 
     @property
     def n_ticks(self) -> int:
@@ -61,6 +91,9 @@ class ResolvedScenario:
         return {
             'rig.scenario': {'yaml': yaml.safe_dump({
                 **dataclasses.asdict(self.scenario), 'duration_s': self.duration_s,
+                'controllers_files': self.controllers_files.split(os.pathsep),
+                'recording_in_force': self.recording,
+                'sample_windows_in_force_s': [list(w) for w in self.sample_windows_s],
                 'profile': profile}, sort_keys=False)},
             'rig.plant': dump(self.plant),
             'rig.inverter_controller': dump(self.controller),
@@ -76,12 +109,58 @@ def resolve(s: Scenario) -> ResolvedScenario:
         plant = plant.with_sim(mechanics=s.mechanics)
     overrides = {k: v for k, v in (('torque_controller', s.torque_controller),
                                    ('speed_controller', s.speed_controller)) if v is not None}
-    controller = load_inverter_controller_params(s.controllers_file, **overrides)
-    differential = load_differential_params(s.controllers_file)
+    files = s.controllers_file or default_controllers_files(plant.sim.mechanics)
+    controller = load_inverter_controller_params(files, **overrides)
+    differential = load_differential_params(files)
     duration = profile.duration_s if s.duration_s is None else float(s.duration_s)
     if not duration > 0.0:
         raise ValueError(f'duration_s must be > 0, got {s.duration_s!r}')
-    return ResolvedScenario(s, profile, plant, controller, differential, duration)
+    recording, windows = _recording(s, duration)
+    return ResolvedScenario(s, profile, plant, controller, differential, duration, files,
+                            recording, windows)
+
+
+def _recording(s: Scenario, duration_s: float) -> tuple[str, tuple[tuple[float, float], ...]]:
+    if s.recording not in RECORDING:
+        raise ValueError(f'recording must be one of {", ".join(RECORDING)}, got '
+                         f'{s.recording!r}')
+    profile = s.recording
+    if profile == 'auto':
+        profile = 'full' if duration_s <= AUTO_FULL_MAX_S else 'windows'
+    if profile != 'windows':
+        if s.sample_windows_s and s.recording != 'auto':
+            raise ValueError(f'sample_windows_s is only for recording windows, not {profile!r}')
+        return profile, ()
+    windows = tuple((float(a), float(b)) for a, b in s.sample_windows_s)
+    for a, b in windows:
+        if not (math.isfinite(a) and math.isfinite(b) and 0.0 <= a < b):
+            raise ValueError(f'sample window [{a}, {b}) s: need 0 <= start < end')
+    if not windows:
+        starts = np.arange(DEFAULT_WINDOW_PERIOD_S / 2, duration_s, DEFAULT_WINDOW_PERIOD_S)
+        windows = tuple((float(a), float(min(a + DEFAULT_WINDOW_S, duration_s)))
+                        for a in starts)
+    return 'windows', windows
+
+
+def parse_window(text: str) -> tuple[float, float]:
+    """``START:END`` (s) of a command line's sample window."""
+    try:
+        a, b = (float(x) for x in text.split(':'))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'expected START:END in seconds, got {text!r}') from None
+    return a, b
+
+
+def sample_ticks(r: ResolvedScenario) -> np.ndarray:
+    """Per tick: whether its /plant/samples message is recorded (the recording profile)."""
+    n = r.n_ticks
+    if r.recording == 'full':
+        return np.ones(n, dtype=bool)
+    keep = np.zeros(n, dtype=bool)
+    tc = r.plant.sim.tc_s
+    for a, b in r.sample_windows_s:
+        keep[int(math.ceil(a / tc - 1e-9)):int(math.ceil(b / tc - 1e-9))] = True
+    return keep
 
 
 def default_bag_path(r: ResolvedScenario, root: Path) -> Path:

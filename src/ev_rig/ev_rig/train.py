@@ -33,7 +33,6 @@ from pathlib import Path
 
 import numpy as np
 
-from ev_common.bag import read_bag
 from ev_common.switching import VECTOR_SWITCHES
 from ev_common.topics import SIDE_WHEELS, SIDES, WHEEL_NAMES
 from ev_controllers import dtnc
@@ -50,7 +49,7 @@ ANN_DEFAULTS = {'seed': 3, 'iterations': 200}
 
 def dtnc_dataset(bag_path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(inputs N x 4, targets N x 3, DTC's vector N) from a conventional-DTC bag (recipe 2)."""
-    d = load_run(read_bag(bag_path))
+    d = load_run(bag_path)
     law = d.metadata.get('rig.inverter_controller', {})
     if law.get('torque_controller') != 'dtc':
         raise ValueError(f'{bag_path}: DTNC trains on conventional DTC runs, this bag ran '

@@ -1,0 +1,166 @@
+"""Energy and speed-tolerance analysis of a recorded run (ROS-free; inputs are bag arrays).
+
+**Energy per phase.** The plant integrates every power flow as a state (ev_plant.kernel:
+chemical OCV i_bat, battery R_b i_bat^2, copper, motor friction, tyre slip, brakes, road and
+grade work) and publishes the running integrals on /plant/state every tick. A phase's figure is
+the difference of a channel between the ticks that bound the phase, so the split needs no
+integration here and closes exactly as far as the plant's RK4 does:
+
+    E_chem + W_ext = E_batt + E_cu + E_fric + E_tyre + E_brake          (losses)
+                     + W_road + W_grade + dKE_body                       (tractive work)
+                     + dKE_rot + dW_mag + dW_C + residual                (stored energy)
+
+E_chem is what the cells give up (OCV x current); the battery's terminals deliver
+E_chem - E_batt = drawn - returned. Tractive work at the wheels is what the tyres' forces do on
+the body: the road load (rolling, aero) plus the grade plus the change of the body's kinetic
+energy (vehicle mode; in motor_only the road load acts at each wheel and there is no body).
+
+**Road-load cross-check** (vehicle mode): the closed-form tractive work of the *trace* itself,
+with v(t) piecewise linear between its samples (as the driver follows it):
+
+    W = sum over segments [ 1/2 M (v1^2 - v0^2) + C_rr M g d + 1/2 rho A C_d int v^3 dt ],
+    d = dt (v0 + v1) / 2,  int v^3 dt = dt (v0^3 + v0^2 v1 + v0 v1^2 + v1^3) / 4,
+
+against the simulated W_road + W_grade + dKE_body: they differ by what the car did not follow
+of the trace (within the speed tolerance) and by the smooth start of the rolling resistance.
+
+**GTR 15 speed tolerance** (UN GTR No. 15, 8.2.4 / Annex 6 2.6.8.3.1.2): the upper limit is
+2 km/h above the highest point of the trace within +/-1 s of the instant, the lower limit 2 km/h
+below the lowest point within +/-1 s.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from ev_plant.params import GRAVITY_M_PER_S2
+
+KM_PER_H = 3.6
+GTR15_SPEED_KM_PER_H = 2.0
+GTR15_TIME_S = 1.0
+
+
+@dataclasses.dataclass(frozen=True)
+class EnergyBreakdown:
+    """Energy flows over [t_start_s, t_end_s) of a run (J unless named otherwise)."""
+
+    name: str
+    t_start_s: float
+    t_end_s: float
+    distance_m: float
+    drawn_j: float               # battery terminals, discharge
+    returned_j: float            # battery terminals, charge (regeneration)
+    chemical_j: float
+    external_j: float
+    battery_loss_j: float
+    copper_loss_j: float
+    friction_loss_j: float
+    tyre_loss_j: float
+    brake_loss_j: float
+    road_work_j: float           # rolling resistance and aero drag
+    grade_work_j: float
+    delta_body_kinetic_j: float
+    delta_stored_j: float        # rotating parts, magnetic fields, DC-link capacitor
+    soc_start: float
+    soc_end: float
+
+    @property
+    def net_j(self) -> float:
+        return self.drawn_j - self.returned_j
+
+    @property
+    def tractive_j(self) -> float:
+        """Work of the tyres on the body: road load + grade + change of its kinetic energy."""
+        return self.road_work_j + self.grade_work_j + self.delta_body_kinetic_j
+
+    @property
+    def losses_j(self) -> float:
+        return (self.battery_loss_j + self.copper_loss_j + self.friction_loss_j
+                + self.tyre_loss_j + self.brake_loss_j)
+
+    @property
+    def residual_j(self) -> float:
+        """chemical + external - losses - tractive - stored: the balance's error."""
+        return (self.chemical_j + self.external_j - self.losses_j - self.tractive_j
+                - self.delta_stored_j)
+
+    @property
+    def net_kwh_per_100km(self) -> float:
+        return self.net_j / 3.6e6 / (self.distance_m / 1e5) if self.distance_m > 0 else math.nan
+
+
+def energy_between(state: dict[str, np.ndarray], t_plant: np.ndarray, name: str,
+                   t_start_s: float, t_end_s: float) -> EnergyBreakdown:
+    """The breakdown between the /plant/state samples nearest to the two times."""
+    i0 = int(np.argmin(np.abs(t_plant - t_start_s)))
+    i1 = int(np.argmin(np.abs(t_plant - t_end_s)))
+
+    def d(channel: str) -> float:
+        return float(state[channel][i1] - state[channel][i0]) if channel in state else 0.0
+
+    body = d('body_kinetic_energy_j')
+    return EnergyBreakdown(
+        name, float(t_plant[i0]), float(t_plant[i1]), d('distance_m'),
+        d('terminal_energy_out_j'), d('terminal_energy_in_j'), d('chemical_energy_j'),
+        d('external_work_j'), d('battery_loss_j'), d('copper_loss_j'), d('friction_loss_j'),
+        d('tyre_loss_j'), d('brake_loss_j'), d('road_work_j'), d('grade_work_j'), body,
+        d('kinetic_energy_j') - body + d('magnetic_energy_j') + d('dc_link_energy_j'),
+        float(state['soc'][i0]), float(state['soc'][i1]))
+
+
+def road_load_work(time_s, speed_m_per_s, vehicle: dict, t_start_s: float = -math.inf,
+                   t_end_s: float = math.inf) -> tuple[float, float, float]:
+    """(net tractive work J, its positive part J, distance m) of a piecewise-linear trace
+    between two times (segments wholly inside), flat road, no wind (module docstring).
+
+    The positive part sums the segments whose mean tractive power is positive (a 1 Hz
+    resolution of GTR 15's cycle energy demand)."""
+    t = np.asarray(time_s, dtype=float)
+    v = np.asarray(speed_m_per_s, dtype=float)
+    sel = (t[:-1] >= t_start_s - 1e-9) & (t[1:] <= t_end_s + 1e-9)
+    dt = np.diff(t)[sel]
+    v0, v1 = v[:-1][sel], v[1:][sel]
+    m = float(vehicle['mass_kg'])
+    aero = 0.5 * float(vehicle['air_density_kg_per_m3']) * float(vehicle['frontal_area_m2']) \
+        * float(vehicle['drag_coefficient'])
+    dist = dt * (v0 + v1) / 2
+    w = (0.5 * m * (v1 ** 2 - v0 ** 2)
+         + float(vehicle['rolling_resistance_coefficient']) * m * GRAVITY_M_PER_S2 * dist
+         + aero * dt * (v0 ** 3 + v0 ** 2 * v1 + v0 * v1 ** 2 + v1 ** 3) / 4)
+    return float(w.sum()), float(w[w > 0].sum()), float(dist.sum())
+
+
+def gtr15_band(time_s, speed_m_per_s, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(lower, upper) speed limits in m/s at the instants ``t`` for the trace (module doc).
+
+    The trace is piecewise linear, so its extremes over [t - 1 s, t + 1 s] are at the window's
+    ends or at the trace's samples inside it."""
+    ts = np.asarray(time_s, dtype=float)
+    vs = np.asarray(speed_m_per_s, dtype=float)
+    a, b = t - GTR15_TIME_S, t + GTR15_TIME_S
+    va, vb = np.interp(a, ts, vs), np.interp(b, ts, vs)
+    lo, hi = np.minimum(va, vb), np.maximum(va, vb)
+    j0 = np.searchsorted(ts, a, side='right')
+    j1 = np.searchsorted(ts, b, side='left')
+    for k in range(int(np.max(j1 - j0, initial=0))):
+        j = np.minimum(j0 + k, len(ts) - 1)
+        inside = j0 + k < j1
+        lo = np.where(inside, np.minimum(lo, vs[j]), lo)
+        hi = np.where(inside, np.maximum(hi, vs[j]), hi)
+    tol = GTR15_SPEED_KM_PER_H / KM_PER_H
+    return lo - tol, hi + tol
+
+
+def excursions(t: np.ndarray, beyond_m_per_s: np.ndarray, dt_s: float
+               ) -> list[tuple[float, float, float]]:
+    """(start s, end s, largest excursion km/h) of each run of ``beyond > 0``."""
+    out = []
+    idx = np.flatnonzero(beyond_m_per_s > 0)
+    if idx.size:
+        breaks = np.flatnonzero(np.diff(idx) > 1)
+        for a, b in zip(np.r_[idx[0], idx[breaks + 1]], np.r_[idx[breaks], idx[-1]]):
+            out.append((float(t[a]), float(t[b] + dt_s),
+                        float(np.max(beyond_m_per_s[a:b + 1]) * KM_PER_H)))
+    return out
