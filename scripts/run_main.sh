@@ -4,7 +4,9 @@
 # VMSC, the batched switching-level plant, the recorder), recorded to MCAP and analysed from the
 # bag (metrics summary, JSON, PNG plots under out/). Then the same route in vehicle mechanics
 # through the composed runner (the same components in one process, ~10x faster), analysed the
-# same way, and the 3 x 3 controller comparison of the paper (python -m ev_rig.compare).
+# same way, the 3 x 3 controller comparison of the paper (python -m ev_rig.compare), and WLTC
+# class 3b in vehicle mechanics with the three control strategies side by side, energy per
+# phase and the GTR 15 tolerance check (python -m ev_rig.wltp, about 6 minutes on 2 cores).
 # Bootstraps the environment first if it is missing or stale. Extra arguments go to
 # the graph run (e.g. --duration 2).
 set -euo pipefail
@@ -26,3 +28,6 @@ echo "=== composed runner: paper route in vehicle mechanics ==="
 echo
 echo "=== the paper's comparison: 3 torque x 3 speed controllers, paper route (Table 3) ==="
 "$RIG_VENV/bin/python" -m ev_rig.compare --out "$out/compare"
+echo
+echo "=== WLTP: WLTC class 3b in vehicle mechanics, DTC + PI, DTFC + FL, DTNC + ANN ==="
+"$RIG_VENV/bin/python" -m ev_rig.wltp --out "$out/wltp"

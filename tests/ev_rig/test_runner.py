@@ -175,3 +175,26 @@ def test_recording_profiles_keep_samples_only_where_asked(tmp_path):
         resolve(Scenario(**base, recording='some'))
     with pytest.raises(ValueError, match='sample window'):
         resolve(Scenario(**base, recording='windows', sample_windows_s=((2.0, 1.0),)))
+
+
+@pytest.mark.parametrize('compression', ['zstd', 'lz4', 'none'])
+def test_chunked_reader_equals_the_mcap_reader(tmp_path, compression):
+    """ev_common.bag.iter_topic_blocks (compiled chunk scan, fixed-layout blocks) against the
+    mcap package's reader: the same messages, bytes and log times, topic by topic, in order;
+    chunk size small so that messages span many chunks."""
+    from ev_common.bag import BagWriter, iter_topic_blocks
+    r = resolve(Scenario(duration_s=0.05))
+    path = run(r, tmp_path / 'a.mcap', progress=False, compression=compression).bag_path
+    ref = read_bag(path)
+    got: dict = {}
+    for topic, times, block in iter_topic_blocks(path, ref.messages):
+        rows = block if isinstance(block, list) else [b.tobytes() for b in block]
+        got.setdefault(topic, []).extend(zip(times.tolist(), rows))
+    assert got == ref.messages
+    # messages of varying length come back as a list of bytes
+    other = tmp_path / 'b.mcap'
+    with BagWriter(other, TICK_TOPICS, chunk_size=64) as bag:
+        for k, data in enumerate((b'\x00\x01\x00\x00abc', b'\x00\x01\x00\x00abcdef')):
+            bag.write('/clock', k, data)
+    (topic, times, block), = iter_topic_blocks(other, ['/clock'])
+    assert block == [b'\x00\x01\x00\x00abc', b'\x00\x01\x00\x00abcdef']
