@@ -51,7 +51,8 @@ def _child(module: str, args: list[str]) -> tuple[float, float, str]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument('--profile-seconds', type=float, default=30.0)
+    # long enough that the idle first 11 s (all zeros, compressing to nothing) weigh little
+    ap.add_argument('--profile-seconds', type=float, default=120.0)
     ap.add_argument('--graph-seconds', type=float, default=60.0)
     ap.add_argument('--skip-graph', action='store_true')
     args = ap.parse_args()

@@ -394,14 +394,21 @@ def analyze(path: str | Path) -> tuple[RunMetrics, RunData]:
     err = (speed - v_ref) * KM_PER_H
     err_max = float(np.max(np.abs(err))) if n else float('nan')
     t_end = d.t_plant[1:n + 1]
+    excursion_list = []
     if trace is not None:
         band_kind = 'GTR 15: +/-2 km/h around the trace\'s extremes within +/-1 s'
         lo, hi = gtr15_band(trace.time_s, trace.speed_m_per_s, t_end)
         beyond = np.maximum(speed - hi, lo - speed)
-    else:
+    elif vehicle:
         band_kind = '+/-2 km/h around the reference'
         beyond = np.abs(speed - v_ref) - GTR15_SPEED_KM_PER_H / KM_PER_H
-    excursion_list = excursions(t_end, beyond, tc) if n else []
+    else:
+        # a route's steps in motor_only mechanics test the speed loop (rise time, overshoot
+        # above); they are not a trace for a car to follow
+        band_kind = ''
+        beyond = np.zeros(0)
+    if n and beyond.size:
+        excursion_list = excursions(t_end, beyond, tc)
     route = scen.get('route', '')
     profile = load_profile(route) if route else None
     phases = profile.phase_bounds() if profile is not None else ()
@@ -503,8 +510,9 @@ def report(m: RunMetrics) -> str:
         more = ' ...' if len(mm.saturation_intervals_s) > 6 else ''
         lines.append(f'  {mm.wheel:5s}  {mm.torque_saturated_s:6.3f} s  {iv}{more}')
     n_exc = len(m.vehicle_speed_excursions)
-    lines += ['', f'speed tolerance ({m.speed_band}): {n_exc} excursion(s); largest '
-                  f'|v - v*| {_fmt(m.vehicle_speed_error_max_km_per_h, ".2f")} km/h']
+    if m.speed_band:
+        lines += ['', f'speed tolerance ({m.speed_band}): {n_exc} excursion(s); largest '
+                      f'|v - v*| {_fmt(m.vehicle_speed_error_max_km_per_h, ".2f")} km/h']
     for a, b, e in m.vehicle_speed_excursions[:8]:
         lines.append(f'  {a:8.3f} - {b:8.3f} s  up to {e:.2f} km/h beyond the band')
     if n_exc > 8:
