@@ -52,8 +52,8 @@ def test_rise_time_is_the_torque_limited_closed_form(paper_motor_only):
 
 def test_energy_balance_from_the_bag(paper_motor_only):
     """chemical = battery loss + copper + friction + road + grade + tyre + brakes +
-    delta(magnetic + kinetic + DC link) - external, from the /plant/state channels alone. The plant integrates all of
-    them with one RK4 (docs/plant.md); 1e-4 of the energy throughput bounds its error."""
+    delta(magnetic + kinetic + DC link) - external, from the /plant/state channels alone. The
+    plant integrates all of them with one RK4 (docs/plant.md); 1e-4 of the energy throughput bounds its error."""
     _r, _m, data = paper_motor_only
     st = {k: v[-1] - v[0] for k, v in data.state.items()}
     out = (st['battery_loss_j'] + st['copper_loss_j'] + st['friction_loss_j'] + st['road_work_j']
@@ -79,8 +79,8 @@ def test_ed_references_in_the_bag(paper_motor_only):
 
 def test_vehicle_mode_follows_within_its_torque(paper_vehicle):
     """Vehicle mode (controllers_vehicle.yaml: 250 N m per motor): four motors move 1540 kg at
-    ~2 m/s2, so the car cannot follow the paper's 2 s start to 70 km/h (9.7 m/s2). The run completes, and every excursion of the vehicle speed beyond
-    +/-2 km/h overlaps a stretch where a motor's torque reference is at its limit."""
+    ~2 m/s2, so the car cannot follow the paper's 2 s start to 70 km/h (9.7 m/s2). The run
+    completes, and every excursion of the vehicle speed beyond +/-2 km/h overlaps a stretch where a motor's torque reference is at its limit."""
     result, metrics, _data = paper_vehicle
     assert not result.interrupted and result.ticks == 20000
     assert metrics.vehicle_speed_excursions, 'the 2 s start to 70 km/h must saturate'
