@@ -80,7 +80,8 @@ def test_ed_references_in_the_bag(paper_motor_only):
 def test_vehicle_mode_follows_within_its_torque(paper_vehicle):
     """Vehicle mode (controllers_vehicle.yaml: 250 N m per motor): four motors move 1540 kg at
     ~2 m/s2, so the car cannot follow the paper's 2 s start to 70 km/h (9.7 m/s2). The run
-    completes, and every excursion of the vehicle speed beyond +/-2 km/h overlaps a stretch where a motor's torque reference is at its limit."""
+    completes, and every excursion of the vehicle speed beyond +/-2 km/h overlaps a stretch
+    where a motor's torque reference is at its limit."""
     result, metrics, _data = paper_vehicle
     assert not result.interrupted and result.ticks == 20000
     assert metrics.vehicle_speed_excursions, 'the 2 s start to 70 km/h must saturate'
