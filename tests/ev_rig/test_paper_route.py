@@ -53,7 +53,8 @@ def test_rise_time_is_the_torque_limited_closed_form(paper_motor_only):
 def test_energy_balance_from_the_bag(paper_motor_only):
     """chemical = battery loss + copper + friction + road + grade + tyre + brakes +
     delta(magnetic + kinetic + DC link) - external, from the /plant/state channels alone. The
-    plant integrates all of them with one RK4 (docs/plant.md); 1e-4 of the energy throughput bounds its error."""
+    plant integrates all of them with one RK4 (docs/plant.md); 1e-4 of the energy throughput
+    bounds its error."""
     _r, _m, data = paper_motor_only
     st = {k: v[-1] - v[0] for k, v in data.state.items()}
     out = (st['battery_loss_j'] + st['copper_loss_j'] + st['friction_loss_j'] + st['road_work_j']
