@@ -318,3 +318,63 @@ def test_intelligent_controllers_through_the_graph(tmp_path, exchange):
     end = int(round(window / 1e-3)) * 1_000_000
     for topic in c:
         assert [m for m in g[topic] if m[0] < end] == [m for m in c[topic] if m[0] < end], topic
+
+
+def test_driver_previews_one_tick_and_repeats_a_repeated_step(tmp_path):
+    """The driver answers clock t_0 with the commands for t_0 and t_1, each later clock t_k
+    with t_k+1 only, and a repeated clock (the plant re-sending a step whose inputs are
+    missing) with both of that step's commands again; every command is the driver core's for
+    its stamp."""
+    import threading
+
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+
+    from ev_common import messages
+    from ev_common.cdr import encode_clock
+    from ev_common.ros import LOOP_QOS, PUBLISH_QOS, stamp_ns
+    from ev_common.topics import CLOCK_TOPIC, DRIVER_TOPIC
+    from ev_driver.driver import Driver
+    from ev_driver.profiles import load_profile
+
+    rclpy.init()
+    node = rclpy.create_node('driver_preview_test')
+    got = []
+    node.create_subscription(JointState, DRIVER_TOPIC, lambda d: got.append(d), LOOP_QOS,
+                             raw=True)
+    pub = node.create_publisher(Clock, CLOCK_TOPIC, PUBLISH_QOS)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    stop = threading.Event()
+    spinner = threading.Thread(target=lambda: [executor.spin_once(timeout_sec=0.05)
+                                               for _ in iter(stop.is_set, True)])
+    spinner.start()
+    log = (tmp_path / 'driver.log').open('w')
+    drv = subprocess.Popen(['bash', str(NODES / 'driver.sh'), '-p', 'tc_s:=0.001'], stdout=log,
+                           stderr=subprocess.STDOUT, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60
+        while (pub.get_subscription_count() < 1 or node.count_publishers(DRIVER_TOPIC) < 1) \
+                and time.monotonic() < deadline:
+            time.sleep(0.05)
+        time.sleep(0.5)
+        expected = []
+        for t_ms, answers in ((0, (0, 1)), (1, (2,)), (1, (1, 2)), (2, (3,))):
+            n = len(got)
+            pub.publish(encode_clock(t_ms * 1_000_000))
+            expected += answers
+            end = time.monotonic() + 10
+            while len(got) < n + len(answers) and time.monotonic() < end:
+                time.sleep(0.01)
+    finally:
+        os.killpg(drv.pid, signal.SIGINT)
+        drv.wait(timeout=20)
+        stop.set()
+        spinner.join()
+        node.destroy_node()
+        rclpy.shutdown()
+    assert [stamp_ns(d) // 1_000_000 for d in got] == expected
+    core, enc = Driver(load_profile('paper_route')), messages.driver_encoder()
+    assert all(d == enc.encode(stamp_ns(d), core.command(stamp_ns(d) * 1e-9)) for d in got)

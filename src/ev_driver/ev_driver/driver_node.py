@@ -1,8 +1,14 @@
 """Driver node: plays a route or drive cycle on simulated time.
 
-On every /clock from the plant (stamp t_k) it publishes /driver/command stamped t_k: speed
-reference, steering angle, grade and surface (ev_common.topics). A repeated stamp re-sends
-the cached command. Parameters: ``route`` (ros2_ws/config/driver.yaml).
+On every /clock from the plant (stamp t_k) it publishes /driver/command stamped t_k + Tc:
+speed reference, steering angle, grade and surface (ev_common.topics), one tick ahead. The
+command depends on simulated time only, so previewing it takes the driver and the electronic
+differential off the lockstep's critical path: when the plant publishes step t_k, the
+references for t_k are already at the controllers, and the plant waits for the controllers
+alone (the graph then needs two message hops per tick instead of four). The first clock (t_0)
+is also answered with t_0's own command. A repeated stamp (the plant re-sends a step whose
+inputs are missing) re-sends both cached commands. Parameters: ``route``
+(ros2_ws/config/driver.yaml) and ``tc_s``, the plant's tick (passed by the launcher).
 """
 from __future__ import annotations
 
@@ -30,16 +36,33 @@ class DriverNode(Node):
             self.driver = Driver(load_profile(route))
         except ConfigError as exc:
             raise ConfigError(f'node driver: parameter route: {exc}') from None
+        tc_s = declare(self, 'tc_s', 0.001, 'control tick of the plant (s): the preview step')
+        if not tc_s > 0.0:
+            raise ConfigError(f'node driver: parameter tc_s must be > 0, got {tc_s!r}')
+        self.tc_ns = int(round(tc_s * 1e9))
         self._enc = messages.driver_encoder()
         self._pub = self.create_publisher(JointState, DRIVER_TOPIC, PUBLISH_QOS)
         self.create_subscription(Clock, CLOCK_TOPIC, self._on_clock, LOOP_QOS, raw=True)
-        self._last = (None, b'')
+        self._sent: dict[int, bytes] = {}
+
+    def _command(self, t_ns: int) -> bytes:
+        return self._enc.encode(t_ns, self.driver.command(t_ns * 1e-9))
 
     def _on_clock(self, data: bytes) -> None:
         t_ns = decode_clock(data)
-        if t_ns != self._last[0]:
-            self._last = (t_ns, self._enc.encode(t_ns, self.driver.command(t_ns * 1e-9)))
-        self._pub.publish(self._last[1])
+        ahead = t_ns + self.tc_ns
+        if ahead in self._sent:             # a repeated step: send what it had again
+            for t in (t_ns, ahead):
+                if t in self._sent:
+                    self._pub.publish(self._sent[t])
+            return
+        if not self._sent:                  # the first clock: t_0 has no preview yet
+            self._sent[t_ns] = self._command(t_ns)
+            self._pub.publish(self._sent[t_ns])
+        self._sent[ahead] = self._command(ahead)
+        self._pub.publish(self._sent[ahead])
+        for old in [t for t in self._sent if t < t_ns]:
+            del self._sent[old]
 
 
 def main() -> None:

@@ -185,8 +185,10 @@ class PlantNode(Node):
 
     def republish_state(self) -> None:
         clock, wheels, state = self._last_state
-        self._pubs[CLOCK_TOPIC].publish(clock)
+        # the wheel speeds first: they are what the next step waits for (the controllers'
+        # answer); the clock and the rest only feed the driver's preview and the recorder
         self._pubs[WHEELS_TOPIC].publish(wheels)
+        self._pubs[CLOCK_TOPIC].publish(clock)
         self._pubs[PLANT_STATE_TOPIC].publish(state)
 
     def wait_inputs(self, t_ns: int, spin_once, republish,

@@ -99,7 +99,8 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
                 rec += ['-p', f'{name}:={value}']
         rec += selection
         procs['recorder'] = _start('recorder', rec, env, log_dir)
-        procs['driver'] = _start('driver', ['-p', f'route:={route}'], env, log_dir)
+        procs['driver'] = _start('driver', ['-p', f'route:={route}', '-p', f'tc_s:={sim.tc_s}'],
+                                 env, log_dir)
         procs['differential'] = _start('differential', [], env, log_dir)
         for side in ('left', 'right'):
             procs[f'inverter_controller_{side}'] = _start('inverter_controller', [

@@ -72,7 +72,9 @@ def completeness(stamps: dict[str, list[int]], tc_ns: int, n_expected: int) -> l
     for topic in (t.name for t in TOPICS if t.name not in SWITCHING_MODE_TOPICS):
         got = sorted(set(stamps.get(topic, [])))
         first = tc_ns if topic not in PLANT_FIRST and topic not in INPUT_TOPICS else 0
-        ends = (n - 1, n) if topic in INPUT_TOPICS else (n,)
+        # inputs run to t_N-1, t_N (the graph answered the final state) or, in a run that
+        # stopped early, t_N+1 (the driver's preview)
+        ends = (n - 1, n, n + 1) if topic in INPUT_TOPICS else (n,)
         if not any(got == list(range(first, e * tc_ns + 1, tc_ns)) for e in ends):
             want = set(range(first, ends[-1] * tc_ns + 1, tc_ns))
             missing = sorted(want - set(got))
@@ -123,6 +125,7 @@ class RecorderNode(Node):
 
     def _writer(self, topic: str):
         samples = topic == '/plant/samples'
+        inputs = topic in INPUT_TOPICS
 
         recent: dict[int, bytes] = {}
 
@@ -135,6 +138,8 @@ class RecorderNode(Node):
             recent[t_ns] = data
             if len(recent) > 8:
                 del recent[min(recent)]
+            if inputs and t_ns > self.n_expected * self.tc_ns:
+                return          # the driver's preview of a tick after the run's last
             k = t_ns // self.tc_ns - 1          # samples are stamped at their tick's end
             if not samples or (0 <= k < len(self.keep_samples) and self.keep_samples[k]):
                 self.bag.write(topic, t_ns, data)
