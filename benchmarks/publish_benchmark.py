@@ -76,7 +76,8 @@ def main() -> None:
     if args.role == 'reader':
         reader(args.qos, args.count)
         return
-    print(f'{"publisher QoS":24s} {"readers":>7s} {"CPU us/publish":>15s} {"wall us/publish":>16s}')
+    print(f'{"publisher QoS":24s} {"readers":>7s} {"CPU us/publish":>15s} '
+          f'{"wall us/publish":>16s}')
     for qos in ('transient', 'volatile'):
         for n_readers in args.readers:
             procs = [subprocess.Popen([sys.executable, __file__, '--role', 'reader', '--qos',
