@@ -3,7 +3,8 @@
 A publisher process sends ``--count`` 600-byte JointState-sized messages as fast as it can to
 ``--readers`` subscriber processes (each takes them raw in a wait loop), for each publisher QoS:
 the rig's PUBLISH_QOS (reliable, transient-local, depth 1000) and a volatile depth-8 one.
-Prints microseconds of the publisher's CPU and wall time per publish. No assertion.
+Prints microseconds of the publisher's CPU and wall time per publish, and of each reader's CPU
+per message taken (process CPU: rclpy's thread and Fast DDS's). No assertion.
 
     .venv/bin/python benchmarks/publish_benchmark.py [--count 5000] [--readers 1 3]
 """
@@ -28,9 +29,15 @@ def reader(qos_name: str, n: int) -> None:
     qos = RECORD_QOS if qos_name == 'record' else LOOP_QOS
     node.create_subscription(JointState, TOPIC, lambda _d: got.__setitem__(0, got[0] + 1), qos,
                              raw=True)
+    from ev_common.ros import WaitLoop
+    loop = WaitLoop(node)
     deadline = time.monotonic() + 120
+    while got[0] == 0 and time.monotonic() < deadline:
+        loop.spin_once(0.1)
+    c0 = time.process_time()          # all threads of the process: rclpy's and Fast DDS's
     while got[0] < n and time.monotonic() < deadline:
-        rclpy.spin_once(node, timeout_sec=0.1)
+        loop.spin_once(0.1)
+    print(f'READER_US {(time.process_time() - c0) / max(got[0] - 1, 1) * 1e6:.1f}', flush=True)
     node.destroy_node()
     rclpy.shutdown()
 
@@ -77,22 +84,26 @@ def main() -> None:
         reader(args.qos, args.count)
         return
     print(f'{"publisher QoS":24s} {"readers":>7s} {"CPU us/publish":>15s} '
-          f'{"wall us/publish":>16s}')
+          f'{"wall us/publish":>16s} {"CPU us/take":>15s}')
     for qos in ('transient', 'volatile'):
         for n_readers in args.readers:
             procs = [subprocess.Popen([sys.executable, __file__, '--role', 'reader', '--qos',
                                        'record' if qos == 'transient' else 'loop',
-                                       '--count', str(args.count)]) for _ in range(n_readers)]
+                                       '--count', str(args.count)], stdout=subprocess.PIPE,
+                                      text=True) for _ in range(n_readers)]
             try:
                 cpu, wall = writer(qos, args.count, n_readers)
             finally:
+                outs = []
                 for p in procs:
                     try:
-                        p.wait(timeout=60)
+                        outs.append(p.communicate(timeout=60)[0])
                     except subprocess.TimeoutExpired:
                         p.kill()
+            reads = [float(o.split('READER_US')[1]) for o in outs if 'READER_US' in o]
             label = 'reliable transient 1000' if qos == 'transient' else 'reliable volatile 8'
-            print(f'{label:24s} {n_readers:7d} {cpu:15.1f} {wall:16.1f}', flush=True)
+            print(f'{label:24s} {n_readers:7d} {cpu:15.1f} {wall:16.1f} '
+                  f'{sum(reads) / max(len(reads), 1):15.1f}', flush=True)
 
 
 if __name__ == '__main__':
