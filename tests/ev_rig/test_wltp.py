@@ -4,6 +4,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from ev_rig.analysis import analyze
 from ev_rig.runner import run
@@ -92,11 +93,21 @@ phases:
 
 def test_the_vehicle_overlay_is_layered_only_in_vehicle_mode():
     """controllers_vehicle.yaml overrides the speed loops in vehicle mode, nothing else; an
-    explicit controllers file replaces the default layering."""
+    explicit controllers file replaces the default layering. The expected values are read
+    from the two YAML files directly."""
+    def section(name):
+        return yaml.safe_load((CONFIG / name).read_text())['/**/inverter_controller'][
+            'ros__parameters']
     base = resolve(Scenario(mechanics='motor_only'))
     veh = resolve(Scenario(mechanics='vehicle'))
-    assert base.controller.speed_pi.kp_n_m_s_per_rad == 45.0
-    assert veh.controller.speed_pi.kp_n_m_s_per_rad == 322.0
+    assert base.controller.speed_pi.kp_n_m_s_per_rad == \
+        section('controllers.yaml')['speed_pi']['kp_n_m_s_per_rad']
+    overlay = section('controllers_vehicle.yaml')
+    assert veh.controller.speed_pi.kp_n_m_s_per_rad == overlay['speed_pi']['kp_n_m_s_per_rad']
+    assert veh.controller.speed_fl.output_scale_n_m == overlay['speed_fl']['output_scale_n_m']
+    # keys the overlay does not name keep the base file's values
+    assert 'dtc' not in overlay and 'surface_file' not in overlay['speed_fl']
+    assert veh.controller.speed_fl.surface_file == base.controller.speed_fl.surface_file
     assert veh.controller.dtc == base.controller.dtc
     assert base.controller.friction_brake.torque_limit_n_m == 0.0
     only = resolve(Scenario(mechanics='vehicle', controllers_file=str(CONFIG /

@@ -47,6 +47,7 @@ from ev_driver.profiles import SpeedTrace, load_profile
 from ev_plant.layout import SAMPLE_FIELDS
 from ev_rig.energy import (
     GTR15_SPEED_KM_PER_H,
+    KM_PER_H,
     EnergyBreakdown,
     energy_between,
     excursions,
@@ -68,7 +69,6 @@ TRANSIENT_S = 0.3
 #: The paper's Table 3 (PI speed controller with conventional DTC; FL and ANN for issue 5).
 PAPER_TABLE3 = {'PI': (0.044, 7.27, 0.07), 'FL': (0.0209, 1.56, 0.02),
                 'ANN': (0.0356, 6.89, 0.07)}
-KM_PER_H = 3.6
 
 
 @dataclasses.dataclass(frozen=True)
@@ -390,7 +390,9 @@ def analyze(path: str | Path) -> tuple[RunMetrics, RunData]:
     vehicle = plant.get('sim', {}).get('mechanics') == 'vehicle'
     speed = _vehicle_speed(d, plant, vehicle)[1:n + 1]
     v_ref = d.driver['speed_reference_m_per_s'][:n]
-    trace = _trace(scen)
+    route = scen.get('route', '')
+    profile = load_profile(route) if route else None
+    trace = profile if isinstance(profile, SpeedTrace) else None
     err = (speed - v_ref) * KM_PER_H
     err_max = float(np.max(np.abs(err))) if n else float('nan')
     t_end = d.t_plant[1:n + 1]
@@ -409,8 +411,6 @@ def analyze(path: str | Path) -> tuple[RunMetrics, RunData]:
         beyond = np.zeros(0)
     if n and beyond.size:
         excursion_list = excursions(t_end, beyond, tc)
-    route = scen.get('route', '')
-    profile = load_profile(route) if route else None
     phases = profile.phase_bounds() if profile is not None else ()
     t_last = float(d.t_plant[end])
     phase_energy = tuple(energy_between(st, d.t_plant, name, a, min(b, t_last))
@@ -439,14 +439,6 @@ def _vehicle_speed(d: RunData, plant: dict, vehicle: bool) -> np.ndarray:
     if vehicle:
         return d.state['vx_m_per_s']
     return d.wheel_speed.mean(axis=1) * float(plant['vehicle']['wheel_radius_m'])
-
-
-def _trace(scen: dict) -> SpeedTrace | None:
-    route = scen.get('route')
-    if not route:
-        return None
-    profile = load_profile(route)
-    return profile if isinstance(profile, SpeedTrace) else None
 
 
 def _mean(values) -> float:

@@ -10,7 +10,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ev_common.topics import WHEEL_NAMES  # noqa: E402
+from ev_driver.profiles import SpeedTrace, load_profile  # noqa: E402
 from ev_rig.analysis import KM_PER_H, RunData, RunMetrics  # noqa: E402
+from ev_rig.energy import gtr15_band  # noqa: E402
 
 _COLORS = {'fl': 'tab:blue', 'fr': 'tab:orange', 'rl': 'tab:green', 'rr': 'tab:red'}
 
@@ -24,7 +26,9 @@ def _zoom_window(m: RunMetrics, d: RunData) -> tuple[float, float]:
     """A 40 ms window in the middle of the longest steady phase (for ripple plots), inside
     the recorded samples (a recording profile may keep only some windows)."""
     t = d.t_cmd
-    if len(d.sample_tick) and len(d.sample_tick) < 20 * len(t):
+    sim = d.metadata['rig.plant']['sim']
+    per = int(round(sim['tc_s'] / sim['ts_s']))
+    if len(d.sample_tick) and len(d.sample_tick) < per * len(t):
         ts = d.sample('t_s')
         # the middle of the recorded window with the highest mean torque demand
         starts = np.r_[0, np.flatnonzero(np.diff(d.sample_tick) > 1) + 1]
@@ -82,6 +86,31 @@ def write_plots(m: RunMetrics, d: RunData, out_stem: Path) -> list[Path]:
     a2.set_xlabel('time (s)')
     a2.legend(fontsize=8)
     save(fig, 'speed')
+
+    # 1b. a drive cycle: the speed error inside the GTR 15 band (both relative to the trace)
+    route = d.metadata.get('rig.scenario', {}).get('route')
+    profile = load_profile(route) if route else None
+    if isinstance(profile, SpeedTrace):
+        t_end = d.t_plant[1:]
+        v = (d.state['vx_m_per_s'] if m.mechanics == 'vehicle'
+             else d.wheel_speed.mean(axis=1) * r_w)[1:]
+        v_trace = np.interp(t_end, profile.time_s, profile.speed_m_per_s)
+        lo, hi = gtr15_band(profile.time_s, profile.speed_m_per_s, t_end)
+        fig, ax = plt.subplots(figsize=(9, 3.8))
+        te = _thin(t_end)
+        ax.fill_between(te, _thin(lo - v_trace) * KM_PER_H, _thin(hi - v_trace) * KM_PER_H,
+                        color='tab:green', alpha=0.2, lw=0, label='GTR 15 band')
+        ax.plot(te, _thin(v - v_trace) * KM_PER_H, 'k', lw=0.6, label='v - v_trace')
+        for a, b, _e in m.vehicle_speed_excursions:
+            ax.axvspan(a, b, color='r', alpha=0.4, lw=0)
+        for e in m.energy_by_phase[1:]:
+            ax.axvline(e.t_start_s, color='k', lw=0.5, ls=':')
+        ax.set_ylim(-8, 8)
+        ax.set_xlabel('time (s)')
+        ax.set_ylabel('speed error (km/h)')
+        ax.legend(fontsize=8, loc='upper left',
+                  title=f'{len(m.vehicle_speed_excursions)} excursion(s)', title_fontsize=8)
+        save(fig, 'tolerance')
 
     # 2. torques: tick means against references, plus a per-period zoom
     t0, t1 = _zoom_window(m, d)

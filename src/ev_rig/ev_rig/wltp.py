@@ -32,10 +32,6 @@ DEFAULT_COMBOS = (('dtc', 'pi'), ('dtfc', 'fl'), ('dtnc', 'ann'))
 PAPER_ROUTE = 'paper_route'
 
 
-def _energy(d: dict) -> EnergyBreakdown:
-    return EnergyBreakdown(**d)
-
-
 def run_one(route: str, mechanics: str, torque: str, speed: str, out: Path,
             duration_s: float | None = None) -> dict:
     """One run and its analysis in a child process; returns its metrics (JSON)."""
@@ -56,8 +52,8 @@ def run_one(route: str, mechanics: str, torque: str, speed: str, out: Path,
 
 def summary_row(m: dict, paper: dict | None) -> dict:
     """The figures of one combination that the table shows."""
-    total = _energy(m['energy'])
-    phases = [_energy(p) for p in m['energy_by_phase']]
+    total = EnergyBreakdown(**m['energy'])
+    phases = [EnergyBreakdown(**p) for p in m['energy_by_phase']]
     sim_w, trace_w = m['tractive_check_j']
     chem = max(total.chemical_j, 1e-9)
     row = {
