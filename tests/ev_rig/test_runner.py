@@ -146,6 +146,19 @@ def test_nan_in_a_command_is_rejected_not_integrated():
     with pytest.raises(PlantError, match='no law command'):
         host.step([0.0, 0.0, 0.0, 0.0])
     assert host.plant.period_index == 0
+    # the brake torques at the command's end: NaN or negative is named, beyond the plant's
+    # brake_torque_max_n_m saturates there
+    good = np.append(make_law_by_name('dtc', r.controller, r.plant.sim.ts_s).params, [0, 0])
+    for bad in (np.nan, -1.0):
+        cmd = good.copy()
+        cmd[-1] = bad
+        with pytest.raises(PlantError, match=r'inverter right \(brake_torque_n_m_front, '
+                                             r'brake_torque_n_m_rear\): brake torque of wheel 3'):
+            host.set_law_command('right', 'dtc', cmd)
+    cmd = good.copy()
+    cmd[-2] = 1e9
+    host.set_law_command('right', 'dtc', cmd)
+    assert host.plant.brake_torque_n_m[1] == r.plant.vehicle.brake_torque_max_n_m
 
 
 def test_recording_profiles_keep_samples_only_where_asked(tmp_path):

@@ -106,15 +106,11 @@ class PlantHost:
     def set_brake_command(self, side: str, command: Sequence[float]) -> None:
         """The brake torques at the end of an inverter controller's command (BRAKE_CHANNELS),
         for the side's front and rear wheel; switching exchange mode needs only these."""
-        front, rear = command[-2], command[-1]
-        if not (math.isfinite(front) and math.isfinite(rear) and front >= 0.0 and rear >= 0.0):
-            raise PlantError(f'inverter {side}: brake torques {BRAKE_CHANNELS} must be finite '
-                             f'and >= 0, got {[front, rear]}; not integrated')
-        i_f, i_r = _BRAKE_WHEELS[side]
-        brakes = self.plant.brake_torque_n_m
-        limit = self.params.vehicle.brake_torque_max_n_m
-        brakes[i_f] = min(front, limit)
-        brakes[i_r] = min(rear, limit)
+        try:
+            for wheel, torque in zip(_BRAKE_WHEELS[side], command[-len(BRAKE_CHANNELS):]):
+                self.plant.set_brake(wheel, float(torque))
+        except PlantError as exc:
+            raise PlantError(f'inverter {side} ({", ".join(BRAKE_CHANNELS)}): {exc}') from None
 
     def set_law_command(self, side: str, law_name: str, command: Sequence[float]) -> None:
         """The inverter controller's command for this tick: its law, the law's parameters and

@@ -188,14 +188,13 @@ class Plant:
         return self.advance_periods(law_left, law_right, road,
                                     n_ticks * self.params.sim.periods_per_tick)
 
-    def set_brakes(self, torque_n_m) -> None:
-        """Friction-brake torque command per wheel (fl fr rl rr, N m at the wheel, >= 0),
-        held until changed; a command beyond ``brake_torque_max_n_m`` saturates there."""
-        t = np.asarray(torque_n_m, dtype=np.float64)
-        if t.shape != (4,) or not np.all(np.isfinite(t)) or np.any(t < 0.0):
-            raise PlantError(f'brake torques must be 4 finite values >= 0 (N m), got '
-                             f'{t.tolist()}')
-        np.minimum(t, self.params.vehicle.brake_torque_max_n_m, out=self.brake_torque_n_m)
+    def set_brake(self, wheel: int, torque_n_m: float) -> None:
+        """Friction-brake torque command of one wheel (0..3: fl fr rl rr; N m at the wheel,
+        >= 0), held until changed; a command beyond ``brake_torque_max_n_m`` saturates there."""
+        if not (math.isfinite(torque_n_m) and torque_n_m >= 0.0):
+            raise PlantError(f'brake torque of wheel {wheel} must be finite and >= 0 (N m), '
+                             f'got {torque_n_m!r}; not integrated')
+        self.brake_torque_n_m[wheel] = min(torque_n_m, self.params.vehicle.brake_torque_max_n_m)
 
     def _road_array(self, road: RoadInput) -> np.ndarray:
         self._road[:] = road.packed
