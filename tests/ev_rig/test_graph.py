@@ -1,6 +1,7 @@
 """SIL integration tests: the real node processes (ros2_ws/nodes/*.sh) on this machine's DDS
 (localhost only, this worker's ROS_DOMAIN_ID, set in tests/conftest.py). Every test starts
 its own processes through ev_rig.graph and stops only those."""
+import contextlib
 import os
 import signal
 import subprocess
@@ -17,6 +18,30 @@ from ev_rig.scenario import Scenario, resolve
 
 CONFIG = Path(__file__).resolve().parents[2] / 'ros2_ws' / 'config'
 WINDOW_S = 0.1
+
+
+@contextlib.contextmanager
+def spinning_node(name: str):
+    """An rclpy node of the test process, spun on a thread until the block ends."""
+    import threading
+
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    rclpy.init()
+    node = rclpy.create_node(name)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    stop = threading.Event()
+    spinner = threading.Thread(target=lambda: [executor.spin_once(timeout_sec=0.05)
+                                               for _ in iter(stop.is_set, True)])
+    spinner.start()
+    try:
+        yield node
+    finally:
+        stop.set()
+        spinner.join()
+        node.destroy_node()
+        rclpy.shutdown()
 
 
 def _per_topic(path: Path) -> dict[str, list[tuple[int, bytes]]]:
@@ -145,43 +170,29 @@ def test_replayed_bag_drives_the_differential_alone(graph_bag, tmp_path):
     """Replay the recorded driver commands (and /clock) into a lone differential node, in
     lockstep with its output: every reference it sends equals the recorded one, byte for
     byte."""
-    import threading
-
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
     from sensor_msgs.msg import JointState
 
     from ev_common.ros import RECORD_QOS, stamp_ns
     from ev_common.topics import DIFFERENTIAL_TOPIC
 
-    rclpy.init()
-    node = rclpy.create_node('replay_test_capture')
     got = {}
-    node.create_subscription(JointState, DIFFERENTIAL_TOPIC,
-                             lambda d: got.setdefault(stamp_ns(d), d), RECORD_QOS, raw=True)
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    stop = threading.Event()
-    spinner = threading.Thread(target=lambda: [executor.spin_once(timeout_sec=0.05)
-                                               for _ in iter(stop.is_set, True)])
-    spinner.start()
-    logs = {n: (tmp_path / f'{n}.log').open('w') for n in ('differential', 'replay')}
-    ed = subprocess.Popen(['bash', str(NODES / 'differential.sh')], stdout=logs['differential'],
-                          stderr=subprocess.STDOUT, start_new_session=True)
-    try:
-        rp = subprocess.run(['bash', str(NODES / 'replay.sh'), '-p', f'bag:={graph_bag}',
-                             '-p', 'topics:=[/driver/command, /clock]',
-                             '-p', f'await_topic:={DIFFERENTIAL_TOPIC}'],
-                            stdout=logs['replay'], stderr=subprocess.STDOUT, timeout=120)
-        assert rp.returncode == 0, (tmp_path / 'replay.log').read_text()
-        time.sleep(0.3)
-    finally:
-        os.killpg(ed.pid, signal.SIGINT)
-        ed.wait(timeout=20)
-        stop.set()
-        spinner.join()
-        node.destroy_node()
-        rclpy.shutdown()
+    with spinning_node('replay_test_capture') as node:
+        node.create_subscription(JointState, DIFFERENTIAL_TOPIC,
+                                 lambda d: got.setdefault(stamp_ns(d), d), RECORD_QOS, raw=True)
+        logs = {n: (tmp_path / f'{n}.log').open('w') for n in ('differential', 'replay')}
+        ed = subprocess.Popen(['bash', str(NODES / 'differential.sh')],
+                              stdout=logs['differential'], stderr=subprocess.STDOUT,
+                              start_new_session=True)
+        try:
+            rp = subprocess.run(['bash', str(NODES / 'replay.sh'), '-p', f'bag:={graph_bag}',
+                                 '-p', 'topics:=[/driver/command, /clock]',
+                                 '-p', f'await_topic:={DIFFERENTIAL_TOPIC}'],
+                                stdout=logs['replay'], stderr=subprocess.STDOUT, timeout=120)
+            assert rp.returncode == 0, (tmp_path / 'replay.log').read_text()
+            time.sleep(0.3)
+        finally:
+            os.killpg(ed.pid, signal.SIGINT)
+            ed.wait(timeout=20)
     recorded = dict(read_bag(graph_bag).topic(DIFFERENTIAL_TOPIC))
     assert len(recorded) >= int(round(WINDOW_S / 1e-3))
     assert {t: got[t] for t in recorded} == recorded
@@ -325,10 +336,6 @@ def test_driver_previews_one_tick_and_repeats_a_repeated_step(tmp_path):
     with t_k+1 only, and a repeated clock (the plant re-sending a step whose inputs are
     missing) with both of that step's commands again; every command is the driver core's for
     its stamp."""
-    import threading
-
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
 
@@ -339,42 +346,31 @@ def test_driver_previews_one_tick_and_repeats_a_repeated_step(tmp_path):
     from ev_driver.driver import Driver
     from ev_driver.profiles import load_profile
 
-    rclpy.init()
-    node = rclpy.create_node('driver_preview_test')
     got = []
-    node.create_subscription(JointState, DRIVER_TOPIC, lambda d: got.append(d), LOOP_QOS,
-                             raw=True)
-    pub = node.create_publisher(Clock, CLOCK_TOPIC, PUBLISH_QOS)
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    stop = threading.Event()
-    spinner = threading.Thread(target=lambda: [executor.spin_once(timeout_sec=0.05)
-                                               for _ in iter(stop.is_set, True)])
-    spinner.start()
-    log = (tmp_path / 'driver.log').open('w')
-    drv = subprocess.Popen(['bash', str(NODES / 'driver.sh'), '-p', 'tc_s:=0.001'], stdout=log,
-                           stderr=subprocess.STDOUT, start_new_session=True)
-    try:
-        deadline = time.monotonic() + 60
-        while (pub.get_subscription_count() < 1 or node.count_publishers(DRIVER_TOPIC) < 1) \
-                and time.monotonic() < deadline:
-            time.sleep(0.05)
-        time.sleep(0.5)
-        expected = []
-        for t_ms, answers in ((0, (0, 1)), (1, (2,)), (1, (1, 2)), (2, (3,))):
-            n = len(got)
-            pub.publish(encode_clock(t_ms * 1_000_000))
-            expected += answers
-            end = time.monotonic() + 10
-            while len(got) < n + len(answers) and time.monotonic() < end:
-                time.sleep(0.01)
-    finally:
-        os.killpg(drv.pid, signal.SIGINT)
-        drv.wait(timeout=20)
-        stop.set()
-        spinner.join()
-        node.destroy_node()
-        rclpy.shutdown()
+    expected = []
+    with spinning_node('driver_preview_test') as node:
+        node.create_subscription(JointState, DRIVER_TOPIC, lambda d: got.append(d), LOOP_QOS,
+                                 raw=True)
+        pub = node.create_publisher(Clock, CLOCK_TOPIC, PUBLISH_QOS)
+        log = (tmp_path / 'driver.log').open('w')
+        drv = subprocess.Popen(['bash', str(NODES / 'driver.sh'), '-p', 'tc_s:=0.001'],
+                               stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        try:
+            deadline = time.monotonic() + 60
+            while (pub.get_subscription_count() < 1
+                   or node.count_publishers(DRIVER_TOPIC) < 1) and time.monotonic() < deadline:
+                time.sleep(0.05)
+            time.sleep(0.5)
+            for t_ms, answers in ((0, (0, 1)), (1, (2,)), (1, (1, 2)), (2, (3,))):
+                n = len(got)
+                pub.publish(encode_clock(t_ms * 1_000_000))
+                expected += answers
+                end = time.monotonic() + 10
+                while len(got) < n + len(answers) and time.monotonic() < end:
+                    time.sleep(0.01)
+        finally:
+            os.killpg(drv.pid, signal.SIGINT)
+            drv.wait(timeout=20)
     assert [stamp_ns(d) // 1_000_000 for d in got] == expected
     core, enc = Driver(load_profile('paper_route')), messages.driver_encoder()
     assert all(d == enc.encode(stamp_ns(d), core.command(stamp_ns(d) * 1e-9)) for d in got)
