@@ -374,3 +374,30 @@ def test_driver_previews_one_tick_and_repeats_a_repeated_step(tmp_path):
     assert [stamp_ns(d) // 1_000_000 for d in got] == expected
     core, enc = Driver(load_profile('paper_route')), messages.driver_encoder()
     assert all(d == enc.encode(stamp_ns(d), core.command(stamp_ns(d) * 1e-9)) for d in got)
+
+
+def test_completeness_names_a_gap_and_accepts_the_drivers_preview():
+    """The recorder's check on stamps alone: a complete 3-tick record passes, with the inputs
+    ending at t_2, t_3 or (a run that stopped early) the preview's t_4; a missing command names
+    its topic and first missing stamp, in one problem each (the fault test splits on '; ')."""
+    from ev_common.topics import TOPICS
+    from ev_rig.recorder_node import INPUT_TOPICS, PLANT_FIRST, completeness
+    ms = 1_000_000
+
+    def record(n_inputs):
+        st = {}
+        for t in TOPICS:
+            if t.name in PLANT_FIRST:
+                st[t.name] = [k * ms for k in range(4)]
+            elif t.name in INPUT_TOPICS:
+                st[t.name] = [k * ms for k in range(n_inputs)]
+            else:
+                st[t.name] = [k * ms for k in range(1, 4)]
+        return st
+    for n_inputs in (3, 4, 5):
+        assert completeness(record(n_inputs), ms, 3) == []
+    st = record(4)
+    st['/inverter/left/command'].remove(1 * ms)
+    problems = completeness(st, ms, 3)
+    assert problems == ['/inverter/left/command: 3 of 4 ticks (first missing at 0.001000 s)']
+    assert completeness(record(3), ms, 5)[0].startswith('the recording ends at t = 0.003000 s')

@@ -76,9 +76,9 @@ def completeness(stamps: dict[str, list[int]], tc_ns: int, n_expected: int) -> l
         # stopped early, t_N+1 (the driver's preview)
         ends = (n - 1, n, n + 1) if topic in INPUT_TOPICS else (n,)
         if not any(got == list(range(first, e * tc_ns + 1, tc_ns)) for e in ends):
-            want = set(range(first, ends[-1] * tc_ns + 1, tc_ns))
+            want = set(range(first, n * tc_ns + 1, tc_ns))
             missing = sorted(want - set(got))
-            where = f'; first missing at {missing[0] * 1e-9:.6f} s' if missing else ''
+            where = f' (first missing at {missing[0] * 1e-9:.6f} s)' if missing else ''
             problems.append(f'{topic}: {len(got)} of {len(want)} ticks{where}')
     return problems
 
