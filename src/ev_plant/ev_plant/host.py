@@ -106,8 +106,15 @@ class PlantHost:
     def set_brake_command(self, side: str, command: Sequence[float]) -> None:
         """The brake torques at the end of an inverter controller's command (BRAKE_CHANNELS),
         for the side's front and rear wheel; switching exchange mode needs only these."""
+        front, rear = command[-2], command[-1]
+        i_f, i_r = _BRAKE_WHEELS[side]
+        brakes = self.plant.brake_torque_n_m
+        if front == 0.0 and rear == 0.0:
+            # the common case (the motors brake alone): valid by inspection (NaN != 0)
+            brakes[i_f] = brakes[i_r] = 0.0
+            return
         try:
-            for wheel, torque in zip(_BRAKE_WHEELS[side], command[-len(BRAKE_CHANNELS):]):
+            for wheel, torque in ((i_f, front), (i_r, rear)):
                 self.plant.set_brake(wheel, float(torque))
         except PlantError as exc:
             raise PlantError(f'inverter {side} ({", ".join(BRAKE_CHANNELS)}): {exc}') from None
