@@ -12,7 +12,6 @@ overhead against the composed runner. No assertion.
 from __future__ import annotations
 
 import argparse
-import re
 import tempfile
 import time
 from pathlib import Path
@@ -25,7 +24,7 @@ def main() -> None:
     ap.add_argument('--switching-seconds', type=float, default=0.5,
                     help='window for the switching exchange mode (0: skip)')
     args = ap.parse_args()
-    from ev_rig.graph import run_graph
+    from ev_rig.graph import run_graph, stepping_time
     from ev_rig.runner import run
     from ev_rig.scenario import Scenario, resolve
 
@@ -34,22 +33,14 @@ def main() -> None:
         codes = run_graph('paper_route', None, args.seconds, Path(tmp) / 'g.mcap',
                           Path(tmp) / 'logs')
         total = time.monotonic() - t0
-        log = (Path(tmp) / 'logs' / 'plant.log').read_text()
-        m = re.search(r'done: (\d+) ticks in ([\d.]+) s', log)
-        if codes['plant'] != 0 or m is None:
-            raise SystemExit(f'graph run failed: {codes}\n{log}')
-        ticks, loop_s = int(m.group(1)), float(m.group(2))
+        ticks, loop_s = stepping_time(codes, Path(tmp) / 'logs')
         composed = run(resolve(Scenario(duration_s=args.seconds)), Path(tmp) / 'c.mcap',
                        progress=False)
         sw = None
         if args.switching_seconds > 0:
             codes = run_graph('paper_route', None, args.switching_seconds, Path(tmp) / 's.mcap',
                               Path(tmp) / 'slogs', exchange='switching')
-            log_s = (Path(tmp) / 'slogs' / 'plant.log').read_text()
-            m_s = re.search(r'done: (\d+) ticks in ([\d.]+) s', log_s)
-            if codes['plant'] != 0 or m_s is None:
-                raise SystemExit(f'switching-mode run failed: {codes}\n{log_s}')
-            sw = (int(m_s.group(1)), float(m_s.group(2)))
+            sw = stepping_time(codes, Path(tmp) / 'slogs')
     print(f'ROS graph, tick mode, paper route {args.seconds:g} s ({ticks} ticks of 1 ms), '
           'six processes on this machine')
     print(f'  stepping loop      {loop_s:8.2f} s   {args.seconds / loop_s:6.2f}x real time')

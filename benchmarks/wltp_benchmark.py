@@ -78,14 +78,10 @@ def main() -> None:
             p.unlink()
         graph = None
         if not args.skip_graph:
-            from ev_rig.graph import run_graph
+            from ev_rig.graph import run_graph, stepping_time
             codes = run_graph(CYCLE, 'vehicle', args.graph_seconds, tmp / 'g.mcap',
                               tmp / 'logs', recording='ticks')
-            log = (tmp / 'logs' / 'plant.log').read_text()
-            g = re.search(r'done: (\d+) ticks in ([\d.]+) s', log)
-            if codes['plant'] != 0 or g is None:
-                raise SystemExit(f'graph run failed: {codes}\n{log[-2000:]}')
-            graph = (int(g.group(1)), float(g.group(2)))
+            graph = stepping_time(codes, tmp / 'logs')
     print(f'composed runner, {CYCLE} ({CYCLE_S:.0f} s) in vehicle mode, DTC + PI, Ts 50 us, '
           'recording windows (1 s of samples every 60 s)')
     print(f'  tick loop        {loop_s:8.1f} s   {rtf:5.1f}x real time   (target <= 180 s, '

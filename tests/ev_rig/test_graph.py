@@ -49,6 +49,19 @@ def _per_topic(path: Path) -> dict[str, list[tuple[int, bytes]]]:
     return {t: sorted(m) for t, m in bag.messages.items()}, bag.metadata
 
 
+def _assert_graph_bag_is_composed(graph: Path, composed: Path) -> dict:
+    """The graph's bag holds, topic by topic and message by message, the composed runner's
+    bytes and metadata; the graph may also have answered the plant's final state (inputs
+    stamped t_N), which the runner never asks. Returns the graph's messages per topic."""
+    g, g_meta = _per_topic(graph)
+    c, c_meta = _per_topic(composed)
+    assert g.keys() == c.keys() and g_meta == c_meta
+    for topic in c:
+        assert g[topic][:len(c[topic])] == c[topic], topic
+        assert len(g[topic]) - len(c[topic]) in (0, 1), topic
+    return g
+
+
 @pytest.fixture(scope='module')
 def graph_bag(tmp_path_factory):
     d = tmp_path_factory.mktemp('graph')
@@ -63,12 +76,7 @@ def test_graph_equals_the_composed_runner(graph_bag, tmp_path):
     also answer the plant's final state (inputs stamped t_N), which the runner never asks."""
     composed = run(resolve(Scenario(duration_s=WINDOW_S)), tmp_path / 'c.mcap',
                    progress=False).bag_path
-    g, g_meta = _per_topic(graph_bag)
-    c, c_meta = _per_topic(composed)
-    assert g.keys() == c.keys() and g_meta == c_meta
-    for topic in c:
-        assert g[topic][:len(c[topic])] == c[topic], topic
-        assert len(g[topic]) - len(c[topic]) in (0, 1), topic
+    _assert_graph_bag_is_composed(graph_bag, composed)
 
 
 def test_vehicle_mode_graph_layers_the_overlay_and_keeps_the_recording_profile(tmp_path):
@@ -83,11 +91,8 @@ def test_vehicle_mode_graph_layers_the_overlay_and_keeps_the_recording_profile(t
     composed = run(resolve(Scenario(mechanics='vehicle', duration_s=WINDOW_S, recording=rec,
                                     sample_windows_s=window)), tmp_path / 'c.mcap',
                    progress=False).bag_path
-    g, g_meta = _per_topic(tmp_path / 'v.mcap')
-    c, c_meta = _per_topic(composed)
-    assert g_meta == c_meta
-    for topic in c:
-        assert g[topic][:len(c[topic])] == c[topic], topic
+    g = _assert_graph_bag_is_composed(tmp_path / 'v.mcap', composed)
+    c = _per_topic(composed)[0]
     assert [t // 1_000_000 for t, _d in g['/plant/samples']] == list(range(21, 51))
     base = run(resolve(Scenario(mechanics='vehicle', duration_s=WINDOW_S, recording=rec,
                                 sample_windows_s=window,
@@ -304,11 +309,7 @@ def test_graph_equals_composed_in_vehicle_mode_on_a_cycle(tmp_path):
     composed = run(resolve(Scenario(route='wltc_class3b', mechanics='vehicle',
                                     duration_s=window)), tmp_path / 'c.mcap',
                    progress=False).bag_path
-    g, g_meta = _per_topic(tmp_path / 'g.mcap')
-    c, c_meta = _per_topic(composed)
-    assert g_meta == c_meta
-    for topic in c:
-        assert g[topic][:len(c[topic])] == c[topic], topic
+    _assert_graph_bag_is_composed(tmp_path / 'g.mcap', composed)
 
 
 @pytest.mark.parametrize('exchange', ['tick', 'switching'])

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -133,6 +134,16 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
     finally:
         _stop(procs)
     return {n: p.returncode for n, p in procs.items()}
+
+
+def stepping_time(codes: dict[str, int], log_dir: Path) -> tuple[int, float]:
+    """(ticks, wall seconds) of the plant's stepping loop, from the line it logs at the end of
+    a run (``done: N ticks in S s``); a failed run raises with the codes and the log's tail."""
+    log = (log_dir / 'plant.log').read_text()
+    m = re.search(r'done: (\d+) ticks in ([\d.]+) s', log)
+    if codes.get('plant') != 0 or m is None:
+        raise RuntimeError(f'graph run failed: exit codes {codes}\n{log[-2000:]}')
+    return int(m.group(1)), float(m.group(2))
 
 
 def main(argv: list[str] | None = None) -> int:
