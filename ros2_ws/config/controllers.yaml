@@ -53,6 +53,10 @@ differential:
       estimator_leak_rad_per_s: 0.0
       master_guard_n_m: 1.0
       master_dwell_s: 0.001
+      # Which motor's flux the vector regulates: vmsc (the paper's: the motor with the lower
+      # |torque|, with the guard and dwell above), fixed_front, fixed_rear, or mean (the
+      # mean of both motors' flux and torque estimates: averaged parallel control).
+      master_strategy: vmsc
     # Fuzzy DTC: Table 1 as printed (rules: paper); dtfc_surface_symmetric.npz is the
     # symmetric form that conventional DTC uses (python -m ev_controllers.fuzzy rebuilds both).
     dtfc:

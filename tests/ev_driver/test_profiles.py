@@ -45,7 +45,7 @@ def test_reference_steps(route):
 
 def test_driver_command_channels(route):
     cmd = Driver(route).command(6.0)
-    assert cmd == [50 * KMH, math.radians(7.0), 0.0, 0.0]
+    assert cmd == [50 * KMH, math.radians(7.0), 0.0, 0.0, 0.0, 0.0, 0.0]
 
 
 def test_shipped_cycles_match_provenance_checksums():
@@ -96,3 +96,47 @@ def test_trace_with_time_going_backwards_names_the_line(tmp_path):
         load_trace(p)
     with pytest.raises(ProfileError, match='header'):
         load_trace(_write(tmp_path, 'd.csv', 'seconds,kmh\n0,0\n'))
+
+
+# --- per-wheel surfaces -------------------------------------------------------------------
+ICE = 4          # SURFACE_NAMES.index('ice')
+DRY = 1
+
+
+def test_mu_split_gives_each_wheel_its_surface():
+    sp = load_profile('mu_split_start').setpoint(2.0)
+    assert sp.surface_indices == (ICE, DRY, ICE, DRY)          # fl fr rl rr
+
+
+def test_a_patch_covers_only_its_wheels_and_its_window():
+    route = load_profile('paper_route_ice_patch')
+    assert route.setpoint(2.4999).surface_indices == (0, 0, 0, 0)
+    assert route.setpoint(2.5).surface_indices == (ICE, 0, 0, 0)
+    assert route.setpoint(3.4999).surface_indices == (ICE, 0, 0, 0)
+    assert route.setpoint(3.5).surface_indices == (0, 0, 0, 0)
+    # everything else is the paper's route
+    for t in (1.0, 3.0, 6.0, 18.0):
+        a, b = route.setpoint(t), load_profile('paper_route').setpoint(t)
+        assert (a.speed_m_per_s, a.steering_angle_rad, a.grade_rad) == \
+            (b.speed_m_per_s, b.steering_angle_rad, b.grade_rad)
+
+
+@pytest.mark.parametrize('edit,message', [
+    (lambda t: t.replace('surface: {fl: ice, rl: ice, fr: dry, rr: dry}',
+                         'surface: {fl: ice, rl: ice, fr: dry}', 1),
+     r'phases\[0\].surface: a per-wheel surface names every wheel'),
+    (lambda t: t.replace('fr: dry, rr: dry}', 'fr: dry, rr: gravel}', 1),
+     r"phases\[0\].surface: unknown surface 'gravel' for wheel rr"),
+    (lambda t: t + 'patches:\n  - {wheels: [fx], surface: ice, t_start_s: 1, t_end_s: 2}\n',
+     r"patches\[0\].wheels: unknown wheel 'fx'"),
+    (lambda t: t + 'patches:\n  - {wheels: [fl], surface: ice, t_start_s: 9, t_end_s: 11}\n',
+     r'patches\[0\].t_end_s: the patch \[9.0, 11.0\) s ends after the route \(10.0 s\)'),
+    (lambda t: t + 'patches:\n  - {wheels: [fl], surface: ice, t_start_s: 2, t_end_s: 1}\n',
+     r'patches\[0\].t_end_s: need 0 <= t_start_s < t_end_s'),
+    (lambda t: t + 'patches:\n  - {wheels: [fl], surface: ice, t_start_s: 1, t_stop_s: 2}\n',
+     r'unknown parameter patches\[0\].t_stop_s'),
+])
+def test_bad_per_wheel_surfaces_are_named(tmp_path, edit, message):
+    text = edit((DATA_DIR / 'mu_split_start.yaml').read_text())
+    with pytest.raises(ProfileError, match=message):
+        load_route(_write(tmp_path, 'r.yaml', text))

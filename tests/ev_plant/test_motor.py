@@ -42,7 +42,8 @@ def test_steady_torque_matches_equivalent_circuit(params, slip, motor_index):
 
 def test_no_load_speed_is_synchronous_on_sine_supply(params):
     m = replace(params, motor={'friction_n_m_s_per_rad': 0.0}).motor
-    _, omega = sine_bench(pack_motor(m), V_PEAK, F_HZ, 0.0, True, 3.0, 1e-5, 0.1)
+    _, omega = sine_bench(pack_motor(m, params.vehicle.wheel_radius_m), V_PEAK, F_HZ, 0.0, True,
+                          3.0, 1e-5, 0.1)
     # Free acceleration with no load and no friction ends at synchronous speed omega_s / p;
     # 1e-4 relative allows for the residual of the last speed oscillation after 3 s.
     assert omega == pytest.approx(2 * math.pi * F_HZ / m.pole_pairs, rel=1e-4)
@@ -65,7 +66,7 @@ def test_torque_definitions_agree(params):
     # T = 1.5 p psi_s x i_s equals -1.5 p psi_r x i_r (second form of the torque) at any state.
     from ev_plant.motor import currents
     rng = np.random.default_rng(7)
-    mp = pack_motor(params.motor)
+    mp = pack_motor(params.motor, params.vehicle.wheel_radius_m)
     for _ in range(20):
         psa, psb, pra, prb = rng.normal(size=4)
         isa, isb, ira, irb = currents(psa, psb, pra, prb, mp)

@@ -17,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import types
 import typing
 from pathlib import Path
 from typing import Any, Mapping, Sequence
@@ -35,6 +36,12 @@ def _type_name(tp: Any) -> str:
 def _coerce(value: Any, tp: Any, where: str) -> Any:
     """Convert a YAML scalar or list to the annotated field type, or raise naming ``where``."""
     origin = typing.get_origin(tp)
+    if origin in (typing.Union, types.UnionType):
+        # ``float | None``: an optional override (None: not overridden); nothing else is a union
+        inner = [a for a in typing.get_args(tp) if a is not type(None)]
+        if len(inner) != 1:
+            raise ConfigError(f'{where}: unsupported field type {tp!r}')
+        return None if value is None else _coerce(value, inner[0], where)
     if dataclasses.is_dataclass(tp):
         if not isinstance(value, Mapping):
             raise ConfigError(f'{where}: expected a mapping for {_type_name(tp)}, got {value!r}')

@@ -24,11 +24,11 @@ MULTI_ARRAY = 'std_msgs/msg/Float64MultiArray'
 CLOCK = 'rosgraph_msgs/msg/Clock'
 
 #: Road surfaces the driver may name; 'default' is the plant's configured tyre. The index into
-#: this tuple is the ``surface_index`` channel of /driver/command.
+#: this tuple is a ``surface_index_<wheel>`` channel of /driver/command.
 SURFACE_NAMES = ('default', 'dry', 'wet', 'snow', 'ice')
-#: Channels of /driver/command (position[i]).
+#: Channels of /driver/command (position[i]): the surface under each wheel, fl fr rl rr, last.
 DRIVER_CHANNELS = ('speed_reference_m_per_s', 'steering_angle_rad', 'grade_rad',
-                   'surface_index')
+                   *(f'surface_index_{w}' for w in WHEEL_NAMES))
 #: The last two channels of /inverter/<side>/command, after the law's parameters: friction
 #: brake torque of the side's front and rear wheel (N m at the wheel, >= 0).
 BRAKE_CHANNELS = ('brake_torque_n_m_front', 'brake_torque_n_m_rear')
@@ -91,7 +91,7 @@ TOPICS: tuple[Topic, ...] = (
     Topic(CLOCK_TOPIC, CLOCK, 'clock', 's', 'per tick (end of the tick)', 'plant',
           'every node'),
     Topic(DRIVER_TOPIC, JOINT_STATE, 'name/position: ' + ', '.join(DRIVER_CHANNELS),
-          'm/s, rad (> 0 turns right), rad (> 0 uphill), index into SURFACE_NAMES',
+          'm/s, rad (> 0 turns right), rad (> 0 uphill), index into SURFACE_NAMES per wheel',
           'per tick (start of the tick)', 'driver', 'differential, plant'),
     Topic(DIFFERENTIAL_TOPIC, JOINT_STATE, 'name: fl fr rl rr; velocity: wheel speed reference',
           'rad/s', 'per tick (start)', 'differential', 'inverter controllers'),

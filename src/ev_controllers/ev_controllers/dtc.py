@@ -17,11 +17,18 @@ One call per switching period Ts (the contract of :mod:`ev_common.switching`):
    bounding the drift at a magnitude error 1 - w_e / sqrt(w_e^2 + w_c^2) and a phase error
    atan(w_c / w_e), large at the low stator frequencies of a start (docs/controllers.md).
    Torque: T_k = 3/2 p (psi_alpha i_beta - psi_beta i_alpha).
-2. **VMSC** (paper 2.3): the master is the motor with the lowest torque; its stator flux is
-   regulated, the slave's flux evolves freely. "Lowest" is |T| (the lighter-loaded motor, in
-   motoring and braking alike). Anti-chatter guard: the master changes only when the slave's
-   |T| is lower than the master's by more than ``master_guard_n_m`` *and* the master has held for
-   ``master_dwell_s``. ``P_MASTER_MODE`` >= 0 pins the master (a test and study hook).
+2. **Master strategy** (``master_strategy``, parameter ``P_MASTER_MODE``):
+
+   - ``vmsc`` (-1, paper 2.3): the master is the motor with the lowest torque; its stator flux
+     is regulated, the slave's flux evolves freely. "Lowest" is |T| (the lighter-loaded motor,
+     in motoring and braking alike). Anti-chatter guard: the master changes only when the
+     slave's |T| is lower than the master's by more than ``master_guard_n_m`` *and* the master
+     has held for ``master_dwell_s``;
+   - ``fixed_front`` (0), ``fixed_rear`` (1): that motor is always the master;
+   - ``mean`` (2): no master (``master`` = 0.5 in the state): the flux comparator and the
+     sector see the mean of the two motors' estimated flux vectors, psi = (psi_1 + psi_2) / 2,
+     and both torque comparators the mean torque error e_T = (e_T1 + e_T2) / 2 (the classic
+     averaged parallel control of multi-machine drives).
 3. **Comparators**: flux, two-level on e_phi = phi* - |psi_master| with half band b_phi
    (1: increase); torque, three-level per motor on e_T = T* - T with half band b_T: +1 when
    e_T >= b_T, -1 when e_T <= -b_T, back to 0 when e_T crosses zero, else held.
@@ -57,7 +64,7 @@ from ev_common.switching import (
     table_crc32,
     vector_voltage,
 )
-from ev_controllers.params import DtcParams
+from ev_controllers.params import MASTER_STRATEGIES, DtcParams
 
 # --- params layout ---------------------------------------------------------------------------
 P_T_REF = 0            # 2: torque references of the front and rear motor of the side (N m)
@@ -70,7 +77,7 @@ P_TS = 7               # switching period (s)
 P_LEAK = 8
 P_GUARD = 9
 P_DWELL = 10           # dwell in periods
-P_MASTER_MODE = 11     # -1: VMSC; 0 or 1: that motor is always master
+P_MASTER_MODE = 11     # -1: VMSC; 0 or 1: that motor is always master; 2: mean
 N_PARAMS = 12
 PARAM_NAMES = ('torque_reference_n_m_front', 'torque_reference_n_m_rear', 'flux_reference_wb',
                'flux_band_wb', 'torque_band_n_m', 'r_s_ohm', 'pole_pairs', 'ts_s',
@@ -112,6 +119,11 @@ for _s in range(6):
     SWITCHING_TABLE[0, 1, _s] = 0 if _s % 2 == 0 else 7
 
 _SECTOR_WIDTH = math.pi / 3.0
+#: P_MASTER_MODE of each master strategy (module docstring, step 2).
+MASTER_MODES = dict(zip(MASTER_STRATEGIES, (-1, 0, 1, 2)))
+MEAN_MODE = 2.0
+#: The ``master`` state slot in mean mode: neither motor.
+NO_MASTER = 0.5
 
 
 @jit
@@ -165,6 +177,9 @@ def dtc_estimate(state, params, meas):
 def vmsc_master(state, params):
     """Step 2: the master motor (0 front, 1 rear) after this period's guard rule."""
     mode = params[P_MASTER_MODE]
+    if mode == MEAN_MODE:
+        state[S_MASTER] = NO_MASTER
+        return 0
     if mode >= 0.0:
         state[S_MASTER] = mode
         return int(mode)
@@ -182,17 +197,43 @@ def vmsc_master(state, params):
 
 
 @jit
-def dtc_comparators(state, params, master):
-    """Step 3 and 4: flux state of the master, torque states, the combined torque state."""
-    e_phi = params[P_PSI_REF] - state[S_PSI_MAG + master]
+def controlled_flux(state, params, master):
+    """(alpha, beta, magnitude) in Wb of the stator flux the vector regulates: the master's
+    estimate, or in mean mode the mean of both motors' estimates (step 2)."""
+    if params[P_MASTER_MODE] == MEAN_MODE:
+        a = 0.5 * (state[S_PSI] + state[S_PSI + 2])
+        b = 0.5 * (state[S_PSI + 1] + state[S_PSI + 3])
+    else:
+        a = state[S_PSI + 2 * master]
+        b = state[S_PSI + 2 * master + 1]
+    return a, b, math.sqrt(a * a + b * b)
+
+
+@jit
+def torque_errors(state, params):
+    """(e_T1, e_T2) = T*_k - T_k in N m of the front and rear motor; in mean mode both are the
+    mean error (step 2)."""
+    e1 = params[P_T_REF] - state[S_T_EST]
+    e2 = params[P_T_REF + 1] - state[S_T_EST + 1]
+    if params[P_MASTER_MODE] == MEAN_MODE:
+        e = 0.5 * (e1 + e2)
+        return e, e
+    return e1, e2
+
+
+@jit
+def dtc_comparators(state, params, psi_mag):
+    """Step 3 and 4: flux state of the regulated flux of magnitude ``psi_mag``, torque states,
+    the combined torque state."""
+    e_phi = params[P_PSI_REF] - psi_mag
     if e_phi >= params[P_PSI_BAND]:
         state[S_C_PHI] = 1.0
     elif e_phi <= -params[P_PSI_BAND]:
         state[S_C_PHI] = 0.0
     c_sum = 0.0
+    errors = torque_errors(state, params)
     for k in range(2):
-        c = _torque_comparator(state[S_C_T + k], params[P_T_REF + k] - state[S_T_EST + k],
-                               params[P_T_BAND])
+        c = _torque_comparator(state[S_C_T + k], errors[k], params[P_T_BAND])
         state[S_C_T + k] = c
         c_sum += c
     combined = 1.0 if c_sum > 0.0 else (-1.0 if c_sum < 0.0 else 0.0)
@@ -214,17 +255,20 @@ def dtc_law(state, params, table, meas, out):
     """Conventional two-motor DTC with VMSC (module docstring); the kernel's law contract."""
     dtc_estimate(state, params, meas)
     master = vmsc_master(state, params)
-    c_phi, c_t = dtc_comparators(state, params, master)
-    pa = S_PSI + 2 * master
-    sector = sector_of(state[pa], state[pa + 1])
+    psi_a, psi_b, psi_mag = controlled_flux(state, params, master)
+    c_phi, c_t = dtc_comparators(state, params, psi_mag)
+    sector = sector_of(psi_a, psi_b)
     state[S_SECTOR] = sector
     apply_vector(state, SWITCHING_TABLE[c_phi, c_t + 1, sector - 1], out)
 
 
-def pack_dtc_params(p: DtcParams, ts_s: float, master_mode: int = -1) -> np.ndarray:
-    """The law's parameter vector (layout ``P_*``) with zero torque references."""
-    if master_mode not in (-1, 0, 1):
-        raise ValueError(f'master_mode must be -1 (VMSC), 0 or 1, got {master_mode!r}')
+def pack_dtc_params(p: DtcParams, ts_s: float, master_mode: int | None = None) -> np.ndarray:
+    """The law's parameter vector (layout ``P_*``) with zero torque references; the master
+    mode of ``p.master_strategy`` unless ``master_mode`` (MASTER_MODES' values) overrides it."""
+    if master_mode is None:
+        master_mode = MASTER_MODES[p.master_strategy]
+    if master_mode not in MASTER_MODES.values():
+        raise ValueError(f'master_mode must be one of {MASTER_MODES}, got {master_mode!r}')
     params = np.zeros(N_PARAMS)
     params[P_PSI_REF] = p.flux_reference_wb
     params[P_PSI_BAND] = p.flux_band_wb
@@ -243,7 +287,7 @@ def pack_dtc_params(p: DtcParams, ts_s: float, master_mode: int = -1) -> np.ndar
 TABLE_PARAM_NAMES = PARAM_NAMES + ('table_crc32',)
 
 
-def dtc_family(fn, p: DtcParams, ts_s: float, master_mode: int,
+def dtc_family(fn, p: DtcParams, ts_s: float, master_mode: int | None,
                table: np.ndarray) -> SwitchingLaw:
     """A fresh law ``fn`` with DTC's estimator, flux and VMSC parameters, the state layout of
     DTC and a constant ``table`` whose CRC-32 is appended as the last parameter."""
@@ -251,6 +295,6 @@ def dtc_family(fn, p: DtcParams, ts_s: float, master_mode: int,
     return SwitchingLaw(fn, params, np.zeros(N_STATE), table)
 
 
-def dtc(p: DtcParams, ts_s: float, master_mode: int = -1) -> SwitchingLaw:
+def dtc(p: DtcParams, ts_s: float, master_mode: int | None = None) -> SwitchingLaw:
     """A fresh conventional-DTC law (estimates start at zero flux, as the plant does)."""
     return SwitchingLaw(dtc_law, pack_dtc_params(p, ts_s, master_mode), np.zeros(N_STATE))

@@ -1,7 +1,8 @@
 """Direct torque fuzzy control (DTFC, paper 3.2) of two motors on one inverter, with VMSC.
 
-Per switching period, with the estimator, VMSC master choice and sectors of conventional DTC
-(:mod:`ev_controllers.dtc`, steps 1, 2 and 5):
+Per switching period, with the estimator, master strategy and sectors of conventional DTC
+(:mod:`ev_controllers.dtc`, steps 1, 2 and 5; in ``mean`` mode both errors are the mean error
+and the flux is the mean flux):
 
 1. stage 1 (Mamdani, paper Table 1): e_T = F(eTem1, eTem2), eTem_k = T*_k - T_k (N m), from the
    compiled surface of :func:`ev_controllers.fuzzy.build_dtfc_surface` (bilinear);
@@ -24,18 +25,16 @@ from ev_common.switching import SwitchingLaw
 from ev_controllers import dtc as _dtc
 from ev_controllers.dtc import (
     P_PSI_REF,
-    P_T_REF,
     S_C_PHI,
     S_C_T,
     S_C_T_COMBINED,
-    S_PSI,
-    S_PSI_MAG,
     S_SECTOR,
-    S_T_EST,
     SWITCHING_TABLE,
     apply_vector,
+    controlled_flux,
     dtc_estimate,
     sector_of,
+    torque_errors,
     vmsc_master,
 )
 from ev_controllers.fuzzy import bilinear_flat, data_file, load_surface
@@ -62,19 +61,18 @@ def dtfc_law(state, params, table, meas, out):
     """DTFC with VMSC (module docstring); the kernel's law contract."""
     dtc_estimate(state, params, meas)
     master = vmsc_master(state, params)
+    psi_a, psi_b, psi_mag = controlled_flux(state, params, master)
     n = int(table[T_N])
-    e1 = params[P_T_REF] - state[S_T_EST]
-    e2 = params[P_T_REF + 1] - state[S_T_EST + 1]
+    e1, e2 = torque_errors(state, params)
     z = 0.5 * table[T_HI]
     state[S_C_T] = _set_index(e1, z)
     state[S_C_T + 1] = _set_index(e2, z)
     e_t = bilinear_flat(table, T_SURFACE, n, table[T_LO], table[T_HI], e1, e2)
     c_t = 1 if e_t > table[T_THI] else (-1 if e_t <= table[T_TLO] else 0)
-    c_phi = 1 if params[P_PSI_REF] - state[S_PSI_MAG + master] > table[T_PHI0] else 0
+    c_phi = 1 if params[P_PSI_REF] - psi_mag > table[T_PHI0] else 0
     state[S_C_PHI] = c_phi
     state[S_C_T_COMBINED] = c_t
-    pa = S_PSI + 2 * master
-    sector = sector_of(state[pa], state[pa + 1])
+    sector = sector_of(psi_a, psi_b)
     state[S_SECTOR] = sector
     apply_vector(state, SWITCHING_TABLE[c_phi, c_t + 1, sector - 1], out)
 
@@ -86,6 +84,7 @@ def dtfc_table(p: DtfcParams) -> np.ndarray:
                            surface.values.ravel()])
 
 
-def dtfc(p_dtc: DtcParams, p: DtfcParams, ts_s: float, master_mode: int = -1) -> SwitchingLaw:
+def dtfc(p_dtc: DtcParams, p: DtfcParams, ts_s: float,
+         master_mode: int | None = None) -> SwitchingLaw:
     """A fresh DTFC law: conventional DTC's estimator and VMSC parameters, the fuzzy table."""
     return _dtc.dtc_family(dtfc_law, p_dtc, ts_s, master_mode, dtfc_table(p))

@@ -30,14 +30,12 @@ from ev_common.switching import SwitchingLaw, vector_index
 from ev_controllers import dtc as _dtc
 from ev_controllers.dtc import (
     P_PSI_REF,
-    P_T_REF,
-    S_PSI,
-    S_PSI_MAG,
     S_SECTOR,
-    S_T_EST,
     S_VECTOR,
+    controlled_flux,
     dtc_estimate,
     sector_of,
+    torque_errors,
     vmsc_master,
 )
 from ev_controllers.fuzzy import data_file
@@ -62,12 +60,12 @@ STATE_NAMES = _dtc.STATE_NAMES
 
 @jit
 def dtnc_inputs(state, params, master, x):
-    """The net's inputs (unscaled) from the law state after steps 1 and 2."""
-    pa = S_PSI + 2 * master
-    x[0] = params[P_T_REF] - state[S_T_EST]
-    x[1] = params[P_T_REF + 1] - state[S_T_EST + 1]
-    x[2] = params[P_PSI_REF] - state[S_PSI_MAG + master]
-    x[3] = math.atan2(state[pa + 1], state[pa])
+    """The net's inputs (unscaled) from the law state after steps 1 and 2 (the master
+    strategy's torque errors and regulated flux: ev_controllers.dtc)."""
+    psi_a, psi_b, psi_mag = controlled_flux(state, params, master)
+    x[0], x[1] = torque_errors(state, params)
+    x[2] = params[P_PSI_REF] - psi_mag
+    x[3] = math.atan2(psi_b, psi_a)
     for i in range(3):
         x[i] = min(max(x[i], -_LIMITS[i]), _LIMITS[i])
 
@@ -84,8 +82,8 @@ def dtnc_law(state, params, table, meas, out):
     mlp_forward(table, x, y, work[:WORK_SIZE])
     for j in range(3):
         out[j] = 1 if y[j] > 0.5 else 0
-    pa = S_PSI + 2 * master
-    state[S_SECTOR] = sector_of(state[pa], state[pa + 1])
+    psi_a, psi_b, _mag = controlled_flux(state, params, master)
+    state[S_SECTOR] = sector_of(psi_a, psi_b)
     state[S_VECTOR] = vector_index(out[0], out[1], out[2])
 
 
@@ -93,6 +91,7 @@ def dtnc_table(p: DtncParams) -> np.ndarray:
     return load_mlp(data_file(p.weights_file), SIZES).table()
 
 
-def dtnc(p_dtc: DtcParams, p: DtncParams, ts_s: float, master_mode: int = -1) -> SwitchingLaw:
+def dtnc(p_dtc: DtcParams, p: DtncParams, ts_s: float,
+         master_mode: int | None = None) -> SwitchingLaw:
     """A fresh DTNC law: conventional DTC's estimator and VMSC parameters, the net's table."""
     return _dtc.dtc_family(dtnc_law, p_dtc, ts_s, master_mode, dtnc_table(p))

@@ -34,7 +34,7 @@ SIDES = ('left', 'right')
 
 
 def make_law_by_name(name: str, p: InverterControllerParams, ts_s: float,
-                     master_mode: int = -1) -> SwitchingLaw:
+                     master_mode: int | None = None) -> SwitchingLaw:
     """A fresh switching law of torque controller ``name`` with the parameters of ``p``: what
     the plant does when it hosts the law a controller names in its command (tick mode)."""
     return _registered(name)[1](p, ts_s, master_mode)
@@ -77,7 +77,8 @@ def split_brake(u_n_m: float, torque_limit_n_m: float, gear_ratio: float) -> tup
     return -torque_limit_n_m, gear_ratio * (-torque_limit_n_m - u_n_m)
 
 
-def make_law(p: InverterControllerParams, ts_s: float, master_mode: int = -1) -> SwitchingLaw:
+def make_law(p: InverterControllerParams, ts_s: float,
+             master_mode: int | None = None) -> SwitchingLaw:
     """A fresh switching law of the configured torque controller."""
     return make_law_by_name(p.torque_controller, p, ts_s, master_mode)
 
@@ -86,7 +87,7 @@ class InverterController:
     """Speed loops and switching-law command of one side."""
 
     def __init__(self, p: InverterControllerParams, side: str, tc_s: float, ts_s: float,
-                 master_mode: int = -1) -> None:
+                 master_mode: int | None = None) -> None:
         if side not in SIDES:
             raise ValueError(f'inverter side must be one of {SIDES}, got {side!r}')
         self.p = p

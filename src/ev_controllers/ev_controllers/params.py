@@ -18,6 +18,9 @@ from ev_common.config import config_dir, load_params, require
 TORQUE_CONTROLLERS = ('dtc', 'dtfc', 'dtnc')
 #: Speed controllers (paper Table 3): PI, fuzzy PI (FL), neural (ANN).
 SPEED_CONTROLLERS = ('pi', 'fl', 'ann')
+#: How one inverter's vector is chosen for its two motors (ev_controllers.dtc, step 2): the
+#: paper's variable master-slave control, one motor always the master, or the mean of both.
+MASTER_STRATEGIES = ('vmsc', 'fixed_front', 'fixed_rear', 'mean')
 
 
 def _positive(obj, *names: str) -> None:
@@ -117,8 +120,13 @@ class DtcParams:
     master_guard_n_m: float
     #: VMSC: and only after the master has held for this long (s).
     master_dwell_s: float
+    #: One of MASTER_STRATEGIES: vmsc (the paper's), fixed_front, fixed_rear, mean.
+    master_strategy: str
 
     def __post_init__(self) -> None:
+        require(self.master_strategy in MASTER_STRATEGIES, 'master_strategy',
+                f'unknown master strategy {self.master_strategy!r}; '
+                f'known: {", ".join(MASTER_STRATEGIES)}')
         _positive(self, 'flux_reference_wb', 'flux_band_wb', 'torque_band_n_m', 'r_s_ohm')
         require(self.pole_pairs >= 1, 'pole_pairs', f'must be >= 1, got {self.pole_pairs}')
         for name in ('estimator_leak_rad_per_s', 'master_guard_n_m', 'master_dwell_s'):

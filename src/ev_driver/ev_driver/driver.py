@@ -13,9 +13,10 @@ class Driver:
         self.profile = profile
 
     def command(self, t_s: float) -> list[float]:
-        """[speed_reference_m_per_s, steering_angle_rad, grade_rad, surface_index] (the order
-        of ev_common.topics.DRIVER_CHANNELS)."""
+        """[speed_reference_m_per_s, steering_angle_rad, grade_rad, surface_index_fl .. _rr]
+        (the order of ev_common.topics.DRIVER_CHANNELS)."""
         if not math.isfinite(t_s):
             raise ValueError(f'driver: non-finite time {t_s!r}')
         sp = self.profile.setpoint(t_s)
-        return [sp.speed_m_per_s, sp.steering_angle_rad, sp.grade_rad, float(sp.surface_index)]
+        return [sp.speed_m_per_s, sp.steering_angle_rad, sp.grade_rad,
+                *(float(i) for i in sp.surface_indices)]

@@ -6,6 +6,10 @@ with a header ``time_s,<speed column>`` where the speed column is ``speed_kmh``,
 ``speed_km_per_h`` or ``speed_m_per_s``, one row per sample, time strictly increasing. Between
 samples the speed is interpolated linearly (the regulation's traces are defined as piecewise
 linear between their 1 Hz points); steering and grade are zero and the surface is the default.
+
+Surfaces are per wheel (fl, fr, rl, rr): a route phase gives one surface for all four wheels or
+one per wheel (a mu-split), and a route's ``patches`` put given wheels on another surface for a
+time window (a wheel crossing an ice patch), over whatever the phase says.
 """
 from __future__ import annotations
 
@@ -19,7 +23,7 @@ from typing import Protocol
 import yaml
 
 from ev_common.config import ConfigError, from_mapping, require
-from ev_common.topics import SURFACE_NAMES
+from ev_common.topics import SURFACE_NAMES, WHEEL_NAMES
 
 DATA_DIR = Path(__file__).resolve().parent / 'data'
 KM_PER_H = 1.0 / 3.6
@@ -32,7 +36,8 @@ class Setpoint:
     speed_m_per_s: float
     steering_angle_rad: float
     grade_rad: float
-    surface_index: int
+    #: Index into SURFACE_NAMES of the surface under each wheel, fl fr rl rr.
+    surface_indices: tuple[int, int, int, int]
 
 
 class Profile(Protocol):
@@ -52,7 +57,8 @@ class RoutePhase:
     speed_ramp_s: float
     steering_angle_deg: float
     grade_percent: float
-    surface: str
+    #: Per wheel, fl fr rl rr (the route file gives one name for all or a mapping per wheel).
+    surface: tuple[str, str, str, str]
 
     def __post_init__(self) -> None:
         require(self.speed_km_per_h >= 0.0, 'speed_km_per_h',
@@ -62,8 +68,38 @@ class RoutePhase:
                 f'must be within +/-45 degrees, got {self.steering_angle_deg}')
         require(abs(self.grade_percent) <= 50.0, 'grade_percent',
                 f'must be within +/-50 %, got {self.grade_percent}')
-        require(self.surface in SURFACE_NAMES, 'surface',
-                f'unknown surface {self.surface!r}; known: {", ".join(SURFACE_NAMES)}')
+        _check_surfaces(self.surface, 'surface')
+
+
+def _check_surfaces(names, where: str) -> None:
+    for wheel, name in zip(WHEEL_NAMES, names):
+        require(name in SURFACE_NAMES, where, f'unknown surface {name!r} for wheel {wheel}; '
+                f'known: {", ".join(SURFACE_NAMES)}')
+
+
+@dataclasses.dataclass(frozen=True)
+class SurfacePatch:
+    """``wheels`` run on ``surface`` from ``t_start_s`` to ``t_end_s`` ([start, end)), whatever
+    the phase says: a patch of ice under one wheel, say."""
+
+    wheels: tuple[str, ...]
+    surface: str
+    t_start_s: float
+    t_end_s: float
+
+    def __post_init__(self) -> None:
+        require(len(self.wheels) > 0, 'wheels', 'a patch needs at least one wheel')
+        for w in self.wheels:
+            require(w in WHEEL_NAMES, 'wheels',
+                    f'unknown wheel {w!r}; known: {", ".join(WHEEL_NAMES)}')
+        require(len(set(self.wheels)) == len(self.wheels), 'wheels',
+                f'a wheel is named twice: {list(self.wheels)}')
+        _check_surfaces((self.surface,), 'surface')
+        require(0.0 <= self.t_start_s < self.t_end_s, 't_end_s',
+                f'need 0 <= t_start_s < t_end_s, got [{self.t_start_s}, {self.t_end_s})')
+
+    def covers(self, t_s: float) -> bool:
+        return self.t_start_s <= t_s < self.t_end_s
 
 
 @dataclasses.dataclass(frozen=True)
@@ -73,6 +109,7 @@ class Route:
     name: str
     description: str
     phases: tuple[RoutePhase, ...]
+    patches: tuple[SurfacePatch, ...] = ()
 
     def __post_init__(self) -> None:
         require(len(self.phases) > 0, 'phases', 'a route needs at least one phase')
@@ -88,6 +125,10 @@ class Route:
                     f'ramp of {ph.speed_ramp_s} s is longer than phase {ph.name!r} '
                     f'({ph.t_end_s - t_prev} s)')
             t_prev = ph.t_end_s
+        for i, patch in enumerate(self.patches):
+            require(patch.t_end_s <= t_prev, f'patches[{i}].t_end_s',
+                    f'the patch [{patch.t_start_s}, {patch.t_end_s}) s ends after the route '
+                    f'({t_prev} s)')
 
     @property
     def duration_s(self) -> float:
@@ -115,8 +156,14 @@ class Route:
             v = v_prev + (ph.speed_km_per_h - v_prev) * frac
         else:
             v = ph.speed_km_per_h
+        surfaces = list(ph.surface)
+        for patch in self.patches:
+            if patch.covers(t_s):
+                for w in patch.wheels:
+                    surfaces[WHEEL_NAMES.index(w)] = patch.surface
         return Setpoint(v * KM_PER_H, math.radians(ph.steering_angle_deg),
-                        math.atan(ph.grade_percent / 100.0), SURFACE_NAMES.index(ph.surface))
+                        math.atan(ph.grade_percent / 100.0),
+                        tuple(SURFACE_NAMES.index(s) for s in surfaces))
 
     def reference_steps(self) -> list[tuple[float, float, float]]:
         """(time, speed before, speed after) in s and m/s of every step change of the speed."""
@@ -155,7 +202,7 @@ class SpeedTrace:
         else:
             j = bisect.bisect_right(ts, t_s) - 1
             v = vs[j] + (vs[j + 1] - vs[j]) * (t_s - ts[j]) / (ts[j + 1] - ts[j])
-        return Setpoint(v, 0.0, 0.0, 0)
+        return Setpoint(v, 0.0, 0.0, (0, 0, 0, 0))
 
     def reference_steps(self) -> list[tuple[float, float, float]]:
         return []
@@ -174,21 +221,46 @@ def load_route(path: str | Path) -> Route:
     if not isinstance(doc, dict):
         raise ProfileError(f'{path}: expected a mapping with name, description, phases')
     try:
-        unknown = sorted(set(doc) - {'name', 'description', 'phases'})
+        unknown = sorted(set(doc) - {'name', 'description', 'phases', 'patches'})
         if unknown:
-            raise ConfigError(f'unknown key {unknown[0]!r}; valid keys: description, name, phases')
+            raise ConfigError(f'unknown key {unknown[0]!r}; valid keys: description, name, '
+                              f'patches, phases')
         phases = doc.get('phases')
         if not isinstance(phases, list):
             raise ConfigError('phases: expected a list of phases')
         for i, ph in enumerate(phases):
             if not isinstance(ph, dict):
                 raise ConfigError(f'phases[{i}]: expected a mapping, got {ph!r}')
+        patches = doc.get('patches', [])
+        if not isinstance(patches, list) or not all(isinstance(p, dict) for p in patches):
+            raise ConfigError('patches: expected a list of mappings (wheels, surface, '
+                              't_start_s, t_end_s)')
         return Route(name=str(doc.get('name', path.stem)),
                      description=str(doc.get('description', '')),
-                     phases=tuple(from_mapping(RoutePhase, ph, f'phases[{i}]')
-                                  for i, ph in enumerate(phases)))
+                     phases=tuple(from_mapping(RoutePhase, _per_wheel_surface(ph, i),
+                                               f'phases[{i}]')
+                                  for i, ph in enumerate(phases)),
+                     patches=tuple(from_mapping(SurfacePatch, p, f'patches[{i}]')
+                                   for i, p in enumerate(patches)))
     except ConfigError as exc:
         raise ProfileError(f'{path}: {exc}') from None
+
+
+def _per_wheel_surface(phase: dict, i: int) -> dict:
+    """A phase mapping with its ``surface`` as four names, fl fr rl rr: one name for all
+    wheels, or a mapping with every wheel."""
+    surface = phase.get('surface')
+    if isinstance(surface, str):
+        return {**phase, 'surface': [surface] * 4}
+    if isinstance(surface, dict):
+        if set(surface) != set(WHEEL_NAMES):
+            raise ConfigError(f'phases[{i}].surface: a per-wheel surface names every wheel '
+                              f'({", ".join(WHEEL_NAMES)}), got {", ".join(map(str, surface))}')
+        return {**phase, 'surface': [surface[w] for w in WHEEL_NAMES]}
+    if surface is None:
+        return phase
+    raise ConfigError(f'phases[{i}].surface: expected a surface name or a mapping wheel -> '
+                      f'surface, got {surface!r}')
 
 
 def load_trace(path: str | Path) -> SpeedTrace:

@@ -56,7 +56,9 @@ from ev_plant.plant import Plant, PlantError, RoadInput, Samples
 LawFactory = Callable[[str], SwitchingLaw]
 
 _I_SPEED, _I_STEER, _I_GRADE, _I_SURFACE = (DRIVER_CHANNELS.index(c) for c in (
-    'speed_reference_m_per_s', 'steering_angle_rad', 'grade_rad', 'surface_index'))
+    'speed_reference_m_per_s', 'steering_angle_rad', 'grade_rad',
+    f'surface_index_{WHEEL_NAMES[0]}'))
+assert DRIVER_CHANNELS[_I_SURFACE:] == tuple(f'surface_index_{w}' for w in WHEEL_NAMES)
 #: State slot of each PLANT_STATE_CHANNELS entry; the computed channels get a placeholder slot.
 _STATE_SLOTS = np.array([DISTANCE, SOC, SOC, VX, VY, YAW_RATE, POS_X, POS_Y, HEADING, E_CHEM,
                          E_BATT_LOSS, E_TERM_OUT, E_TERM_IN, E_CU, E_FRICTION, E_ROAD, E_GRADE,
@@ -87,19 +89,23 @@ class PlantHost:
 
     def road(self, driver: Sequence[float]) -> RoadInput:
         """RoadInput of a /driver/command channel vector (cached: routes repeat few roads)."""
-        key = (driver[_I_STEER], driver[_I_GRADE], driver[_I_SURFACE])
+        key = (driver[_I_STEER], driver[_I_GRADE], *driver[_I_SURFACE:_I_SURFACE + 4])
         road = self._roads.get(key)
         if road is None:
-            idx = int(driver[_I_SURFACE])
-            if idx != driver[_I_SURFACE] or not 0 <= idx < len(SURFACE_NAMES):
-                raise PlantError(f'driver command: surface_index {driver[_I_SURFACE]!r} is not '
-                                 f'one of 0..{len(SURFACE_NAMES) - 1} '
-                                 f'({", ".join(SURFACE_NAMES)})')
-            name = SURFACE_NAMES[idx]
-            tyre = self.params.tyre if name == 'default' else MagicFormulaParams(*SURFACES[name])
+            tyres = []
+            for wheel, value in zip(WHEEL_NAMES, key[2:]):
+                idx = int(value) if math.isfinite(value) else -1
+                if idx != value or not 0 <= idx < len(SURFACE_NAMES):
+                    raise PlantError(f'driver command: surface_index_{wheel} {value!r} is not '
+                                     f'one of 0..{len(SURFACE_NAMES) - 1} '
+                                     f'({", ".join(SURFACE_NAMES)})')
+                name = SURFACE_NAMES[idx]
+                tyres.append(self.params.tyre if name == 'default'
+                             else MagicFormulaParams(*SURFACES[name]))
             if not (math.isfinite(key[0]) and math.isfinite(key[1])):
                 raise PlantError(f'driver command: non-finite steering or grade {key[:2]}')
-            road = RoadInput.flat(tyre, grade_rad=float(key[1]), steering_angle_rad=float(key[0]))
+            road = RoadInput(tuple(tyres), grade_rad=float(key[1]),
+                             steering_angle_rad=float(key[0]))
             self._roads[key] = road
         return road
 

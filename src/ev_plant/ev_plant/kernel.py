@@ -47,6 +47,7 @@ from ev_plant.layout import (
     MP_P,
     MP_RR,
     MP_RS,
+    MP_RW,
     MS_MOTOR,
     MS_T,
     MS_VDC,
@@ -92,7 +93,6 @@ from ev_plant.layout import (
     VP_L,
     VP_LF,
     VP_MASS,
-    VP_R,
     VP_RB,
     VP_TAU_LT,
     VP_TRACK,
@@ -162,7 +162,6 @@ def derivative(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, dx, wk):
     val, vbl = alpha_beta_voltage(sw[0], sw[1], sw[2], v_dc)
     var, vbr = alpha_beta_voltage(sw[3], sw[4], sw[5], v_dc)
     gear = vp[VP_GEAR]
-    r_w = vp[VP_R]
     te0 = te1 = te2 = te3 = 0.0
     p_cu = 0.0
     p_fric = 0.0
@@ -205,6 +204,7 @@ def derivative(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, dx, wk):
         s_mean = 0.0
         for i in range(4):
             w = x[OMEGA_W + i]
+            r_w = mp[i, MP_RW]
             v_i = r_w * w
             f_rr, f_wind, f_g = road_load(v_i, cg, sg, wind, vp)
             t_load = r_w * (f_rr + f_wind + f_g) * 0.25
@@ -246,6 +246,7 @@ def derivative(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, dx, wk):
                 wl = vyi
                 c_alpha = vp[VP_CR]
             w = x[OMEGA_W + i]
+            r_w = mp[i, MP_RW]
             s = r_w * w
             n_i = wk[WK_N + i]
             tb = RD_TYRE + 4 * i

@@ -54,15 +54,16 @@ V_C = 47                # DC-link capacitor voltage = the bus voltage (V)
 Q_VC = 48               # integral of V_C (V s): the period mean of the bus voltage
 N_STATE = 49
 
-# --- per-motor parameter row (motor_p[m, :]) ---------------------------------------------
-MP_RS, MP_RR, MP_LS, MP_LR, MP_LM, MP_P, MP_J, MP_F, MP_DET = range(9)
-N_MP = 9
+# --- per-wheel parameter row (motor_p[m, :]): the wheel's motor and its tyre's radius -------
+MP_RS, MP_RR, MP_LS, MP_LR, MP_LM, MP_P, MP_J, MP_F, MP_DET, MP_RW = range(10)
+N_MP = 10
 
 # --- vehicle parameter vector (veh_p) ------------------------------------------------------
-(VP_MASS, VP_IZ, VP_R, VP_JW, VP_GEAR, VP_AREA, VP_CD, VP_CRR, VP_RHO, VP_L, VP_TRACK, VP_LF,
+#: (the wheel radius is per wheel: MP_RW)
+(VP_MASS, VP_IZ, VP_JW, VP_GEAR, VP_AREA, VP_CD, VP_CRR, VP_RHO, VP_L, VP_TRACK, VP_LF,
  VP_HCG, VP_CF, VP_CR, VP_TAU_LT, VP_V_ROLL, VP_V_FLOOR, VP_RB, VP_CAP_AS,
- VP_BRAKE_W, VP_C_DC) = range(22)
-N_VP = 22
+ VP_BRAKE_W, VP_C_DC) = range(21)
+N_VP = 21
 
 # --- road input (road) -----------------------------------------------------------------------
 RD_GRADE = 0            # road grade angle alpha (rad), > 0 uphill

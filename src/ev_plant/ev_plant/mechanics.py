@@ -63,7 +63,6 @@ from ev_plant.layout import (
     VP_L,
     VP_LF,
     VP_MASS,
-    VP_R,
     VP_RB,
     VP_RHO,
     VP_TAU_LT,
@@ -87,7 +86,7 @@ SURFACES = {
 def pack_vehicle(v: VehicleParams, b: BatteryParams) -> np.ndarray:
     """Vehicle (and battery scalar) parameter vector for the kernel (layout ``VP_*``)."""
     p = np.zeros(N_VP)
-    p[VP_MASS], p[VP_IZ], p[VP_R] = v.mass_kg, v.yaw_inertia_kg_m2, v.wheel_radius_m
+    p[VP_MASS], p[VP_IZ] = v.mass_kg, v.yaw_inertia_kg_m2
     p[VP_JW], p[VP_GEAR] = v.wheel_inertia_kg_m2, v.gear_ratio
     p[VP_AREA], p[VP_CD], p[VP_CRR] = v.frontal_area_m2, v.drag_coefficient, \
         v.rolling_resistance_coefficient

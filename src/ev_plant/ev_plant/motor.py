@@ -17,13 +17,27 @@ from __future__ import annotations
 import numpy as np
 
 from ev_common.jit import jit
-from ev_plant.layout import MP_DET, MP_F, MP_J, MP_LM, MP_LR, MP_LS, MP_P, MP_RR, MP_RS, N_MP
+from ev_plant.layout import (
+    MP_DET,
+    MP_F,
+    MP_J,
+    MP_LM,
+    MP_LR,
+    MP_LS,
+    MP_P,
+    MP_RR,
+    MP_RS,
+    MP_RW,
+    N_MP,
+)
 from ev_plant.params import MotorParams
 
 
-def pack_motor(m: MotorParams) -> np.ndarray:
-    """Parameter row of one motor for the kernel (layout ``MP_*``)."""
+def pack_motor(m: MotorParams, wheel_radius_m: float) -> np.ndarray:
+    """Parameter row of one wheel for the kernel (layout ``MP_*``): its motor and the rolling
+    radius of its tyre (m)."""
     row = np.zeros(N_MP)
+    row[MP_RW] = wheel_radius_m
     row[MP_RS], row[MP_RR] = m.r_s_ohm, m.r_r_ohm
     row[MP_LS], row[MP_LR], row[MP_LM] = m.l_s_h, m.l_r_h, m.l_m_h
     row[MP_P], row[MP_J], row[MP_F] = m.pole_pairs, m.j_kg_m2, m.friction_n_m_s_per_rad

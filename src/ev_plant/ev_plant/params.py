@@ -9,7 +9,8 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-from ev_common.config import config_dir, load_params, require
+from ev_common.config import ConfigError, config_dir, load_params, require
+from ev_common.topics import WHEEL_NAMES
 
 MECHANICS_MODES = ('motor_only', 'vehicle')
 
@@ -187,14 +188,90 @@ class SimParams:
 
 
 @dataclasses.dataclass(frozen=True)
+class MotorOverride:
+    """One wheel's departures from the ``motor`` section: any of its keys (None: as ``motor``).
+
+    A hot motor, say: its rotor resistance rises with temperature by ~0.4 %/K (copper) or
+    ~0.39 %/K (aluminium cage), so +30 % is a rotor ~75 K above the one it was identified at.
+    """
+
+    r_s_ohm: float | None = None
+    r_r_ohm: float | None = None
+    l_s_h: float | None = None
+    l_r_h: float | None = None
+    l_m_h: float | None = None
+    pole_pairs: int | None = None
+    j_kg_m2: float | None = None
+    friction_n_m_s_per_rad: float | None = None
+    rated_torque_n_m: float | None = None
+
+    def changes(self) -> dict:
+        """The overridden keys and their values."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
+                if getattr(self, f.name) is not None}
+
+
+@dataclasses.dataclass(frozen=True)
+class WheelOverride:
+    """One wheel's departures from the shared sections: its motor, its tyre's rolling radius
+    (a worn or under-inflated tyre rolls on a smaller radius: ~1-3 %)."""
+
+    motor: MotorOverride = MotorOverride()
+    wheel_radius_m: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.wheel_radius_m is not None:
+            _positive(self.wheel_radius_m, 'wheel_radius_m')
+
+
+@dataclasses.dataclass(frozen=True)
+class WheelOverrides:
+    """Per-wheel overrides (section ``wheels``, optional: a wheel without one is as the shared
+    sections say). Wheel names fl, fr, rl, rr; an unknown name is an error like any key."""
+
+    fl: WheelOverride = WheelOverride()
+    fr: WheelOverride = WheelOverride()
+    rl: WheelOverride = WheelOverride()
+    rr: WheelOverride = WheelOverride()
+
+
+@dataclasses.dataclass(frozen=True)
 class PlantParams:
-    """Everything the plant needs. The same motor parameters apply to all four wheels."""
+    """Everything the plant needs. ``motor`` is every wheel's motor and ``vehicle`` gives every
+    wheel's radius unless ``wheels`` overrides them for one wheel (:attr:`motors`,
+    :attr:`wheel_radii_m`: the values per wheel, fl fr rl rr)."""
 
     motor: MotorParams
     tyre: MagicFormulaParams
     vehicle: VehicleParams
     battery: BatteryParams
     sim: SimParams
+    wheels: WheelOverrides = WheelOverrides()
+
+    def __post_init__(self) -> None:
+        for name in WHEEL_NAMES:
+            changes = getattr(self.wheels, name).motor.changes()
+            try:
+                motor = dataclasses.replace(self.motor, **changes)
+            except ConfigError as exc:
+                raise ConfigError(f'wheels.{name}.motor: {exc}') from None
+            object.__setattr__(self, f'_motor_{name}', motor)
+
+    @property
+    def motors(self) -> tuple[MotorParams, MotorParams, MotorParams, MotorParams]:
+        """Each wheel's motor (fl fr rl rr): ``motor`` with the wheel's overrides, validated."""
+        return tuple(getattr(self, f'_motor_{w}') for w in WHEEL_NAMES)
+
+    @property
+    def wheel_radii_m(self) -> tuple[float, float, float, float]:
+        """Each wheel's rolling radius (m): ``vehicle.wheel_radius_m`` unless overridden."""
+        return tuple(getattr(self.wheels, w).wheel_radius_m or self.vehicle.wheel_radius_m
+                     for w in WHEEL_NAMES)
+
+    @property
+    def equal_wheels(self) -> bool:
+        """True when no wheel overrides anything (the paper's four identical drives)."""
+        return self.wheels == WheelOverrides()
 
     def with_sim(self, **fields) -> 'PlantParams':
         """Copy with ``sim`` fields changed and validated: ``p.with_sim(mechanics='vehicle')``."""

@@ -149,11 +149,15 @@ class EnergyLedger:
 
 
 class Plant:
-    """Four induction motors on two shared inverters, battery and mechanics, advanced per tick."""
+    """Four induction motors on two shared inverters, battery and mechanics, advanced per tick.
+    Each wheel has its own motor parameters and tyre radius (PlantParams.motors, wheel_radii_m).
+    """
 
     def __init__(self, params: PlantParams) -> None:
         self.params = params
-        self._mp = np.ascontiguousarray(np.stack([pack_motor(params.motor)] * 4))
+        self._mp = np.ascontiguousarray(np.stack([
+            pack_motor(m, r) for m, r in zip(params.motors, params.wheel_radii_m)]))
+        self._radii_m = np.array(params.wheel_radii_m)
         self._vp = pack_vehicle(params.vehicle, params.battery)
         self._soc_bp, self._ocv = pack_battery(params.battery)
         self._vehicle_mode = int(params.sim.mechanics == 'vehicle')
@@ -177,7 +181,7 @@ class Plant:
 
     def set_speed(self, speed_m_per_s: float) -> None:
         """Initial condition: car (and every wheel, rolling without slip) at the given speed."""
-        self.state[OMEGA_W:OMEGA_W + 4] = speed_m_per_s / self.params.vehicle.wheel_radius_m
+        self.state[OMEGA_W:OMEGA_W + 4] = speed_m_per_s / self._radii_m
         if self._vehicle_mode:
             self.state[VX] = speed_m_per_s
         self._initial_state = self.state.copy()
@@ -275,7 +279,7 @@ class Plant:
         """Body speed in vehicle mode; mean wheel surface speed in motor_only mode."""
         if self._vehicle_mode:
             return float(self.state[VX])
-        return float(np.mean(self.state[OMEGA_W:OMEGA_W + 4]) * self.params.vehicle.wheel_radius_m)
+        return float(np.mean(self.state[OMEGA_W:OMEGA_W + 4] * self._radii_m))
 
     def distance_m(self) -> float:
         return float(self.state[DISTANCE])

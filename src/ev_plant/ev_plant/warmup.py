@@ -25,7 +25,8 @@ def warm_up() -> float:
         for make in law_makers:
             Plant(p).advance(make(), make(), RoadInput.flat(p.tyre))
         Plant(p).hold_vector(RoadInput.flat(p.tyre), ts)
-    sine_bench(pack_motor(params.motor), 100.0, 50.0, 0.0, False, 1e-3, 1e-5, 1e-4)
+    sine_bench(pack_motor(params.motor, params.vehicle.wheel_radius_m), 100.0, 50.0, 0.0, False,
+               1e-3, 1e-5, 1e-4)
     return time.perf_counter() - t0
 
 

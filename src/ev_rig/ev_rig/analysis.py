@@ -30,6 +30,7 @@ import yaml
 
 from ev_common.bag import BagError, read_bag, read_metadata, read_topics
 from ev_common.cdr import NS_PER_S, decode_float64_multi_arrays, decode_joint_states
+from ev_common.config import from_mapping
 from ev_common.topics import (
     BRAKE_CHANNELS,
     DIFFERENTIAL_TOPIC,
@@ -45,6 +46,7 @@ from ev_common.topics import (
 )
 from ev_driver.profiles import SpeedTrace, load_profile
 from ev_plant.layout import SAMPLE_FIELDS
+from ev_plant.params import PlantParams
 from ev_rig.energy import (
     GTR15_SPEED_KM_PER_H,
     KM_PER_H,
@@ -176,7 +178,8 @@ def _channels(names: list[str], values: np.ndarray) -> dict[str, np.ndarray]:
 #: Law-state channels the analysis and the trainer use (the rest are not kept in memory).
 LAW_STATE_KEPT = ('master', 'psi_wb_front', 'psi_wb_rear', 'psi_alpha_wb_front',
                   'psi_beta_wb_front', 'psi_alpha_wb_rear', 'psi_beta_wb_rear',
-                  'torque_n_m_front', 'torque_n_m_rear', 'vector')
+                  'torque_n_m_front', 'torque_n_m_rear', 'vector', 'master_changes',
+                  'master_dwell_periods')
 
 
 def _joint_states(keep: tuple[str, ...] | None = None, fields: str = 'position'):
@@ -438,7 +441,13 @@ def _vehicle_speed(d: RunData, plant: dict, vehicle: bool) -> np.ndarray:
     wheel surface speed in motor_only mode (no body there)."""
     if vehicle:
         return d.state['vx_m_per_s']
-    return d.wheel_speed.mean(axis=1) * float(plant['vehicle']['wheel_radius_m'])
+    return (d.wheel_speed * np.array(wheel_radii_m(plant))).mean(axis=1)
+
+
+def wheel_radii_m(plant: dict) -> tuple[float, float, float, float]:
+    """Each wheel's rolling radius (m), fl fr rl rr, from a bag's plant metadata (per-wheel
+    overrides included)."""
+    return from_mapping(PlantParams, plant).wheel_radii_m
 
 
 def _mean(values) -> float:

@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 from typing import Callable
 
-from ev_controllers.params import SPEED_CONTROLLERS, TORQUE_CONTROLLERS
+from ev_controllers.params import MASTER_STRATEGIES, SPEED_CONTROLLERS, TORQUE_CONTROLLERS
 from ev_rig.scenario import RECORDING, parse_window
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -54,6 +54,11 @@ def _stop(procs: dict[str, subprocess.Popen], grace_s: float = 10.0) -> None:
                 p.wait()
 
 
+def _overrides(**values) -> list[str]:
+    """``-p key:=value`` ROS arguments of the values that are set."""
+    return [a for k, v in values.items() if v for a in ('-p', f'{k}:={v}')]
+
+
 def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: Path,
               log_dir: Path, plant_params: str | None = None,
               controller_params: str | None = None, recorder_delay_s: float = 0.0,
@@ -61,7 +66,9 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
               on_running: Callable[[dict[str, subprocess.Popen]], None] | None = None,
               exchange: str = 'tick', torque_controller: str | None = None,
               speed_controller: str | None = None, recording: str = 'auto',
-              sample_windows_s: tuple[tuple[float, float], ...] = ()) -> dict[str, int]:
+              sample_windows_s: tuple[tuple[float, float], ...] = (),
+              master_strategy: str | None = None, name: str = '',
+              description: str = '') -> dict[str, int]:
     """Run the graph; returns every process's exit code (plant, recorder, ...).
 
     ``step_timeout_s``: how long the plant waits for a step's commands before it stops the run
@@ -69,12 +76,17 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
     is called once when the plant has started stepping (tests inject faults with it).
     ``torque_controller`` / ``speed_controller``: overrides of the controllers file for both
     inverter controllers (each node also takes them as its own parameters, so one inverter can
-    run another controller than the other: the plant hosts whichever law a command names)."""
+    run another controller than the other: the plant hosts whichever law a command names).
+    ``plant_params``: the plant's parameter files, ``os.pathsep``-separated and layered (a
+    scenario's overlays). ``master_strategy``: override of the controllers' (dtc section).
+    ``name``, ``description``: the scenario's, for the bag's metadata."""
     from ev_rig.scenario import Scenario, resolve
     r = resolve(Scenario(route=route, mechanics=mechanics, duration_s=duration_s,
                          torque_controller=torque_controller, speed_controller=speed_controller,
+                         master_strategy=master_strategy,
                          plant_params_file=plant_params, controllers_file=controller_params,
-                         recording=recording, sample_windows_s=sample_windows_s))
+                         recording=recording, sample_windows_s=sample_windows_s, name=name,
+                         description=description))
     sim = r.plant.sim
     log_dir.mkdir(parents=True, exist_ok=True)
     bag.parent.mkdir(parents=True, exist_ok=True)
@@ -89,16 +101,15 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
         if sample_windows_s:
             flat = ', '.join(f'{float(x)!r}' for w in sample_windows_s for x in w)
             rec += ['-p', f'sample_windows_s:=[{flat}]']
-        selection = []
-        for name, value in (('torque_controller', torque_controller),
-                            ('speed_controller', speed_controller)):
-            if value:
-                selection += ['-p', f'{name}:={value}']
-        for name, value in (('mechanics', mechanics), ('plant_params_file', plant_params),
-                            ('controllers_file', controller_params)):
-            if value:
-                rec += ['-p', f'{name}:={value}']
-        rec += selection
+        # the controllers' overrides (their own parameters) and the recorder's (metadata)
+        selection = _overrides(torque_controller=torque_controller,
+                               speed_controller=speed_controller,
+                               **{'dtc.master_strategy': master_strategy})
+        rec += _overrides(mechanics=mechanics, plant_params_file=plant_params,
+                          controllers_file=controller_params,
+                          torque_controller=torque_controller,
+                          speed_controller=speed_controller, master_strategy=master_strategy,
+                          scenario_name=name, scenario_description=description)
         procs['recorder'] = _start('recorder', rec, env, log_dir)
         procs['driver'] = _start('driver', ['-p', f'route:={route}', '-p', f'tc_s:={sim.tc_s}'],
                                  env, log_dir)
@@ -149,7 +160,9 @@ def stepping_time(codes: dict[str, int], log_dir: Path) -> tuple[int, float]:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog='python -m ev_rig.graph', description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument('--route', default='paper_route')
+    ap.add_argument('--scenario', help='a scenario file or the name of a shipped one (as '
+                                       'python -m ev_rig.run); the options below override it')
+    ap.add_argument('--route', help='route or cycle (default: paper_route)')
     ap.add_argument('--mechanics', choices=('motor_only', 'vehicle'))
     ap.add_argument('--duration', type=float)
     ap.add_argument('--plant-params')
@@ -162,19 +175,34 @@ def main(argv: list[str] | None = None) -> int:
                     help='both inverters (default: as in the controllers file)')
     ap.add_argument('--speed-controller', choices=SPEED_CONTROLLERS,
                     help='both inverters (default: as in the controllers file)')
-    ap.add_argument('--record', default='auto', choices=tuple(RECORDING),
+    ap.add_argument('--master-strategy', choices=MASTER_STRATEGIES,
+                    help='both inverters (default: as in the controllers file)')
+    ap.add_argument('--record', choices=tuple(RECORDING),
                     help='recording profile of /plant/samples (as python -m ev_rig.run)')
     ap.add_argument('--sample-window', action='append', default=[], type=parse_window,
                     metavar='START:END', help='a window (s) of the windows profile; repeatable')
     ap.add_argument('--no-analyze', action='store_true')
     args = ap.parse_args(argv)
+    from ev_common.config import ConfigError
+    from ev_rig.scenario import Scenario, load_scenario
+    try:
+        s = (load_scenario(args.scenario) if args.scenario else Scenario()).replace(
+            route=args.route, mechanics=args.mechanics, duration_s=args.duration,
+            plant_params_file=args.plant_params, controllers_file=args.controller_params,
+            torque_controller=args.torque_controller, speed_controller=args.speed_controller,
+            master_strategy=args.master_strategy, recording=args.record,
+            sample_windows_s=tuple(args.sample_window) or None)
+    except ConfigError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
     log_dir = args.out.with_suffix('.logs')
     t0 = time.monotonic()
-    codes = run_graph(args.route, args.mechanics, args.duration, args.out, log_dir,
-                      args.plant_params, args.controller_params, exchange=args.exchange,
-                      torque_controller=args.torque_controller,
-                      speed_controller=args.speed_controller, recording=args.record,
-                      sample_windows_s=tuple(args.sample_window))
+    codes = run_graph(s.route, s.mechanics, s.duration_s, args.out, log_dir,
+                      s.plant_params_file, s.controllers_file, exchange=args.exchange,
+                      torque_controller=s.torque_controller,
+                      speed_controller=s.speed_controller, recording=s.recording,
+                      sample_windows_s=s.sample_windows_s, master_strategy=s.master_strategy,
+                      name=s.name, description=s.description)
     print(f'graph: finished in {time.monotonic() - t0:.1f} s; exit codes {codes}; logs in '
           f'{log_dir}')
     for name, code in codes.items():

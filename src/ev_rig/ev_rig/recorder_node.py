@@ -97,6 +97,10 @@ class RecorderNode(Node):
         mechanics = declare(self, 'mechanics', '', 'mechanics override of the run (metadata)')
         torque = declare(self, 'torque_controller', '', 'torque controller override (metadata)')
         speed = declare(self, 'speed_controller', '', 'speed controller override (metadata)')
+        master = declare(self, 'master_strategy', '', 'master strategy override (metadata)')
+        name = declare(self, 'scenario_name', '', 'the scenario\'s name (metadata)')
+        description = declare(self, 'scenario_description', '',
+                              'the scenario\'s description (metadata)')
         recording = declare(self, 'recording', 'auto',
                             'which ticks\' /plant/samples to keep: full, windows, ticks, auto '
                             '(ev_rig.scenario.RECORDING)')
@@ -107,6 +111,8 @@ class RecorderNode(Node):
         scenario = resolve(Scenario(route=route, mechanics=mechanics or None,
                                     torque_controller=torque or None,
                                     speed_controller=speed or None,
+                                    master_strategy=master or None, name=name,
+                                    description=description,
                                     duration_s=duration, plant_params_file=plant_file or None,
                                     controllers_file=ctl_file or None, recording=recording,
                                     sample_windows_s=pairs))

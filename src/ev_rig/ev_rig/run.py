@@ -12,20 +12,35 @@ import sys
 from pathlib import Path
 
 from ev_common.config import ConfigError
+from ev_controllers.params import MASTER_STRATEGIES
 from ev_rig.runner import run
-from ev_rig.scenario import RECORDING, Scenario, default_bag_path, parse_window, resolve
+from ev_rig.scenario import (
+    RECORDING,
+    Scenario,
+    available_scenarios,
+    default_bag_path,
+    load_scenario,
+    parse_window,
+    resolve,
+)
 
 
 def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog='python -m ev_rig.run', description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument('--route', default='paper_route',
+    ap.add_argument('--scenario',
+                    help='a scenario file or the name of a shipped one (ros2_ws/config/'
+                         'scenarios: ' + ', '.join(available_scenarios()) + '); the options '
+                         'below override its fields')
+    ap.add_argument('--route',
                     help='shipped route/cycle name (paper_route, wltc_class3b, ...) or a .yaml '
                          'route / .csv trace file (default: paper_route)')
     ap.add_argument('--mechanics', choices=('motor_only', 'vehicle'),
                     help='mechanics mode (default: as in the plant parameter file)')
     ap.add_argument('--torque-controller', help='switching law: dtc (default: as configured)')
     ap.add_argument('--speed-controller', help='speed controller: pi (default: as configured)')
+    ap.add_argument('--master-strategy', choices=MASTER_STRATEGIES,
+                    help='how each inverter serves its two motors (default: as configured)')
     ap.add_argument('--duration', type=float, help='simulated seconds (default: whole route)')
     ap.add_argument('--plant-params', help='plant parameter file (default: '
                                            'ros2_ws/config/plant.yaml)')
@@ -35,7 +50,7 @@ def parser() -> argparse.ArgumentParser:
                          'controllers_vehicle.yaml in vehicle mode)')
     ap.add_argument('--out', type=Path, help='bag path (.mcap) or directory (default: out/)')
     ap.add_argument('--compression', default='zstd', choices=('zstd', 'lz4', 'none'))
-    ap.add_argument('--record', default='auto', choices=tuple(RECORDING),
+    ap.add_argument('--record', choices=tuple(RECORDING),
                     help='what of the per-switching-period samples to keep: '
                          + '; '.join(f'{k}: {v}' for k, v in RECORDING.items()))
     ap.add_argument('--sample-window', action='append', default=[], type=parse_window,
@@ -54,13 +69,15 @@ def _sigterm(_signum, _frame) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
-    scenario = Scenario(route=args.route, mechanics=args.mechanics,
-                        torque_controller=args.torque_controller,
-                        speed_controller=args.speed_controller, duration_s=args.duration,
-                        plant_params_file=args.plant_params,
-                        controllers_file=args.controller_params, recording=args.record,
-                        sample_windows_s=tuple(args.sample_window))
     try:
+        base = load_scenario(args.scenario) if args.scenario else Scenario()
+        scenario = base.replace(route=args.route, mechanics=args.mechanics,
+                                torque_controller=args.torque_controller,
+                                speed_controller=args.speed_controller,
+                                master_strategy=args.master_strategy, duration_s=args.duration,
+                                plant_params_file=args.plant_params,
+                                controllers_file=args.controller_params, recording=args.record,
+                                sample_windows_s=tuple(args.sample_window) or None)
         resolved = resolve(scenario)
     except (ConfigError, ValueError) as exc:
         print(f'error: {exc}', file=sys.stderr)

@@ -2,6 +2,17 @@
 
 Everything a run depends on is in a :class:`Scenario` and the parameter files it names, and all
 of it is stored in the run's bag (MCAP metadata), so a bag describes the run that made it.
+
+A scenario can be a file (:func:`load_scenario`; the rig's are in ros2_ws/config/scenarios/):
+YAML with the fields of :class:`Scenario` (every one optional, unknown keys are errors) and
+``plant_overlays``, parameter files layered on the plant file (paths relative to the scenario
+file), e.g. one motor's rotor resistance::
+
+    name: hot_rl_motor
+    description: rotor resistance +30 % on rl
+    route: paper_route
+    mechanics: motor_only
+    plant_overlays: [hot_rl_motor.plant.yaml]
 """
 from __future__ import annotations
 
@@ -14,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from ev_common.config import to_mapping
+from ev_common.config import ConfigError, config_dir, from_mapping, to_mapping
 from ev_controllers.params import (
     DifferentialParams,
     InverterControllerParams,
@@ -23,7 +34,7 @@ from ev_controllers.params import (
     load_inverter_controller_params,
 )
 from ev_driver.profiles import Route, SpeedTrace, load_profile
-from ev_plant.params import PlantParams, load_plant_params
+from ev_plant.params import PlantParams, default_plant_params_file, load_plant_params
 
 
 @dataclasses.dataclass(frozen=True)
@@ -33,12 +44,14 @@ class Scenario:
     ros2_ws/config/plant.yaml. ``controllers_file`` None: the rig's controllers.yaml with its
     overlay for the mechanics mode (controllers_vehicle.yaml in vehicle mode); several files
     separated by ``os.pathsep`` are layered, later ones overriding. ``mechanics``,
-    ``torque_controller``, ``speed_controller`` None: as in those files."""
+    ``torque_controller``, ``speed_controller``, ``master_strategy`` None: as in those
+    files. ``name``: the scenario's name (its bag's default name starts with it)."""
 
     route: str = 'paper_route'
     mechanics: str | None = None
     torque_controller: str | None = None
     speed_controller: str | None = None
+    master_strategy: str | None = None
     duration_s: float | None = None
     plant_params_file: str | None = None
     controllers_file: str | None = None
@@ -46,6 +59,62 @@ class Scenario:
     recording: str = 'auto'
     #: [start, end) windows (s) of the ``windows`` profile; empty: DEFAULT_WINDOWS.
     sample_windows_s: tuple[tuple[float, float], ...] = ()
+    name: str = ''
+    description: str = ''
+
+    def replace(self, **fields) -> 'Scenario':
+        """Copy with the given fields changed; a None value keeps the field (command-line
+        options that were not given)."""
+        return dataclasses.replace(self, **{k: v for k, v in fields.items() if v is not None})
+
+
+#: Where the rig's scenario files are.
+def scenarios_dir() -> Path:
+    return config_dir() / 'scenarios'
+
+
+def available_scenarios() -> list[str]:
+    return sorted(p.stem for p in scenarios_dir().glob('*.yaml')
+                  if not p.name.endswith('.plant.yaml'))
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """A :class:`Scenario` from a scenario file, by path or by the name of a shipped one
+    (``hot_rl_motor``); errors name the file and the key."""
+    path = Path(name_or_path)
+    if not path.suffix:
+        path = scenarios_dir() / f'{path.name}.yaml'
+        if not path.is_file():
+            raise ConfigError(f'unknown scenario {str(name_or_path)!r}; shipped: '
+                              f'{", ".join(available_scenarios())} (or give a .yaml path)')
+    if not path.is_file():
+        raise ConfigError(f'scenario file not found: {path}')
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ConfigError(f'{path}: not valid YAML: {exc}') from None
+    if not isinstance(doc, dict):
+        raise ConfigError(f'{path}: expected a mapping of scenario fields')
+    doc = dict(doc)
+    overlays = doc.pop('plant_overlays', [])
+    if not isinstance(overlays, list) or not all(isinstance(o, str) for o in overlays):
+        raise ConfigError(f'{path}: plant_overlays: expected a list of parameter files')
+    here = path.parent
+    files = [str(here / o) for o in overlays]
+    for f in files:
+        if not Path(f).is_file():
+            raise ConfigError(f'{path}: plant_overlays: file not found: {f}')
+    if files:
+        base = doc.get('plant_params_file') or str(default_plant_params_file())
+        doc['plant_params_file'] = os.pathsep.join([base, *files])
+    route = doc.get('route')
+    if isinstance(route, str) and Path(route).suffix and not Path(route).is_absolute():
+        doc['route'] = str(here / route)
+    doc.setdefault('name', path.stem)
+    try:
+        return from_mapping(Scenario, doc)
+    except ConfigError as exc:
+        raise ConfigError(f'{path}: {exc}') from None
 
 
 #: Recording profiles: which ticks' /plant/samples go into the bag (every other topic is
@@ -111,6 +180,9 @@ def resolve(s: Scenario) -> ResolvedScenario:
                                    ('speed_controller', s.speed_controller)) if v is not None}
     files = s.controllers_file or default_controllers_files(plant.sim.mechanics)
     controller = load_inverter_controller_params(files, **overrides)
+    if s.master_strategy is not None:
+        controller = dataclasses.replace(controller, dtc=dataclasses.replace(
+            controller.dtc, master_strategy=s.master_strategy))
     differential = load_differential_params(files)
     duration = profile.duration_s if s.duration_s is None else float(s.duration_s)
     if not duration > 0.0:
@@ -164,6 +236,11 @@ def sample_ticks(r: ResolvedScenario) -> np.ndarray:
 
 
 def default_bag_path(r: ResolvedScenario, root: Path) -> Path:
-    """``<root>/<route>_<mechanics>_<torque>_<speed>.mcap``."""
+    """``<root>/<route>_<mechanics>_<torque>_<speed>.mcap``; a named scenario's bag is
+    ``<root>/<scenario>_<torque>_<speed>_<master strategy>.mcap``."""
+    c = r.controller
+    if r.scenario.name:
+        return root / (f'{r.scenario.name}_{c.torque_controller}_{c.speed_controller}_'
+                       f'{c.dtc.master_strategy}.mcap')
     return root / (f'{Path(r.scenario.route).stem}_{r.plant.sim.mechanics}_'
-                   f'{r.controller.torque_controller}_{r.controller.speed_controller}.mcap')
+                   f'{c.torque_controller}_{c.speed_controller}.mcap')

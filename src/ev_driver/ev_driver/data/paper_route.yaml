@@ -12,7 +12,13 @@
 # reading chosen here. The steps make the later phase changes the rise-time and overshoot tests
 # of the paper's Table 3.
 #
-# surface: 'default' is the tyre of plant.yaml; dry, wet, snow, ice are the RIG.md sets.
+# surface: 'default' is the tyre of plant.yaml; dry, wet, snow, ice are the magic-formula sets of
+# ev_plant.mechanics.SURFACES. One name sets all four wheels; a mapping naming every wheel sets
+# each (a mu-split: surface: {fl: ice, rl: ice, fr: dry, rr: dry}). An optional top-level list
+# `patches` puts given wheels on another surface over a time window, whatever the phase says:
+#   patches:
+#     - {wheels: [fl], surface: ice, t_start_s: 2.5, t_end_s: 3.5}
+# (paper_route_ice_patch.yaml). A patch must lie within the route.
 name: paper_route
 description: Mateke et al. 2023, Table 2 - start, turns at 50 km/h, 10 % slope, 290 m in 20 s
 phases:

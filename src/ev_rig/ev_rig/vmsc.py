@@ -1,0 +1,350 @@
+"""The master-strategy study: what each way of serving two motors from one inverter does when
+the two motors differ.
+
+    python -m ev_rig.vmsc [--out out/vmsc] [--long] [--scenarios a,b] [--strategies vmsc,mean]
+                          [--torque-controller dtc] [--speed-controller pi] [--workers 2]
+
+Runs the shipped scenarios (ros2_ws/config/scenarios) a. ``hot_rl_motor`` (rotor resistance
++30 % on rl, paper route, motor_only), b. ``ice_patch_fl`` (fl on ice for 1 s at 70 km/h,
+vehicle), c. ``mu_split_start`` (left wheels on ice, right dry, from rest, vehicle, 10 s) and,
+with ``--long``, d. ``worn_tyre_rr`` (rr radius -2 %, WLTC 3b, vehicle) for each master
+strategy (ev_controllers.dtc: vmsc, fixed_front, fixed_rear, mean) in the composed runner, and
+computes from each bag:
+
+- per wheel: speed error (rms and largest, km/h at the wheel's own radius), mean torque and the
+  torque error T - T* (rms over the recorded switching periods of a magnetised motor), the
+  stator flux magnitude |psi_s| (least and largest after magnetisation, and its rms error
+  against the reference over the periods in which that motor's flux was not the regulated one:
+  the slave's), the largest longitudinal slip (vehicle mode), and whether the motor pulled out;
+- per inverter: the number of master changes and their first times;
+- the battery energy (net and drawn) and the copper loss.
+
+A motor *pulls out* when its rotor slip frequency passes the breakdown slip of constant stator
+flux, |omega_e - p omega_m| > R_r / (sigma L_r) (the maximum of T(omega_sl) =
+3/2 p psi_s^2 / L_s * omega_sl tau_r' / (1 + (omega_sl tau_r')^2), tau_r' = sigma L_r / R_r): past
+it more slip gives less torque and the motor cannot follow its reference. omega_e is the rate of
+the motor's stator flux angle over each tick. A run that fails (a diverging plant) is a row with
+its error.
+
+Writes ``table.md``, ``vmsc.json`` (one record per run: scenario, strategy, master_changes per
+side and the figures above) and per scenario ``<scenario>.png`` (torque and flux of the side
+whose motors differ, per strategy).
+"""
+from __future__ import annotations
+
+import argparse
+import concurrent.futures
+import dataclasses
+import json
+import math
+import os
+import sys
+import traceback
+from pathlib import Path
+
+import numpy as np
+
+from ev_common.config import ConfigError, from_mapping
+from ev_common.topics import SIDE_WHEELS, SIDES, WHEEL_NAMES
+from ev_controllers.params import MASTER_STRATEGIES, SPEED_CONTROLLERS, TORQUE_CONTROLLERS
+from ev_plant.params import PlantParams
+
+#: The study's scenarios (ros2_ws/config/scenarios) by letter, and the side whose motors
+#: differ (the table shows that side's motors).
+SCENARIOS = {'a': ('hot_rl_motor', 'left'), 'b': ('ice_patch_fl', 'left'),
+             'c': ('mu_split_start', 'left')}
+LONG_SCENARIOS = {'d': ('worn_tyre_rr', 'right')}
+#: A motor is magnetised once |psi_s| reaches this share of the reference (the analysis' rule).
+MAGNETISED_FRACTION = 0.5
+#: How many master-change times a record keeps per side (the count is always complete).
+CHANGE_TIMES_KEPT = 20
+KM_PER_H_PER_M_PER_S = 3.6
+
+
+@dataclasses.dataclass(frozen=True)
+class WheelFigures:
+    wheel: str
+    speed_error_rms_km_per_h: float
+    speed_error_max_km_per_h: float
+    torque_mean_n_m: float
+    torque_error_rms_n_m: float
+    flux_min_wb: float
+    flux_max_wb: float
+    #: rms of |psi_s| - psi* over the periods in which the other motor's flux was regulated
+    #: (every period in mean mode; NaN if this motor was always the master)
+    flux_error_rms_as_slave_wb: float
+    slip_max: float
+    #: rotor slip frequency past the breakdown slip at some magnetised tick (module docstring)
+    pulled_out: bool
+    slip_frequency_max_rad_per_s: float
+    breakdown_slip_frequency_rad_per_s: float
+
+
+@dataclasses.dataclass(frozen=True)
+class VmscRun:
+    scenario: str
+    strategy: str
+    torque_controller: str
+    speed_controller: str
+    side: str
+    bag: str
+    error: str
+    master_changes: dict
+    master_change_times_s: dict
+    wheels: tuple
+    energy_net_wh: float
+    energy_drawn_wh: float
+    copper_loss_wh: float
+    distance_m: float
+
+
+def breakdown_slip_frequency(r_r_ohm: float, l_r_h: float, sigma: float) -> float:
+    """omega_sl at the torque maximum of constant stator flux: R_r / (sigma L_r) (rad/s)."""
+    return r_r_ohm / (sigma * l_r_h)
+
+
+def figures(bag: Path, scenario: str, strategy: str, side: str) -> VmscRun:
+    """The study's figures of one finished run, from its bag."""
+    from ev_rig.analysis import analyze
+    m, d = analyze(bag)
+    plant = from_mapping(PlantParams, d.metadata['rig.plant'])
+    ctl = d.metadata['rig.inverter_controller']
+    psi_ref = float(ctl['dtc']['flux_reference_wb'])
+    n = len(d.t_cmd)
+    radii = np.array(plant.wheel_radii_m)
+    err = (d.wheel_ref[:n] - d.wheel_speed[1:n + 1]) * radii * KM_PER_H_PER_M_PER_S
+    rows = d.sample_tick < n
+    s_tick = d.sample_tick[rows]
+    vehicle = plant.sim.mechanics == 'vehicle'
+    changes, times = {}, {}
+    master = {}
+    for s in SIDES:
+        law = d.law_state[s]
+        count = law['master_changes'][:n]
+        changes[s] = int(count[-1]) if n else 0
+        at = np.flatnonzero(np.diff(np.r_[0.0, count]) > 0)
+        times[s] = [round(float(d.t_plant[1 + i]), 6) for i in at[:CHANGE_TIMES_KEPT]]
+        master[s] = law['master'][:n]
+    wheels = []
+    for i, w in enumerate(WHEEL_NAMES):
+        s = next(sd for sd in SIDES if w in SIDE_WHEELS[sd])
+        k = SIDE_WHEELS[s].index(w)
+        motor = plant.motors[i]
+        psi = d.sample(f'psi_s_wb_{w}')[rows]
+        torque = d.sample(f'torque_n_m_{w}')[rows]
+        magnetised = np.maximum.accumulate(psi > MAGNETISED_FRACTION * psi_ref) if psi.size \
+            else psi.astype(bool)
+        slave = (master[s][s_tick] != k) & magnetised
+        e_t = (torque - d.torque_ref[s_tick, i])[magnetised]
+        e_psi = (psi - psi_ref)[slave]
+        # the stator flux angle's rate over each recorded tick, against the rotor's
+        ang = np.unwrap(np.arctan2(d.sample(f'psi_s_beta_wb_{w}')[rows],
+                                   d.sample(f'psi_s_alpha_wb_{w}')[rows]))
+        t_s = d.sample('t_s')[rows]
+        omega_m = d.sample(f'omega_m_rad_per_s_{w}')[rows]
+        same_tick = np.diff(s_tick) == 0
+        w_e = np.diff(ang)[same_tick] / np.diff(t_s)[same_tick]
+        w_sl = w_e - motor.pole_pairs * omega_m[1:][same_tick]
+        w_sl = w_sl[magnetised[1:][same_tick]]
+        w_b = breakdown_slip_frequency(motor.r_r_ohm, motor.l_r_h, motor.sigma)
+        # a tick's mean slip frequency: the per-period rate carries the 20 kHz flux ripple
+        w_sl_tick = _tick_means(w_sl, s_tick[1:][same_tick][magnetised[1:][same_tick]])
+        slip = float('nan')
+        if vehicle:
+            vx = d.state['vx_m_per_s'][1:n + 1]
+            surface = radii[i] * d.wheel_speed[1:n + 1, i]
+            v_floor = plant.vehicle.slip_speed_floor_m_per_s
+            lam = (surface - vx) / np.maximum(np.maximum(np.abs(surface), np.abs(vx)), v_floor)
+            slip = float(np.max(np.abs(lam))) if n else float('nan')
+        wheels.append(WheelFigures(
+            w, _rms(err[:, i]), float(np.max(np.abs(err[:, i]))) if n else float('nan'),
+            float(np.mean(torque[magnetised])) if magnetised.any() else float('nan'),
+            _rms(e_t), _extreme(psi[magnetised], np.min), _extreme(psi[magnetised], np.max),
+            _rms(e_psi), slip,
+            bool(w_sl_tick.size and np.max(np.abs(w_sl_tick)) > w_b),
+            _extreme(np.abs(w_sl_tick), np.max), w_b))
+    e = m.energy
+    return VmscRun(scenario, strategy, m.torque_controller, m.speed_controller, side, str(bag),
+                   '', changes, times, tuple(wheels), m.energy_net_j / 3600.0,
+                   m.energy_drawn_j / 3600.0, e.copper_loss_j / 3600.0, m.distance_m)
+
+
+def _tick_means(values: np.ndarray, ticks: np.ndarray) -> np.ndarray:
+    if values.size == 0:
+        return values
+    uniq, inv = np.unique(ticks, return_inverse=True)
+    return np.bincount(inv, weights=values) / np.bincount(inv)
+
+
+def _rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(x ** 2))) if x.size else float('nan')
+
+
+def _extreme(x: np.ndarray, fn) -> float:
+    return float(fn(x)) if x.size else float('nan')
+
+
+def run_one(scenario: str, side: str, strategy: str, torque: str | None, speed: str | None,
+            out: Path) -> VmscRun:
+    """One run of the grid and its figures; a failure is a record with its error."""
+    from ev_rig.runner import run
+    from ev_rig.scenario import default_bag_path, load_scenario, resolve
+    bag = out / f'{scenario}_{strategy}.mcap'
+    try:
+        r = resolve(load_scenario(scenario).replace(
+            master_strategy=strategy, torque_controller=torque, speed_controller=speed))
+        bag = default_bag_path(r, out)
+        run(r, bag, progress=False)
+        return figures(bag, scenario, strategy, side)
+    except Exception as exc:     # noqa: BLE001  (a failed run is a row, the others go on)
+        last = traceback.format_exception_only(type(exc), exc)[-1].strip()
+        return VmscRun(scenario, strategy, torque or '', speed or '', side, str(bag), last, {},
+                       {}, (), math.nan, math.nan, math.nan, math.nan)
+
+
+def _f(x: float, spec: str) -> str:
+    return 'n/a' if x is None or (isinstance(x, float) and math.isnan(x)) else format(x, spec)
+
+
+def table(runs: list[VmscRun]) -> str:
+    lines = ['Per scenario and master strategy. Speed error: rms of (reference - wheel speed) '
+             'at each wheel, fl / fr / rl / rr. The motors of the side whose motors differ '
+             '(front / rear): torque error T - T* rms, mean torque, |psi_s| least - largest '
+             'after magnetisation, the slave\'s flux error rms, largest rotor slip frequency '
+             'against the breakdown slip R_r / (sigma L_r). Master changes per side, left / '
+             'right.', '',
+             '| scenario | strategy | master changes L / R | speed error rms (km/h) | '
+             'side | T - T* rms (N m) | mean T (N m) | abs(psi_s) range (Wb) | '
+             'slave flux error rms (Wb) | slip freq max / breakdown (rad/s) | wheel slip max | '
+             'pulled out | net (Wh) |',
+             '|---|---|---|---|---|---|---|---|---|---|---|---|---|']
+    for r in runs:
+        if r.error:
+            lines.append(f'| {r.scenario} | {r.strategy} | failed: {r.error} |' + ' |' * 10)
+            continue
+        by = {w.wheel: w for w in r.wheels}
+        fr = [by[w] for w in SIDE_WHEELS[r.side]]
+
+        def pair(get, spec, fr=fr):
+            return ' / '.join(_f(get(w), spec) for w in fr)
+        pulled = [w.wheel for w in r.wheels if w.pulled_out]
+        lines.append(
+            f'| {r.scenario} | {r.strategy} | {r.master_changes["left"]} / '
+            f'{r.master_changes["right"]} | '
+            + ' / '.join(_f(by[w].speed_error_rms_km_per_h, '.2f') for w in WHEEL_NAMES)
+            + f' | {r.side} ({"/".join(SIDE_WHEELS[r.side])}) | '
+            f'{pair(lambda w: w.torque_error_rms_n_m, ".1f")} | '
+            f'{pair(lambda w: w.torque_mean_n_m, ".1f")} | '
+            + ' / '.join(f'{_f(w.flux_min_wb, ".3f")}-{_f(w.flux_max_wb, ".3f")}' for w in fr)
+            + f' | {pair(lambda w: w.flux_error_rms_as_slave_wb, ".4f")} | '
+            f'{pair(lambda w: w.slip_frequency_max_rad_per_s, ".1f")} / '
+            f'{_f(fr[0].breakdown_slip_frequency_rad_per_s, ".0f")} | '
+            f'{pair(lambda w: w.slip_max, ".3f")} | {", ".join(pulled) or "no"} | '
+            f'{_f(r.energy_net_wh, ".2f")} |')
+    return '\n'.join(lines)
+
+
+def write_plots(runs: list[VmscRun], out: Path) -> list[Path]:
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    from ev_rig.analysis import load_run
+    files = []
+    for scenario in dict.fromkeys(r.scenario for r in runs):
+        ok = [r for r in runs if r.scenario == scenario and not r.error]
+        if not ok:
+            continue
+        fig, axes = plt.subplots(len(ok), 2, figsize=(13, 2.6 * len(ok)), squeeze=False,
+                                 sharex=True)
+        for row, r in zip(axes, ok):
+            d = load_run(r.bag)
+            n = len(d.t_cmd)
+            for w, style in zip(SIDE_WHEELS[r.side], ('-', '--')):
+                i = WHEEL_NAMES.index(w)
+                row[0].plot(d.t_plant[1:n + 1], d.wheel_torque[1:n + 1, i], style, lw=0.8,
+                            label=f'{w} T')
+                row[0].plot(d.t_cmd, d.torque_ref[:n, i], style, lw=0.8, color='k',
+                            alpha=0.5, label=f'{w} T*')
+                t_s = d.sample('t_s')[::d.samples.shape[0] // max(n, 1) or 1]
+                psi = d.sample(f'psi_s_wb_{w}')[::d.samples.shape[0] // max(n, 1) or 1]
+                row[1].plot(t_s, psi, style, lw=0.8, label=f'{w} |psi_s|')
+            row[0].set_ylabel(f'{r.strategy}\ntorque (N m)')
+            row[1].set_ylabel('flux (Wb)')
+            row[0].legend(fontsize=7, ncol=4, loc='upper right')
+            row[1].legend(fontsize=7, loc='lower right')
+            row[1].set_title(f'{r.strategy}: {r.master_changes[r.side]} master changes on the '
+                             f'{r.side} inverter', fontsize=9)
+        for a in axes[-1]:
+            a.set_xlabel('time (s)')
+        fig.suptitle(f'{scenario}: the {ok[0].side} inverter\'s motors per master strategy')
+        fig.tight_layout()
+        path = out / f'{scenario}.png'
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        files.append(path)
+    return files
+
+
+def _names(value: str, known, what: str) -> list[str]:
+    names = [v.strip() for v in value.split(',') if v.strip()]
+    bad = [v for v in names if v not in known]
+    if bad or not names:
+        raise ConfigError(f'unknown {what} {bad}; known: {", ".join(known)}')
+    return names
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog='python -m ev_rig.vmsc', description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument('--out', type=Path, default=Path('out/vmsc'))
+    ap.add_argument('--long', action='store_true', help='add scenario d (WLTC 3b, ~10 min)')
+    ap.add_argument('--scenarios', help='comma-separated letters (default: a,b,c; d with --long)')
+    ap.add_argument('--strategies', default=','.join(MASTER_STRATEGIES))
+    ap.add_argument('--torque-controller', choices=TORQUE_CONTROLLERS)
+    ap.add_argument('--speed-controller', choices=SPEED_CONTROLLERS)
+    ap.add_argument('--workers', type=int, default=os.cpu_count() or 1,
+                    help='runs at once (default: one per core)')
+    ap.add_argument('--no-plots', action='store_true')
+    args = ap.parse_args(argv)
+    known = {**SCENARIOS, **LONG_SCENARIOS}
+    try:
+        letters = _names(args.scenarios or ','.join([*SCENARIOS, *(LONG_SCENARIOS
+                                                                    if args.long else ())]),
+                         known, 'scenario(s)')
+        strategies = _names(args.strategies, MASTER_STRATEGIES, 'master strategy(ies)')
+    except ConfigError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+    if args.workers < 1:
+        print('error: --workers must be >= 1', file=sys.stderr)
+        return 2
+    args.out.mkdir(parents=True, exist_ok=True)
+    jobs = [(known[x][0], known[x][1], s) for x in letters for s in strategies]
+    print(f'master-strategy study: {len(jobs)} runs on {args.workers} worker(s) -> {args.out}',
+          flush=True)
+    runs: list[VmscRun | None] = [None] * len(jobs)
+    with concurrent.futures.ProcessPoolExecutor(args.workers) as pool:
+        futures = {pool.submit(run_one, sc, side, st, args.torque_controller,
+                               args.speed_controller, args.out): i
+                   for i, (sc, side, st) in enumerate(jobs)}
+        for done, fut in enumerate(concurrent.futures.as_completed(futures), start=1):
+            r = fut.result()
+            runs[futures[fut]] = r
+            status = f'failed: {r.error}' if r.error else \
+                f'{r.master_changes["left"]} / {r.master_changes["right"]} master changes'
+            print(f'  [{done}/{len(jobs)}] {r.scenario} {r.strategy}: {status}', flush=True)
+    text = table(runs)
+    print()
+    print(text)
+    (args.out / 'table.md').write_text(text + '\n')
+    (args.out / 'vmsc.json').write_text(json.dumps([dataclasses.asdict(r) for r in runs],
+                                                   indent=1))
+    if not args.no_plots:
+        files = write_plots(runs, args.out)
+        print('\nplots: ' + ', '.join(str(f) for f in files))
+    return 1 if any(r.error for r in runs) else 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
