@@ -8,6 +8,7 @@ import subprocess
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
@@ -402,3 +403,49 @@ def test_completeness_names_a_gap_and_accepts_the_drivers_preview():
     problems = completeness(st, ms, 3)
     assert problems == ['/inverter/left/command: 3 of 4 ticks (first missing at 0.001000 s)']
     assert completeness(record(3), ms, 5)[0].startswith('the recording ends at t = 0.003000 s')
+
+
+HOT_RL = os.pathsep.join(str(p) for p in (CONFIG / 'plant.yaml',
+                                          CONFIG / 'scenarios' / 'hot_rl_motor.plant.yaml'))
+
+
+def test_graph_equals_composed_with_two_different_motors(tmp_path):
+    """Scenario a (the hot rl motor, layered plant files) through the graph: the plant node
+    gets both files (--params-file twice) and its bag equals the composed runner's."""
+    codes = run_graph('paper_route', 'motor_only', WINDOW_S, tmp_path / 'g.mcap',
+                      tmp_path / 'logs', plant_params=HOT_RL, name='hot_rl_motor')
+    assert codes['plant'] == 0 and codes['recorder'] == 0, codes
+    composed = run(resolve(Scenario(route='paper_route', mechanics='motor_only',
+                                    duration_s=WINDOW_S, plant_params_file=HOT_RL,
+                                    name='hot_rl_motor')),
+                   tmp_path / 'c.mcap', progress=False).bag_path
+    _assert_graph_bag_is_composed(tmp_path / 'g.mcap', composed)
+    assert yaml.safe_load(read_bag(composed).metadata['rig.plant']['yaml'])['wheels']['rl'][
+        'motor']['r_r_ohm'] == 0.28665
+
+
+@pytest.mark.parametrize('strategy', ['vmsc', 'fixed_front', 'fixed_rear', 'mean'])
+def test_switching_mode_equals_tick_mode_for_each_master_strategy(tmp_path, strategy):
+    """Each master strategy, with two different motors on the left inverter: the controllers
+    run the law per switching period on the plant's measurement (switching exchange mode),
+    and every tick topic equals the composed runner's (tick mode, the plant hosts the law),
+    bit for bit. The window is one where the two motors differ (their torques part while the
+    fields build up)."""
+    from ev_rig.analysis import load_run
+    window = 0.02
+    codes = run_graph('paper_route', 'motor_only', window, tmp_path / 'sw.mcap',
+                      tmp_path / 'logs', plant_params=HOT_RL, exchange='switching',
+                      master_strategy=strategy)
+    assert codes['plant'] == 0 and codes['recorder'] == 0, codes
+    composed = run(resolve(Scenario(route='paper_route', mechanics='motor_only',
+                                    duration_s=window, plant_params_file=HOT_RL,
+                                    master_strategy=strategy)),
+                   tmp_path / 'c.mcap', progress=False).bag_path
+    sw, sw_meta = _per_topic(tmp_path / 'sw.mcap')
+    tick, tick_meta = _per_topic(composed)
+    assert sw_meta == tick_meta
+    for topic, msgs in tick.items():
+        assert sw[topic][:len(msgs)] == msgs, topic
+    d = load_run(composed)
+    assert np.max(np.abs(d.sample('torque_n_m_fl') - d.sample('torque_n_m_rl'))) > 0.1
+    assert d.metadata['rig.inverter_controller']['dtc']['master_strategy'] == strategy

@@ -19,12 +19,14 @@ computes from each bag:
 - per inverter: the number of master changes and their first times;
 - the battery energy (net and drawn) and the copper loss.
 
-A motor *pulls out* when its rotor slip frequency passes the breakdown slip of constant stator
-flux, |omega_e - p omega_m| > R_r / (sigma L_r) (the maximum of T(omega_sl) =
-3/2 p psi_s^2 / L_s * omega_sl tau_r' / (1 + (omega_sl tau_r')^2), tau_r' = sigma L_r / R_r): past
-it more slip gives less torque and the motor cannot follow its reference. omega_e is the rate of
-the motor's stator flux angle over each tick. A run that fails (a diverging plant) is a row with
-its error.
+A motor *pulls out* when its rotor slip frequency stays past the breakdown slip of constant
+stator flux, |omega_e - p omega_m| > R_r / (sigma L_r) (the maximum of the steady-state torque
+T(omega_sl) = 3/2 p (1 - sigma) psi_s^2 / (sigma L_s) omega_sl tau_r' / (1 + (omega_sl tau_r')^2),
+tau_r' = sigma L_r / R_r), for at least ``PULL_OUT_S``: past it more slip gives less torque and
+the motor cannot follow its reference. omega_e is the mean rate of the motor's stator flux angle
+over each tick. A torque step passes the breakdown slip for a tick or two (DTC turns the stator
+flux faster than the rotor flux can follow, for a few tau_r' = 9 ms), which is not a pull-out.
+A run that fails (a diverging plant) is a row with its error.
 
 Writes ``table.md``, ``vmsc.json`` (one record per run: scenario, strategy, master_changes per
 side and the figures above) and per scenario ``<scenario>.png`` (torque and flux of the side
@@ -56,6 +58,9 @@ SCENARIOS = {'a': ('hot_rl_motor', 'left'), 'b': ('ice_patch_fl', 'left'),
 LONG_SCENARIOS = {'d': ('worn_tyre_rr', 'right')}
 #: A motor is magnetised once |psi_s| reaches this share of the reference (the analysis' rule).
 MAGNETISED_FRACTION = 0.5
+#: How long the slip frequency must stay past breakdown to count as a pull-out (s): ~5
+#: transient rotor time constants sigma L_r / R_r (9 ms), well past a torque step's transient.
+PULL_OUT_S = 0.05
 #: How many master-change times a record keeps per side (the count is always complete).
 CHANGE_TIMES_KEPT = 20
 KM_PER_H_PER_M_PER_S = 3.6
@@ -74,10 +79,12 @@ class WheelFigures:
     #: (every period in mean mode; NaN if this motor was always the master)
     flux_error_rms_as_slave_wb: float
     slip_max: float
-    #: rotor slip frequency past the breakdown slip at some magnetised tick (module docstring)
+    #: rotor slip frequency past the breakdown slip for PULL_OUT_S or longer (docstring)
     pulled_out: bool
     slip_frequency_max_rad_per_s: float
     breakdown_slip_frequency_rad_per_s: float
+    #: the longest time the slip frequency stayed past breakdown (s)
+    beyond_breakdown_longest_s: float
 
 
 @dataclasses.dataclass(frozen=True)
@@ -145,10 +152,11 @@ def figures(bag: Path, scenario: str, strategy: str, side: str) -> VmscRun:
         same_tick = np.diff(s_tick) == 0
         w_e = np.diff(ang)[same_tick] / np.diff(t_s)[same_tick]
         w_sl = w_e - motor.pole_pairs * omega_m[1:][same_tick]
-        w_sl = w_sl[magnetised[1:][same_tick]]
+        on = magnetised[1:][same_tick]
         w_b = breakdown_slip_frequency(motor.r_r_ohm, motor.l_r_h, motor.sigma)
         # a tick's mean slip frequency: the per-period rate carries the 20 kHz flux ripple
-        w_sl_tick = _tick_means(w_sl, s_tick[1:][same_tick][magnetised[1:][same_tick]])
+        ticks, w_sl_tick = _tick_means(w_sl[on], s_tick[1:][same_tick][on])
+        beyond_s = _longest_run(ticks[np.abs(w_sl_tick) > w_b]) * plant.sim.tc_s
         slip = float('nan')
         if vehicle:
             vx = d.state['vx_m_per_s'][1:n + 1]
@@ -160,20 +168,29 @@ def figures(bag: Path, scenario: str, strategy: str, side: str) -> VmscRun:
             w, _rms(err[:, i]), float(np.max(np.abs(err[:, i]))) if n else float('nan'),
             float(np.mean(torque[magnetised])) if magnetised.any() else float('nan'),
             _rms(e_t), _extreme(psi[magnetised], np.min), _extreme(psi[magnetised], np.max),
-            _rms(e_psi), slip,
-            bool(w_sl_tick.size and np.max(np.abs(w_sl_tick)) > w_b),
-            _extreme(np.abs(w_sl_tick), np.max), w_b))
+            _rms(e_psi), slip, beyond_s >= PULL_OUT_S - 1e-9,
+            _extreme(np.abs(w_sl_tick), np.max), w_b, beyond_s))
     e = m.energy
     return VmscRun(scenario, strategy, m.torque_controller, m.speed_controller, side, str(bag),
                    '', changes, times, tuple(wheels), m.energy_net_j / 3600.0,
                    m.energy_drawn_j / 3600.0, e.copper_loss_j / 3600.0, m.distance_m)
 
 
-def _tick_means(values: np.ndarray, ticks: np.ndarray) -> np.ndarray:
-    if values.size == 0:
-        return values
+def _tick_means(values: np.ndarray, ticks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(the ticks, the mean of ``values`` in each)."""
     uniq, inv = np.unique(ticks, return_inverse=True)
-    return np.bincount(inv, weights=values) / np.bincount(inv)
+    if values.size == 0:
+        return uniq, values
+    return uniq, np.bincount(inv, weights=values) / np.bincount(inv)
+
+
+def _longest_run(ticks: np.ndarray) -> int:
+    """The most consecutive tick indices in the sorted ``ticks``."""
+    if ticks.size == 0:
+        return 0
+    breaks = np.flatnonzero(np.diff(ticks) != 1)
+    bounds = np.r_[-1, breaks, ticks.size - 1]
+    return int(np.max(np.diff(bounds)))
 
 
 def _rms(x: np.ndarray) -> float:
