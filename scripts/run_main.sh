@@ -6,7 +6,9 @@
 # through the composed runner (the same components in one process, ~10x faster), analysed the
 # same way, the 3 x 3 controller comparison of the paper (python -m ev_rig.compare), and WLTC
 # class 3b in vehicle mechanics with the three control strategies side by side, energy per
-# phase and the GTR 15 tolerance check (python -m ev_rig.wltp, about 6 minutes on 2 cores).
+# phase and the GTR 15 tolerance check (python -m ev_rig.wltp, about 6 minutes on 2 cores),
+# and the master-strategy study with two different motors on one inverter (python -m
+# ev_rig.vmsc, about 30 s).
 # Bootstraps the environment first if it is missing or stale. Extra arguments go to
 # the graph run (e.g. --duration 2).
 set -euo pipefail
@@ -28,6 +30,9 @@ echo "=== composed runner: paper route in vehicle mechanics ==="
 echo
 echo "=== the paper's comparison: 3 torque x 3 speed controllers, paper route (Table 3) ==="
 "$RIG_VENV/bin/python" -m ev_rig.compare --out "$out/compare"
+echo
+echo "=== master strategies (VMSC, fixed front / rear, mean) where the two motors differ ==="
+"$RIG_VENV/bin/python" -m ev_rig.vmsc --out "$out/vmsc"
 echo
 echo "=== WLTP: WLTC class 3b in vehicle mechanics, DTC + PI, DTFC + FL, DTNC + ANN ==="
 "$RIG_VENV/bin/python" -m ev_rig.wltp --out "$out/wltp"

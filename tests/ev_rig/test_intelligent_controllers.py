@@ -19,7 +19,9 @@ from ev_rig.runner import run
 from ev_rig.scenario import Scenario, resolve
 from ev_rig.train import (
     DTNC_DEFAULTS,
-    dtnc_dataset,
+    dtnc_datasets,
+    lookup_bound,
+    make_dtc_bags,
     speed_ann_dataset,
     split,
     train_dtnc,
@@ -28,12 +30,10 @@ from ev_rig.train import (
 
 
 @pytest.fixture(scope='module')
-def dtc_bag(tmp_path_factory):
-    """The DTNC training recipe's step 1: the conventional DTC + PI paper route."""
-    path = tmp_path_factory.mktemp('dtc') / 'paper_route_motor_only_dtc_pi.mcap'
-    run(resolve(Scenario(route='paper_route', mechanics='motor_only', torque_controller='dtc',
-                         speed_controller='pi')), path, progress=False)
-    return path
+def dtc_bags(tmp_path_factory):
+    """The DTNC training recipe's step 1: conventional DTC + PI on the paper route, with four
+    equal motors and with the hot rl motor (scenario hot_rl_motor)."""
+    return make_dtc_bags(tmp_path_factory.mktemp('dtc'))
 
 
 @pytest.mark.parametrize('torque, speed', [('dtfc', 'pi'), ('dtnc', 'fl'), ('dtc', 'ann')])
@@ -68,31 +68,39 @@ def test_closed_loop_tracks_torque_and_speed(tmp_path, torque, speed):
         assert np.max(speed_err / d.wheel_ref[:n, i][hold]) < 5e-3
 
 
-def test_dtnc_agrees_with_dtc_on_held_out_samples(dtc_bag):
+def test_dtnc_agrees_with_dtc_on_held_out_samples(dtc_bags):
     """The shipped net against DTC's own choices on samples it was not trained on. A memoryless
-    map cannot reproduce DTC's hysteresis (inside the flux band the choice depends on the
-    comparator's memory): the conventional table itself with memoryless comparators agrees on
-    ~68 % here, the ceiling. The net must reach 90 % of that table's agreement and 55 %."""
-    x, _targets, vectors = dtnc_dataset(dtc_bag)
-    _tr, te = split(len(x), DTNC_DEFAULTS['seed'], DTNC_DEFAULTS['train'],
-                    DTNC_DEFAULTS['test'])
+    map cannot reproduce DTC's hysteresis (inside a band the choice depends on the comparator's
+    memory); the bound is measured by a second method: the best binned majority-vote table on
+    the same inputs and training samples (ev_rig.train.lookup_bound, ~72 % here). The net must
+    reach 85 % of that bound and 55 % (measured: 64 %, 88 % of the bound). On the held-out
+    samples where the two torque errors differ (the hot motor's inverter) it must beat the
+    fixed best guess of those samples, DTC's most frequent vector there (measured 50 %)."""
+    x, _targets, vectors, _group = dtnc_datasets(dtc_bags)
+    tr, te = split(len(x), DTNC_DEFAULTS['seed'], DTNC_DEFAULTS['train'],
+                   DTNC_DEFAULTS['test'])
     net = load_mlp(data_file('dtnc_weights.npz'), dtnc.SIZES)
     rate = vector_agreement(net, x[te], vectors[te])
-    sector = (np.floor(x[te, 3] / (np.pi / 3) + 0.5).astype(int) % 6) + 1
-    c_t = np.sign(np.sign(x[te, 0]) + np.sign(x[te, 1])).astype(int)
-    table = dtc.SWITCHING_TABLE[(x[te, 2] > 0).astype(int), c_t + 1, sector - 1]
-    ceiling = float(np.mean(table == vectors[te]))
-    assert rate >= 0.55 and rate >= 0.9 * ceiling, (rate, ceiling)
+    bound, _bins = lookup_bound(x[tr], vectors[tr], x[te], vectors[te])
+    assert 0.6 < bound < 0.9, bound
+    assert rate >= 0.55 and rate >= 0.85 * bound, (rate, bound)
+    unequal = te[x[te, 0] != x[te, 1]]
+    assert unequal.size > 500
+    guess = np.bincount(vectors[unequal], minlength=8).max() / unequal.size
+    assert vector_agreement(net, x[unequal], vectors[unequal]) > guess + 0.1
 
 
-def test_dtnc_training_reproduces_the_shipped_accuracy(dtc_bag):
+def test_dtnc_training_reproduces_the_shipped_accuracy(dtc_bags):
     """The documented recipe and seed reproduce the shipped weights' held-out agreement
-    (within 1 %: the bag is bit-identical, a different BLAS may round the LM solves apart)."""
+    (within 1 %: the bags are bit-identical, a different BLAS may round the LM solves apart),
+    and the shipped file records what it was trained on."""
     shipped = load_mlp(data_file('dtnc_weights.npz'), dtnc.SIZES).info
-    _net, _acc_train, acc_test = train_dtnc(dtc_bag, DTNC_DEFAULTS['seed'],
-                                            DTNC_DEFAULTS['train'], DTNC_DEFAULTS['test'],
-                                            DTNC_DEFAULTS['iterations'])
+    net, _acc_train, acc_test = train_dtnc(dtc_bags, DTNC_DEFAULTS['seed'],
+                                           DTNC_DEFAULTS['train'], DTNC_DEFAULTS['test'],
+                                           DTNC_DEFAULTS['iterations'])
     assert acc_test == pytest.approx(shipped['agreement_test'], abs=0.01)
+    assert shipped['dataset'] == net.info['dataset']
+    assert 'hot_rl_motor' in shipped['dataset'] and shipped['share_etem1_ne_etem2'] > 0.03
 
 
 def test_ann_speed_net_approximates_the_fuzzy_map():

@@ -199,3 +199,22 @@ def test_run_takes_a_scenario_file(tmp_path, capsys):
     assert d.metadata['rig.plant']['wheels']['rl']['motor']['r_r_ohm'] == 0.28665
     assert main(['--scenario', 'nope', '--quiet']) == 2
     assert 'unknown scenario' in capsys.readouterr().err
+
+
+def test_torque_conflicts_arise_only_with_different_motors(tmp_path):
+    """The comparison's conflict share (periods in which one inverter's two motors ask for
+    opposite torque changes beyond the band): nil with four equal motors (one speed loop per
+    inverter gives both motors the same reference, and equal motors on one vector make
+    bit-identical torques), and present with the hot rl motor, on the left inverter only."""
+    from ev_rig.compare import conflict_share
+    runs = {}
+    for name, plant in (('equal', None), ('hot', HOT_RL)):
+        r = resolve(Scenario(mechanics='motor_only', duration_s=1.0, plant_params_file=plant))
+        runs[name] = load_run(run(r, tmp_path / f'{name}.mcap', progress=False).bag_path)
+    band = 0.5
+    assert conflict_share(runs['equal'], band) == 0.0
+    hot = conflict_share(runs['hot'], band)
+    d = runs['hot']
+    t_f, t_r = d.sample('torque_n_m_fr'), d.sample('torque_n_m_rr')
+    np.testing.assert_array_equal(t_f, t_r)         # the right inverter's motors are equal
+    assert hot > 0.001, hot

@@ -2,6 +2,15 @@
 3 x 3 grid of torque controllers (DTC, DTFC, DTNC) x speed controllers (PI, FL, ANN).
 
     python -m ev_rig.compare [--out out/compare] [--torque dtc,dtfc] [--speed pi]
+                             [--scenario hot_rl_motor] [--controller-params FILES]
+
+``--scenario`` runs the grid on a scenario file instead (ros2_ws/config/scenarios; e.g.
+``hot_rl_motor``, where the left inverter's two motors differ); ``--controller-params`` layers
+controller files (e.g. controllers.yaml and dtfc_symmetric.yaml, DTFC with the symmetric rule
+table). Besides Table 3's figures each cell reports the *conflict share*: the share of the
+switching periods in which the two motors of one inverter ask for opposite torque changes
+(T* - T beyond the band with opposite signs), where the torque-error combination (the DTC rule
+table, DTFC's Table 1) decides. With four equal motors it is nil.
 
 Each combination runs in the composed runner (the ROS graph gives the same bags: tests) and is
 recorded; every figure below is computed from those bags by ev_rig.analysis. Prints a table in
@@ -25,7 +34,8 @@ from pathlib import Path
 import numpy as np
 
 from ev_controllers.params import SPEED_CONTROLLERS, TORQUE_CONTROLLERS
-from ev_rig.analysis import PAPER_TABLE3, RunMetrics, analyze, load_run
+from ev_rig.analysis import PAPER_TABLE3, RunData, RunMetrics, analyze, load_run
+from ev_rig.scenario import Scenario
 
 WHEEL = 'fr'      # the paper's Fig 12 shows the right front motor
 
@@ -43,6 +53,7 @@ class Cell:
     flux_ripple_rms_wb: float
     energy_net_wh: float
     energy_drawn_wh: float
+    conflict_share: float
 
 
 def _mean(xs) -> float:
@@ -50,7 +61,23 @@ def _mean(xs) -> float:
     return float(np.mean(v)) if v else float('nan')
 
 
-def cell_of(m: RunMetrics) -> Cell:
+def conflict_share(d: RunData, band_n_m: float) -> float:
+    """Share of the recorded switching periods, over both inverters, in which the two motors'
+    torque errors T* - T lie beyond the band with opposite signs."""
+    from ev_common.topics import SIDE_WHEELS, SIDES, WHEEL_NAMES
+    if d.samples.size == 0:
+        return float('nan')
+    tick = np.minimum(d.sample_tick, len(d.t_cmd) - 1)
+    shares = []
+    for side in SIDES:
+        e = [d.torque_ref[tick, WHEEL_NAMES.index(w)] - d.sample(f'torque_n_m_{w}')
+             for w in SIDE_WHEELS[side]]
+        shares.append(np.mean(((e[0] > band_n_m) & (e[1] < -band_n_m))
+                              | ((e[0] < -band_n_m) & (e[1] > band_n_m))))
+    return float(np.mean(shares))
+
+
+def cell_of(m: RunMetrics, d: RunData) -> Cell:
     """The grid cell of one run: the headline step (first rising reference step) and the
     ripple figures, each the mean over the four motors."""
     steps = [m.headline_step(mm) for mm in m.motors]
@@ -61,22 +88,26 @@ def cell_of(m: RunMetrics) -> Cell:
                 _mean(mm.torque_ripple_rms_n_m for mm in m.motors),
                 _mean(mm.torque_outside_band_fraction for mm in m.motors),
                 _mean(mm.flux_ripple_rms_wb for mm in m.motors),
-                m.energy_net_j / 3600.0, m.energy_drawn_j / 3600.0)
+                m.energy_net_j / 3600.0, m.energy_drawn_j / 3600.0,
+                conflict_share(d, m.torque_band_n_m))
 
 
-def run_grid(out: Path, torques, speeds, progress: bool = False) -> list[Cell]:
+def run_grid(out: Path, torques, speeds, progress: bool = False,
+             base: Scenario | None = None) -> list[Cell]:
+    """The grid on ``base`` (default: the paper route in motor_only mechanics)."""
     from ev_rig.runner import run
-    from ev_rig.scenario import Scenario, resolve
+    from ev_rig.scenario import default_bag_path, resolve
+    base = base or Scenario(route='paper_route', mechanics='motor_only')
     cells = []
     for tc in torques:
         for sc in speeds:
-            r = resolve(Scenario(route='paper_route', mechanics='motor_only',
-                                 torque_controller=tc, speed_controller=sc))
-            bag = out / f'paper_route_motor_only_{tc}_{sc}.mcap'
+            r = resolve(base.replace(torque_controller=tc, speed_controller=sc))
+            bag = default_bag_path(r, out)
             result = run(r, bag, progress=progress)
             print(f'  {tc.upper():5s}+ {sc.upper():4s} {result.sim_time_s:.1f} s simulated at '
                   f'{result.real_time_factor:.1f}x real time -> {bag}', flush=True)
-            cells.append(cell_of(analyze(bag)[0]))
+            m, d = analyze(bag)
+            cells.append(cell_of(m, d))
     return cells
 
 
@@ -111,7 +142,7 @@ def table(cells: list[Cell]) -> str:
     lines += ['', 'Ripple on steady, unsaturated switching periods (band +/- 0.5 N m) and '
               'battery energy over the 20 s route', '',
               '| torque + speed | T ripple rms (N m) | outside band | flux ripple rms (Wb) | '
-              'drawn (Wh) | net (Wh) |', '|---|---|---|---|---|---|']
+              'drawn (Wh) | net (Wh) | conflict share |', '|---|---|---|---|---|---|---|']
     for t in torques:
         for s in speeds:
             c = by.get((t, s))
@@ -120,7 +151,8 @@ def table(cells: list[Cell]) -> str:
             lines.append(f'| {t.upper()} + {s.upper()} | {_f(c.torque_ripple_rms_n_m, ".2f")} | '
                          f'{_f(100 * c.torque_outside_band_fraction, ".1f")} % | '
                          f'{_f(c.flux_ripple_rms_wb, ".4f")} | {_f(c.energy_drawn_wh, ".2f")} | '
-                         f'{_f(c.energy_net_wh, ".2f")} |')
+                         f'{_f(c.energy_net_wh, ".2f")} | '
+                         f'{_f(100 * c.conflict_share, ".2f")} % |')
     return '\n'.join(lines)
 
 
@@ -210,14 +242,27 @@ def main(argv: list[str] | None = None) -> int:
                     help='comma-separated torque controllers (default: all)')
     ap.add_argument('--speed', default=','.join(SPEED_CONTROLLERS),
                     help='comma-separated speed controllers (default: all)')
+    ap.add_argument('--scenario', help='a scenario file or shipped name (default: the paper '
+                                       'route in motor_only mechanics)')
+    ap.add_argument('--controller-params',
+                    help='controller parameter file(s), ":"-separated and layered')
     ap.add_argument('--no-plots', action='store_true')
     args = ap.parse_args(argv)
     torques = _names(args.torque, TORQUE_CONTROLLERS, 'torque controller(s)')
     speeds = _names(args.speed, SPEED_CONTROLLERS, 'speed controller(s)')
+    from ev_common.config import ConfigError
+    from ev_rig.scenario import load_scenario
+    try:
+        base = (load_scenario(args.scenario) if args.scenario else
+                Scenario(route='paper_route', mechanics='motor_only'))
+    except ConfigError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+    base = base.replace(controllers_file=args.controller_params)
     args.out.mkdir(parents=True, exist_ok=True)
-    print(f'comparison: paper route, motor_only, {len(torques) * len(speeds)} runs -> '
-          f'{args.out}', flush=True)
-    cells = run_grid(args.out, torques, speeds)
+    print(f'comparison: {base.name or base.route}, {base.mechanics}, '
+          f'{len(torques) * len(speeds)} runs -> {args.out}', flush=True)
+    cells = run_grid(args.out, torques, speeds, base=base)
     text = table(cells)
     print()
     print(text)

@@ -2,21 +2,27 @@
 and write their shipped weights: ``python -m ev_rig.train {dtnc,speed_ann} [options]``.
 
 DTNC (paper 3.1), dataset recipe:
-1. a conventional DTC + PI run of the paper route in motor_only mechanics, recorded by the rig
-   (made with the composed runner if ``--bag`` is not given; the graph gives the same bag);
-2. from the bag, one sample per control tick and inverter (the tick's last switching period):
+1. two conventional DTC + PI (VMSC) runs of the paper route in motor_only mechanics, recorded
+   by the rig (made with the composed runner unless ``--bag`` is given; the graph gives the
+   same bags): the four equal motors, and scenario ``hot_rl_motor`` (rotor resistance +30 % on
+   rl), where the two motors of the left inverter disagree (eTem1 != eTem2);
+2. from each bag, one sample per control tick and inverter (the tick's last switching period):
    inputs eTem1, eTem2 (the command's torque references less the law state's torque
    estimates), e_phi (flux reference less the master's estimated flux magnitude) and theta_s
    (angle of the master's estimated flux), clipped as the law clips them (dtnc.clip_inputs);
    target the switching state (S_a, S_b, S_c) of the vector DTC chose there; both inverters,
-   every tick: 2 x 20 000 samples;
+   every tick: 2 x 2 x 20 000 samples;
 3. shuffled by numpy's default_rng(seed); the first ``--train`` samples train, the next
-   ``--test`` are held out; the flux build-up samples (|e_phi| > 3 flux bands, 19 of the
-   40 000: the first ticks of the start) are added to the training set ``START_REPEAT`` times,
+   ``--test`` are held out; the flux build-up samples (|e_phi| > 3 flux bands, ~40 of the
+   80 000: the first ticks of the start) are added to the training set ``START_REPEAT`` times,
    because a wrong vector there stalls the machine (seen: a net trained without them
    never magnetised it) while they are 0.05 % of the data;
 4. 4-10-10-3 logsig net, Levenberg-Marquardt, ``--iterations`` accepted steps, seed ``--seed``.
-   The command prints the vector agreement with DTC on both sets and stores it in the file.
+   The command prints the vector agreement with DTC on both sets, on the held-out samples of
+   unequal motors, the share of samples whose two torque errors differ, and the *lookup
+   bound*: the held-out agreement of the best binned majority-vote table on the same inputs
+   (:func:`lookup_bound`), what a memoryless map of these inputs reaches without a net. All of
+   it is stored in the weights file.
 
 Neural speed controller: data are the fuzzy PI's compiled surface at its 81 x 81 grid points
 (normalised error, error change -> torque increment). Why: a neural speed controller in this
@@ -28,6 +34,7 @@ representation. 2-8-1 logsig net, Levenberg-Marquardt.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -43,8 +50,44 @@ from ev_controllers.speed import ANN_SIZES
 from ev_rig.analysis import load_run
 
 START_REPEAT = 50
-DTNC_DEFAULTS = {'seed': 7, 'train': 4000, 'test': 8000, 'iterations': 100}
+DTNC_DEFAULTS = {'seed': 7, 'train': 8000, 'test': 16000, 'iterations': 100}
+#: The training runs (recipe 1): scenario name ('' for the equal-motor paper route).
+DTNC_RUNS = ('', 'hot_rl_motor')
+#: Bin widths of the lookup tables tried by lookup_bound: (torque errors N m, flux error Wb,
+#: flux angle rad); the inputs are clipped as the law clips them (+/- 5 bands).
+LOOKUP_BINS = ((0.25, 0.0025, math.pi / 36), (0.5, 0.005, math.pi / 18),
+               (1.0, 0.005, math.pi / 18), (1.0, 0.01, math.pi / 30), (2.0, 0.01, math.pi / 12))
 ANN_DEFAULTS = {'seed': 3, 'iterations': 200}
+
+
+def dtnc_datasets(bag_paths) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`dtnc_dataset` of several bags joined, and each sample's bag index."""
+    parts = [dtnc_dataset(b) for b in bag_paths]
+    group = np.concatenate([np.full(len(p[0]), i) for i, p in enumerate(parts)])
+    return (*(np.concatenate([p[k] for p in parts]) for k in range(3)), group)
+
+
+def lookup_bound(x_train: np.ndarray, v_train: np.ndarray, x_test: np.ndarray,
+                 v_test: np.ndarray, bins=LOOKUP_BINS) -> tuple[float, tuple]:
+    """(held-out agreement, bin widths) of the best binned majority-vote table: each cell of
+    a grid over (eTem1, eTem2, e_phi, theta_s) predicts the vector DTC chose most often in it
+    in the training samples (cells never seen: the overall most frequent vector). The widths
+    are chosen on a validation split of the training samples (its last quarter), then the
+    table is rebuilt on all of them and scored on the held-out samples."""
+    def score(xa, va, xb, vb, widths):
+        w = np.array([widths[0], widths[0], widths[1], widths[2]])
+        ka = [tuple(r) for r in np.floor(xa / w).astype(np.int64)]
+        kb = [tuple(r) for r in np.floor(xb / w).astype(np.int64)]
+        counts: dict = {}
+        for k, v in zip(ka, va):
+            counts.setdefault(k, np.zeros(8, dtype=np.int64))[v] += 1
+        fallback = int(np.bincount(va, minlength=8).argmax())
+        pred = np.array([int(counts[k].argmax()) if k in counts else fallback for k in kb])
+        return float(np.mean(pred == vb))
+    n_fit = len(x_train) * 3 // 4
+    best = max(bins, key=lambda b: score(x_train[:n_fit], v_train[:n_fit], x_train[n_fit:],
+                                         v_train[n_fit:], b))
+    return score(x_train, v_train, x_test, v_test, best), best
 
 
 def dtnc_dataset(bag_path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -86,21 +129,34 @@ def split(n: int, seed: int, n_train: int, n_test: int) -> tuple[np.ndarray, np.
     return order[:n_train], order[n_train:n_train + n_test]
 
 
-def train_dtnc(bag_path: str | Path, seed: int, n_train: int, n_test: int,
+def train_dtnc(bag_paths, seed: int, n_train: int, n_test: int,
                iterations: int) -> tuple[Mlp, float, float]:
-    """Recipe 3-4: the trained net and its (train, held-out) agreement with DTC."""
-    x, targets, vectors = dtnc_dataset(bag_path)
+    """Recipe 3-4: the trained net and its (train, held-out) agreement with DTC; the net's
+    ``info`` holds the figures of recipe 4."""
+    bag_paths = [bag_paths] if isinstance(bag_paths, (str, Path)) else list(bag_paths)
+    x, targets, vectors, group = dtnc_datasets(bag_paths)
     tr, te = split(len(x), seed, n_train, n_test)
     start = np.flatnonzero(np.abs(x[:, 2]) > 3 * dtnc.INPUT_SCALE[2])   # 3 flux bands
     tr = np.concatenate([tr, np.repeat(start, START_REPEAT)])
+    band = 0.5
+    unequal = x[:, 0] != x[:, 1]
     info = {'start_samples': int(start.size), 'start_repeat': START_REPEAT,
-            'dataset': f'{Path(bag_path).name}: ticks x inverters, shuffled with seed',
-            'inputs': list(dtnc.INPUT_NAMES), 'n_train': n_train, 'n_test': n_test}
+            'dataset': ' + '.join(Path(b).name for b in bag_paths)
+            + ': ticks x inverters, shuffled with seed',
+            'inputs': list(dtnc.INPUT_NAMES), 'n_train': n_train, 'n_test': n_test,
+            'share_etem1_ne_etem2': float(np.mean(unequal)),
+            'share_etem_differ_beyond_band': float(np.mean(np.abs(x[:, 0] - x[:, 1]) > band))}
     result = train_lm(x[tr], targets[tr], dtnc.SIZES, dtnc.INPUT_SCALE, seed, iterations, info)
     acc_train = vector_agreement(result.net, x[tr[:n_train]], vectors[tr[:n_train]])
     acc_test = vector_agreement(result.net, x[te], vectors[te])
+    te_unequal = te[unequal[te]]
+    acc_unequal = (vector_agreement(result.net, x[te_unequal], vectors[te_unequal])
+                   if te_unequal.size else float('nan'))
+    bound, widths = lookup_bound(x[tr[:n_train]], vectors[tr[:n_train]], x[te], vectors[te])
     net = Mlp(result.net.sizes, result.net.input_scale, result.net.weights, result.net.biases,
-              {**result.net.info, 'agreement_train': acc_train, 'agreement_test': acc_test})
+              {**result.net.info, 'agreement_train': acc_train, 'agreement_test': acc_test,
+               'agreement_test_unequal_motors': acc_unequal, 'lookup_bound_test': bound,
+               'lookup_bin_widths': list(widths)})
     return net, acc_train, acc_test
 
 
@@ -124,15 +180,24 @@ def train_speed_ann(seed: int, iterations: int) -> tuple[Mlp, float]:
     return net, err
 
 
-def make_dtc_bag(path: Path) -> Path:
-    """Recipe 1: the conventional DTC + PI run of the paper route in motor_only mechanics."""
+def make_dtc_bags(folder: Path) -> list[Path]:
+    """Recipe 1: the conventional DTC + PI runs of the paper route in motor_only mechanics,
+    with equal motors and with scenario hot_rl_motor (VMSC, the default master strategy)."""
     from ev_rig.runner import run
-    from ev_rig.scenario import Scenario, resolve
-    r = resolve(Scenario(route='paper_route', mechanics='motor_only', torque_controller='dtc',
-                         speed_controller='pi'))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    run(r, path)
-    return path
+    from ev_rig.scenario import Scenario, default_bag_path, load_scenario, resolve
+    folder.mkdir(parents=True, exist_ok=True)
+    bags = []
+    for name in DTNC_RUNS:
+        base = load_scenario(name) if name else Scenario(route='paper_route',
+                                                         mechanics='motor_only')
+        r = resolve(base.replace(torque_controller='dtc', speed_controller='pi',
+                                 master_strategy='vmsc'))
+        bag = default_bag_path(r, folder)
+        if not bag.exists():
+            print(f'making the training bag {bag}', flush=True)
+            run(r, bag, progress=False)
+        bags.append(bag)
+    return bags
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -140,7 +205,8 @@ def main(argv: list[str] | None = None) -> int:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest='net', required=True)
     a = sub.add_parser('dtnc', help='the 4-10-10-3 DTNC net from a conventional-DTC bag')
-    a.add_argument('--bag', type=Path, help='DTC bag (default: make out/train/... first)')
+    a.add_argument('--bag', type=Path, action='append',
+                   help='a DTC bag, repeatable (default: recipe 1, made in out/train/)')
     for k, v in DTNC_DEFAULTS.items():
         a.add_argument(f'--{k}', type=int, default=v)
     a.add_argument('--out', type=Path, default=DATA_DIR / 'dtnc_weights.npz')
@@ -150,14 +216,18 @@ def main(argv: list[str] | None = None) -> int:
     b.add_argument('--out', type=Path, default=DATA_DIR / 'ann_speed_weights.npz')
     args = ap.parse_args(argv)
     if args.net == 'dtnc':
-        bag = args.bag or Path('out/train/paper_route_motor_only_dtc_pi.mcap')
-        if args.bag is None and not bag.exists():
-            print(f'making the training bag {bag} (conventional DTC + PI, paper route)')
-            make_dtc_bag(bag)
-        net, acc_tr, acc_te = train_dtnc(bag, args.seed, args.train, args.test,
+        bags = args.bag or make_dtc_bags(Path('out/train'))
+        net, acc_tr, acc_te = train_dtnc(bags, args.seed, args.train, args.test,
                                          args.iterations)
+        i = net.info
         print(f'DTNC: agreement with DTC {100 * acc_tr:.2f} % (train), '
-              f'{100 * acc_te:.2f} % (held out); mse {net.info["mse"]:.4g}')
+              f'{100 * acc_te:.2f} % (held out), '
+              f'{100 * i["agreement_test_unequal_motors"]:.2f} % (held out, unequal motors); '
+              f'lookup bound {100 * i["lookup_bound_test"]:.2f} % (bins '
+              f'{i["lookup_bin_widths"]}); samples with eTem1 != eTem2 '
+              f'{100 * i["share_etem1_ne_etem2"]:.1f} % ('
+              f'{100 * i["share_etem_differ_beyond_band"]:.1f} % beyond the band); '
+              f'mse {i["mse"]:.4g}')
     else:
         net, err = train_speed_ann(args.seed, args.iterations)
         print(f'ANN speed: largest error on the FL map {err:.4f}; mse {net.info["mse"]:.3g}')
