@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ev_common.config import ConfigError
-from ev_controllers import dtc, dtnc
+from ev_controllers import dtnc
 from ev_controllers.fuzzy import data_file
 from ev_controllers.inverter_controller import make_law
 from ev_controllers.neural import NetworkError, load_mlp
