@@ -218,3 +218,50 @@ def test_torque_conflicts_arise_only_with_different_motors(tmp_path):
     t_f, t_r = d.sample('torque_n_m_fr'), d.sample('torque_n_m_rr')
     np.testing.assert_array_equal(t_f, t_r)         # the right inverter's motors are equal
     assert hot > 0.001, hot
+
+
+def test_breakdown_slip_is_the_torque_maximum_of_constant_stator_flux(params):
+    """The study's pull-out threshold R_r / (sigma L_r) against a numerical maximisation of the
+    constant-stator-flux torque of the T-circuit, T(w_sl) from the steady-state equations with
+    |psi_s| held (solve for the currents at a unit flux): the maxima agree to the grid's
+    resolution (0.01 %)."""
+    from ev_rig.vmsc import breakdown_slip_frequency
+    m = params.motor
+
+    def torque(w_sl):
+        # synchronous frame, stator flux 1 Wb along d: psi_r from the rotor equation
+        # 0 = R_r i_r + j w_sl psi_r with i_r = (psi_r - L_m/L_s psi_s) / (sigma L_r)
+        k = m.l_m_h / m.l_s_h
+        psi_r = k / (1 + 1j * w_sl * m.sigma * m.l_r_h / m.r_r_ohm)
+        i_r = (psi_r - k) / (m.sigma * m.l_r_h)
+        i_s = (1.0 - m.l_m_h * i_r) / m.l_s_h
+        return 1.5 * m.pole_pairs * np.imag(np.conj(1.0) * i_s)
+    grid = np.linspace(1.0, 500.0, 200001)
+    best = grid[np.argmax([torque(w) for w in grid])]
+    expected = breakdown_slip_frequency(m.r_r_ohm, m.l_r_h, m.sigma)
+    assert best == pytest.approx(expected, rel=1e-4)
+
+
+def test_the_study_writes_one_record_per_run(tmp_path, capsys):
+    """python -m ev_rig.vmsc on scenario a with two strategies: one record per run in
+    vmsc.json with the issue's fields, the master changes as the law counted them, and the
+    table. (The hot motor's slip stays well short of breakdown on the paper route: no
+    pull-out.)"""
+    import json
+
+    from ev_rig.vmsc import main
+    assert main(['--scenarios', 'a', '--strategies', 'vmsc,mean', '--out', str(tmp_path),
+                 '--no-plots', '--workers', '1']) == 0
+    records = json.loads((tmp_path / 'vmsc.json').read_text())
+    assert [(r['scenario'], r['strategy']) for r in records] == [
+        ('hot_rl_motor', 'vmsc'), ('hot_rl_motor', 'mean')]
+    for r in records:
+        assert set(r) >= {'scenario', 'strategy', 'master_changes', 'wheels', 'energy_net_wh'}
+        d = load_run(r['bag'])
+        assert r['master_changes']['left'] == d.law_state['left']['master_changes'][-1]
+        assert not any(w['pulled_out'] for w in r['wheels'])
+    assert records[0]['master_changes']['left'] > 100 and records[1]['master_changes'] == {
+        'left': 0, 'right': 0}
+    assert '| hot_rl_motor | mean |' in (tmp_path / 'table.md').read_text()
+    assert main(['--scenarios', 'z']) == 2
+    assert "unknown scenario(s) ['z']" in capsys.readouterr().err

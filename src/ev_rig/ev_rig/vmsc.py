@@ -13,7 +13,9 @@ computes from each bag:
 
 - per wheel: speed error (rms and largest, km/h at the wheel's own radius), mean torque and the
   torque error T - T* (rms over the recorded switching periods of a magnetised motor), the
-  stator flux magnitude |psi_s| (least and largest after magnetisation, and its rms error
+  stator flux magnitude |psi_s| (least and largest once the motor has first reached the lower
+  edge of the flux band, psi* - b_phi, so that the build-up at the start is left out; and its
+  rms error
   against the reference over the periods in which that motor's flux was not the regulated one:
   the slave's), the largest longitudinal slip (vehicle mode), and whether the motor pulled out;
 - per inverter: the number of master changes and their first times;
@@ -56,8 +58,6 @@ from ev_plant.params import PlantParams
 SCENARIOS = {'a': ('hot_rl_motor', 'left'), 'b': ('ice_patch_fl', 'left'),
              'c': ('mu_split_start', 'left')}
 LONG_SCENARIOS = {'d': ('worn_tyre_rr', 'right')}
-#: A motor is magnetised once |psi_s| reaches this share of the reference (the analysis' rule).
-MAGNETISED_FRACTION = 0.5
 #: How long the slip frequency must stay past breakdown to count as a pull-out (s): ~5
 #: transient rotor time constants sigma L_r / R_r (9 ms), well past a torque step's transient.
 PULL_OUT_S = 0.05
@@ -117,6 +117,7 @@ def figures(bag: Path, scenario: str, strategy: str, side: str) -> VmscRun:
     plant = from_mapping(PlantParams, d.metadata['rig.plant'])
     ctl = d.metadata['rig.inverter_controller']
     psi_ref = float(ctl['dtc']['flux_reference_wb'])
+    psi_band = float(ctl['dtc']['flux_band_wb'])
     n = len(d.t_cmd)
     radii = np.array(plant.wheel_radii_m)
     err = (d.wheel_ref[:n] - d.wheel_speed[1:n + 1]) * radii * KM_PER_H_PER_M_PER_S
@@ -139,7 +140,7 @@ def figures(bag: Path, scenario: str, strategy: str, side: str) -> VmscRun:
         motor = plant.motors[i]
         psi = d.sample(f'psi_s_wb_{w}')[rows]
         torque = d.sample(f'torque_n_m_{w}')[rows]
-        magnetised = np.maximum.accumulate(psi > MAGNETISED_FRACTION * psi_ref) if psi.size \
+        magnetised = np.maximum.accumulate(psi >= psi_ref - psi_band) if psi.size \
             else psi.astype(bool)
         slave = (master[s][s_tick] != k) & magnetised
         e_t = (torque - d.torque_ref[s_tick, i])[magnetised]
@@ -227,13 +228,13 @@ def table(runs: list[VmscRun]) -> str:
     lines = ['Per scenario and master strategy. Speed error: rms of (reference - wheel speed) '
              'at each wheel, fl / fr / rl / rr. The motors of the side whose motors differ '
              '(front / rear): torque error T - T* rms, mean torque, |psi_s| least - largest '
-             'after magnetisation, the slave\'s flux error rms, largest rotor slip frequency '
-             'against the breakdown slip R_r / (sigma L_r). Master changes per side, left / '
-             'right.', '',
+             'once the motor has reached the flux band, the slave\'s flux error rms, largest '
+             'rotor slip frequency of the ticks against the breakdown slip R_r / (sigma L_r) '
+             'and the longest time past it. Master changes per side, left / right.', '',
              '| scenario | strategy | master changes L / R | speed error rms (km/h) | '
              'side | T - T* rms (N m) | mean T (N m) | abs(psi_s) range (Wb) | '
-             'slave flux error rms (Wb) | slip freq max / breakdown (rad/s) | wheel slip max | '
-             'pulled out | net (Wh) |',
+             'slave flux error rms (Wb) | slip freq max of breakdown (rad/s) (longest past, ms) | '
+             'wheel slip max | pulled out | net (Wh) |',
              '|---|---|---|---|---|---|---|---|---|---|---|---|---|']
     for r in runs:
         if r.error:
@@ -254,8 +255,10 @@ def table(runs: list[VmscRun]) -> str:
             f'{pair(lambda w: w.torque_mean_n_m, ".1f")} | '
             + ' / '.join(f'{_f(w.flux_min_wb, ".3f")}-{_f(w.flux_max_wb, ".3f")}' for w in fr)
             + f' | {pair(lambda w: w.flux_error_rms_as_slave_wb, ".4f")} | '
-            f'{pair(lambda w: w.slip_frequency_max_rad_per_s, ".1f")} / '
-            f'{_f(fr[0].breakdown_slip_frequency_rad_per_s, ".0f")} | '
+            + ' / '.join(f'{_f(w.slip_frequency_max_rad_per_s, ".0f")} of '
+                         f'{_f(w.breakdown_slip_frequency_rad_per_s, ".0f")} '
+                         f'({_f(1e3 * w.beyond_breakdown_longest_s, ".0f")})' for w in fr)
+            + ' | '
             f'{pair(lambda w: w.slip_max, ".3f")} | {", ".join(pulled) or "no"} | '
             f'{_f(r.energy_net_wh, ".2f")} |')
     return '\n'.join(lines)
