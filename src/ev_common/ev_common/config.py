@@ -117,18 +117,37 @@ def to_mapping(obj: Any) -> dict:
     return conv(obj)
 
 
-def read_ros_params(path: str | Path, node_name: str, required: bool = True) -> dict:
-    """The ``ros__parameters`` mapping of ``node_name`` (as ``name``, ``/name``, ``/**/name``
-    or ``/**``) in a ROS 2 params file; ``{}`` if the file has none and not ``required``."""
+def read_yaml_mapping(path: str | Path, what: str, error: type = None) -> dict:
+    """The top-level mapping of a YAML file; ``error`` (default ConfigError) names the file
+    when it is missing, does not parse, or is not a mapping (of ``what``)."""
+    error = error or ConfigError
     path = Path(path)
     if not path.is_file():
-        raise ConfigError(f'parameter file not found: {path}')
+        raise error(f'file not found: {path}')
     try:
         doc = yaml.safe_load(path.read_text())
     except yaml.YAMLError as exc:
-        raise ConfigError(f'{path}: not valid YAML: {exc}') from None
+        raise error(f'{path}: not valid YAML: {exc}') from None
     if not isinstance(doc, Mapping):
-        raise ConfigError(f'{path}: expected a mapping of node names at the top level')
+        raise error(f'{path}: expected a mapping of {what} at the top level')
+    return dict(doc)
+
+
+def name_list(value: str, known, what: str) -> list[str]:
+    """The names of a comma-separated command-line list, each one of ``known``."""
+    names = [v.strip() for v in value.split(',') if v.strip()]
+    bad = [v for v in names if v not in known]
+    if bad or not names:
+        raise ConfigError(f'unknown {what} {bad}; known: {", ".join(known)}')
+    return names
+
+
+def read_ros_params(path: str | Path, node_name: str, required: bool = True) -> dict:
+    """The ``ros__parameters`` mapping of ``node_name`` (as ``name``, ``/name``, ``/**/name``
+    or ``/**``) in a ROS 2 params file; ``{}`` if the file has none and not ``required``."""
+    if not Path(path).is_file():
+        raise ConfigError(f'parameter file not found: {path}')
+    doc = read_yaml_mapping(path, 'node names')
     for key in (node_name, f'/{node_name}', f'/**/{node_name}', '/**'):
         if key in doc:
             section = doc[key]

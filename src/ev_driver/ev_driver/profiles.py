@@ -22,7 +22,7 @@ from typing import Protocol
 
 import yaml
 
-from ev_common.config import ConfigError, from_mapping, require
+from ev_common.config import ConfigError, from_mapping, read_yaml_mapping, require
 from ev_common.topics import SURFACE_NAMES, WHEEL_NAMES
 
 DATA_DIR = Path(__file__).resolve().parent / 'data'
@@ -214,12 +214,7 @@ class ProfileError(ConfigError):
 
 def load_route(path: str | Path) -> Route:
     path = Path(path)
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ProfileError(f'{path}: not valid YAML: {exc}') from None
-    if not isinstance(doc, dict):
-        raise ProfileError(f'{path}: expected a mapping with name, description, phases')
+    doc = read_yaml_mapping(path, 'name, description, phases (and patches)', ProfileError)
     try:
         unknown = sorted(set(doc) - {'name', 'description', 'phases', 'patches'})
         if unknown:

@@ -226,14 +226,6 @@ def write_plots(cells: list[Cell], out: Path) -> list[Path]:
     return files
 
 
-def _names(value: str, known: tuple[str, ...], what: str) -> list[str]:
-    names = [v.strip() for v in value.split(',') if v.strip()]
-    bad = [n for n in names if n not in known]
-    if bad or not names:
-        raise SystemExit(f'error: unknown {what} {bad}; known: {", ".join(known)}')
-    return names
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog='python -m ev_rig.compare', description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -248,11 +240,11 @@ def main(argv: list[str] | None = None) -> int:
                     help='controller parameter file(s), ":"-separated and layered')
     ap.add_argument('--no-plots', action='store_true')
     args = ap.parse_args(argv)
-    torques = _names(args.torque, TORQUE_CONTROLLERS, 'torque controller(s)')
-    speeds = _names(args.speed, SPEED_CONTROLLERS, 'speed controller(s)')
-    from ev_common.config import ConfigError
+    from ev_common.config import ConfigError, name_list
     from ev_rig.scenario import load_scenario
     try:
+        torques = name_list(args.torque, TORQUE_CONTROLLERS, 'torque controller(s)')
+        speeds = name_list(args.speed, SPEED_CONTROLLERS, 'speed controller(s)')
         base = (load_scenario(args.scenario) if args.scenario else
                 Scenario(route='paper_route', mechanics='motor_only'))
     except ConfigError as exc:

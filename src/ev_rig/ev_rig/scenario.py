@@ -25,7 +25,13 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from ev_common.config import ConfigError, config_dir, from_mapping, to_mapping
+from ev_common.config import (
+    ConfigError,
+    config_dir,
+    from_mapping,
+    read_yaml_mapping,
+    to_mapping,
+)
 from ev_controllers.params import (
     DifferentialParams,
     InverterControllerParams,
@@ -89,13 +95,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
                               f'{", ".join(available_scenarios())} (or give a .yaml path)')
     if not path.is_file():
         raise ConfigError(f'scenario file not found: {path}')
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ConfigError(f'{path}: not valid YAML: {exc}') from None
-    if not isinstance(doc, dict):
-        raise ConfigError(f'{path}: expected a mapping of scenario fields')
-    doc = dict(doc)
+    doc = read_yaml_mapping(path, 'scenario fields')
     overlays = doc.pop('plant_overlays', [])
     if not isinstance(overlays, list) or not all(isinstance(o, str) for o in overlays):
         raise ConfigError(f'{path}: plant_overlays: expected a list of parameter files')

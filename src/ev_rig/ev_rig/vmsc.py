@@ -48,7 +48,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ev_common.config import ConfigError, from_mapping
+from ev_common.config import ConfigError, from_mapping, name_list
 from ev_common.topics import SIDE_WHEELS, SIDES, WHEEL_NAMES
 from ev_controllers.params import MASTER_STRATEGIES, SPEED_CONTROLLERS, TORQUE_CONTROLLERS
 from ev_plant.params import PlantParams
@@ -306,14 +306,6 @@ def write_plots(runs: list[VmscRun], out: Path) -> list[Path]:
     return files
 
 
-def _names(value: str, known, what: str) -> list[str]:
-    names = [v.strip() for v in value.split(',') if v.strip()]
-    bad = [v for v in names if v not in known]
-    if bad or not names:
-        raise ConfigError(f'unknown {what} {bad}; known: {", ".join(known)}')
-    return names
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog='python -m ev_rig.vmsc', description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -329,10 +321,10 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     known = {**SCENARIOS, **LONG_SCENARIOS}
     try:
-        letters = _names(args.scenarios or ','.join([*SCENARIOS, *(LONG_SCENARIOS
+        letters = name_list(args.scenarios or ','.join([*SCENARIOS, *(LONG_SCENARIOS
                                                                     if args.long else ())]),
                          known, 'scenario(s)')
-        strategies = _names(args.strategies, MASTER_STRATEGIES, 'master strategy(ies)')
+        strategies = name_list(args.strategies, MASTER_STRATEGIES, 'master strategy(ies)')
     except ConfigError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
