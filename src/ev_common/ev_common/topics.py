@@ -38,7 +38,8 @@ PLANT_STATE_CHANNELS = (
     'y_m', 'heading_rad', 'chemical_energy_j', 'battery_loss_j', 'terminal_energy_out_j',
     'terminal_energy_in_j', 'copper_loss_j', 'friction_loss_j', 'road_work_j', 'grade_work_j',
     'tyre_loss_j', 'external_work_j', 'magnetic_energy_j', 'kinetic_energy_j', 'brake_loss_j',
-    'body_kinetic_energy_j', 'dc_link_energy_j')
+    'body_kinetic_energy_j', 'dc_link_energy_j',
+    *(f'commutations_{side}_{leg}' for side in SIDES for leg in 'abc'))
 
 
 #: Channels of /inverter/<side>/measurement: the switching-law measurement, layout MS_* of
@@ -106,8 +107,10 @@ TOPICS: tuple[Topic, ...] = (
           'electromagnetic torque', 'rad/s, N m', 'per tick (end)', 'plant',
           'inverter controllers'),
     Topic(PLANT_STATE_TOPIC, JOINT_STATE, 'name/position: ' + ', '.join(PLANT_STATE_CHANNELS),
-          'as named; energies are integrals since the start (J)', 'per tick (end)', 'plant',
-          'recorder'),
+          'as named; energies are integrals since the start (J), terminal energy drawn and '
+          'returned metered per tick (the sign of the tick\'s net terminal energy); '
+          'commutations: switch-state changes of each inverter leg since the start (1)',
+          'per tick (end)', 'plant', 'recorder'),
     Topic(SAMPLES_TOPIC, MULTI_ARRAY, 'dim[0] period (rows), dim[1] fields (label: comma-'
           'separated field names, ev_plant.layout.SAMPLE_FIELDS); one row per switching period '
           'of the tick', 'as named', 'per tick (end), Tc/Ts rows', 'plant', 'recorder'),

@@ -39,11 +39,13 @@ from ev_plant.layout import (
     E_TERM_OUT,
     E_TYRE,
     HEADING,
+    N_COMM,
     OMEGA_W,
     POS_X,
     POS_Y,
     SM_VDC,
     SOC,
+    V_C,
     VX,
     VY,
     YAW_RATE,
@@ -62,7 +64,8 @@ assert DRIVER_CHANNELS[_I_SURFACE:] == tuple(f'surface_index_{w}' for w in WHEEL
 #: State slot of each PLANT_STATE_CHANNELS entry; the computed channels get a placeholder slot.
 _STATE_SLOTS = np.array([DISTANCE, SOC, SOC, VX, VY, YAW_RATE, POS_X, POS_Y, HEADING, E_CHEM,
                          E_BATT_LOSS, E_TERM_OUT, E_TERM_IN, E_CU, E_FRICTION, E_ROAD, E_GRADE,
-                         E_TYRE, E_EXT, SOC, SOC, E_BRAKE, SOC, SOC])
+                         E_TYRE, E_EXT, SOC, SOC, E_BRAKE, SOC, SOC,
+                         *range(N_COMM, N_COMM + 6)])
 _I_VDC, _I_CU, _I_MAG, _I_KIN, _I_KIN_BODY, _I_DC_LINK = (PLANT_STATE_CHANNELS.index(c) for c in (
     'v_dc_v', 'copper_loss_j', 'magnetic_energy_j', 'kinetic_energy_j',
     'body_kinetic_energy_j', 'dc_link_energy_j'))
@@ -81,7 +84,8 @@ class PlantHost:
         self.law_names: dict[str, str] = {side: '' for side in SIDES}
         self._roads: dict[tuple, RoadInput] = {}
         self._out = np.zeros(kernel.N_TICK_OUT)
-        self._last_vdc = float('nan')
+        # the bus at the start: no switching period has run yet
+        self._last_vdc = float(self.plant.state[V_C])
 
     @property
     def params(self) -> PlantParams:
@@ -182,7 +186,8 @@ class PlantHost:
 
     def state_channels(self) -> list[float]:
         """Values of the PLANT_STATE_CHANNELS (call after :meth:`wheel_outputs`). v_dc_v is the
-        bus at the start of the tick's last switching period (NaN before the first tick)."""
+        bus at the start of the tick's last switching period (before the first tick: the
+        initial bus voltage)."""
         x = self.plant.state
         values = x[_STATE_SLOTS].tolist()
         values[_I_VDC] = self._last_vdc

@@ -39,6 +39,8 @@ from ev_plant.layout import (
     E_GRADE,
     E_ROAD,
     E_TERM_IN,
+    E_TERM_MARK,
+    E_TERM_NET,
     E_TERM_OUT,
     E_TYRE,
     HEADING,
@@ -52,6 +54,7 @@ from ev_plant.layout import (
     MS_T,
     MS_VDC,
     MS_VDC_MEAN,
+    N_COMM,
     N_MEAS,
     N_STATE,
     OMEGA_W,
@@ -299,8 +302,7 @@ def derivative(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, dx, wk):
     dx[E_ROAD] = p_road
     dx[E_GRADE] = p_grade
     dx[E_TYRE] = p_tyre
-    dx[E_TERM_OUT] = max(p_term, 0.0)
-    dx[E_TERM_IN] = max(-p_term, 0.0)
+    dx[E_TERM_NET] = p_term
     dx[Q_DC] = i_dc_l
     dx[Q_DC + 1] = i_dc_r
     dx[E_EXT] = p_ext
@@ -375,23 +377,42 @@ def record(x, sw, mp, vp, soc_bp, ocv_v, t, row, wk):
 
 
 @jit
-def _apply_law_output(out, sw, offset):
+def _apply_law_output(out, sw, offset, x):
+    """The law's switch states into ``sw``; each leg that changes is one commutation."""
     for j in range(3):
         if out[j] != 0 and out[j] != 1:
             raise ValueError('switching law wrote a switch state other than 0 or 1')
+        if sw[offset + j] != out[j]:
+            x[N_COMM + offset + j] += 1.0
         sw[offset + j] = out[j]
+
+
+@jit
+def meter_tick(x):
+    """End of a control tick: the tick's net terminal energy counts as drawn or returned (a
+    battery management system's metering: the power averaged over the tick decides, so the
+    DC-link ripple inside a switching period is not counted both ways)."""
+    d = x[E_TERM_NET] - x[E_TERM_MARK]
+    if d > 0.0:
+        x[E_TERM_OUT] += d
+    else:
+        x[E_TERM_IN] -= d
+    x[E_TERM_MARK] = x[E_TERM_NET]
 
 
 @jit_law_host
 def advance_tick(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, period0, n_periods, n_sub,
-                 ts, law_l, state_l, params_l, table_l, law_r, state_r, params_r, table_r,
-                 samples):
+                 ts, periods_per_tick, law_l, state_l, params_l, table_l, law_r, state_r,
+                 params_r, table_r, samples):
     """Advance the plant by ``n_periods`` switching periods, in place.
 
     ``x`` state (N_STATE), ``sw`` switching state (6: left S_a S_b S_c, right S_a S_b S_c), held
     from the previous period until the laws choose anew. ``period0`` is the index of the first
     period (time = index * ts, so that time carries no accumulated rounding). ``samples`` gets
-    ``n_periods`` rows of N_SAMPLE columns. Returns True when the end state is finite.
+    ``n_periods`` rows of N_SAMPLE columns. The terminal energy is metered (:func:`meter_tick`)
+    after every period that ends a control tick of ``periods_per_tick`` periods, counted from
+    period 0, so a tick advanced period by period (switching exchange mode) meters alike.
+    Returns True when the end state is finite.
     """
     h = ts / n_sub
     k = np.zeros((5, N_STATE))
@@ -403,9 +424,9 @@ def advance_tick(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, period0, n_pe
         t = (period0 + j) * ts
         measure(x, sw, mp, vp, soc_bp, ocv_v, t, meas_l, meas_r, wk)
         law_l(state_l, params_l, table_l, meas_l, out)
-        _apply_law_output(out, sw, 0)
+        _apply_law_output(out, sw, 0, x)
         law_r(state_r, params_r, table_r, meas_r, out)
-        _apply_law_output(out, sw, 3)
+        _apply_law_output(out, sw, 3, x)
         row = samples[j]
         record(x, sw, mp, vp, soc_bp, ocv_v, t, row, wk)
         q_l, q_r, q_v = x[Q_DC], x[Q_DC + 1], x[Q_VC]
@@ -416,6 +437,8 @@ def advance_tick(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, period0, n_pe
         row[SM_I_DC_MEAN] = i_mean_l
         row[SM_I_DC_MEAN + 1] = i_mean_r
         x[V_DC_MEAN] = (x[Q_VC] - q_v) / ts
+        if (period0 + j + 1) % periods_per_tick == 0:
+            meter_tick(x)
     return np.all(np.isfinite(x))
 
 

@@ -43,8 +43,11 @@ E_FRICTION = 36         # motor viscous friction loss (J)
 E_ROAD = 37             # work against rolling resistance and aero drag (J)
 E_GRADE = 38            # work against gravity on the grade (potential energy gained) (J)
 E_TYRE = 39             # tyre slip loss, longitudinal and lateral (J), vehicle mode
-E_TERM_OUT = 40         # integral of max(v_dc i_bat, 0): terminal energy drawn (J)
-E_TERM_IN = 41          # integral of max(-v_dc i_bat, 0): terminal energy returned (J)
+#: Terminal energy drawn and returned (J), metered as a battery management system meters them:
+#: per control tick, the tick's net terminal energy (E_TERM_NET's change) counts as drawn if
+#: positive, returned if negative; set at the end of every tick, not integrated.
+E_TERM_OUT = 40
+E_TERM_IN = 41
 Q_DC = 42               # 2 charge integrals of the inverters' DC currents (C)
 E_EXT = 44              # work of the external wheel torques (J), an input like the battery's
 #: Mean DC-bus voltage over the last switching period (V); set per period, not integrated.
@@ -52,7 +55,11 @@ V_DC_MEAN = 45
 E_BRAKE = 46            # friction-brake loss (J)
 V_C = 47                # DC-link capacitor voltage = the bus voltage (V)
 Q_VC = 48               # integral of V_C (V s): the period mean of the bus voltage
-N_STATE = 49
+E_TERM_NET = 49         # integral of v_dc i_bat: net terminal energy (J)
+E_TERM_MARK = 50        # E_TERM_NET at the end of the last metered tick (J)
+#: 6 counts of leg commutations (switch-state changes between periods): left a b c, right a b c
+N_COMM = 51
+N_STATE = 57
 
 # --- per-wheel parameter row (motor_p[m, :]): the wheel's motor and its tyre's radius -------
 MP_RS, MP_RR, MP_LS, MP_LR, MP_LM, MP_P, MP_J, MP_F, MP_DET, MP_RW = range(10)

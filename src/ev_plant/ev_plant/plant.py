@@ -208,13 +208,8 @@ class Plant:
     def advance_periods(self, law_left: SwitchingLaw, law_right: SwitchingLaw, road: RoadInput,
                         n_periods: int) -> Samples:
         """Advance ``n_periods`` switching periods (switching exchange mode steps one)."""
-        sim = self.params.sim
         samples = np.empty((n_periods, N_SAMPLE))
-        args = (self.state, self.switch_state, self._mp, self._vp, self._soc_bp, self._ocv,
-                self._road_array(road), self._vehicle_mode, self.period_index, n_periods,
-                sim.substeps_per_period, sim.ts_s, law_left.fn, law_left.state, law_left.params,
-                law_left.table, law_right.fn, law_right.state, law_right.params,
-                law_right.table, samples)
+        args = self._kernel_args(self._road_array(road), n_periods, law_left, law_right, samples)
         finite = self._entry_point(law_left.fn, law_right.fn, args)(*args)
         self.period_index += n_periods
         if not finite:
@@ -226,14 +221,18 @@ class Plant:
     def compile(self, law_left: SwitchingLaw, law_right: SwitchingLaw, road: RoadInput) -> None:
         """Compile the kernel for this pair of laws now (a run's first tick would otherwise
         pay it, ~2 s: ev_common.jit.jit_law_host), without advancing."""
+        args = self._kernel_args(road.packed, 0, law_left, law_right, np.empty((0, N_SAMPLE)))
+        self._entry_point(law_left.fn, law_right.fn, args)
+
+    def _kernel_args(self, road: np.ndarray, n_periods: int, law_left: SwitchingLaw,
+                     law_right: SwitchingLaw, samples: np.ndarray) -> tuple:
+        """The arguments of :func:`ev_plant.kernel.advance_tick` for the present state."""
         sim = self.params.sim
-        samples = np.empty((0, N_SAMPLE))
-        args = (self.state, self.switch_state, self._mp, self._vp, self._soc_bp, self._ocv,
-                road.packed, self._vehicle_mode, self.period_index, 0,
-                sim.substeps_per_period, sim.ts_s, law_left.fn, law_left.state, law_left.params,
+        return (self.state, self.switch_state, self._mp, self._vp, self._soc_bp, self._ocv, road,
+                self._vehicle_mode, self.period_index, n_periods, sim.substeps_per_period,
+                sim.ts_s, sim.periods_per_tick, law_left.fn, law_left.state, law_left.params,
                 law_left.table, law_right.fn, law_right.state, law_right.params,
                 law_right.table, samples)
-        self._entry_point(law_left.fn, law_right.fn, args)
 
     def _entry_point(self, fn_left: Callable, fn_right: Callable, args: tuple) -> Callable:
         """The compiled kernel for this pair of laws, without the dispatcher's per-call typing.

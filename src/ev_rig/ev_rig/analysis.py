@@ -17,6 +17,12 @@ Definitions (docs/analysis.md has the reasoning):
 - **Flux ripple**: |psi_s| - psi* on the same periods: RMS and peak to peak; also the share of
   ticks the motor was master, and the estimator's flux error (law state vs plant truth).
 - **Energy** from the battery at its terminals (drawn, returned, net), over the distance.
+  Drawn and returned are metered per control tick, as a battery management system meters
+  them: a tick whose net terminal energy is positive adds it to drawn, else to returned (so the
+  DC-link ripple inside a switching period is not counted both ways).
+- **Commutations**: switch-state changes of each inverter leg per second over the run (the
+  plant counts them, in every recording profile); the *switching frequency* of a leg is half
+  of that (one turn-on and one turn-off per cycle, as a PWM carrier frequency counts).
 """
 from __future__ import annotations
 
@@ -129,6 +135,14 @@ class RunMetrics:
     #: (simulated tractive work, closed-form road-load work of the trace) in J, vehicle mode
     tractive_check_j: tuple[float, float]
     brake_torque_max_n_m: float
+    #: commutations per second of each leg (a, b, c) of the left and the right inverter; NaN
+    #: for a bag without the counts
+    commutations_per_s: tuple[tuple[float, float, float], tuple[float, float, float]] = (
+        (math.nan,) * 3, (math.nan,) * 3)
+
+    def switching_frequency_hz(self, side: str) -> float:
+        """Mean switching frequency of an inverter's legs: commutations per second / 2."""
+        return 0.5 * float(np.mean(self.commutations_per_s[SIDES.index(side)]))
 
     @property
     def energy_net_kwh_per_100km(self) -> float:
@@ -433,7 +447,22 @@ def analyze(path: str | Path) -> tuple[RunMetrics, RunData]:
         float(st['terminal_energy_in_j'][end]),
         float(st['terminal_energy_out_j'][end] - st['terminal_energy_in_j'][end]),
         float(st['chemical_energy_j'][end]), err_max, tuple(excursion_list), band_kind,
-        total, phase_energy, road_check, float(np.max(d.brake_torque)) if n else 0.0), d
+        total, phase_energy, road_check, float(np.max(d.brake_torque)) if n else 0.0,
+        commutations_per_s(st, d.t_plant, end)), d
+
+
+def commutations_per_s(st: dict, t_plant: np.ndarray, end: int) -> tuple:
+    """Per inverter and leg: the plant's commutation count over the run / its duration."""
+    span = float(t_plant[end] - t_plant[0]) if end > 0 else 0.0
+    out = []
+    for side in SIDES:
+        legs = []
+        for leg in 'abc':
+            count = st.get(f'commutations_{side}_{leg}')
+            legs.append(float((count[end] - count[0]) / span) if count is not None and span
+                        else math.nan)
+        out.append(tuple(legs))
+    return tuple(out)
 
 
 def _vehicle_speed(d: RunData, plant: dict, vehicle: bool) -> np.ndarray:
@@ -552,6 +581,11 @@ def report(m: RunMetrics) -> str:
                  f'{m.energy_returned_j / 3.6e3:.2f} Wh, net {m.energy_net_j / 3.6e3:.2f} Wh '
                  f'({_fmt(m.energy_net_kwh_per_100km, ".1f")} kWh/100 km); friction brakes '
                  f'peak {m.brake_torque_max_n_m:.0f} N m')
+    lines += ['', 'commutations per second per leg (a / b / c) and the switching frequency '
+              '(half of it, the mean of the legs)']
+    for side, legs in zip(SIDES, m.commutations_per_s):
+        lines.append(f'  {side:5s}  {" / ".join(_fmt(c, ".0f") for c in legs)}   '
+                     f'f_sw {_fmt(m.switching_frequency_hz(side), ".0f")} Hz')
     return '\n'.join(lines)
 
 

@@ -54,6 +54,8 @@ class Cell:
     energy_net_wh: float
     energy_drawn_wh: float
     conflict_share: float
+    #: the mean switching frequency of both inverters' legs (Hz)
+    switching_frequency_hz: float
 
 
 def _mean(xs) -> float:
@@ -89,7 +91,8 @@ def cell_of(m: RunMetrics, d: RunData) -> Cell:
                 _mean(mm.torque_outside_band_fraction for mm in m.motors),
                 _mean(mm.flux_ripple_rms_wb for mm in m.motors),
                 m.energy_net_j / 3600.0, m.energy_drawn_j / 3600.0,
-                conflict_share(d, m.torque_band_n_m))
+                conflict_share(d, m.torque_band_n_m),
+                float(np.mean([m.switching_frequency_hz(s) for s in ('left', 'right')])))
 
 
 def run_grid(out: Path, torques, speeds, progress: bool = False,
@@ -142,7 +145,8 @@ def table(cells: list[Cell]) -> str:
     lines += ['', 'Ripple on steady, unsaturated switching periods (band +/- 0.5 N m) and '
               'battery energy over the 20 s route', '',
               '| torque + speed | T ripple rms (N m) | outside band | flux ripple rms (Wb) | '
-              'drawn (Wh) | net (Wh) | conflict share |', '|---|---|---|---|---|---|---|']
+              'drawn (Wh) | net (Wh) | conflict share | switching frequency (kHz) |',
+              '|---|---|---|---|---|---|---|---|']
     for t in torques:
         for s in speeds:
             c = by.get((t, s))
@@ -152,7 +156,8 @@ def table(cells: list[Cell]) -> str:
                          f'{_f(100 * c.torque_outside_band_fraction, ".1f")} % | '
                          f'{_f(c.flux_ripple_rms_wb, ".4f")} | {_f(c.energy_drawn_wh, ".2f")} | '
                          f'{_f(c.energy_net_wh, ".2f")} | '
-                         f'{_f(100 * c.conflict_share, ".2f")} % |')
+                         f'{_f(100 * c.conflict_share, ".2f")} % | '
+                         f'{_f(c.switching_frequency_hz / 1e3, ".2f")} |')
     return '\n'.join(lines)
 
 

@@ -73,12 +73,21 @@ def summary_row(m: dict, paper: dict | None) -> dict:
         'residual_percent': 100 * total.residual_j / chem,
         'road_load_check_percent': 100 * (sim_w / trace_w - 1) if trace_w else math.nan,
         'torque_ripple_rms_n_m': sum(mm['torque_ripple_rms_n_m'] for mm in m['motors']) / 4,
+        'switching_frequency_hz': switching_frequency_hz(m),
+        'energy_returned_kwh': total.returned_j / 3.6e6,
         'wall_s': m.get('wall_s', math.nan),
     }
     if paper is not None:
         row['paper_route_drawn_wh'] = paper['energy_drawn_j'] / 3.6e3
         row['paper_route_net_wh'] = paper['energy_net_j'] / 3.6e3
     return row
+
+
+def switching_frequency_hz(m: dict) -> float:
+    """The mean switching frequency of both inverters' legs (commutations per second / 2) of
+    a metrics record (RunMetrics as JSON)."""
+    legs = [c for side in m.get('commutations_per_s', ()) for c in side]
+    return 0.5 * sum(legs) / len(legs) if legs else math.nan
 
 
 def table(rows: list[dict], route: str) -> str:
@@ -90,8 +99,8 @@ def table(rows: list[dict], route: str) -> str:
              f'| torque + speed | excursions (worst km/h) | max abs v err (km/h) | {head} | '
              'cycle kWh/100 km | copper | battery | friction + tyre | brakes | tractive | '
              'balance residual | road load vs closed form | T ripple rms (N m) | '
-             'paper route drawn / net (Wh) |',
-             '|---|---|---|' + '---|' * len(phases) + '---|---|---|---|---|---|---|---|---|---|']
+             'switching frequency (kHz) | returned (kWh) | paper route drawn / net (Wh) |',
+             '|---|---|---|' + '---|' * len(phases) + '---|' * 12]
     for r in rows:
         ph = ' | '.join(f'{r["phase_kwh_per_100km"][p]:.2f}' for p in phases)
         paper = (f'{r["paper_route_drawn_wh"]:.2f} / {r["paper_route_net_wh"]:.2f}'
@@ -104,6 +113,7 @@ def table(rows: list[dict], route: str) -> str:
             f'{r["friction_tyre_percent"]:.1f} % | {r["brakes_percent"]:.2f} % | '
             f'{r["tractive_percent"]:.1f} % | {r["residual_percent"]:+.4f} % | '
             f'{r["road_load_check_percent"]:+.2f} % | {r["torque_ripple_rms_n_m"]:.2f} | '
+            f'{r["switching_frequency_hz"] / 1e3:.2f} | {r["energy_returned_kwh"]:.3f} | '
             f'{paper} |')
     return '\n'.join(lines)
 
