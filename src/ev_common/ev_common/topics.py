@@ -39,7 +39,8 @@ PLANT_STATE_CHANNELS = (
     'terminal_energy_in_j', 'copper_loss_j', 'friction_loss_j', 'road_work_j', 'grade_work_j',
     'tyre_loss_j', 'external_work_j', 'magnetic_energy_j', 'kinetic_energy_j', 'brake_loss_j',
     'body_kinetic_energy_j', 'dc_link_energy_j',
-    *(f'commutations_{side}_{leg}' for side in SIDES for leg in 'abc'))
+    *(f'commutations_{side}_{leg}' for side in SIDES for leg in 'abc'),
+    'inverter_conduction_loss_j', 'inverter_switching_loss_j')
 
 
 #: Channels of /inverter/<side>/measurement: the switching-law measurement, layout MS_* of

@@ -5,12 +5,16 @@ voltages are v_aN = V_dc (2 S_a - S_b - S_c) / 3 (and cyclic), so in amplitude-i
 alpha-beta:  v_alpha = V_dc (2 S_a - S_b - S_c) / 3,  v_beta = V_dc (S_b - S_c) / sqrt(3).
 Both motors of a side see the same voltage vector. DC current:
 i_dc = sum over the two motors of (S_a i_a + S_b i_b + S_c i_c); with i_a + i_b + i_c = 0 this
-makes V_dc i_dc equal the motors' input power 1.5 (v . i) exactly (ideal, lossless switches).
+makes V_dc i_dc equal the motors' input power 1.5 (v . i) exactly for ideal switches; with
+the devices' conduction drops (:func:`lossy_alpha_beta_voltage`) the difference is the
+conduction loss, and each commutation costs a switching energy (:func:`commutation_energy`).
 
 Vector numbering (Takahashi): V0 = 000, V1 = 100, V2 = 110, V3 = 010, V4 = 011, V5 = 001,
 V6 = 101, V7 = 111; V1..V6 point at 0, 60, ..., 300 degrees.
 """
 from __future__ import annotations
+
+import math
 
 from ev_common.jit import jit
 from ev_common.switching import (  # noqa: F401  (re-exported: the plant's inverter model)
@@ -34,3 +38,50 @@ def dc_current(sa, sb, sc, i_alpha_1, i_beta_1, i_alpha_2, i_beta_2):
     a1, b1, c1 = phase_currents(i_alpha_1, i_beta_1)
     a2, b2, c2 = phase_currents(i_alpha_2, i_beta_2)
     return sa * (a1 + a2) + sb * (b1 + b2) + sc * (c1 + c2)
+
+
+@jit
+def device_drop(s, i, vce0, rce, vf0, rf):
+    """Forward drop (V, >= 0) of the device of a leg that conducts current ``i`` (A, > 0 out
+    of the leg into the motor) in switch state ``s`` (1: upper switch on): the upper IGBT
+    (s = 1, i > 0) or the lower one (s = 0, i < 0), v_CE = V_CE0 + r_CE |i|; otherwise the
+    freewheeling diode that carries it, v_F = V_F0 + r_F |i|. No current, no drop."""
+    if i == 0.0:
+        return 0.0
+    a = abs(i)
+    if (s == 1) == (i > 0.0):
+        return vce0 + rce * a
+    return vf0 + rf * a
+
+
+@jit
+def lossy_alpha_beta_voltage(sa, sb, sc, v_dc, i_alpha, i_beta, vce0, rce, vf0, rf):
+    """(v_alpha, v_beta, conduction loss W) of a leg set with its devices' drops.
+
+    Each leg's pole voltage (to the DC link's negative rail) is s V_dc less the drop in the
+    direction of its current: v_k0 = s_k V_dc - sign(i_k) v_dev,k; with an isolated star point
+    the motor sees v_alpha = (2 v_a0 - v_b0 - v_c0) / 3, v_beta = (v_b0 - v_c0) / sqrt(3). The
+    DC link still delivers V_dc sum s_k i_k, so the motor's input falls short of it by exactly
+    sum v_dev,k |i_k|: the conduction loss (sum i_k = 0 removes the star point's voltage)."""
+    ia, ib, ic = phase_currents(i_alpha, i_beta)
+    da = device_drop(sa, ia, vce0, rce, vf0, rf)
+    db = device_drop(sb, ib, vce0, rce, vf0, rf)
+    dc = device_drop(sc, ic, vce0, rce, vf0, rf)
+    va = sa * v_dc - math.copysign(da, ia)
+    vb = sb * v_dc - math.copysign(db, ib)
+    vc = sc * v_dc - math.copysign(dc, ic)
+    loss = da * abs(ia) + db * abs(ib) + dc * abs(ic)
+    return (2.0 * va - vb - vc) / 3.0, (vb - vc) / SQRT3, loss
+
+
+@jit
+def commutation_energy(s_old, s_new, i, v_dc, e_on, e_off, e_rec, i_ref, v_ref):
+    """Switching energy (J) of one leg's change of state with current ``i`` (A, > 0 out of the
+    leg): a rise with i > 0 or a fall with i < 0 moves the current from a diode to an IGBT
+    (E_on of the IGBT + E_rec of the diode), the other two from an IGBT to a diode (E_off);
+    scaled linearly from the reference point: E_ref |i| / I_ref * V_dc / V_ref."""
+    if s_old == s_new or i == 0.0:
+        return 0.0
+    to_igbt = (s_new == 1) == (i > 0.0)
+    e_ref = e_on + e_rec if to_igbt else e_off
+    return e_ref * abs(i) / i_ref * v_dc / v_ref

@@ -25,7 +25,14 @@ import numpy as np
 
 from ev_common.jit import jit, jit_inline, jit_law_host
 from ev_plant.battery import open_circuit_voltage
-from ev_plant.inverter import alpha_beta_voltage, dc_current, phase_currents, vector_index
+from ev_plant.inverter import (
+    alpha_beta_voltage,
+    commutation_energy,
+    dc_current,
+    lossy_alpha_beta_voltage,
+    phase_currents,
+    vector_index,
+)
 from ev_plant.layout import (
     AX_FILT,
     AY_FILT,
@@ -37,6 +44,8 @@ from ev_plant.layout import (
     E_EXT,
     E_FRICTION,
     E_GRADE,
+    E_INV_COND,
+    E_INV_SW,
     E_ROAD,
     E_TERM_IN,
     E_TERM_MARK,
@@ -58,6 +67,7 @@ from ev_plant.layout import (
     N_MEAS,
     N_STATE,
     OMEGA_W,
+    P_SW,
     POS_X,
     POS_Y,
     PSI,
@@ -92,6 +102,16 @@ from ev_plant.layout import (
     VP_CF,
     VP_CR,
     VP_GEAR,
+    VP_INV_EOFF,
+    VP_INV_EON,
+    VP_INV_EREC,
+    VP_INV_IREF,
+    VP_INV_ON,
+    VP_INV_RCE,
+    VP_INV_RF,
+    VP_INV_VCE0,
+    VP_INV_VF0,
+    VP_INV_VREF,
     VP_IZ,
     VP_L,
     VP_LF,
@@ -162,8 +182,20 @@ def derivative(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, dx, wk):
     """
     i_dc_l, i_dc_r, v_dc, ocv = electrical_outputs(x, sw, mp, vp, soc_bp, ocv_v, wk)
     i_bat = (ocv - v_dc) / vp[VP_RB]
-    val, vbl = alpha_beta_voltage(sw[0], sw[1], sw[2], v_dc)
-    var, vbr = alpha_beta_voltage(sw[3], sw[4], sw[5], v_dc)
+    p_cond = 0.0
+    if vp[VP_INV_ON] > 0.0:
+        # each inverter's leg currents are the sums of its two motors' (fl + rl, fr + rr)
+        val, vbl, p_l = lossy_alpha_beta_voltage(
+            sw[0], sw[1], sw[2], v_dc, wk[WK_I] + wk[WK_I + 8], wk[WK_I + 1] + wk[WK_I + 9],
+            vp[VP_INV_VCE0], vp[VP_INV_RCE], vp[VP_INV_VF0], vp[VP_INV_RF])
+        var, vbr, p_r = lossy_alpha_beta_voltage(
+            sw[3], sw[4], sw[5], v_dc, wk[WK_I + 4] + wk[WK_I + 12],
+            wk[WK_I + 5] + wk[WK_I + 13],
+            vp[VP_INV_VCE0], vp[VP_INV_RCE], vp[VP_INV_VF0], vp[VP_INV_RF])
+        p_cond = p_l + p_r
+    else:
+        val, vbl = alpha_beta_voltage(sw[0], sw[1], sw[2], v_dc)
+        var, vbr = alpha_beta_voltage(sw[3], sw[4], sw[5], v_dc)
     gear = vp[VP_GEAR]
     te0 = te1 = te2 = te3 = 0.0
     p_cu = 0.0
@@ -308,8 +340,14 @@ def derivative(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, dx, wk):
     dx[E_EXT] = p_ext
     dx[V_DC_MEAN] = 0.0
     dx[E_BRAKE] = p_brake
-    dx[V_C] = (i_bat - i_dc_l - i_dc_r) / vp[VP_C_DC]
+    # the period's commutation energy is drawn from the DC link at constant power P_SW
+    p_sw = x[P_SW] + x[P_SW + 1]
+    dx[V_C] = (i_bat - i_dc_l - i_dc_r - p_sw / v_dc) / vp[VP_C_DC]
     dx[Q_VC] = v_dc
+    dx[E_INV_COND] = p_cond
+    dx[E_INV_SW] = p_sw
+    dx[P_SW] = 0.0
+    dx[P_SW + 1] = 0.0
 
 
 @jit
@@ -377,14 +415,28 @@ def record(x, sw, mp, vp, soc_bp, ocv_v, t, row, wk):
 
 
 @jit
-def _apply_law_output(out, sw, offset, x):
-    """The law's switch states into ``sw``; each leg that changes is one commutation."""
+def _apply_law_output(out, sw, offset, x, vp, wk):
+    """The law's switch states into ``sw``; each leg that changes is one commutation, whose
+    switching energy (ev_plant.inverter.commutation_energy, with the leg's current from the
+    currents :func:`measure` left in ``wk``) is drawn over the period as the inverter's P_SW."""
+    inv = offset // 3
+    e_sw = 0.0
+    legs = (0.0, 0.0, 0.0)
+    if vp[VP_INV_ON] > 0.0:
+        # the leg currents of this inverter: the sums of its two motors' (layout INVERTER_MOTORS)
+        legs = phase_currents(wk[WK_I + 4 * inv] + wk[WK_I + 4 * inv + 8],
+                              wk[WK_I + 4 * inv + 1] + wk[WK_I + 4 * inv + 9])
     for j in range(3):
         if out[j] != 0 and out[j] != 1:
             raise ValueError('switching law wrote a switch state other than 0 or 1')
         if sw[offset + j] != out[j]:
             x[N_COMM + offset + j] += 1.0
+            if vp[VP_INV_ON] > 0.0:
+                e_sw += commutation_energy(sw[offset + j], out[j], legs[j], x[V_C],
+                                           vp[VP_INV_EON], vp[VP_INV_EOFF], vp[VP_INV_EREC],
+                                           vp[VP_INV_IREF], vp[VP_INV_VREF])
         sw[offset + j] = out[j]
+    return e_sw
 
 
 @jit
@@ -424,9 +476,9 @@ def advance_tick(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, period0, n_pe
         t = (period0 + j) * ts
         measure(x, sw, mp, vp, soc_bp, ocv_v, t, meas_l, meas_r, wk)
         law_l(state_l, params_l, table_l, meas_l, out)
-        _apply_law_output(out, sw, 0, x)
+        x[P_SW] = _apply_law_output(out, sw, 0, x, vp, wk) / ts
         law_r(state_r, params_r, table_r, meas_r, out)
-        _apply_law_output(out, sw, 3, x)
+        x[P_SW + 1] = _apply_law_output(out, sw, 3, x, vp, wk) / ts
         row = samples[j]
         record(x, sw, mp, vp, soc_bp, ocv_v, t, row, wk)
         q_l, q_r, q_v = x[Q_DC], x[Q_DC + 1], x[Q_VC]

@@ -59,18 +59,25 @@ E_TERM_NET = 49         # integral of v_dc i_bat: net terminal energy (J)
 E_TERM_MARK = 50        # E_TERM_NET at the end of the last metered tick (J)
 #: 6 counts of leg commutations (switch-state changes between periods): left a b c, right a b c
 N_COMM = 51
-N_STATE = 57
+E_INV_COND = 57         # inverter conduction loss, both inverters (J)
+E_INV_SW = 58           # inverter switching loss, both inverters (J)
+#: Switching-loss power (W) of each inverter over the present period: the period's commutation
+#: energy / ts, drawn from the DC link while the period lasts; set per period, not integrated.
+P_SW = 59
+N_STATE = 61
 
 # --- per-wheel parameter row (motor_p[m, :]): the wheel's motor and its tyre's radius -------
 MP_RS, MP_RR, MP_LS, MP_LR, MP_LM, MP_P, MP_J, MP_F, MP_DET, MP_RW = range(10)
 N_MP = 10
 
 # --- vehicle parameter vector (veh_p) ------------------------------------------------------
-#: (the wheel radius is per wheel: MP_RW)
+#: (the wheel radius is per wheel: MP_RW); VP_INV_* the inverter losses (InverterLossParams),
+#: VP_INV_ON 1 when any is non-zero
 (VP_MASS, VP_IZ, VP_JW, VP_GEAR, VP_AREA, VP_CD, VP_CRR, VP_RHO, VP_L, VP_TRACK, VP_LF,
  VP_HCG, VP_CF, VP_CR, VP_TAU_LT, VP_V_ROLL, VP_V_FLOOR, VP_RB, VP_CAP_AS,
- VP_BRAKE_W, VP_C_DC) = range(21)
-N_VP = 21
+ VP_BRAKE_W, VP_C_DC, VP_INV_VCE0, VP_INV_RCE, VP_INV_VF0, VP_INV_RF, VP_INV_EON, VP_INV_EOFF,
+ VP_INV_EREC, VP_INV_IREF, VP_INV_VREF, VP_INV_ON) = range(31)
+N_VP = 31
 
 # --- road input (road) -----------------------------------------------------------------------
 RD_GRADE = 0            # road grade angle alpha (rad), > 0 uphill

@@ -58,6 +58,16 @@ from ev_plant.layout import (
     VP_CRR,
     VP_GEAR,
     VP_HCG,
+    VP_INV_EOFF,
+    VP_INV_EON,
+    VP_INV_EREC,
+    VP_INV_IREF,
+    VP_INV_ON,
+    VP_INV_RCE,
+    VP_INV_RF,
+    VP_INV_VCE0,
+    VP_INV_VF0,
+    VP_INV_VREF,
     VP_IZ,
     VP_JW,
     VP_L,
@@ -70,7 +80,7 @@ from ev_plant.layout import (
     VP_V_FLOOR,
     VP_V_ROLL,
 )
-from ev_plant.params import GRAVITY_M_PER_S2, BatteryParams, VehicleParams
+from ev_plant.params import GRAVITY_M_PER_S2, BatteryParams, InverterLossParams, VehicleParams
 
 G = GRAVITY_M_PER_S2
 
@@ -83,8 +93,9 @@ SURFACES = {
 }
 
 
-def pack_vehicle(v: VehicleParams, b: BatteryParams) -> np.ndarray:
-    """Vehicle (and battery scalar) parameter vector for the kernel (layout ``VP_*``)."""
+def pack_vehicle(v: VehicleParams, b: BatteryParams, inv: InverterLossParams) -> np.ndarray:
+    """Vehicle (and battery and inverter-loss scalar) parameter vector for the kernel (layout
+    ``VP_*``)."""
     p = np.zeros(N_VP)
     p[VP_MASS], p[VP_IZ] = v.mass_kg, v.yaw_inertia_kg_m2
     p[VP_JW], p[VP_GEAR] = v.wheel_inertia_kg_m2, v.gear_ratio
@@ -100,6 +111,12 @@ def pack_vehicle(v: VehicleParams, b: BatteryParams) -> np.ndarray:
     p[VP_RB], p[VP_CAP_AS] = b.r_internal_ohm, b.capacity_ah * 3600.0
     p[VP_BRAKE_W] = v.brake_speed_scale_rad_per_s
     p[VP_C_DC] = b.dc_link_capacitance_f
+    p[VP_INV_VCE0], p[VP_INV_RCE] = inv.igbt_threshold_v, inv.igbt_slope_ohm
+    p[VP_INV_VF0], p[VP_INV_RF] = inv.diode_threshold_v, inv.diode_slope_ohm
+    p[VP_INV_EON], p[VP_INV_EOFF] = inv.turn_on_energy_j, inv.turn_off_energy_j
+    p[VP_INV_EREC] = inv.recovery_energy_j
+    p[VP_INV_IREF], p[VP_INV_VREF] = inv.reference_current_a, inv.reference_voltage_v
+    p[VP_INV_ON] = 0.0 if inv.lossless else 1.0
     return p
 
 

@@ -151,6 +151,44 @@ class BatteryParams:
 
 
 @dataclasses.dataclass(frozen=True)
+class InverterLossParams:
+    """Conduction and switching losses of every device of both inverters (per IGBT and per
+    freewheeling diode; all zero: ideal switches, the paper's assumption).
+
+    Conduction (ev_plant.inverter.device_drop): v_CE = V_CE0 + r_CE |i| for a conducting IGBT,
+    v_F = V_F0 + r_F |i| for a conducting diode; which one conducts follows from the leg's
+    switch state and the sign of its current. Switching, per commutation of a leg, scaled
+    linearly in current and DC voltage from the datasheet's reference point (the usual
+    first-order scaling): E = E_ref (|i| / I_ref) (V_dc / V_ref), with E_ref = E_on + E_rec when
+    the commutation moves the current from a diode to an IGBT and E_off when it moves it from
+    an IGBT to a diode.
+    """
+
+    igbt_threshold_v: float
+    igbt_slope_ohm: float
+    diode_threshold_v: float
+    diode_slope_ohm: float
+    turn_on_energy_j: float
+    turn_off_energy_j: float
+    recovery_energy_j: float
+    reference_current_a: float
+    reference_voltage_v: float
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if f.name.startswith('reference_'):
+                _positive(value, f.name)
+            else:
+                require(value >= 0.0, f.name, f'must be >= 0, got {value!r}')
+
+    @property
+    def lossless(self) -> bool:
+        return all(getattr(self, f.name) == 0.0 for f in dataclasses.fields(self)
+                   if not f.name.startswith('reference_'))
+
+
+@dataclasses.dataclass(frozen=True)
 class SimParams:
     """Time steps and mechanics mode.
 
@@ -246,6 +284,7 @@ class PlantParams:
     vehicle: VehicleParams
     battery: BatteryParams
     sim: SimParams
+    inverter: InverterLossParams
     wheels: WheelOverrides = WheelOverrides()
 
     def __post_init__(self) -> None:

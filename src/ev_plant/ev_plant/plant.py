@@ -30,6 +30,8 @@ from ev_plant.layout import (
     E_EXT,
     E_FRICTION,
     E_GRADE,
+    E_INV_COND,
+    E_INV_SW,
     E_ROAD,
     E_TERM_IN,
     E_TERM_OUT,
@@ -121,6 +123,7 @@ class EnergyLedger:
     """Energy flows between two plant states (J); the balance
 
     chemical + external = battery_loss + copper + friction + road + grade + tyre + brake
+                          + inverter_conduction + inverter_switching
                           + delta_magnetic + delta_kinetic + delta_dc_link + residual
 
     holds with ``residual`` the integration error.
@@ -140,11 +143,14 @@ class EnergyLedger:
     delta_magnetic_j: float
     delta_kinetic_j: float
     delta_dc_link_j: float
+    inverter_conduction_j: float
+    inverter_switching_j: float
 
     @property
     def residual_j(self) -> float:
         return (self.chemical_j + self.external_j - self.battery_loss_j - self.copper_j
                 - self.friction_j - self.road_j - self.grade_j - self.tyre_j - self.brake_j
+                - self.inverter_conduction_j - self.inverter_switching_j
                 - self.delta_magnetic_j - self.delta_kinetic_j - self.delta_dc_link_j)
 
 
@@ -158,7 +164,7 @@ class Plant:
         self._mp = np.ascontiguousarray(np.stack([
             pack_motor(m, r) for m, r in zip(params.motors, params.wheel_radii_m)]))
         self._radii_m = np.array(params.wheel_radii_m)
-        self._vp = pack_vehicle(params.vehicle, params.battery)
+        self._vp = pack_vehicle(params.vehicle, params.battery, params.inverter)
         self._soc_bp, self._ocv = pack_battery(params.battery)
         self._vehicle_mode = int(params.sim.mechanics == 'vehicle')
         self.state = np.zeros(N_STATE)
@@ -320,4 +326,5 @@ class Plant:
             delta_magnetic_j=self.magnetic_energy_j(x1) - self.magnetic_energy_j(x0),
             delta_kinetic_j=self.kinetic_energy_j(x1) - self.kinetic_energy_j(x0),
             delta_dc_link_j=float(self.tick_outputs(x1)[kernel.TO_DC_LINK]
-                                  - self.tick_outputs(x0)[kernel.TO_DC_LINK]))
+                                  - self.tick_outputs(x0)[kernel.TO_DC_LINK]),
+            inverter_conduction_j=float(d[E_INV_COND]), inverter_switching_j=float(d[E_INV_SW]))

@@ -563,6 +563,8 @@ def report(m: RunMetrics) -> str:
               + (f'   + external work {e.external_j / 1e3:.2f}' if e.external_j else '')]
     for label, value in (('battery resistance', e.battery_loss_j),
                          ('motor copper', e.copper_loss_j),
+                         ('inverter conduction', e.inverter_conduction_loss_j),
+                         ('inverter switching', e.inverter_switching_loss_j),
                          ('motor friction', e.friction_loss_j),
                          ('tyre slip', e.tyre_loss_j), ('friction brakes', e.brake_loss_j),
                          ('tractive work at the wheels', e.tractive_j),

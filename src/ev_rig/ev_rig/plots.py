@@ -172,6 +172,8 @@ def write_plots(m: RunMetrics, d: RunData, out_stem: Path) -> list[Path]:
                        ('road_work_j', 'road load work'),
                        ('kinetic_energy_j', 'kinetic energy'),
                        ('brake_loss_j', 'friction brakes'),
+                       ('inverter_conduction_loss_j', 'inverter conduction loss'),
+                       ('inverter_switching_loss_j', 'inverter switching loss'),
                        ('battery_loss_j', 'battery loss')):
         if key in st:
             a1.plot(tp, _thin(st[key]) / 1e3, label=label)

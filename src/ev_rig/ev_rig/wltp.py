@@ -33,13 +33,15 @@ PAPER_ROUTE = 'paper_route'
 
 
 def run_one(route: str, mechanics: str, torque: str, speed: str, out: Path,
-            duration_s: float | None = None) -> dict:
-    """One run and its analysis in a child process; returns its metrics (JSON)."""
+            duration_s: float | None = None, plant_params: str | None = None) -> dict:
+    """One run and its analysis in a child process; returns its metrics (JSON).
+    ``plant_params``: the plant's parameter files (layered, ``os.pathsep``-separated)."""
     bag = out / f'{Path(route).stem}_{mechanics}_{torque}_{speed}.mcap'
     cmd = [sys.executable, '-m', 'ev_rig.run', '--route', route, '--mechanics', mechanics,
            '--torque-controller', torque, '--speed-controller', speed, '--out', str(bag),
            '--quiet', '--analyze'] + ([] if duration_s is None else ['--duration',
-                                                                     str(duration_s)])
+                                                                     str(duration_s)]) \
+        + ([] if plant_params is None else ['--plant-params', plant_params])
     t0 = time.monotonic()
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
@@ -66,6 +68,7 @@ def summary_row(m: dict, paper: dict | None) -> dict:
         'net_kwh_per_100km': total.net_kwh_per_100km, 'net_kwh': total.net_j / 3.6e6,
         'distance_km': total.distance_m / 1e3, 'soc_end': total.soc_end,
         'copper_percent': 100 * total.copper_loss_j / chem,
+        'inverter_percent': 100 * total.inverter_loss_j / chem,
         'battery_percent': 100 * total.battery_loss_j / chem,
         'friction_tyre_percent': 100 * (total.friction_loss_j + total.tyre_loss_j) / chem,
         'brakes_percent': 100 * total.brake_loss_j / chem,
@@ -97,10 +100,11 @@ def table(rows: list[dict], route: str) -> str:
              '(kWh/100 km per phase and over the cycle); share of the cells\' energy; the '
              'paper\'s 20 s route (motor_only) energy alongside', '',
              f'| torque + speed | excursions (worst km/h) | max abs v err (km/h) | {head} | '
-             'cycle kWh/100 km | copper | battery | friction + tyre | brakes | tractive | '
+             'cycle kWh/100 km | copper | inverter | battery | friction + tyre | brakes | '
+             'tractive | '
              'balance residual | road load vs closed form | T ripple rms (N m) | '
              'switching frequency (kHz) | returned (kWh) | paper route drawn / net (Wh) |',
-             '|---|---|---|' + '---|' * len(phases) + '---|' * 12]
+             '|---|---|---|' + '---|' * len(phases) + '---|' * 13]
     for r in rows:
         ph = ' | '.join(f'{r["phase_kwh_per_100km"][p]:.2f}' for p in phases)
         paper = (f'{r["paper_route_drawn_wh"]:.2f} / {r["paper_route_net_wh"]:.2f}'
@@ -109,7 +113,8 @@ def table(rows: list[dict], route: str) -> str:
             f'| {r["torque_controller"].upper()} + {r["speed_controller"].upper()} | '
             f'{r["excursions"]} ({r["worst_excursion_km_per_h"]:.2f}) | '
             f'{r["max_speed_error_km_per_h"]:.2f} | {ph} | {r["net_kwh_per_100km"]:.2f} | '
-            f'{r["copper_percent"]:.1f} % | {r["battery_percent"]:.1f} % | '
+            f'{r["copper_percent"]:.1f} % | {r["inverter_percent"]:.2f} % | '
+            f'{r["battery_percent"]:.1f} % | '
             f'{r["friction_tyre_percent"]:.1f} % | {r["brakes_percent"]:.2f} % | '
             f'{r["tractive_percent"]:.1f} % | {r["residual_percent"]:+.4f} % | '
             f'{r["road_load_check_percent"]:+.2f} % | {r["torque_ripple_rms_n_m"]:.2f} | '
@@ -165,6 +170,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--jobs', type=int, default=2, help='runs at a time (default 2)')
     ap.add_argument('--duration', type=float,
                     help='simulate only the first seconds of the cycle (a quick look)')
+    ap.add_argument('--plant-params',
+                    help='plant parameter file(s), ":"-separated and layered (e.g. plant.yaml '
+                         'and inverter_losses.plant.yaml)')
     args = ap.parse_args(argv)
     combos = [(t, s) for t in TORQUE_CONTROLLERS for s in SPEED_CONTROLLERS] if args.grid \
         else args.combos
@@ -176,7 +184,8 @@ def main(argv: list[str] | None = None) -> int:
     results: dict[tuple, dict] = {}
     t0 = time.monotonic()
     with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-        futures = {pool.submit(run_one, *job[:4], args.out, job[4]): job[:4] for job in jobs}
+        futures = {pool.submit(run_one, *job[:4], args.out, job[4], args.plant_params): job[:4]
+                   for job in jobs}
         for fut in concurrent.futures.as_completed(futures):
             job = futures[fut]
             results[job] = fut.result()
