@@ -95,3 +95,14 @@ def test_a_smaller_tyre_carries_a_smaller_load_in_motor_only(tmp_path, params):
         assert decel[i] == pytest.approx(expected, rel=2e-3), i
     assert decel[3] < decel[0] * 0.99
     assert plant.state[OMEGA_W + 3] > plant.state[OMEGA_W]
+
+
+def test_the_analysis_reads_the_radii_of_old_and_new_bags():
+    """A bag from before per-wheel overrides has no ``wheels`` in its plant metadata: every
+    wheel has the vehicle's radius; an override (or a null one, as new bags write) is read."""
+    from ev_rig.analysis import wheel_radii_m
+    old = {'vehicle': {'wheel_radius_m': 0.32}}
+    assert wheel_radii_m(old) == (0.32,) * 4
+    new = {'vehicle': {'wheel_radius_m': 0.32},
+           'wheels': {'fl': {'wheel_radius_m': None}, 'rr': {'wheel_radius_m': 0.3136}}}
+    assert wheel_radii_m(new) == (0.32, 0.32, 0.32, 0.3136)

@@ -36,7 +36,6 @@ import yaml
 
 from ev_common.bag import BagError, read_bag, read_metadata, read_topics
 from ev_common.cdr import NS_PER_S, decode_float64_multi_arrays, decode_joint_states
-from ev_common.config import from_mapping
 from ev_common.topics import (
     BRAKE_CHANNELS,
     DIFFERENTIAL_TOPIC,
@@ -52,7 +51,6 @@ from ev_common.topics import (
 )
 from ev_driver.profiles import SpeedTrace, load_profile
 from ev_plant.layout import SAMPLE_FIELDS
-from ev_plant.params import PlantParams
 from ev_rig.energy import (
     GTR15_SPEED_KM_PER_H,
     KM_PER_H,
@@ -474,9 +472,12 @@ def _vehicle_speed(d: RunData, plant: dict, vehicle: bool) -> np.ndarray:
 
 
 def wheel_radii_m(plant: dict) -> tuple[float, float, float, float]:
-    """Each wheel's rolling radius (m), fl fr rl rr, from a bag's plant metadata (per-wheel
-    overrides included)."""
-    return from_mapping(PlantParams, plant).wheel_radii_m
+    """Each wheel's rolling radius (m), fl fr rl rr, from a bag's plant metadata: the
+    vehicle's, or a wheel's override (``wheels``, absent in bags from before it existed)."""
+    wheels = plant.get('wheels') or {}
+    shared = float(plant['vehicle']['wheel_radius_m'])
+    return tuple(float((wheels.get(w) or {}).get('wheel_radius_m') or shared)
+                 for w in WHEEL_NAMES)
 
 
 def _mean(values) -> float:
