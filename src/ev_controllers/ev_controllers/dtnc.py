@@ -61,13 +61,15 @@ STATE_NAMES = _dtc.STATE_NAMES
 @jit
 def dtnc_inputs(state, params, master, x):
     """The net's inputs (unscaled) from the law state after steps 1 and 2 (the master
-    strategy's torque errors and regulated flux: ev_controllers.dtc)."""
+    strategy's torque errors and regulated flux: ev_controllers.dtc); returns that flux's
+    (alpha, beta) for the sector."""
     psi_a, psi_b, psi_mag = controlled_flux(state, params, master)
     x[0], x[1] = torque_errors(state, params)
     x[2] = params[P_PSI_REF] - psi_mag
     x[3] = math.atan2(psi_b, psi_a)
     for i in range(3):
         x[i] = min(max(x[i], -_LIMITS[i]), _LIMITS[i])
+    return psi_a, psi_b
 
 
 @jit
@@ -78,11 +80,10 @@ def dtnc_law(state, params, table, meas, out):
     work = np.empty(WORK_SIZE + 7)       # one allocation per period: scratch, inputs, outputs
     x = work[WORK_SIZE:WORK_SIZE + 4]
     y = work[WORK_SIZE + 4:]
-    dtnc_inputs(state, params, master, x)
+    psi_a, psi_b = dtnc_inputs(state, params, master, x)
     mlp_forward(table, x, y, work[:WORK_SIZE])
     for j in range(3):
         out[j] = 1 if y[j] > 0.5 else 0
-    psi_a, psi_b, _mag = controlled_flux(state, params, master)
     state[S_SECTOR] = sector_of(psi_a, psi_b)
     state[S_VECTOR] = vector_index(out[0], out[1], out[2])
 
