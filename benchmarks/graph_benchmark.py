@@ -1,61 +1,114 @@
-"""ROS-graph benchmark (tick exchange mode): the paper route through the real node processes.
+"""ROS-graph benchmark: the paper route through the real node processes, against the composed
+runner.
 
-Runs ``--seconds`` of the paper route through ev_rig.graph in tick mode and
-``--switching-seconds`` in switching mode (six processes: driver,
-differential, two inverter controllers, plant, recorder), reads the plant's own timing of its
-stepping loop from its log, and runs the composed runner on the same window for comparison.
-Prints the real-time factor, the wall time per lockstep exchange (one control tick) and the
-overhead against the composed runner. No assertion.
+Runs, in one session on this machine:
 
-    .venv/bin/python benchmarks/graph_benchmark.py [--seconds 2]
+- tick exchange mode, ``--seconds`` of the paper route through ev_rig.graph (six processes:
+  driver, differential, two inverter controllers, plant, recorder), ``--repeats`` times: the
+  real-time factor of the plant's stepping loop (median), from the plant's own timing;
+- the composed runner on the same window, as many times (median);
+- a per-node table: CPU per tick, messages published and taken per tick and peak memory, from
+  the line every node prints at exit (ev_common.ros.NodeStats). A node's CPU includes its start
+  (imports, discovery, compilation), so the per-tick figures are the difference between the
+  long runs and one run of ``--short-seconds``, divided by the difference in ticks;
+- the paced mode (``--real-time``) on the same window: the factor it holds and its overruns;
+- switching exchange mode on ``--switching-seconds``.
+
+No assertion: it prints figures.
+
+    .venv/bin/python benchmarks/graph_benchmark.py [--seconds 5] [--repeats 3]
 """
 from __future__ import annotations
 
 import argparse
+import re
+import statistics
 import tempfile
 import time
 from pathlib import Path
 
 
+def graph_run(seconds: float, tmp: Path, tag: str, **kw) -> tuple[int, float, dict, float]:
+    """(ticks, stepping wall s, node stats, whole-run wall s) of one graph run."""
+    from ev_rig.graph import node_stats, run_graph, stepping_time
+    logs = tmp / f'{tag}_logs'
+    t0 = time.monotonic()
+    codes = run_graph('paper_route', None, seconds, tmp / f'{tag}.mcap', logs, **kw)
+    total = time.monotonic() - t0
+    ticks, loop_s = stepping_time(codes, logs)
+    return ticks, loop_s, node_stats(logs), total
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument('--seconds', type=float, default=2.0)
+    ap.add_argument('--seconds', type=float, default=5.0)
+    ap.add_argument('--short-seconds', type=float, default=1.0,
+                    help='the run whose node CPU is taken off (start-up cost)')
+    ap.add_argument('--repeats', type=int, default=3)
     ap.add_argument('--switching-seconds', type=float, default=0.5,
                     help='window for the switching exchange mode (0: skip)')
+    ap.add_argument('--no-paced', action='store_true', help='skip the paced (--real-time) run')
     args = ap.parse_args()
-    from ev_rig.graph import run_graph, stepping_time
     from ev_rig.runner import run
     from ev_rig.scenario import Scenario, resolve
 
-    with tempfile.TemporaryDirectory() as tmp:
-        t0 = time.monotonic()
-        codes = run_graph('paper_route', None, args.seconds, Path(tmp) / 'g.mcap',
-                          Path(tmp) / 'logs')
-        total = time.monotonic() - t0
-        ticks, loop_s = stepping_time(codes, Path(tmp) / 'logs')
-        composed = run(resolve(Scenario(duration_s=args.seconds)), Path(tmp) / 'c.mcap',
-                       progress=False)
+    with tempfile.TemporaryDirectory() as tmp_s:
+        tmp = Path(tmp_s)
+        long_runs = [graph_run(args.seconds, tmp, f'tick{i}') for i in range(args.repeats)]
+        short = graph_run(args.short_seconds, tmp, 'short')
+        composed = [run(resolve(Scenario(duration_s=args.seconds)), tmp / f'c{i}.mcap',
+                        progress=False).wall_time_s for i in range(args.repeats)]
+        paced = None if args.no_paced else graph_run(args.seconds, tmp, 'paced',
+                                                     real_time=True)
         sw = None
         if args.switching_seconds > 0:
-            codes = run_graph('paper_route', None, args.switching_seconds, Path(tmp) / 's.mcap',
-                              Path(tmp) / 'slogs', exchange='switching')
-            sw = stepping_time(codes, Path(tmp) / 'slogs')
-    print(f'ROS graph, tick mode, paper route {args.seconds:g} s ({ticks} ticks of 1 ms), '
-          'six processes on this machine')
-    print(f'  stepping loop      {loop_s:8.2f} s   {args.seconds / loop_s:6.2f}x real time')
+            sw = graph_run(args.switching_seconds, tmp, 'switching', exchange='switching')
+        paced_log = '' if paced is None else (tmp / 'paced_logs' / 'plant.log').read_text()
+
+    ticks = long_runs[0][0]
+    loops = [r[1] for r in long_runs]
+    loop_s = statistics.median(loops)
+    print(f'ROS graph, tick mode, paper route {args.seconds:g} s ({ticks} ticks of 1 ms), six '
+          f'processes on this machine, median of {args.repeats}')
+    print(f'  stepping loop      {loop_s:8.2f} s   {args.seconds / loop_s:6.2f}x real time   '
+          f'(runs: {", ".join(f"{args.seconds / x:.2f}x" for x in loops)})')
     print(f'  per lockstep tick  {loop_s / ticks * 1e3:8.3f} ms')
-    print(f'  whole run          {total:8.2f} s   (process start, discovery, compile, stop)')
-    print(f'  composed runner    {composed.wall_time_s:8.2f} s   '
-          f'{composed.real_time_factor:6.2f}x real time; graph overhead '
-          f'{(loop_s - composed.wall_time_s) / ticks * 1e3:.3f} ms per tick')
+    print(f'  whole run          {statistics.median(r[3] for r in long_runs):8.2f} s   '
+          '(process start, discovery, compile, stop)')
+    c = statistics.median(composed)
+    print(f'  composed runner    {c:8.2f} s   {args.seconds / c:6.2f}x real time; graph '
+          f'overhead {(loop_s - c) / ticks * 1e3:.3f} ms per tick')
+    d_ticks = ticks - short[0]
+    print(f'\nper node, per tick (runs of {args.seconds:g} s minus one of '
+          f'{args.short_seconds:g} s: {d_ticks} ticks)')
+    print(f'  {"node":28s} {"CPU us":>8s} {"published":>10s} {"taken":>8s} {"peak MB":>8s}')
+    totals = [0.0, 0.0, 0.0]
+    from ev_rig.graph import NODE_LOGS
+    for name in NODE_LOGS:
+        longs = [r[2][name] for r in long_runs if name in r[2]]
+        if not longs or name not in short[2]:
+            print(f'  {name:28s} (no stats line in its log)')
+            continue
+        cpu = (statistics.median(x[0] for x in longs) - short[2][name][0]) / d_ticks * 1e6
+        pub = (longs[0][2] - short[2][name][2]) / d_ticks
+        take = (longs[0][3] - short[2][name][3]) / d_ticks
+        rss = max(x[1] for x in longs)
+        totals = [totals[0] + cpu, totals[1] + pub, totals[2] + take]
+        print(f'  {name:28s} {cpu:8.0f} {pub:10.2f} {take:8.2f} {rss:8.0f}')
+    print(f'  {"all nodes":28s} {totals[0]:8.0f} {totals[1]:10.2f} {totals[2]:8.2f}')
+    if paced is not None:
+        m = re.search(r'paced at real time: (\d+) of (\d+) ticks overran', paced_log)
+        overruns = f'{m.group(1)} of {m.group(2)} ticks overran' if m else 'no pacing summary'
+        print(f'\npaced mode (--real-time), {args.seconds:g} s: stepping loop {paced[1]:.2f} s '
+              f'({args.seconds / paced[1]:.3f}x real time), {overruns}')
     if sw is not None:
         n_periods = sw[0] * 20
-        print(f'switching exchange mode, {args.switching_seconds:g} s window ({n_periods} '
-              f'exchanges of 50 us periods)')
-        print(f'  stepping loop      {sw[1]:8.2f} s   {sw[1] / n_periods * 1e3:.3f} ms per '
-              'exchange   (target: a 0.5 s window in <= 15 s)')
-    print('target (tick mode) >= 1.5x real time')
+        print(f'\nswitching exchange mode, {args.switching_seconds:g} s window ({n_periods} '
+              f'exchanges of 50 us periods): stepping loop {sw[1]:.2f} s, '
+              f'{sw[1] / n_periods * 1e3:.3f} ms per exchange (target: a 0.5 s window in '
+              '<= 15 s)')
+    print('\ntargets (tick mode): >= 1.5x real time; paced mode holds 1.0x with 0 overruns')
 
 
 if __name__ == '__main__':

@@ -47,8 +47,9 @@ def writer(qos_name: str, n: int, readers: int) -> tuple[float, float]:
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
 
-    from ev_common import messages
+    from ev_common.cdr import JointStateEncoder
     from ev_common.ros import PUBLISH_QOS
+    from ev_common.topics import PLANT_STATE_CHANNELS
     rclpy.init()
     node = rclpy.create_node('bench_writer')
     qos = PUBLISH_QOS if qos_name == 'transient' else QoSProfile(
@@ -59,8 +60,8 @@ def writer(qos_name: str, n: int, readers: int) -> tuple[float, float]:
     while pub.get_subscription_count() < readers and time.monotonic() < deadline:
         time.sleep(0.05)
     time.sleep(0.5)
-    enc = messages.plant_state_encoder()
-    data = enc.encode(0, [0.0] * 24)
+    enc = JointStateEncoder(PLANT_STATE_CHANNELS, n_position=len(PLANT_STATE_CHANNELS))
+    data = enc.encode(0, [0.0] * len(enc.names))
     c0, w0 = time.process_time(), time.perf_counter()
     for _ in range(n):
         pub.publish(data)

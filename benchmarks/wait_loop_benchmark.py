@@ -54,7 +54,7 @@ def ping(waiter: str, n: int) -> tuple[float, float]:
     import rclpy
     from sensor_msgs.msg import JointState
 
-    from ev_common import messages
+    from ev_common.cdr import JointStateEncoder
     from ev_common.ros import LOOP_QOS, WaitLoop
     from ev_common.topics import PLANT_STATE_CHANNELS
     rclpy.init()
@@ -79,7 +79,7 @@ def ping(waiter: str, n: int) -> tuple[float, float]:
     while (pub.get_subscription_count() < 1 or node.count_publishers(PONG) < 1) \
             and time.monotonic() < deadline:
         spin_once(0.05)
-    enc = messages.plant_state_encoder()
+    enc = JointStateEncoder(PLANT_STATE_CHANNELS, n_position=len(PLANT_STATE_CHANNELS))
     data = enc.encode(0, [0.0] * len(PLANT_STATE_CHANNELS))
     def trip() -> None:
         # an answer lost to a match not yet complete is asked for again after 1 s

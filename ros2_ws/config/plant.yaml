@@ -82,6 +82,9 @@ plant:
       reference_current_a: 200.0
       reference_voltage_v: 600.0
     sim:
+      # Vehicle-control period: the driver and the electronic differential run at this rate
+      # (as a vehicle controller does), the inverter controllers hold its reference between.
+      tv_s: 0.01
       tc_s: 0.001
       ts_s: 5.0e-05
       # One RK4 step per switching period: the convergence study (docs/plant.md) shows

@@ -18,9 +18,9 @@ from ev_common.cdr import (
 )
 from ev_common.topics import Topic
 
-TOPICS = (Topic('/clock', 'rosgraph_msgs/msg/Clock', '', '', '', '', ''),
-          Topic('/w', 'sensor_msgs/msg/JointState', '', '', '', '', ''),
-          Topic('/s', 'std_msgs/msg/Float64MultiArray', '', '', '', '', ''))
+TOPICS = (Topic('/clock', 'rosgraph_msgs/msg/Clock', '', '', '', '', '', 'tick_state'),
+          Topic('/w', 'sensor_msgs/msg/JointState', '', '', '', '', '', 'tick_state'),
+          Topic('/s', 'std_msgs/msg/Float64MultiArray', '', '', '', '', '', 'tick_state'))
 NAMES = ('fl', 'fr', 'rl', 'rr')
 
 

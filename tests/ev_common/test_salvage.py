@@ -15,8 +15,8 @@ def whole_bag(tmp_path_factory):
     from ev_rig.runner import run
     from ev_rig.scenario import Scenario, resolve
     d = tmp_path_factory.mktemp('salvage')
-    # 1 s: several 4 MB chunks, so that a cut keeps complete ones
-    return run(resolve(Scenario(duration_s=1.0)), d / 'whole.mcap', progress=False).bag_path
+    # 2 s: several 4 MB chunks, so that a cut keeps complete ones
+    return run(resolve(Scenario(duration_s=2.0)), d / 'whole.mcap', progress=False).bag_path
 
 
 @pytest.mark.parametrize('name', ['cut.mcap', 'cut.mcap.partial'])
@@ -43,7 +43,7 @@ def test_a_cut_bag_gives_back_a_prefix_of_every_topic(whole_bag, tmp_path, name)
             assert report.topics[topic] == (len(msgs), msgs[-1][0] * 1e-9)
         total += len(msgs)
     assert total == report.messages
-    assert 0 < report.last_time_s < 1.0
+    assert 0 < report.last_time_s < 2.0
     from ev_rig.analysis import analyze
     m, _d = analyze(report.output, accept_incomplete=True)
     assert 0 < m.duration_s <= report.last_time_s + 1e-9

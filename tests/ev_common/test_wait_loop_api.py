@@ -28,7 +28,7 @@ def test_a_wait_loop_takes_a_message_end_to_end():
     import rclpy
     from sensor_msgs.msg import JointState
 
-    from ev_common import messages
+    from ev_common.cdr import JointStateEncoder
     from ev_common.ros import LOOP_QOS, WaitLoop
     from ev_common.topics import PLANT_STATE_CHANNELS
     rclpy.init()
@@ -39,7 +39,8 @@ def test_a_wait_loop_takes_a_message_end_to_end():
         node.create_subscription(JointState, '/wait_loop_api_test', got.append, LOOP_QOS,
                                  raw=True)
         loop = WaitLoop(node)
-        data = messages.plant_state_encoder().encode(7, [1.0] * len(PLANT_STATE_CHANNELS))
+        enc = JointStateEncoder(PLANT_STATE_CHANNELS, n_position=len(PLANT_STATE_CHANNELS))
+        data = enc.encode(7, [1.0] * len(PLANT_STATE_CHANNELS))
         deadline = time.monotonic() + 20
         while not got and time.monotonic() < deadline:
             pub.publish(data)

@@ -60,4 +60,7 @@ def test_dataclass_validation_names_field_directly(params):
     with pytest.raises(ConfigError, match='l_m_h'):
         dataclasses.replace(params.motor, l_m_h=params.motor.l_s_h)
     with pytest.raises(ConfigError, match='h_s'):
-        SimParams(tc_s=1e-3, ts_s=5e-5, h_s=6e-5, mechanics='vehicle')
+        SimParams(tv_s=1e-2, tc_s=1e-3, ts_s=5e-5, h_s=6e-5, mechanics='vehicle')
+    # the vehicle period holds a whole number of ticks
+    with pytest.raises(ConfigError, match='tc_s.*must divide tv_s'):
+        SimParams(tv_s=1e-2, tc_s=3e-3, ts_s=5e-5, h_s=5e-5, mechanics='vehicle')

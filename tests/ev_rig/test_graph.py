@@ -83,8 +83,9 @@ def test_graph_equals_the_composed_runner(graph_bag, tmp_path):
 def test_vehicle_mode_graph_layers_the_overlay_and_keeps_the_recording_profile(tmp_path):
     """Vehicle mechanics: every node reads controllers.yaml plus controllers_vehicle.yaml (two
     --params-file, the later overriding), the recorder writes /plant/samples only in the
-    profile's window, and the bag equals the composed runner's with the same scenario (whose
-    speed loop, with the overlay's kp, differs from the base file's from the first tick)."""
+    profile's window (whole vehicle periods), and the bag equals the composed runner's with
+    the same scenario (whose speed loop, with the overlay's kp, differs from the base file's
+    once the reference moves)."""
     window, rec = ((0.02, 0.05),), 'windows'
     codes = run_graph('paper_route', 'vehicle', WINDOW_S, tmp_path / 'v.mcap', tmp_path / 'l',
                       recording=rec, sample_windows_s=window)
@@ -94,12 +95,14 @@ def test_vehicle_mode_graph_layers_the_overlay_and_keeps_the_recording_profile(t
                    progress=False).bag_path
     g = _assert_graph_bag_is_composed(tmp_path / 'v.mcap', composed)
     c = _per_topic(composed)[0]
-    assert [t // 1_000_000 for t, _d in g['/plant/samples']] == list(range(21, 51))
+    # the window [20, 50) ms is the vehicle periods 2, 3 and 4 of 10 ms, stamped at their ends
+    assert [t // 1_000_000 for t, _d in g['/plant/samples']] == [30, 40, 50]
     base = run(resolve(Scenario(mechanics='vehicle', duration_s=WINDOW_S, recording=rec,
                                 sample_windows_s=window,
                                 controllers_file=str(CONFIG / 'controllers.yaml'))),
                tmp_path / 'base.mcap', progress=False).bag_path
-    assert _per_topic(base)[0]['/inverter/left/command'][5] != c['/inverter/left/command'][5]
+    # (tick 15: in the first vehicle period the reference is t_0's, 0, so no loop acts yet)
+    assert _per_topic(base)[0]['/inverter/left/command'][15] != c['/inverter/left/command'][15]
 
 
 def test_two_graph_runs_are_bit_identical(graph_bag, tmp_path):
@@ -161,11 +164,11 @@ def test_bad_parameter_file_names_the_key(tmp_path):
 
 
 def test_slow_recorder_is_detected_not_short(tmp_path):
-    """A recorder that cannot keep up (10 ms per message) is stopped at the end of the run
+    """A recorder that cannot keep up (30 ms per message) is stopped at the end of the run
     with data still unwritten: it reports the recording as incomplete (exit 3) instead of
     leaving a short bag that looks complete."""
     codes = run_graph('paper_route', None, 0.2, tmp_path / 'slow.mcap', tmp_path / 'logs',
-                      recorder_delay_s=0.01)
+                      recorder_delay_s=0.03)
     log = (tmp_path / 'logs' / 'recorder.log').read_text()
     assert codes['plant'] == 0
     assert codes['recorder'] == 3, log
@@ -214,7 +217,8 @@ def test_replayed_bag_drives_the_differential_alone(graph_bag, tmp_path):
             os.killpg(ed.pid, signal.SIGINT)
             ed.wait(timeout=20)
     recorded = dict(read_bag(graph_bag).topic(DIFFERENTIAL_TOPIC))
-    assert len(recorded) >= int(round(WINDOW_S / 1e-3))
+    # one reference per vehicle period of 10 ms
+    assert len(recorded) >= int(round(WINDOW_S / 1e-2))
     assert {t: got[t] for t in recorded} == recorded
 
 
@@ -347,11 +351,11 @@ def test_intelligent_controllers_through_the_graph(tmp_path, exchange):
         assert [m for m in g[topic] if m[0] < end] == [m for m in c[topic] if m[0] < end], topic
 
 
-def test_driver_previews_one_tick_and_repeats_a_repeated_step(tmp_path):
-    """The driver answers clock t_0 with the commands for t_0 and t_1, each later clock t_k
-    with t_k+1 only, and a repeated clock (the plant re-sending a step whose inputs are
-    missing) with both of that step's commands again; every command is the driver core's for
-    its stamp."""
+def test_driver_previews_one_vehicle_period_and_repeats_a_repeated_step(tmp_path):
+    """At a vehicle period Tv of 10 ms the driver answers clock t_0 with the commands for t_0
+    and Tv, each later clock t_j with t_j + Tv only, and a repeated clock (the plant re-sending
+    a step whose inputs are missing) with both of that step's commands again; every command is
+    the driver core's for its stamp."""
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
 
@@ -369,7 +373,7 @@ def test_driver_previews_one_tick_and_repeats_a_repeated_step(tmp_path):
                                  raw=True)
         pub = node.create_publisher(Clock, CLOCK_TOPIC, PUBLISH_QOS)
         log = (tmp_path / 'driver.log').open('w')
-        drv = subprocess.Popen(['bash', str(NODES / 'driver.sh'), '-p', 'tc_s:=0.001'],
+        drv = subprocess.Popen(['bash', str(NODES / 'driver.sh'), '-p', 'tv_s:=0.01'],
                                stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
         try:
             deadline = time.monotonic() + 60
@@ -377,7 +381,7 @@ def test_driver_previews_one_tick_and_repeats_a_repeated_step(tmp_path):
                    or node.count_publishers(DRIVER_TOPIC) < 1) and time.monotonic() < deadline:
                 time.sleep(0.05)
             time.sleep(0.5)
-            for t_ms, answers in ((0, (0, 1)), (1, (2,)), (1, (1, 2)), (2, (3,))):
+            for t_ms, answers in ((0, (0, 10)), (10, (20,)), (10, (10, 20)), (20, (30,))):
                 n = len(got)
                 pub.publish(encode_clock(t_ms * 1_000_000))
                 expected += answers
@@ -393,30 +397,36 @@ def test_driver_previews_one_tick_and_repeats_a_repeated_step(tmp_path):
 
 
 def test_completeness_names_a_gap_and_accepts_the_drivers_preview():
-    """The recorder's check on stamps alone: a complete 3-tick record passes, with the inputs
-    ending at t_2, t_3 or (a run that stopped early) the preview's t_4; a missing command names
-    its topic and first missing stamp, in one problem each (the fault test splits on '; ')."""
-    from ev_common.topics import TOPICS
-    from ev_rig.recorder_node import INPUT_TOPICS, PLANT_FIRST, completeness
+    """The recorder's check on stamps alone, each topic against its schedule: a complete record
+    of 6 ticks of 1 ms in vehicle periods of 2 ms passes with the inputs ending at the last
+    step, the next (the graph answered the final output) or (a run that stopped early) the
+    driver's preview one further; a missing command or driver command names its topic and
+    first missing stamp, in one problem each (the fault test splits on '; ')."""
+    from ev_common.topics import SCHEDULES, TOPICS
+    from ev_rig.recorder_node import completeness
     ms = 1_000_000
+    n_ticks, m = 6, 2
 
-    def record(n_inputs):
-        st = {}
-        for t in TOPICS:
-            if t.name in PLANT_FIRST:
-                st[t.name] = [k * ms for k in range(4)]
-            elif t.name in INPUT_TOPICS:
-                st[t.name] = [k * ms for k in range(n_inputs)]
-            else:
-                st[t.name] = [k * ms for k in range(1, 4)]
-        return st
-    for n_inputs in (3, 4, 5):
-        assert completeness(record(n_inputs), ms, 3) == []
-    st = record(4)
+    def record(extra):
+        # (first step, last step, step in ticks) of each schedule in a complete run
+        runs = {'vehicle_input': (0, n_ticks // m - 1 + extra, m),
+                'vehicle_output': (1, n_ticks // m, m), 'vehicle_state': (0, n_ticks // m, m),
+                'tick_input': (0, n_ticks - 1 + extra, 1), 'tick_output': (1, n_ticks, 1),
+                'tick_state': (0, n_ticks, 1), 'switching': (0, -1, 1)}
+        assert runs.keys() == set(SCHEDULES)
+        return {t.name: [k * step * ms for k in range(a, b + 1)]
+                for t in TOPICS for a, b, step in [runs[t.schedule]]}
+    for extra in (0, 1, 2):
+        assert completeness(record(extra), ms, m * ms, n_ticks) == []
+    st = record(1)
     st['/inverter/left/command'].remove(1 * ms)
-    problems = completeness(st, ms, 3)
-    assert problems == ['/inverter/left/command: 3 of 4 ticks (first missing at 0.001000 s)']
-    assert completeness(record(3), ms, 5)[0].startswith('the recording ends at t = 0.003000 s')
+    st['/driver/command'].remove(2 * ms)
+    problems = completeness(st, ms, m * ms, n_ticks)
+    assert problems == [
+        '/driver/command: 3 of 4 vehicle periods (first missing at 0.002000 s)',
+        '/inverter/left/command: 6 of 7 ticks (first missing at 0.001000 s)']
+    assert completeness(record(0), ms, m * ms, 8)[0].startswith(
+        'the recording ends at t = 0.006000 s')
 
 
 HOT_RL = os.pathsep.join(str(p) for p in (CONFIG / 'plant.yaml',
@@ -531,8 +541,8 @@ def test_switching_mode_equals_tick_mode_over_a_step_and_a_turn(tmp_path, torque
     after = d.t_cmd >= 0.1
     # the window holds what it claims: the sides' references part after the turn
     assert np.min(np.abs(d.wheel_ref[after, 0] - d.wheel_ref[after, 1])) > 0.1
-    if flux != 'rated':
-        assert np.ptp(d.flux_ref[after, 0]) > 0.01
+    if flux != 'rated':     # the strategy moves the flux reference inside the window
+        assert np.ptp(d.flux_ref[:, 0]) > 0.01
 
 
 @pytest.mark.parametrize('args,named', [
@@ -656,3 +666,31 @@ def test_a_signalled_launcher_cleans_up_and_says_what_is_left(tmp_path, sig):
         assert _run_pids(launcher.pid) == []
         problems = recording_problems(read_bag(bag).metadata)
         assert problems and problems[0] in err
+
+
+def test_a_wltc_slice_through_the_graph_equals_the_composed_runner(tmp_path):
+    """10 s of WLTC class 3b in vehicle mechanics with the windows recording profile, every
+    node its own process (the whole cycle's configuration, benchmarks/wltc_graph.py, cut to
+    CI size): the run exits 0, the recorder's completeness check passes and says so, every
+    node reports its CPU and memory at exit, and every topic of the graph's bag holds exactly
+    the composed runner's messages on the same contract (order-free digests; the graph may also
+    answer the final output, inputs stamped t_N)."""
+    from ev_common.bag import topic_digests
+    from ev_common.topics import TOPICS
+    from ev_rig.graph import NODE_LOGS, node_stats
+    duration = 10.0
+    codes = run_graph('wltc_class3b', 'vehicle', duration, tmp_path / 'g.mcap', tmp_path / 'l',
+                      recording='windows')
+    assert set(codes.values()) == {0}, codes
+    rec = (tmp_path / 'l' / 'recorder.log').read_text()
+    assert f'complete, {int(duration * 1000)} ticks' in rec, rec
+    assert set(node_stats(tmp_path / 'l')) == set(NODE_LOGS)
+    composed = run(resolve(Scenario(route='wltc_class3b', mechanics='vehicle',
+                                    duration_s=duration, recording='windows')),
+                   tmp_path / 'c.mcap', progress=False).bag_path
+    t_end = int(duration * 1e9)
+    inputs = {t.name: t_end for t in TOPICS if t.schedule.endswith('_input')}
+    graph = topic_digests(tmp_path / 'g.mcap', inputs)
+    assert graph == topic_digests(composed)
+    # per tick the loop's topics, per 10 ms period the vehicle-rate ones (and t_0's)
+    assert graph['/plant/wheels'][0] == 10001 and graph['/plant/state'][0] == 1001

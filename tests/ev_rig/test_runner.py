@@ -61,17 +61,26 @@ def test_parameter_file_with_a_wrong_key_is_named(tmp_path):
     assert r.returncode == 2 and 'unknown parameter motor.r_s' in r.stderr
 
 
+MS = 1_000_000
+
+
 def _check_complete(path: Path) -> int:
-    """Every tick's messages are there, consecutive, with no gaps: returns the tick count."""
+    """Every topic's messages are there on its schedule (ev_common.topics.SCHEDULES: per tick
+    of 1 ms or per vehicle period of 10 ms), consecutive, with no gaps, up to the ticks the
+    plant advanced: returns that tick count."""
     bag = read_bag(path)
-    n = len(bag.topic('/driver/command'))
+    n = len(bag.topic('/plant/wheels')) - 1
     for topic in TICK_TOPICS:
-        msgs = bag.topic(topic.name)
-        plant_first = topic.name in ('/clock', '/plant/wheels', '/plant/state')
-        # an interrupted tick may have its inputs without the plant's reply: at most one short
-        assert len(msgs) - (1 if plant_first else 0) in (n, n - 1), topic.name
-        t = np.array([m[0] for m in msgs])
-        assert np.all(np.diff(t) == 1_000_000), topic.name
+        t = np.array([m[0] for m in bag.topic(topic.name)])
+        step = 10 * MS if topic.schedule.startswith('vehicle') else MS
+        first = step if topic.schedule.endswith('_output') else 0
+        assert t[0] == first and np.all(np.diff(t) == step), topic.name
+        # the last: the plant's outputs up to the last whole step; inputs up to the last step
+        # begun (an interrupted vehicle period has its driver command, not yet its state)
+        if topic.schedule.endswith('_input'):
+            assert t[-1] == (n * MS - 1) // step * step, topic.name
+        else:
+            assert t[-1] == n * MS // step * step, topic.name
     return n
 
 
@@ -123,10 +132,12 @@ def test_bag_decodes_with_mcap_ros2_and_rosbags(tmp_path):
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         for _s, channel, _m, msg in reader.iter_decoded_messages():
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
-            if channel.topic == '/plant/samples':
-                assert len(msg.data) == 20 * 36
-    assert counts == {t.name: 51 if t.name in ('/clock', '/plant/wheels', '/plant/state')
-                      else 50 for t in TICK_TOPICS}
+            if channel.topic == '/plant/samples':     # 10 ticks of 20 periods, 36 fields
+                assert len(msg.data) == 200 * 36
+    # per tick: 50 and the initial state; per vehicle period: 5 and the initial clock / state
+    assert counts == {'/clock': 6, '/driver/command': 5, '/differential/wheel_speed_reference': 5,
+                      '/inverter/left/command': 50, '/inverter/right/command': 50,
+                      '/plant/wheels': 51, '/plant/state': 6, '/plant/samples': 5}
     from rosbags.highlevel import AnyReader
     n = 0
     with AnyReader([path]) as reader:
@@ -166,9 +177,10 @@ def test_nan_in_a_command_is_rejected_not_integrated():
 
 
 def test_recording_profiles_keep_samples_only_where_asked(tmp_path):
-    """windows: /plant/samples exactly in the ticks that start inside a window, every other
-    topic every tick; ticks: no samples; full: every tick. The tick-rate topics of all three
-    bags are the same bytes (the profile changes what is kept, not the run)."""
+    """windows: /plant/samples exactly of the vehicle periods with a tick that starts inside a
+    window, every other topic on its schedule; ticks: no samples; full: every period. The other
+    topics of all three bags are the same bytes (the profile changes what is kept, not the
+    run)."""
     base = dict(route='wltc_class3b', mechanics='motor_only', duration_s=0.3)
     paths = {}
     for rec, windows in (('full', ()), ('windows', ((0.05, 0.1), (0.2, 0.2505))),
@@ -177,10 +189,10 @@ def test_recording_profiles_keep_samples_only_where_asked(tmp_path):
         paths[rec] = run(r, tmp_path / f'{rec}.mcap', progress=False).bag_path
     bags = {k: read_bag(p) for k, p in paths.items()}
     t_ms = [t // 1_000_000 for t, _d in bags['windows'].topic('/plant/samples')]
-    # samples are stamped at the tick's end: ticks 50..99 and 200..250 (t_a = 250.0 ms is
-    # inside [0.2, 0.2505)), so stamps 51..100 and 201..251
-    assert t_ms == list(range(51, 101)) + list(range(201, 252))
-    assert len(bags['full'].topic('/plant/samples')) == 300
+    # samples are stamped at the vehicle period's end: ticks 50..99 are the periods 5..9 and
+    # ticks 200..250 (t_a = 250.0 ms is inside [0.2, 0.2505)) the periods 20..25
+    assert t_ms == list(range(60, 101, 10)) + list(range(210, 261, 10))
+    assert len(bags['full'].topic('/plant/samples')) == 30
     assert '/plant/samples' not in bags['ticks'].messages
     full = dict(bags['full'].topic('/plant/samples'))
     assert all(full[t] == d for t, d in bags['windows'].topic('/plant/samples'))

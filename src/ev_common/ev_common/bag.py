@@ -359,6 +359,33 @@ def read_topics(path: str | Path, decoders: Mapping[str, Callable]) -> dict[str,
     return out
 
 
+def topic_digests(path: str | Path, until_ns: Mapping[str, int] | None = None
+                  ) -> dict[str, tuple[int, str]]:
+    """Per topic of a finished bag: (message count, digest of its (log time, bytes) pairs),
+    independent of the order the messages were written in (a graph's recorder writes in
+    arrival order), in memory flat with the bag's size: two bags hold the same messages on a
+    topic exactly when the two agree (up to a 2^-64 chance). ``until_ns[topic]``: only
+    messages stamped before it."""
+    import hashlib
+    with Path(path).open('rb') as f:
+        with _damaged_is_named(Path(path)):
+            summary = make_reader(f).get_summary()
+    topics = sorted({ch.topic for ch in summary.channels.values()}) if summary else []
+    acc = {t: [0, 0] for t in topics}
+    limits = dict(until_ns or {})
+    for topic, times, block in iter_topic_blocks(path, topics):
+        rows = block if isinstance(block, list) else [b.tobytes() for b in block]
+        limit = limits.get(topic)
+        a = acc[topic]
+        for t, data in zip(times.tolist(), rows):
+            if limit is not None and t >= limit:
+                continue
+            h = hashlib.blake2b(t.to_bytes(8, 'little') + data, digest_size=8).digest()
+            a[0] += 1
+            a[1] = (a[1] + int.from_bytes(h, 'little')) % (1 << 64)
+    return {t: (n, f'{d:016x}') for t, (n, d) in acc.items() if n}
+
+
 def ends_early(t_end_s: float, t_run_s: float, why: str) -> str:
     """The problem of a recording that ends before its run's end (one wording everywhere)."""
     return f'the recording ends at t = {t_end_s:.6f} s of {t_run_s:.6f} s ({why})'

@@ -274,6 +274,52 @@ def decode_joint_state(data: bytes) -> tuple[int, str, list[str], np.ndarray, np
     return (sec * NS_PER_S + nsec, frame, names, r.f64_seq(), r.f64_seq(), r.f64_seq())
 
 
+class JointStateDecoder:
+    """:func:`decode_joint_state` for one topic's stream, whose frame_id, names and array lengths
+    rarely change: once a layout is seen, a message with the same bytes between its stamp and its
+    first value (frame_id, names, the first count), the same length and the same later counts
+    is read by offsets alone (the names are not parsed again: ~1 us instead of ~13 us for a
+    command). The names list returned is shared between calls; do not change it."""
+
+    __slots__ = ('_length', '_head_end', '_head', '_counts', '_result_head', '_arrays')
+
+    def __init__(self) -> None:
+        self._length = -1
+
+    def decode(self, data: bytes) -> tuple[int, str, list[str], np.ndarray, np.ndarray,
+                                           np.ndarray]:
+        if (len(data) == self._length and data[12:self._head_end] == self._head
+                and all(data[o:o + 4] == c for o, c in self._counts)):
+            sec, nsec = _STAMP.unpack_from(data, 4)
+            frame, names = self._result_head
+            a = [np.frombuffer(data, dtype='<f8', count=n, offset=off) for off, n in self._arrays]
+            return sec * NS_PER_S + nsec, frame, names, a[0], a[1], a[2]
+        result = decode_joint_state(data)
+        r = _Reader(data)
+        r.i32(), r.u32(), r.string()
+        for _ in range(r.u32()):
+            r.string()
+        arrays, counts = [], []
+        for _ in range(3):
+            r.align(4)
+            counts.append((4 + r.pos, bytes(data[4 + r.pos:8 + r.pos])))
+            n = r.u32()
+            if n:
+                r.align(8)
+            arrays.append((4 + r.pos, n))
+            r.pos += 8 * n
+        self._head_end = counts[0][0] + 4
+        self._head = bytes(data[12:self._head_end])
+        self._counts = tuple(counts[1:])
+        self._arrays = tuple(arrays)
+        self._result_head = (result[1], result[2])
+        self._length = len(data)
+        return result
+
+
+_STAMP = struct.Struct('<iI')
+
+
 def decode_float64_multi_array(data: bytes) -> tuple[list[tuple[str, int, int]], np.ndarray]:
     """(dims as (label, size, stride), data reshaped to the dims' sizes)."""
     r = _Reader(data)

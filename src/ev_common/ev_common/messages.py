@@ -12,6 +12,7 @@ from ev_common.topics import (
     PLANT_STATE_CHANNELS,
     SWITCHING_CHANNELS,
     WHEEL_NAMES,
+    law_state_channels,
 )
 
 
@@ -41,13 +42,25 @@ def wheels_encoder() -> JointStateEncoder:
                              n_effort=len(WHEEL_NAMES))
 
 
-def plant_state_encoder() -> JointStateEncoder:
-    """/plant/state: position = PLANT_STATE_CHANNELS values."""
-    return JointStateEncoder(PLANT_STATE_CHANNELS, n_position=len(PLANT_STATE_CHANNELS))
+def plant_state_names(left_law_state: Sequence[str], right_law_state: Sequence[str]
+                      ) -> tuple[str, ...]:
+    """The columns of /plant/state: t_s, the PLANT_STATE_CHANNELS, then the left and the right
+    law's state (``<side>_<state name>``, ev_common.topics.law_state_channels)."""
+    return ('t_s', *PLANT_STATE_CHANNELS, *law_state_channels('left', tuple(left_law_state)),
+            *law_state_channels('right', tuple(right_law_state)))
+
+
+def plant_state_encoder(left_law_state: Sequence[str], right_law_state: Sequence[str]
+                        ) -> Float64MultiArrayEncoder:
+    """/plant/state: rows = the ticks of a vehicle period (one, at t_0), columns =
+    :func:`plant_state_names`."""
+    names = plant_state_names(left_law_state, right_law_state)
+    return Float64MultiArrayEncoder('tick', ','.join(names), len(names))
 
 
 def samples_encoder(field_names: Sequence[str]) -> Float64MultiArrayEncoder:
-    """/plant/samples: rows = switching periods of the tick, columns = the sample fields."""
+    """/plant/samples: rows = switching periods of the vehicle period, columns = the sample
+    fields."""
     return Float64MultiArrayEncoder('period', ','.join(field_names), len(field_names))
 
 

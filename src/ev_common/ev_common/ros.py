@@ -76,6 +76,41 @@ def declare(node: Node, name: str, default: Any, description: str) -> Any:
                                   ).value
 
 
+class NodeStats:
+    """What this node process did, for the benchmarks (printed at exit by :func:`run_node`):
+    messages published and taken (the DDS cost is per message), CPU and peak memory."""
+
+    published = 0
+    taken = 0
+
+    @classmethod
+    def line(cls) -> str:
+        import resource
+        usage = resource.getrusage(resource.RUSAGE_SELF)
+        return (f'stats: cpu_s={usage.ru_utime + usage.ru_stime:.3f} '
+                f'peak_rss_mb={usage.ru_maxrss / 1024:.1f} published={cls.published} '
+                f'taken={cls.taken}')
+
+
+class CountingPublisher:
+    """An rclpy publisher that counts what it publishes (NodeStats)."""
+
+    def __init__(self, pub) -> None:
+        self._pub = pub
+        self.wait_for_all_acked = pub.wait_for_all_acked
+        self.get_subscription_count = pub.get_subscription_count
+
+    def publish(self, data) -> None:
+        NodeStats.published += 1
+        self._pub.publish(data)
+
+
+def publisher(node: Node, msg_type: type, topic: str,
+              qos: QoSProfile = PUBLISH_QOS) -> CountingPublisher:
+    """A publisher of the rig's (PUBLISH_QOS unless told), counted in NodeStats."""
+    return CountingPublisher(node.create_publisher(msg_type, topic, qos))
+
+
 class WaitLoop:
     """A lean wait loop over a node's raw subscriptions, in place of an executor.
 
@@ -118,6 +153,7 @@ class WaitLoop:
                     if info is not None:
                         cb(info[0])
                         n += 1
+            NodeStats.taken += n
         return n
 
     def spin(self, stop: 'StopFlag | None' = None) -> None:
@@ -191,6 +227,9 @@ def run_node(make: Callable[[], Node], spin: Callable[[Node], None] | None = Non
         print(f'fault: {exc}', file=sys.stderr)
         code = EXIT_FAULT
     finally:
+        # before the shutdown, which may take a while: the log's last line stays the fault's
+        # time (a test reads the log's mtime as the moment the node stopped)
+        print(NodeStats.line(), file=sys.stderr)
         if node is not None:
             close = getattr(node, 'close', None)
             if close is not None:

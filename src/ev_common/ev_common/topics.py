@@ -6,13 +6,24 @@ This module is the one place that defines it; docs/topics.md is generated from :
 travel as *named channels* in a ``sensor_msgs/msg/JointState``: ``name[i]`` is the channel
 (with its unit in the name) and ``position[i]`` its value; per-wheel signals use the wheel names
 fl, fr, rl, rr with ``velocity`` in rad/s and ``effort`` in N m, as JointState means them.
+What only the recorder reads travels in blocks, one message per vehicle period: a
+``std_msgs/msg/Float64MultiArray`` of rows (ticks, or switching periods) whose ``dim[1].label``
+names the columns, the first being ``t_s``.
 
-Every message carries the simulated time of its control tick in its header stamp (sim time, the
-plant's /clock); a bag's log time is that stamp too.
+Every message carries the simulated time of its step in its header stamp (sim time, the
+plant's /clock); a bag's log time is that stamp too. The graph is multi-rate, as a vehicle is:
+the driver and the electronic differential run at the vehicle period Tv (``sim.tv_s``), the
+inverter controllers and the plant at the control tick Tc (``sim.tc_s``), the switching laws at
+Ts; :data:`SCHEDULES` says which stamps each topic carries.
 """
 from __future__ import annotations
 
 import dataclasses
+
+#: The contract's version, in every bag's metadata (``rig.contract``): 2 is the multi-rate
+#: contract (vehicle-rate driver and differential, the plant's state and samples per vehicle
+#: period); 1 had every topic per tick. The analysis refuses bags of another version.
+CONTRACT_VERSION = 2
 
 WHEEL_NAMES = ('fl', 'fr', 'rl', 'rr')
 SIDES = ('left', 'right')
@@ -32,7 +43,8 @@ DRIVER_CHANNELS = ('speed_reference_m_per_s', 'steering_angle_rad', 'grade_rad',
 #: The last two channels of /inverter/<side>/command, after the law's parameters: friction
 #: brake torque of the side's front and rear wheel (N m at the wheel, >= 0).
 BRAKE_CHANNELS = ('brake_torque_n_m_front', 'brake_torque_n_m_rear')
-#: Channels of /plant/state (position[i]).
+#: Channels of /plant/state (its columns after ``t_s``); after them, the hosted laws' states
+#: (:func:`law_state_channels`).
 PLANT_STATE_CHANNELS = (
     'distance_m', 'soc', 'v_dc_v', 'vx_m_per_s', 'vy_m_per_s', 'yaw_rate_rad_per_s', 'x_m',
     'y_m', 'heading_rad', 'chemical_energy_j', 'battery_loss_j', 'terminal_energy_out_j',
@@ -44,6 +56,11 @@ PLANT_STATE_CHANNELS = (
     'pacing_overruns')
 
 
+def law_state_channels(side: str, state_names: tuple[str, ...]) -> tuple[str, ...]:
+    """/plant/state channels of side ``side``'s law state: ``<side>_<state name>``."""
+    return tuple(f'{side}_{n}' for n in state_names)
+
+
 #: Channels of /inverter/<side>/measurement: the switching-law measurement, layout MS_* of
 #: ev_common.switching (front motor k = 0, rear k = 1).
 MEASUREMENT_CHANNELS = ('t_s', 'v_dc_v', 'i_a_a_front', 'i_b_a_front', 'i_c_a_front',
@@ -51,9 +68,21 @@ MEASUREMENT_CHANNELS = ('t_s', 'v_dc_v', 'i_a_a_front', 'i_b_a_front', 'i_c_a_fr
                         'omega_m_rad_per_s_rear', 'v_dc_mean_v')
 #: Channels of /inverter/<side>/switching.
 SWITCHING_CHANNELS = ('s_a', 's_b', 's_c')
-#: Topics that exist only in switching exchange mode (one message per switching period).
+#: Topics that exist only in switching exchange mode (the law runs in the controllers).
 SWITCHING_MODE_TOPICS = ('/inverter/left/measurement', '/inverter/right/measurement',
-                         '/inverter/left/switching', '/inverter/right/switching')
+                         '/inverter/left/switching', '/inverter/right/switching',
+                         '/inverter/left/law_state', '/inverter/right/law_state')
+
+
+#: Schedules of a topic (Topic.schedule), what the recorder checks a run's record against,
+#: for a run of N ticks of Tc and M = N Tc / Tv vehicle periods:
+#: 'vehicle_input': t_0, Tv, .. (M - 1) Tv, and M Tv if the graph answered the final clock;
+#: 'vehicle_output': Tv .. M Tv; 'vehicle_state': 0 .. M Tv (also published before the first
+#: tick); 'tick_input': t_0 .. t_N-1 (and t_N if the graph answered the final state);
+#: 'tick_output': t_1 .. t_N; 'tick_state': t_0 .. t_N; 'switching': per switching period
+#: (switching exchange mode only).
+SCHEDULES = ('vehicle_input', 'vehicle_output', 'vehicle_state', 'tick_input', 'tick_output',
+             'tick_state', 'switching')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -65,6 +94,10 @@ class Topic:
     rate: str
     publisher: str
     subscribers: str
+    schedule: str
+
+    def __post_init__(self) -> None:
+        assert self.schedule in SCHEDULES, self.schedule
 
 
 def command_topic(side: str) -> str:
@@ -91,45 +124,53 @@ PLANT_STATE_TOPIC = '/plant/state'
 SAMPLES_TOPIC = '/plant/samples'
 
 TOPICS: tuple[Topic, ...] = (
-    Topic(CLOCK_TOPIC, CLOCK, 'clock', 's', 'per tick (end of the tick)', 'plant',
-          'every node'),
+    Topic(CLOCK_TOPIC, CLOCK, 'clock', 's', 'per vehicle period Tv (at its start; also t_0)',
+          'plant', 'driver (and any node on sim time)', 'vehicle_state'),
     Topic(DRIVER_TOPIC, JOINT_STATE, 'name/position: ' + ', '.join(DRIVER_CHANNELS),
           'm/s, rad (> 0 turns right), rad (> 0 uphill), index into SURFACE_NAMES per wheel',
-          'per tick (start of the tick)', 'driver', 'differential, plant'),
+          'per vehicle period Tv (at its start; sent one period ahead)', 'driver',
+          'differential, plant (held for the period)', 'vehicle_input'),
     Topic(DIFFERENTIAL_TOPIC, JOINT_STATE, 'name: fl fr rl rr; velocity: wheel speed reference',
-          'rad/s', 'per tick (start)', 'differential', 'inverter controllers'),
+          'rad/s', 'per vehicle period Tv (at its start)', 'differential',
+          'inverter controllers (held for the period)', 'vehicle_input'),
     *(Topic(command_topic(side), JOINT_STATE,
             'header.frame_id: law name; name/position: the law\'s parameters (torque '
             'references of the front and rear motor first), then '
             + ', '.join(BRAKE_CHANNELS), 'as named (N m, Wb, s, ohm)',
-            'per tick (start)', f'inverter controller {side}',
-            'plant (the law in tick mode, the brakes in both)')
+            'per tick Tc (start)', f'inverter controller {side}',
+            'plant (the law in tick mode, the brakes in both)', 'tick_input')
       for side in SIDES),
     Topic(WHEELS_TOPIC, JOINT_STATE, 'name: fl fr rl rr; velocity: wheel speed; effort: motor '
-          'electromagnetic torque', 'rad/s, N m', 'per tick (end)', 'plant',
-          'inverter controllers'),
-    Topic(PLANT_STATE_TOPIC, JOINT_STATE, 'name/position: ' + ', '.join(PLANT_STATE_CHANNELS),
-          'as named; energies are integrals since the start (J), terminal energy drawn and '
-          'returned metered per tick (the sign of the tick\'s net terminal energy); '
+          'electromagnetic torque', 'rad/s, N m', 'per tick Tc (end; also t_0)', 'plant',
+          'inverter controllers', 'tick_state'),
+    Topic(PLANT_STATE_TOPIC, MULTI_ARRAY, 'dim[0] tick (rows), dim[1] channels (label: comma-'
+          'separated names): t_s (the tick\'s end), ' + ', '.join(PLANT_STATE_CHANNELS)
+          + ', then each side\'s law state as <side>_<name> (estimated fluxes and torques, '
+          'comparator states, master; left first); one row per tick of the vehicle period',
+          's, then as named; energies are integrals since the start (J), terminal energy '
+          'drawn and returned metered per tick (the sign of the tick\'s net terminal energy); '
           'commutations: switch-state changes of each inverter leg since the start (1); '
           'pacing_overruns: ticks of a run paced at real time that started late, since the '
           'start (1; 0 when not paced)',
-          'per tick (end)', 'plant', 'recorder'),
+          'per vehicle period Tv (end), Tv/Tc rows; also t_0, one row', 'plant', 'recorder',
+          'vehicle_state'),
     Topic(SAMPLES_TOPIC, MULTI_ARRAY, 'dim[0] period (rows), dim[1] fields (label: comma-'
           'separated field names, ev_plant.layout.SAMPLE_FIELDS); one row per switching period '
-          'of the tick', 'as named', 'per tick (end), Tc/Ts rows', 'plant', 'recorder'),
+          'of the vehicle period', 'as named', 'per vehicle period Tv (end), Tv/Ts rows',
+          'plant', 'recorder', 'vehicle_output'),
     *(Topic(law_state_topic(side), JOINT_STATE, 'header.frame_id: law name; name/position: '
             'the law\'s state (estimated fluxes and torques, comparator states, master)',
-            'as named', 'per tick (end)', 'the law\'s host (plant in tick mode, controller in '
-            'switching mode)', 'recorder')
+            'as named', 'per tick Tc (end), switching mode only',
+            f'inverter controller {side} (it hosts the law in switching mode)',
+            'plant (into /plant/state), recorder', 'tick_output')
       for side in SIDES),
     *(Topic(measurement_topic(side), JOINT_STATE, 'name/position: '
             + ', '.join(MEASUREMENT_CHANNELS), 's, V, A, rad/s (the law\'s meas vector)',
-            'per switching period, switching mode only', 'plant',
-            f'inverter controller {side}, recorder') for side in SIDES),
+            'per switching period Ts, switching mode only', 'plant',
+            f'inverter controller {side}, recorder', 'switching') for side in SIDES),
     *(Topic(switching_topic(side), JOINT_STATE, 'name/position: s_a, s_b, s_c', '1 (0 or 1)',
-            'per switching period, switching mode only', f'inverter controller {side}',
-            'plant, recorder') for side in SIDES),
+            'per switching period Ts, switching mode only', f'inverter controller {side}',
+            'plant, recorder', 'switching') for side in SIDES),
 )
 TOPIC_BY_NAME = {t.name: t for t in TOPICS}
 

@@ -1,7 +1,8 @@
 """Electronic differential node (paper eqs 20-22).
 
-On every /driver/command (stamp t_k) it publishes /differential/wheel_speed_reference stamped
-t_k: one reference per side, the same for the front and rear wheel. Parameters: the
+On every /driver/command (stamp t_j, one per vehicle period Tv) it publishes
+/differential/wheel_speed_reference stamped t_j: one reference per side, the same for the front
+and rear wheel, held by the inverter controllers for the period's ticks. Parameters: the
 ``differential`` section of ros2_ws/config/controllers.yaml.
 """
 from __future__ import annotations
@@ -13,7 +14,7 @@ from sensor_msgs.msg import JointState
 
 from ev_common import messages
 from ev_common.cdr import decode_joint_state
-from ev_common.ros import LOOP_QOS, PUBLISH_QOS, NodeFault, load_node_params, run_node
+from ev_common.ros import LOOP_QOS, NodeFault, load_node_params, publisher, run_node
 from ev_common.topics import DIFFERENTIAL_TOPIC, DRIVER_CHANNELS, DRIVER_TOPIC
 from ev_controllers.differential import wheel_speed_references
 from ev_controllers.params import DifferentialParams
@@ -27,7 +28,7 @@ class DifferentialNode(Node):
         super().__init__('differential', automatically_declare_parameters_from_overrides=True)
         self.params = load_node_params(self, DifferentialParams)
         self._enc = messages.reference_encoder()
-        self._pub = self.create_publisher(JointState, DIFFERENTIAL_TOPIC, PUBLISH_QOS)
+        self._pub = publisher(self, JointState, DIFFERENTIAL_TOPIC)
         self.create_subscription(JointState, DRIVER_TOPIC, self._on_command, LOOP_QOS, raw=True)
         self._last = (None, b'')
 

@@ -1,14 +1,15 @@
 """Driver node: plays a route or drive cycle on simulated time.
 
-On every /clock from the plant (stamp t_k) it publishes /driver/command stamped t_k + Tc:
-speed reference, steering angle, grade and surface (ev_common.topics), one tick ahead. The
-command depends on simulated time only, so previewing it takes the driver and the electronic
-differential off the lockstep's critical path: when the plant publishes step t_k, the
-references for t_k are already at the controllers, and the plant waits for the controllers
-alone (the graph then needs two message hops per tick instead of four). The first clock (t_0)
-is also answered with t_0's own command. A repeated stamp (the plant re-sends a step whose
-inputs are missing) re-sends both cached commands. Parameters: ``route``
-(ros2_ws/config/driver.yaml) and ``tc_s``, the plant's tick (passed by the launcher).
+The driver runs at the vehicle period Tv. On every /clock from the plant (stamp t_j, one per
+vehicle period) it publishes /driver/command stamped t_j + Tv: speed reference, steering
+angle, grade and surface (ev_common.topics), one period ahead. The command depends on
+simulated time only, so previewing it takes the driver and the electronic differential off the
+lockstep's critical path: when the plant starts period t_j, the references for t_j are already
+at the controllers, and the plant waits for the controllers alone. The first clock (t_0) is
+also answered with t_0's own command. A repeated stamp (the plant re-sends a step whose inputs
+are missing) re-sends both cached commands. Parameters: ``route``
+(ros2_ws/config/driver.yaml) and ``tv_s``, the vehicle period of plant.yaml's ``sim`` (passed
+by the launcher).
 """
 from __future__ import annotations
 
@@ -21,7 +22,7 @@ from sensor_msgs.msg import JointState
 from ev_common import messages
 from ev_common.cdr import decode_clock
 from ev_common.config import ConfigError
-from ev_common.ros import LOOP_QOS, PUBLISH_QOS, declare, run_node
+from ev_common.ros import LOOP_QOS, declare, publisher, run_node
 from ev_common.topics import CLOCK_TOPIC, DRIVER_TOPIC
 from ev_driver.driver import Driver
 from ev_driver.profiles import load_profile
@@ -36,12 +37,13 @@ class DriverNode(Node):
             self.driver = Driver(load_profile(route))
         except ConfigError as exc:
             raise ConfigError(f'node driver: parameter route: {exc}') from None
-        tc_s = declare(self, 'tc_s', 0.001, 'control tick of the plant (s): the preview step')
-        if not tc_s > 0.0:
-            raise ConfigError(f'node driver: parameter tc_s must be > 0, got {tc_s!r}')
-        self.tc_ns = int(round(tc_s * 1e9))
+        tv_s = declare(self, 'tv_s', 0.01, 'vehicle period (s): the rate of the commands and '
+                       'the preview step')
+        if not tv_s > 0.0:
+            raise ConfigError(f'node driver: parameter tv_s must be > 0, got {tv_s!r}')
+        self.tv_ns = int(round(tv_s * 1e9))
         self._enc = messages.driver_encoder()
-        self._pub = self.create_publisher(JointState, DRIVER_TOPIC, PUBLISH_QOS)
+        self._pub = publisher(self, JointState, DRIVER_TOPIC)
         self.create_subscription(Clock, CLOCK_TOPIC, self._on_clock, LOOP_QOS, raw=True)
         self._sent: dict[int, bytes] = {}
 
@@ -50,7 +52,7 @@ class DriverNode(Node):
 
     def _on_clock(self, data: bytes) -> None:
         t_ns = decode_clock(data)
-        ahead = t_ns + self.tc_ns
+        ahead = t_ns + self.tv_ns
         if ahead in self._sent:             # a repeated step: send what it had again
             for t in (t_ns, ahead):
                 if t in self._sent:

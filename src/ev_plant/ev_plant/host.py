@@ -190,10 +190,13 @@ class PlantHost:
         self.plant.tick_outputs(out=self._out)
         return self.plant.state[OMEGA_W:OMEGA_W + 4].copy(), self._out[kernel.TO_TORQUE:4].copy()
 
-    def state_channels(self) -> list[float]:
-        """Values of the PLANT_STATE_CHANNELS (call after :meth:`wheel_outputs`). v_dc_v is the
-        bus at the start of the tick's last switching period (before the first tick: the
-        initial bus voltage)."""
+    def state_channels(self, law_states: Sequence[Sequence[float]] | None = None
+                       ) -> list[float]:
+        """Values of the /plant/state channels (call after :meth:`wheel_outputs`): the
+        PLANT_STATE_CHANNELS, then the left and the right law's state, the hosted laws' unless
+        ``law_states`` gives them (switching exchange mode: the controllers host the laws).
+        v_dc_v is the bus at the start of the tick's last switching period (before the first
+        tick: the initial bus voltage)."""
         x = self.plant.state
         values = x[_STATE_SLOTS].tolist()
         values[_I_VDC] = self._last_vdc
@@ -203,4 +206,9 @@ class PlantHost:
         values[_I_KIN_BODY] = float(self._out[kernel.TO_KINETIC_BODY])
         values[_I_DC_LINK] = float(self._out[kernel.TO_DC_LINK])
         values[_I_OVERRUNS] = float(self.pacing_overruns)
+        if law_states is None:
+            law_states = [self.laws[side].state.tolist() for side in SIDES]
+        for state in law_states:
+            values.extend(state)
         return values
+

@@ -209,27 +209,35 @@ class InverterLossParams:
 class SimParams:
     """Time steps and mechanics mode.
 
-    ``tc_s`` control tick (one kernel call), ``ts_s`` switching period (one vector held),
-    ``h_s`` integration substep. ``tc_s / ts_s`` and ``ts_s / h_s`` must be integers.
+    ``tv_s`` vehicle-control period (the driver and the electronic differential: one new
+    reference per period, held by the inverter controllers in between), ``tc_s`` control tick
+    (the inverter controllers' speed loops, one kernel call), ``ts_s`` switching period (one
+    vector held), ``h_s`` integration substep. ``tv_s / tc_s``, ``tc_s / ts_s`` and
+    ``ts_s / h_s`` must be integers.
     """
 
+    tv_s: float
     tc_s: float
     ts_s: float
     h_s: float
     mechanics: str
 
     def __post_init__(self) -> None:
-        for name in ('tc_s', 'ts_s', 'h_s'):
+        for name in ('tv_s', 'tc_s', 'ts_s', 'h_s'):
             _positive(getattr(self, name), name)
+        require(self.tc_s <= self.tv_s, 'tc_s',
+                f'control tick must not exceed the vehicle period tv_s={self.tv_s}, got '
+                f'{self.tc_s}')
         require(self.h_s <= self.ts_s, 'h_s',
                 f'substep must not exceed the switching period ts_s={self.ts_s}, got {self.h_s}')
         require(self.ts_s <= self.tc_s, 'ts_s',
                 f'switching period must not exceed the tick tc_s={self.tc_s}, got {self.ts_s}')
-        for num, den, name in ((self.ts_s, self.h_s, 'h_s'), (self.tc_s, self.ts_s, 'ts_s')):
+        for num, den, name, into in ((self.ts_s, self.h_s, 'h_s', 'ts_s'),
+                                     (self.tc_s, self.ts_s, 'ts_s', 'tc_s'),
+                                     (self.tv_s, self.tc_s, 'tc_s', 'tv_s')):
             ratio = num / den
             require(abs(ratio - round(ratio)) < 1e-9 * ratio, name,
-                    f'must divide {"ts_s" if name == "h_s" else "tc_s"} into an integer number '
-                    f'of steps, got ratio {ratio}')
+                    f'must divide {into} into an integer number of steps, got ratio {ratio}')
         require(self.mechanics in MECHANICS_MODES, 'mechanics',
                 f'must be one of {MECHANICS_MODES}, got {self.mechanics!r}')
 
@@ -240,6 +248,10 @@ class SimParams:
     @property
     def periods_per_tick(self) -> int:
         return int(round(self.tc_s / self.ts_s))
+
+    @property
+    def ticks_per_vehicle_period(self) -> int:
+        return int(round(self.tv_s / self.tc_s))
 
 
 @dataclasses.dataclass(frozen=True)

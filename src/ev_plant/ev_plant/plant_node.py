@@ -3,10 +3,13 @@
 Startup: waits until every node of ``expected_nodes`` is up and every topic it publishes or
 reads is matched, so that no message is lost to discovery. Then, per control tick k:
 
-1. publishes /clock, /plant/wheels and /plant/state stamped t_k (and, from k = 1, the previous
-   tick's /plant/samples and /inverter/<side>/law_state, stamped t_k);
-2. waits for /driver/command and both /inverter/<side>/command stamped t_k; a node that does
-   not answer within ``step_timeout_s`` stops the run with an error naming it;
+1. publishes /plant/wheels stamped t_k; at the start of a vehicle period (t_k a multiple of
+   Tv) also /clock and the finished period's /plant/state (one row per tick, with both laws'
+   states) and /plant/samples (one row per switching period); before the first tick the
+   initial /plant/state, one row;
+2. waits for both /inverter/<side>/command stamped t_k and, at the start of a vehicle period,
+   /driver/command stamped t_k (held for the period's ticks); a node that does not answer
+   within ``step_timeout_s`` stops the run with an error naming it;
 3. advances one tick, hosting both switching laws (ev_plant.host.PlantHost): the state
    changes only when every input of the step is in, and a NaN in a command is rejected.
 
@@ -28,16 +31,16 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from ev_common import messages
-from ev_common.cdr import decode_joint_state, encode_clock
+from ev_common.cdr import JointStateDecoder, encode_clock
 from ev_common.config import ConfigError
 from ev_common.pacing import Pacer
 from ev_common.ros import (
     LOOP_QOS,
-    PUBLISH_QOS,
     NodeFault,
     WaitLoop,
     declare,
     load_node_params,
+    publisher,
     run_node,
     stamp_ns,
 )
@@ -69,8 +72,11 @@ _NODE_PARAMS = ('duration_s', 'step_timeout_s', 'start_timeout_s', 'expected_nod
 #: Who publishes each input (for the error that names a missing node).
 _INPUT_OWNERS = {DRIVER_TOPIC: '/driver', command_topic('left'): '/left/inverter_controller',
                  command_topic('right'): '/right/inverter_controller'}
-_OWNERS = {**_INPUT_OWNERS, switching_topic('left'): '/left/inverter_controller',
-           switching_topic('right'): '/right/inverter_controller'}
+_OWNERS = {**_INPUT_OWNERS, **{t(side): f'/{side}/inverter_controller' for side in SIDES
+                               for t in (switching_topic, law_state_topic)}}
+#: The inputs of a tick inside a vehicle period, and of the first tick of one.
+_TICK_INPUTS = (command_topic('left'), command_topic('right'))
+_VEHICLE_INPUTS = (DRIVER_TOPIC, *_TICK_INPUTS)
 
 
 class PlantNode(Node):
@@ -106,6 +112,14 @@ class PlantNode(Node):
         self.law_name = ctl.torque_controller
         self.host = PlantHost(params, lambda name: make_law_by_name(name, ctl, ts))
         self.tc_ns = int(round(params.sim.tc_s * 1e9))
+        self.tv_ns = int(round(params.sim.tv_s * 1e9))
+        m = params.sim.ticks_per_vehicle_period
+        #: the vehicle period's samples and states so far (published at its end), and the
+        #: driver's command, held for the period
+        self._block = np.zeros((m * params.sim.periods_per_tick, len(SAMPLE_FIELDS)))
+        self._rows = 0
+        self._states: list[list[float]] = []
+        self._driver: list[float] | None = None
         real_time = declare(self, 'real_time', False,
                             'pace the run so that simulated time follows the wall clock (each '
                             'tick\'s state goes out no earlier than t_0 + t); false: as fast '
@@ -114,27 +128,33 @@ class PlantNode(Node):
                             'with real_time: a tick whose state is ready later than its due '
                             'time by more than this is an overrun (s)')
         self.pacer = Pacer(params.sim.tc_s, tolerance) if real_time else None
-        self._pubs = {t: self.create_publisher(m, t, PUBLISH_QOS) for t, m in (
-            (CLOCK_TOPIC, Clock), (WHEELS_TOPIC, JointState), (PLANT_STATE_TOPIC, JointState),
-            (SAMPLES_TOPIC, Float64MultiArray), (law_state_topic('left'), JointState),
-            (law_state_topic('right'), JointState))}
+        self._pubs = {t: publisher(self, m, t) for t, m in (
+            (CLOCK_TOPIC, Clock), (WHEELS_TOPIC, JointState),
+            (PLANT_STATE_TOPIC, Float64MultiArray), (SAMPLES_TOPIC, Float64MultiArray))}
         self._inputs: dict[str, dict[int, bytes]] = {t: {} for t in _INPUT_OWNERS}
+        #: one decoder per input topic (each topic keeps its layout from step to step)
+        self._decode = {t: JointStateDecoder().decode for t in _OWNERS}
         for topic in _INPUT_OWNERS:
             self.create_subscription(JointState, topic, self._store(topic), LOOP_QOS, raw=True)
         self._enc_wheels = messages.wheels_encoder()
-        self._enc_state = messages.plant_state_encoder()
         self._enc_samples = messages.samples_encoder([n for n, _u in SAMPLE_FIELDS])
-        self._enc_law: dict[str, object] = {}
+        #: the law each side's state channels are named for, and the /plant/state encoder
+        self._state_laws = (self.law_name, self.law_name)
+        self._enc_state = messages.plant_state_encoder(law_names(self.law_name)[1],
+                                                       law_names(self.law_name)[1])
+        #: switching mode: the law states the controllers sent for the tick's end
+        self._law_states: list[list[float]] | None = None
         if self.exchange == 'switching':
             self._fixed = {side: fixed_switches() for side in SIDES}
             self._enc_meas = messages.measurement_encoder()
             self.ts_ns = int(round(ts * 1e9))
             for side in SIDES:
-                self._pubs[measurement_topic(side)] = self.create_publisher(
-                    JointState, measurement_topic(side), PUBLISH_QOS)
-                box = self._inputs[switching_topic(side)] = {}
-                self.create_subscription(JointState, switching_topic(side), self._put(box),
-                                         LOOP_QOS, raw=True)
+                self._pubs[measurement_topic(side)] = publisher(self, JointState,
+                                                                measurement_topic(side))
+                for topic in (switching_topic(side), law_state_topic(side)):
+                    box = self._inputs[topic] = {}
+                    self.create_subscription(JointState, topic, self._put(box), LOOP_QOS,
+                                             raw=True)
 
     def _store(self, topic: str):
         return self._put(self._inputs[topic])
@@ -156,6 +176,8 @@ class PlantNode(Node):
         subs = {CLOCK_TOPIC: 1 + rec, DRIVER_TOPIC: 2 + rec, DIFFERENTIAL_TOPIC: 2 + rec,
                 WHEELS_TOPIC: 2 + rec, command_topic('left'): 1 + rec,
                 command_topic('right'): 1 + rec}
+        if self.exchange == 'switching':
+            subs.update({law_state_topic(side): 1 + rec for side in SIDES})
         for topic, n in subs.items():
             if self.count_subscribers(topic) < n:
                 missing.append(f'{n} subscribers on {topic}')
@@ -168,7 +190,7 @@ class PlantNode(Node):
                 if self.count_publishers(switching_topic(side)) < 1:
                     missing.append(f'a publisher on {switching_topic(side)}')
         if rec:
-            for topic in (PLANT_STATE_TOPIC, SAMPLES_TOPIC, *map(law_state_topic, SIDES)):
+            for topic in (PLANT_STATE_TOPIC, SAMPLES_TOPIC):
                 if self.count_subscribers(topic) < 1:
                     missing.append(f'the recorder on {topic}')
         return missing
@@ -190,22 +212,38 @@ class PlantNode(Node):
 
     # --- the loop ---------------------------------------------------------------------------
     def publish_state(self, t_ns: int) -> None:
+        """The outputs at t_ns: the wheels every tick; at the start of a vehicle period the
+        clock and the finished period's states and samples."""
         speeds, torques = self.host.wheel_outputs()
-        self._last_state = (encode_clock(t_ns),
-                            self._enc_wheels.encode(t_ns, (), speeds.tolist(), torques.tolist()),
-                            self._enc_state.encode(t_ns, self.host.state_channels()))
-        self.republish_state()
+        self._wheels = self._enc_wheels.encode(t_ns, (), speeds.tolist(), torques.tolist())
+        # the wheel speeds first: they are what the next step waits for (the controllers'
+        # answer); the rest only feeds the driver's preview and the recorder
+        self._pubs[WHEELS_TOPIC].publish(self._wheels)
+        self._states.append([t_ns * 1e-9, *self.host.state_channels(self._law_states)])
+        if t_ns % self.tv_ns == 0:
+            self._clock = encode_clock(t_ns)
+            self._pubs[CLOCK_TOPIC].publish(self._clock)
+            self._pubs[PLANT_STATE_TOPIC].publish(self._enc_state.encode(
+                np.array(self._states)))
+            self._states.clear()
+            if self._rows:
+                self._pubs[SAMPLES_TOPIC].publish(self._enc_samples.encode(
+                    self._block[:self._rows]))
+                self._rows = 0
 
     def republish_state(self) -> None:
-        clock, wheels, state = self._last_state
-        # the wheel speeds first: they are what the next step waits for (the controllers'
-        # answer); the clock and the rest only feed the driver's preview and the recorder
-        self._pubs[WHEELS_TOPIC].publish(wheels)
-        self._pubs[CLOCK_TOPIC].publish(clock)
-        self._pubs[PLANT_STATE_TOPIC].publish(state)
+        """The present step's wheels again, and the last clock (the driver answers it with
+        the commands it sent for it)."""
+        self._pubs[WHEELS_TOPIC].publish(self._wheels)
+        self._pubs[CLOCK_TOPIC].publish(self._clock)
+
+    def tick_inputs(self, t_ns: int) -> tuple[str, ...]:
+        """The topics step t_ns waits for: both commands, and at the start of a vehicle
+        period the driver's."""
+        return _VEHICLE_INPUTS if t_ns % self.tv_ns == 0 else _TICK_INPUTS
 
     def wait_inputs(self, t_ns: int, spin_once, republish,
-                    topics: tuple[str, ...] = tuple(_INPUT_OWNERS)) -> dict[str, bytes]:
+                    topics: tuple[str, ...] = _VEHICLE_INPUTS) -> dict[str, bytes]:
         """The inputs of step t_ns (default: the three commands). The step's outputs are
         published again every quarter of the timeout while inputs are missing (a message lost
         to a late match); the other nodes answer a repeated step from their cache, so nothing
@@ -236,36 +274,46 @@ class PlantNode(Node):
             spin_once(0.01)
 
     def step(self, t_ns: int, inputs: dict[str, bytes], spin_once=None) -> None:
-        _t, _f, names, driver, _v, _e = decode_joint_state(inputs[DRIVER_TOPIC])
-        if tuple(names) != DRIVER_CHANNELS:
-            raise NodeFault(f'plant: {DRIVER_TOPIC} channels {names}, expected '
-                            f'{list(DRIVER_CHANNELS)}')
+        if DRIVER_TOPIC in inputs:
+            _t, _f, names, driver, _v, _e = self._decode[DRIVER_TOPIC](inputs[DRIVER_TOPIC])
+            if tuple(names) != DRIVER_CHANNELS:
+                raise NodeFault(f'plant: {DRIVER_TOPIC} channels {names}, expected '
+                                f'{list(DRIVER_CHANNELS)}')
+            self._driver = driver.tolist()
+        t_next = t_ns + self.tc_ns
         try:
+            laws = []
             for side in SIDES:
-                _t, law, _n, params, _v, _e = decode_joint_state(inputs[command_topic(side)])
+                _t, law, _n, params, _v, _e = self._decode[command_topic(side)](
+                    inputs[command_topic(side)])
                 self.host.set_law_command(side, law, params)
-                if side not in self._enc_law or self._enc_law[side][0] != law:
-                    self._enc_law[side] = (law, messages.law_state_encoder(law,
-                                                                           law_names(law)[1]))
+                laws.append(law)
+            if tuple(laws) != self._state_laws:
+                # new state columns: the rows so far go out under the old ones
+                if self._states:
+                    self._pubs[PLANT_STATE_TOPIC].publish(self._enc_state.encode(
+                        np.array(self._states)))
+                    self._states.clear()
+                self._state_laws = tuple(laws)
+                self._enc_state = messages.plant_state_encoder(
+                    *(law_names(law)[1] for law in laws))
             if self.exchange == 'tick':
-                samples = self.host.step(driver.tolist()).array
+                samples = self.host.step(self._driver).array
             else:
-                samples = self.switching_periods(driver.tolist(), spin_once)
+                samples = self.switching_periods(self._driver, spin_once, t_next)
         except (PlantError, ValueError) as exc:
             raise NodeFault(f'plant: {exc}') from None
-        t_next = t_ns + self.tc_ns
+        n = samples.shape[0]
+        self._block[self._rows:self._rows + n] = samples
+        self._rows += n
         if self.pacer is not None and self.pacer.wait(t_next // self.tc_ns):
             self.host.pacing_overruns += 1
         self.publish_state(t_next)
-        if self.exchange == 'tick':     # in switching mode the controllers host the laws
-            for side in SIDES:
-                self._pubs[law_state_topic(side)].publish(
-                    self._enc_law[side][1].encode(t_next, self.host.laws[side].state.tolist()))
-        self._pubs[SAMPLES_TOPIC].publish(self._enc_samples.encode(samples))
 
-    def switching_periods(self, driver: list[float], spin_once):
+    def switching_periods(self, driver: list[float], spin_once, t_next: int):
         """One tick in switching exchange mode: per period, send each controller what its law
-        measures, wait for its switching state, advance one period with those states. The
+        measures, wait for its switching state, advance one period with those states; at the
+        end, the laws' states the controllers sent (they go into /plant/state). The
         measurement is the kernel's own (Plant.measure), so the law sees exactly the values it
         would see hosted in the kernel."""
         plant = self.host.plant
@@ -283,12 +331,17 @@ class PlantNode(Node):
             got = self.wait_inputs(t_p, spin_once, send,
                                    tuple(switching_topic(s) for s in SIDES))
             for side in SIDES:
-                _t, _f, _n, sw, _v, _e = decode_joint_state(got[switching_topic(side)])
+                _t, _f, _n, sw, _v, _e = self._decode[switching_topic(side)](
+                    got[switching_topic(side)])
                 self._fixed[side].params[:3] = sw
             rows.append(plant.advance_periods(self._fixed['left'], self._fixed['right'], road,
                                               1).array)
         samples = np.concatenate(rows)
         self.host.tick_done(samples)
+        got = self.wait_inputs(t_next, spin_once, send, tuple(law_state_topic(s) for s in SIDES))
+        self._law_states = [
+            self._decode[law_state_topic(side)](got[law_state_topic(side)])[3].tolist()
+            for side in SIDES]
         return samples
 
 
@@ -307,9 +360,18 @@ def spin(node: PlantNode) -> None:
         node.pacer.start()
     node.publish_state(0)
     t0 = time.perf_counter()
+    # progress in the log every 10 % of a run longer than a minute of simulated time
+    tenth = n_ticks // 10 if node.duration_s > 60.0 else n_ticks + 1
     for k in range(n_ticks):
         t_ns = k * node.tc_ns
-        node.step(t_ns, node.wait_inputs(t_ns, spin_once, node.republish_state), spin_once)
+        node.step(t_ns, node.wait_inputs(t_ns, spin_once, node.republish_state,
+                                         node.tick_inputs(t_ns)), spin_once)
+        if (k + 1) % tenth == 0 and k + 1 < n_ticks:
+            wall = time.perf_counter() - t0
+            sim = (k + 1) * node.tc_ns * 1e-9
+            node.get_logger().info(
+                f'progress: {sim:.0f} of {node.duration_s:g} s simulated ({sim / wall:.2f}x '
+                f'real time, ETA {(node.duration_s - sim) * wall / sim:.0f} s)')
     wall = time.perf_counter() - t0
     # the last state must reach the recorder before this process exits
     from rclpy.duration import Duration

@@ -36,11 +36,18 @@ import numpy as np
 import yaml
 
 from ev_common.bag import BagError, read_bag, read_metadata, read_topics, recording_problems
-from ev_common.cdr import NS_PER_S, decode_float64_multi_arrays, decode_joint_states
+from ev_common.cdr import (
+    NS_PER_S,
+    decode_float64_multi_array,
+    decode_float64_multi_arrays,
+    decode_joint_states,
+)
 from ev_common.topics import (
     BRAKE_CHANNELS,
+    CONTRACT_VERSION,
     DIFFERENTIAL_TOPIC,
     DRIVER_TOPIC,
+    PLANT_STATE_CHANNELS,
     PLANT_STATE_TOPIC,
     SAMPLES_TOPIC,
     SIDE_WHEELS,
@@ -48,7 +55,7 @@ from ev_common.topics import (
     WHEEL_NAMES,
     WHEELS_TOPIC,
     command_topic,
-    law_state_topic,
+    law_state_channels,
 )
 from ev_driver.profiles import SpeedTrace, load_profile
 from ev_plant.layout import SAMPLE_FIELDS
@@ -229,6 +236,35 @@ def _concat(parts: list, topic: str, path) -> tuple:
     return t, first[1], first[2], joined
 
 
+def _state_blocks(block) -> list[tuple[list, np.ndarray]]:
+    """A chunk's /plant/state messages as (dims, rows) groups: one for a block of one length,
+    one per message otherwise (the one-row state at t_0 shares a chunk with the periods')."""
+    if isinstance(block, np.ndarray):
+        return [decode_float64_multi_arrays(block)]
+    return [decode_float64_multi_array(b) for b in block]
+
+
+def _state_rows(parts: list, keep: tuple[str, ...], path) -> tuple[list[str], np.ndarray]:
+    """The /plant/state rows of every message in time order, restricted to the channels in
+    ``keep`` (column by name: messages of other columns, e.g. another law's, leave NaN)."""
+    groups = [g for _times, value in parts for g in value]
+    if not groups:
+        raise BagError(f'{path}: no topic {PLANT_STATE_TOPIC!r} in the bag')
+    times, blocks = [], []
+    labels = [dims[1][0].split(',') for dims, _data in groups]
+    names = [k for k in keep if any(k in lab for lab in labels)]
+    for (_dims, data), label in zip(groups, labels):
+        rows = np.full((data.shape[0], len(names)), np.nan)
+        for j, name in enumerate(names):
+            if name in label:
+                rows[:, j] = data[:, label.index(name)]
+        blocks.append(rows)
+        times.append(rows[:, 0])
+    rows = np.concatenate(blocks)
+    # a chunk's messages of one length come together (iter_topic_blocks): restore time order
+    return names, rows[np.argsort(np.concatenate(times), kind='stable')]
+
+
 def load_run(path: str | Path, accept_incomplete: bool = False) -> RunData:
     """Decode a finished bag chunk by chunk (:func:`ev_common.bag.read_topics`): a 30 min run
     loads in seconds and keeps only the numbers the analysis needs. A bag whose recording is
@@ -239,6 +275,10 @@ def load_run(path: str | Path, accept_incomplete: bool = False) -> RunData:
         read_bag(path)              # the clear error (missing, or only a .partial)
     raw_meta = read_metadata(path)
     meta = {k: yaml.safe_load(v['yaml']) for k, v in raw_meta.items() if 'yaml' in v}
+    version = meta.get('rig.contract', {}).get('version', 1)
+    if version != CONTRACT_VERSION:
+        raise BagError(f'{path}: written with topic contract v{version}; this rig reads '
+                       f'v{CONTRACT_VERSION} (docs/topics.md): run it again to analyse it')
     problems = recording_problems(raw_meta)
     if problems and not accept_incomplete:
         raise BagError(f'{path}: the recording is incomplete: {"; ".join(problems)} (pass '
@@ -248,34 +288,39 @@ def load_run(path: str | Path, accept_incomplete: bool = False) -> RunData:
               file=sys.stderr)
     cmd_keep = ('torque_reference_n_m_front', 'torque_reference_n_m_rear',
                 'flux_reference_wb') + BRAKE_CHANNELS
+    state_keep = ('t_s', *PLANT_STATE_CHANNELS, *(
+        c for side in SIDES for c in law_state_channels(side, LAW_STATE_KEPT)))
     decoders = {
         DRIVER_TOPIC: _joint_states(),
         DIFFERENTIAL_TOPIC: _joint_states(fields='velocity'),
         WHEELS_TOPIC: _joint_states(fields='velocity+effort'),
-        PLANT_STATE_TOPIC: _joint_states(),
+        PLANT_STATE_TOPIC: _state_blocks,
         SAMPLES_TOPIC: decode_float64_multi_arrays,
         **{command_topic(s): _joint_states(cmd_keep) for s in SIDES},
-        **{law_state_topic(s): _joint_states(LAW_STATE_KEPT) for s in SIDES},
     }
     raw = read_topics(path, decoders)
     t_d, _f, names_d, pos_d = _concat(raw[DRIVER_TOPIC], DRIVER_TOPIC, path)
     t_r, _f, names_r, (vel_r,) = _concat(raw[DIFFERENTIAL_TOPIC], DIFFERENTIAL_TOPIC, path)
     t_w, _f, names_w, (vel_w, eff_w) = _concat(raw[WHEELS_TOPIC], WHEELS_TOPIC, path)
-    t_s, _f, names_s, pos_s = _concat(raw[PLANT_STATE_TOPIC], PLANT_STATE_TOPIC, path)
+    names_s, pos_s = _state_rows(raw[PLANT_STATE_TOPIC], state_keep, path)
     order_r = [names_r.index(w) for w in WHEEL_NAMES]
     order_w = [names_w.index(w) for w in WHEEL_NAMES]
     # the ticks the plant advanced: a graph may also have answered the final state (t_N)
-    n_cmd = min(len(t_d), len(t_r), len(t_w) - 1)
+    commands = {side: _concat(raw[command_topic(side)], command_topic(side), path)
+                for side in SIDES}
+    # the plant's state comes per vehicle period: an incomplete bag may end a period after its
+    # last state row, and the analysis takes the ticks that have both
+    n_plant = min(len(t_w), len(pos_s))
+    t_w, vel_w, eff_w, pos_s = t_w[:n_plant], vel_w[:n_plant], eff_w[:n_plant], pos_s[:n_plant]
+    n_cmd = min(n_plant - 1, *(len(c[0]) for c in commands.values()))
     torque_ref = np.zeros((n_cmd, 4))
     flux_ref = np.full((n_cmd, 4), float(
         meta.get('rig.inverter_controller', {}).get('dtc', {}).get('flux_reference_wb', np.nan)))
     brake = np.zeros((n_cmd, 4))
     law_state = {}
     for side in SIDES:
-        t_c, _law, names_c, pos_c = _concat(raw[command_topic(side)], command_topic(side), path)
-        n_cmd = min(n_cmd, len(t_c))
+        t_c, _law, names_c, pos_c = commands[side]
         front, rear = (WHEEL_NAMES.index(w) for w in SIDE_WHEELS[side])
-        torque_ref, flux_ref, brake = torque_ref[:n_cmd], flux_ref[:n_cmd], brake[:n_cmd]
         if 'flux_reference_wb' in names_c:
             flux_ref[:, front] = flux_ref[:, rear] = pos_c[:n_cmd,
                                                            names_c.index('flux_reference_wb')]
@@ -284,9 +329,10 @@ def load_run(path: str | Path, accept_incomplete: bool = False) -> RunData:
         if BRAKE_CHANNELS[0] in names_c:
             brake[:, front] = pos_c[:n_cmd, names_c.index(BRAKE_CHANNELS[0])]
             brake[:, rear] = pos_c[:n_cmd, names_c.index(BRAKE_CHANNELS[1])]
-        _t, _law, names_l, pos_l = _concat(raw[law_state_topic(side)], law_state_topic(side),
-                                           path)
-        law_state[side] = _channels(names_l, pos_l)
+        # the law's state at each tick's end: /plant/state's <side>_ channels after t_0
+        prefix = f'{side}_'
+        law_state[side] = {n[len(prefix):]: pos_s[1:n_cmd + 1, i] for i, n in enumerate(names_s)
+                           if n.startswith(prefix) and n not in PLANT_STATE_CHANNELS}
     parts = raw[SAMPLES_TOPIC]
     fields = list(SAMPLE_NAMES)
     samples = np.zeros((0, len(fields)))
@@ -296,8 +342,15 @@ def load_run(path: str | Path, accept_incomplete: bool = False) -> RunData:
     tc = float(meta['rig.plant']['sim']['tc_s'])
     t_col = samples[:, fields.index('t_s')] if samples.size else np.zeros(0)
     sample_tick = np.floor(t_col / tc + 1e-6).astype(np.int64)
-    return RunData(meta, t_d[:n_cmd] / NS_PER_S, _channels(names_d, pos_d[:n_cmd]),
-                   vel_r[:n_cmd][:, order_r], t_w / NS_PER_S, vel_w[:, order_w],
+    # the driver's and the differential's vehicle-rate values, held over each period's ticks
+    # (as the plant and the controllers hold them)
+    t_cmd = t_c[:n_cmd]
+    i_d = np.searchsorted(t_d, t_cmd, side='right') - 1
+    i_r = np.searchsorted(t_r, t_cmd, side='right') - 1
+    if n_cmd and (i_d[0] < 0 or i_r[0] < 0):
+        raise BagError(f'{path}: no {DRIVER_TOPIC} or {DIFFERENTIAL_TOPIC} at the first tick')
+    return RunData(meta, t_cmd / NS_PER_S, _channels(names_d, pos_d[i_d]),
+                   vel_r[i_r][:, order_r], t_w / NS_PER_S, vel_w[:, order_w],
                    eff_w[:, order_w], _channels(names_s, pos_s), torque_ref, flux_ref, brake,
                    law_state,
                    samples, fields, sample_tick)

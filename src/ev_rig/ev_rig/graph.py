@@ -126,12 +126,13 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
         if real_time:
             rec += ['-p', 'real_time:=true']
         procs['recorder'] = _start('recorder', rec, env, log_dir)
-        procs['driver'] = _start('driver', ['-p', f'route:={route}', '-p', f'tc_s:={sim.tc_s}'],
+        procs['driver'] = _start('driver', ['-p', f'route:={route}', '-p', f'tv_s:={sim.tv_s}'],
                                  env, log_dir)
         procs['differential'] = _start('differential', [], env, log_dir)
         for side in ('left', 'right'):
             procs[f'inverter_controller_{side}'] = _start('inverter_controller', [
-                side, '-p', f'tc_s:={sim.tc_s}', '-p', f'ts_s:={sim.ts_s}',
+                side, '-p', f'tv_s:={sim.tv_s}', '-p', f'tc_s:={sim.tc_s}',
+                '-p', f'ts_s:={sim.ts_s}',
                 '-p', f'exchange:={exchange}', *selection], env, log_dir,
                 f'inverter_controller_{side}')
         plant_args = ['-p', f'duration_s:={r.duration_s}',
@@ -167,9 +168,17 @@ class GraphInterrupted(KeyboardInterrupt):
 
 
 def _wait_for_plant(procs, plant_log, on_running, step_timeout_s) -> None:
-    """Until the plant exits, or another node dies and the plant does not stop on its own."""
+    """Until the plant exits, or another node dies and the plant does not stop on its own.
+    The plant's progress lines (a long run logs one every 10 %) are echoed to stderr."""
+    seen = 0
     while procs['plant'].poll() is None:
-        if on_running is not None and 'starting:' in plant_log.read_text():
+        text = plant_log.read_text() if plant_log.is_file() else ''
+        complete = text.rfind('\n') + 1          # whole lines only
+        for line in text[seen:complete].splitlines():
+            if 'progress:' in line:
+                print(f'graph: plant {line.split("progress: ", 1)[1]}', file=sys.stderr)
+        seen = max(seen, complete)
+        if on_running is not None and 'starting:' in text:
             on_running(procs)
             on_running = None
         dead = [n for n, p in procs.items() if n != 'plant' and p.poll() is not None]
@@ -182,6 +191,25 @@ def _wait_for_plant(procs, plant_log, on_running, step_timeout_s) -> None:
                 time.sleep(0.05)
             break
         time.sleep(0.1)
+
+
+#: The nodes a run starts, by log name (``<log_dir>/<name>.log``).
+NODE_LOGS = ('plant', 'inverter_controller_left', 'inverter_controller_right', 'driver',
+             'differential', 'recorder')
+_STATS = re.compile(r'stats: cpu_s=([\d.]+) peak_rss_mb=([\d.]+) published=(\d+) taken=(\d+)')
+
+
+def node_stats(log_dir: Path) -> dict[str, tuple[float, float, int, int]]:
+    """Per node of a finished run: (CPU s, peak memory MB, messages published, messages taken),
+    from the line each node prints as it exits (ev_common.ros.NodeStats)."""
+    out = {}
+    for name in NODE_LOGS:
+        log = log_dir / f'{name}.log'
+        found = _STATS.findall(log.read_text()) if log.is_file() else []
+        if found:
+            cpu, rss, pub, take = found[-1]
+            out[name] = (float(cpu), float(rss), int(pub), int(take))
+    return out
 
 
 def stepping_time(codes: dict[str, int], log_dir: Path) -> tuple[int, float]:

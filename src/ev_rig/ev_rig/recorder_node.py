@@ -2,17 +2,19 @@
 
 Subscribes to every topic of the contract (ev_common.topics) raw, reliable, keep-all, and
 writes each message with its stamp as log time (the samples, which have no header, get the
-end of their tick: first row's time + rows x Ts); a repeated step's re-sent answer (same
+end of their vehicle period: first row's time + rows x Ts); a repeated step's re-sent answer (same
 topic, stamp and bytes) is written once through the same writer as the composed
 runner (profile ros2, cdr, ros2msg schemas; the run's parameters as metadata). On shutdown
 (Ctrl-C / SIGTERM from the launcher) it closes the bag and checks completeness: every topic
-must have one message per tick, consecutive, up to the last /clock. A gap or a short topic is
-an error (exit 3) that names the topics and the first missing stamp, rather than a short bag
-passing as a good one.
+must have one message per step of its schedule (ev_common.topics.SCHEDULES: per tick or per
+vehicle period), consecutive, up to the last /plant/wheels. A gap or a short topic is an error
+(exit 3) that names the topics and the first missing stamp, rather than a short bag passing as
+a good one.
 
 Parameters: ``bag`` (path), ``compression``, ``route``, ``plant_params_file``,
 ``controllers_file`` (the metadata), ``recording`` and ``sample_windows_s`` (the recording
-profile: which ticks' /plant/samples are written; all are still received and checked),
+profile: which vehicle periods' /plant/samples are written; all are still received and
+checked),
 ``delay_per_message_s`` (a test hook that makes the recorder deliberately slow).
 """
 from __future__ import annotations
@@ -28,7 +30,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from ev_common.bag import BagWriter, ends_early, mark_recording
-from ev_common.cdr import decode_float64_multi_array, decode_joint_state
+from ev_common.cdr import decode_float64_multi_array
 from ev_common.ros import (
     RECORD_QOS,
     NodeFault,
@@ -40,30 +42,33 @@ from ev_common.ros import (
 )
 from ev_common.topics import (
     CLOCK,
-    CLOCK_TOPIC,
     MULTI_ARRAY,
     PLANT_STATE_TOPIC,
+    SAMPLES_TOPIC,
     SWITCHING_MODE_TOPICS,
     TOPICS,
+    WHEELS_TOPIC,
 )
-from ev_rig.scenario import Scenario, resolve, sample_ticks
+from ev_rig.scenario import Scenario, resolve, sample_blocks
 
 _TYPES = {CLOCK: Clock, MULTI_ARRAY: Float64MultiArray}
-#: Topics the plant publishes once more than the others (its initial state at t_0).
-PLANT_FIRST = ('/clock', '/plant/wheels', '/plant/state')
 
 
-def samples_stamp_ns(data: bytes) -> int:
-    dims, rows = decode_float64_multi_array(data)
-    t0 = rows[0, 0]
-    ts = rows[1, 0] - t0 if rows.shape[0] > 1 else 0.0
-    return int(round((t0 + rows.shape[0] * ts) * 1e9))
+def samples_stamp_ns(data: bytes, ts_s: float) -> int:
+    """/plant/samples has no header: the end of its last switching period."""
+    _dims, rows = decode_float64_multi_array(data)
+    return int(round((rows[-1, 0] + ts_s) * 1e9))
 
 
-#: Topics stamped at the start of each tick (t_0 .. t_N-1, and t_N if the graph answered the
-#: plant's final state) and the plant's tick outputs (t_1 .. t_N); the rest is PLANT_FIRST.
-INPUT_TOPICS = ('/driver/command', '/differential/wheel_speed_reference',
-                '/inverter/left/command', '/inverter/right/command')
+def state_stamp_ns(data: bytes) -> int:
+    """/plant/state has no header: its last row's time (the end of its last tick)."""
+    _dims, rows = decode_float64_multi_array(data)
+    return int(round(rows[-1, 0] * 1e9))
+
+
+#: Topics stamped at the start of their step (t_0 .. the last step, and the one after it if
+#: the graph answered the plant's final output).
+INPUT_TOPICS = tuple(t.name for t in TOPICS if t.schedule.endswith('_input'))
 
 
 class StampTrack:
@@ -154,38 +159,47 @@ class StampTrack:
         return n
 
 
-def completeness(stamps: dict[str, StampTrack | list[int]], tc_ns: int,
+def completeness(stamps: dict[str, StampTrack | list[int]], tc_ns: int, tv_ns: int,
                  n_expected: int) -> list[str]:
-    """What is missing from a recording of a run of ``n_expected`` ticks (empty: complete).
-    ``stamps``: per topic a StampTrack, or the list of its stamps (tests)."""
+    """What is missing from a recording of a run of ``n_expected`` ticks of ``tc_ns``, with
+    vehicle periods of ``tv_ns`` (empty: complete), each topic against its schedule
+    (ev_common.topics.SCHEDULES). ``stamps``: per topic a StampTrack, or the list of its
+    stamps (tests)."""
     tracks = {}
-    for topic, value in stamps.items():
+    for t in TOPICS:
+        value = stamps.get(t.name, [])
+        step = tv_ns if t.schedule.startswith('vehicle') else tc_ns
         if isinstance(value, StampTrack):
-            tracks[topic] = value
+            tracks[t.name] = value
         else:
-            tracks[topic] = StampTrack(tc_ns)
+            tracks[t.name] = StampTrack(step)
             for t_ns in value:
-                tracks[topic].add(t_ns)
-    clock = tracks.get(CLOCK_TOPIC)
-    if clock is None or clock.last is None:
-        return ['no /clock was recorded']
-    n = clock.last // tc_ns
+                tracks[t.name].add(t_ns)
+    wheels = tracks[WHEELS_TOPIC]
+    if wheels.last is None:
+        return [f'no {WHEELS_TOPIC} was recorded']
+    n = wheels.last // tc_ns                    # the ticks the plant advanced
     problems = []
     if n < n_expected:
         problems.append(ends_early(n * tc_ns * 1e-9, n_expected * tc_ns * 1e-9,
                                    'the run stopped early, or the recorder lost the rest'))
-    for topic in (t.name for t in TOPICS if t.name not in SWITCHING_MODE_TOPICS):
-        track = tracks.get(topic) or StampTrack(tc_ns)
-        first = tc_ns if topic not in PLANT_FIRST and topic not in INPUT_TOPICS else 0
-        # inputs run to t_N-1, t_N (the graph answered the final state) or, in a run that
-        # stopped early, t_N+1 (the driver's preview)
-        ends = (n - 1, n, n + 1) if topic in INPUT_TOPICS else (n,)
-        if not any(track.is_run(first, e * tc_ns) for e in ends):
-            last = n * tc_ns
-            want = (last - first) // tc_ns + 1
+    for topic in (t for t in TOPICS if t.name not in SWITCHING_MODE_TOPICS):
+        track = tracks[topic.name]
+        step = track.step_ns
+        last_step = n * tc_ns // step           # vehicle periods: those begun by t_n
+        first = step if topic.schedule.endswith('_output') else 0
+        # inputs run to the last step, the next (the graph answered the final output) or,
+        # in a run that stopped early, one more (the driver's preview)
+        ends = ((last_step - 1, last_step, last_step + 1) if topic.schedule.endswith('_input')
+                else (last_step,))
+        if not any(track.is_run(first, e * step) for e in ends):
+            last = last_step * step
+            want = (last - first) // step + 1
             missing = track.first_missing(first, last)
             where = f' (first missing at {missing * 1e-9:.6f} s)' if missing is not None else ''
-            problems.append(f'{topic}: {track.within(first, last)} of {want} ticks{where}')
+            unit = 'vehicle periods' if step == tv_ns and tv_ns != tc_ns else 'ticks'
+            problems.append(f'{topic.name}: {track.within(first, last)} of {want} {unit}'
+                            f'{where}')
     return problems
 
 
@@ -224,14 +238,17 @@ class RecorderNode(Node):
                                     duration_s=duration, plant_params_file=plant_file or None,
                                     controllers_file=ctl_file or None, recording=recording,
                                     sample_windows_s=pairs))
-        # samples outside the profile's ticks are received (and checked for completeness)
-        # but not written
-        self.keep_samples = sample_ticks(scenario)
+        # samples outside the profile's vehicle periods are received (and checked for
+        # completeness) but not written
+        self.keep_samples = sample_blocks(scenario)
         self.tc_ns = int(round(scenario.plant.sim.tc_s * 1e9))
+        self.tv_ns = int(round(scenario.plant.sim.tv_s * 1e9))
+        self.ts_s = scenario.plant.sim.ts_s
         self.n_expected = scenario.n_ticks
         self.bag = BagWriter(Path(bag), TOPICS, scenario.metadata(), compression=compression)
         #: per topic what arrived, in memory flat with the run's length (StampTrack)
-        self.stamps = {t.name: StampTrack(self.tc_ns) for t in TOPICS}
+        self.stamps = {t.name: StampTrack(self.tv_ns if t.schedule.startswith('vehicle')
+                                          else self.tc_ns) for t in TOPICS}
         self.received = 0
         #: the last /plant/state (its pacing_overruns go into the bag's metadata)
         self.last_state: bytes | None = None
@@ -242,14 +259,17 @@ class RecorderNode(Node):
                                      RECORD_QOS, raw=True)
 
     def _writer(self, topic: str):
-        samples = topic == '/plant/samples'
+        samples = topic == SAMPLES_TOPIC
         inputs = topic in INPUT_TOPICS
         state = topic == PLANT_STATE_TOPIC
+        ts_s = self.ts_s
+        stamp = ((lambda d: samples_stamp_ns(d, ts_s)) if samples else
+                 state_stamp_ns if state else stamp_ns)
 
         recent: dict[int, bytes] = {}
 
         def cb(data: bytes) -> None:
-            t_ns = samples_stamp_ns(data) if samples else stamp_ns(data)
+            t_ns = stamp(data)
             if recent.get(t_ns) == data:
                 # a repeated step's re-sent answer: the same message again, recorded once
                 self.resent += 1
@@ -259,7 +279,7 @@ class RecorderNode(Node):
                 del recent[min(recent)]
             if inputs and t_ns > self.n_expected * self.tc_ns:
                 return          # the driver's preview of a tick after the run's last
-            k = t_ns // self.tc_ns - 1          # samples are stamped at their tick's end
+            k = t_ns // self.tv_ns - 1      # samples are stamped at their period's end
             if not samples or (0 <= k < len(self.keep_samples) and self.keep_samples[k]):
                 self.bag.write(topic, t_ns, data)
             self.stamps[topic].add(t_ns)
@@ -286,27 +306,27 @@ class RecorderNode(Node):
         """rig.pacing: whether the run was paced at real time and how many ticks overran."""
         overruns = 0
         if self.last_state is not None:
-            _t, _f, names, pos, _v, _e = decode_joint_state(self.last_state)
+            dims, rows = decode_float64_multi_array(self.last_state)
+            names = dims[1][0].split(',')
             if 'pacing_overruns' in names:
-                overruns = int(pos[names.index('pacing_overruns')])
-        # ticks advanced: the /clock messages after t_0
+                overruns = int(rows[-1, names.index('pacing_overruns')])
+        # ticks advanced: the /plant/wheels messages after t_0
         return {'real_time': bool(self.real_time), 'overruns': overruns,
-                'ticks': max(0, self.stamps[CLOCK_TOPIC].count - 1)}
+                'ticks': max(0, self.stamps[WHEELS_TOPIC].count - 1)}
 
     def close(self) -> None:
         pacing = self.pacing()
         self.bag.add_metadata('rig.pacing', {'yaml': yaml.safe_dump(pacing)})
-        problems = completeness(self.stamps, self.tc_ns, self.n_expected)
+        problems = completeness(self.stamps, self.tc_ns, self.tv_ns, self.n_expected)
         # the bag says itself whether it is whole (ev_rig.analysis refuses it otherwise)
         mark_recording(self.bag, problems)
         path = self.bag.close()
         if problems:
             raise NodeFault('recorder: the recording is incomplete (data was lost): '
                             + '; '.join(problems) + f'. Bag: {path}')
-        n = self.stamps[CLOCK_TOPIC].count
         paced = (f'; paced at real time, {pacing["overruns"]} overrun(s)'
                  if pacing['real_time'] else '')
-        print(f'recorder: {path}: complete, {n} clock ticks, '
+        print(f'recorder: {path}: complete, {pacing["ticks"]} ticks, '
               f'{self.received} messages ({self.resent} re-sent '
               f'duplicates of repeated steps not written twice){paced}', file=sys.stderr)
 

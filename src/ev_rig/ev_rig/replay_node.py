@@ -27,7 +27,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from ev_common.bag import BagError, read_bag, recording_problems
-from ev_common.ros import LOOP_QOS, PUBLISH_QOS, NodeFault, declare, run_node, stamp_ns
+from ev_common.ros import LOOP_QOS, NodeFault, declare, publisher, run_node, stamp_ns
 from ev_common.topics import CLOCK, MULTI_ARRAY
 
 _TYPES = {CLOCK: Clock, MULTI_ARRAY: Float64MultiArray}
@@ -66,7 +66,7 @@ class ReplayNode(Node):
         self._pubs = {}
         for topic in topics:
             msg_type = _TYPES.get(bag.types[topic], JointState)
-            self._pubs[topic] = self.create_publisher(msg_type, topic, PUBLISH_QOS)
+            self._pubs[topic] = publisher(self, msg_type, topic)
             for t_ns, data in bag.messages[topic]:
                 by_time[t_ns].append((topic, data))
         self.steps = sorted(by_time.items())

@@ -1,13 +1,16 @@
 """The composed runner: the rig's components in one process, in the schedule of the ROS graph.
 
-Per control tick k (time t_k = k Tc, integer nanoseconds, no accumulated rounding):
+Per control tick k (time t_k = k Tc, integer nanoseconds, no accumulated rounding), with m =
+Tv / Tc ticks per vehicle period:
 
-1. driver: /driver/command at t_k from the profile;
-2. electronic differential: /differential/wheel_speed_reference at t_k;
-3. inverter controllers (left, right): speed loops on the wheel speeds the plant published at
+1. at the start of a vehicle period (k a multiple of m): driver: /driver/command at t_k from the
+   profile; electronic differential: /differential/wheel_speed_reference at t_k (both held for
+   the period's ticks);
+2. inverter controllers (left, right): speed loops on the wheel speeds the plant published at
    t_k, law parameters -> /inverter/<side>/command at t_k;
-4. plant (tick mode, hosting both laws): advances [t_k, t_k+1) in one batched call and publishes
-   /clock, /plant/wheels, /plant/state, /plant/samples and /inverter/<side>/law_state at t_k+1.
+3. plant (tick mode, hosting both laws): advances [t_k, t_k+1) in one batched call and publishes
+   /plant/wheels at t_k+1; at the end of a vehicle period also /clock and the period's
+   /plant/state (one row per tick, with the laws' states) and /plant/samples.
 
 Before the first tick the plant publishes its initial /clock, /plant/wheels and /plant/state at
 t_0. Every message is CDR-encoded as the nodes publish it and written to an MCAP bag
@@ -23,11 +26,12 @@ import time
 from pathlib import Path
 from typing import Callable
 
+import numpy as np
 import yaml
 
 from ev_common import messages
 from ev_common.bag import BagWriter, ends_early, mark_recording
-from ev_common.cdr import NS_PER_S, clock_layout, encode_clock
+from ev_common.cdr import NS_PER_S, encode_clock
 from ev_common.topics import (
     CLOCK_TOPIC,
     DIFFERENTIAL_TOPIC,
@@ -40,7 +44,6 @@ from ev_common.topics import (
     WHEEL_NAMES,
     WHEELS_TOPIC,
     command_topic,
-    law_state_topic,
 )
 from ev_controllers.differential import wheel_speed_references
 from ev_controllers.inverter_controller import (
@@ -52,7 +55,7 @@ from ev_controllers.inverter_controller import (
 from ev_driver.driver import Driver
 from ev_plant.host import PlantHost
 from ev_plant.layout import SAMPLE_FIELDS
-from ev_rig.scenario import ResolvedScenario, sample_ticks
+from ev_rig.scenario import ResolvedScenario, sample_blocks
 
 _WHEEL_INDEX = {w: i for i, w in enumerate(WHEEL_NAMES)}
 SAMPLE_NAMES = tuple(n for n, _u in SAMPLE_FIELDS)
@@ -117,7 +120,7 @@ def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
     complete, readable bag (``RunResult.interrupted``); any other error closes the bag too and
     is re-raised. ``on_tick(k)`` is called after each tick (tests use it to interrupt).
 
-    A tick's ten messages are encoded together by one :class:`ev_common.bag.TickFrame`; the
+    A tick's three messages are encoded together by one :class:`ev_common.bag.TickFrame`; the
     bytes are those of encoding each message on its own (as a node publishes it).
     """
     sim = r.plant.sim
@@ -133,19 +136,18 @@ def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
     i_rf, i_rr = front_rear['right']
 
     enc_wheels = messages.wheels_encoder()
-    enc_state = messages.plant_state_encoder()
+    enc_state = messages.plant_state_encoder(state_names, state_names)
+    enc_driver, enc_ref = messages.driver_encoder(), messages.reference_encoder()
+    enc_samples = messages.samples_encoder(SAMPLE_NAMES)
     lay_cmd = messages.command_encoder(law_name, command_names(law_name)).layout
-    lay_law = messages.law_state_encoder(law_name, state_names).layout
     tick_messages = [
-        (DRIVER_TOPIC, messages.driver_encoder().layout, 0),
-        (DIFFERENTIAL_TOPIC, messages.reference_encoder().layout, 0),
         (command_topic('left'), lay_cmd, 0), (command_topic('right'), lay_cmd, 0),
-        (CLOCK_TOPIC, clock_layout(), 1), (WHEELS_TOPIC, enc_wheels.layout, 1),
-        (PLANT_STATE_TOPIC, enc_state.layout, 1), (law_state_topic('left'), lay_law, 1),
-        (law_state_topic('right'), lay_law, 1)]
-    samples_message = (SAMPLES_TOPIC,
-                       messages.samples_encoder(SAMPLE_NAMES).layout(sim.periods_per_tick), 1)
-    keep_samples = sample_ticks(r).tolist()
+        (WHEELS_TOPIC, enc_wheels.layout, 1)]
+    m = sim.ticks_per_vehicle_period
+    keep_samples = sample_blocks(r).tolist()
+    block = np.zeros((m * sim.periods_per_tick, len(SAMPLE_NAMES)))
+    rows = sim.periods_per_tick
+    states: list[list[float]] = []
 
     t_compile = time.perf_counter()
     host.prepare(law_name, driver.command(0.0))
@@ -156,24 +158,28 @@ def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
     k = 0
     interrupted = False
     with BagWriter(bag_path, TOPICS, r.metadata(), compression=compression) as bag:
-        frame = bag.frame(tick_messages + [samples_message], tail=True)
+        frame = bag.frame(tick_messages)
         pack, write_frame = frame.pack, frame.write
-        # the recording profile's ticks without /plant/samples
-        frame_ticks = bag.frame(tick_messages)
-        pack_ticks, write_ticks = frame_ticks.pack, frame_ticks.write
+        write = bag.write
         try:
             # the plant's publication of its initial state, at t_0
             speeds_a, torques_a = host.wheel_outputs()
-            bag.write(CLOCK_TOPIC, 0, encode_clock(0))
-            bag.write(WHEELS_TOPIC, 0, enc_wheels.encode(0, (), speeds_a.tolist(),
-                                                         torques_a.tolist()))
-            bag.write(PLANT_STATE_TOPIC, 0, enc_state.encode(0, host.state_channels()))
+            write(WHEELS_TOPIC, 0, enc_wheels.encode(0, (), speeds_a.tolist(),
+                                                     torques_a.tolist()))
+            write(PLANT_STATE_TOPIC, 0, enc_state.encode(np.array([[0.0,
+                                                                     *host.state_channels()]])))
+            write(CLOCK_TOPIC, 0, encode_clock(0))
             speeds = speeds_a.tolist()
             for k in range(n_ticks):
                 t_a = k * tc_ns
                 t_b = t_a + tc_ns
-                cmd = driver.command(t_a * 1e-9)
-                w_left, w_right = wheel_speed_references(cmd[0], cmd[1], r.differential)
+                j, i = divmod(k, m)
+                if i == 0:          # a vehicle period starts: the driver and the differential
+                    cmd = driver.command(t_a * 1e-9)
+                    w_left, w_right = wheel_speed_references(cmd[0], cmd[1], r.differential)
+                    write(DRIVER_TOPIC, t_a, enc_driver.encode(t_a, cmd))
+                    write(DIFFERENTIAL_TOPIC, t_a, enc_ref.encode(
+                        t_a, (), (w_left, w_right, w_left, w_right)))
                 p_left = controllers['left'].tick(w_left, speeds[i_lf], speeds[i_lr])
                 host.set_law_command('left', law_name, p_left)
                 p_right = controllers['right'].tick(w_right, speeds[i_rf], speeds[i_rr])
@@ -184,20 +190,18 @@ def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
                 seq_a, seq_b = k + 1, k + 2
                 tt_a, tt_b = (t_a, t_a), (t_b, t_b)
                 st_a, st_b = divmod(t_a, NS_PER_S), divmod(t_b, NS_PER_S)
-                values = (
-                    seq_a, tt_a, st_a, cmd,
-                    seq_a, tt_a, st_a, (w_left, w_right, w_left, w_right),
-                    seq_a, tt_a, st_a, p_left,
-                    seq_a, tt_a, st_a, p_right,
-                    seq_b, tt_b, st_b,
-                    seq_b, tt_b, st_b, speeds, torques.tolist(),
-                    seq_b, tt_b, st_b, host.state_channels(),
-                    seq_b, tt_b, st_b, host.laws['left'].state.tolist(),
-                    seq_b, tt_b, st_b, host.laws['right'].state.tolist())
-                if keep_samples[k]:
-                    write_frame(pack(*values, seq_b, tt_b, samples.array), (t_a, t_b))
-                else:
-                    write_ticks(pack_ticks(*values), (t_a, t_b))
+                write_frame(pack(seq_a, tt_a, st_a, p_left,
+                                 seq_a, tt_a, st_a, p_right,
+                                 seq_b, tt_b, st_b, speeds, torques.tolist()), (t_a, t_b))
+                states.append([t_b * 1e-9, *host.state_channels()])
+                if keep_samples[j]:
+                    block[i * rows:(i + 1) * rows] = samples.array
+                if i == m - 1:      # the vehicle period ends: clock, states and samples
+                    write(CLOCK_TOPIC, t_b, encode_clock(t_b))
+                    write(PLANT_STATE_TOPIC, t_b, enc_state.encode(np.array(states)))
+                    states.clear()
+                    if keep_samples[j]:
+                        write(SAMPLES_TOPIC, t_b, enc_samples.encode(block))
                 if on_tick is not None:
                     on_tick(k)
                 prog.update(t_b * 1e-9)

@@ -33,6 +33,7 @@ from ev_common.config import (
     read_yaml_mapping,
     to_mapping,
 )
+from ev_common.topics import CONTRACT_VERSION
 from ev_controllers.params import (
     DifferentialParams,
     InverterControllerParams,
@@ -122,7 +123,8 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
 #: recorded every tick in every profile, so the lockstep record stays complete).
 RECORDING = {
     'full': 'per-switching-period samples every tick (~2.5 MB per simulated second)',
-    'windows': 'samples only in the ticks that start inside sample_windows_s',
+    'windows': 'samples only of the vehicle periods with a tick that starts inside '
+               'sample_windows_s',
     'ticks': 'no per-switching-period samples: tick-rate topics only',
     'auto': f'full for runs up to {120:d} s, windows beyond',
 }
@@ -152,6 +154,10 @@ class ResolvedScenario:
     def n_ticks(self) -> int:
         return int(round(self.duration_s / self.plant.sim.tc_s))
 
+    @property
+    def n_vehicle_periods(self) -> int:
+        return int(round(self.duration_s / self.plant.sim.tv_s))
+
     def metadata(self) -> dict[str, dict[str, str]]:
         """MCAP metadata records: the scenario and every parameter set, as YAML text."""
         def dump(obj) -> dict[str, str]:
@@ -165,6 +171,7 @@ class ResolvedScenario:
                 'recording_in_force': self.recording,
                 'sample_windows_in_force_s': [list(w) for w in self.sample_windows_s],
                 'profile': profile}, sort_keys=False)},
+            'rig.contract': {'yaml': yaml.safe_dump({'version': CONTRACT_VERSION})},
             'rig.plant': dump(self.plant),
             'rig.inverter_controller': dump(self.controller),
             'rig.differential': dump(self.differential),
@@ -191,6 +198,11 @@ def resolve(s: Scenario) -> ResolvedScenario:
     duration = profile.duration_s if s.duration_s is None else float(s.duration_s)
     if not duration > 0.0:
         raise ValueError(f'duration_s must be > 0, got {s.duration_s!r}')
+    periods = duration / plant.sim.tv_s
+    if abs(periods - round(periods)) > 1e-9 * max(1.0, periods):
+        raise ValueError(f'duration_s {duration:g} s is not a whole number of vehicle periods '
+                         f'(sim.tv_s = {plant.sim.tv_s:g} s): the vehicle-rate topics would end '
+                         'mid-period; choose a multiple')
     recording, windows = _recording(s, duration)
     return ResolvedScenario(s, profile, plant, controller, differential, duration, files,
                             recording, windows)
@@ -237,6 +249,12 @@ def sample_ticks(r: ResolvedScenario) -> np.ndarray:
     for a, b in r.sample_windows_s:
         keep[int(math.ceil(a / tc - 1e-9)):int(math.ceil(b / tc - 1e-9))] = True
     return keep
+
+
+def sample_blocks(r: ResolvedScenario) -> np.ndarray:
+    """Per vehicle period: whether its /plant/samples message (the period's ticks' switching
+    periods) is recorded: when any of its ticks is (:func:`sample_ticks`)."""
+    return sample_ticks(r).reshape(r.n_vehicle_periods, -1).any(axis=1)
 
 
 def default_bag_path(r: ResolvedScenario, root: Path) -> Path:

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -180,20 +181,40 @@ def train_speed_ann(seed: int, iterations: int) -> tuple[Mlp, float]:
     return net, err
 
 
+def _made_of(bag: Path, r) -> bool:
+    """Whether ``bag`` holds a finished run of resolved scenario ``r`` (its metadata)."""
+    from ev_common.bag import BagError, read_metadata, recording_problems
+    try:
+        meta = read_metadata(bag)
+    except BagError:
+        return False
+    return (not recording_problems(meta)
+            and all(meta.get(k) == v for k, v in r.metadata().items()))
+
+
 def make_dtc_bags(folder: Path) -> list[Path]:
     """Recipe 1: the conventional DTC + PI runs of the paper route in motor_only mechanics,
-    with equal motors and with scenario hot_rl_motor (VMSC, the default master strategy)."""
+    with equal motors and with scenario hot_rl_motor (VMSC, the default master strategy), the
+    driver's reference every tick (overlay reference_per_tick.plant.yaml)."""
     from ev_rig.runner import run
     from ev_rig.scenario import Scenario, default_bag_path, load_scenario, resolve
     folder.mkdir(parents=True, exist_ok=True)
     bags = []
+    from ev_plant.params import default_plant_params_file
+    per_tick = str(default_plant_params_file().with_name('reference_per_tick.plant.yaml'))
     for name in DTNC_RUNS:
         base = load_scenario(name) if name else Scenario(route='paper_route',
                                                          mechanics='motor_only')
+        # the references every tick (the overlay reference_per_tick.plant.yaml): the data the
+        # shipped weights were trained on
+        files = base.plant_params_file or str(default_plant_params_file())
+        base = base.replace(plant_params_file=os.pathsep.join([files, per_tick]))
         r = resolve(base.replace(torque_controller='dtc', speed_controller='pi',
                                  master_strategy='vmsc'))
         bag = default_bag_path(r, folder)
-        if not bag.exists():
+        # a bag left by an earlier run is reused only if it was made of this very scenario
+        # (same parameters, same contract), never a stale one
+        if not bag.exists() or not _made_of(bag, r):
             print(f'making the training bag {bag}', flush=True)
             run(r, bag, progress=False)
         bags.append(bag)
