@@ -65,6 +65,7 @@ def main() -> int:
     print(f'bag sizes: graph {graph_bag.stat().st_size / 1e6:.0f} MB, composed '
           f'{composed_bag.stat().st_size / 1e6:.0f} MB')
     t_end = r.n_ticks * int(round(r.plant.sim.tc_s * 1e9))
+    # the graph may answer the final output (inputs stamped t_N)
     inputs = {t.name: t_end for t in TOPICS if t.schedule.endswith('_input')}
     g, k = topic_digests(graph_bag, inputs), topic_digests(composed_bag)
     same = g == k

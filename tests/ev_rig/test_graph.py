@@ -119,7 +119,8 @@ def test_two_graph_runs_are_bit_identical(graph_bag, tmp_path):
 
 def test_killing_a_controller_stops_the_plant_naming_it(tmp_path):
     """SIGKILL the left inverter controller mid-run: the plant stops within 2 s with an error
-    that names the node, and the bag up to then is complete and readable."""
+    that names the node, the bag up to then is complete and readable, and no shared-memory
+    file of the run is left in /dev/shm."""
     killed = {}
 
     def kill(procs):
@@ -130,8 +131,12 @@ def test_killing_a_controller_stops_the_plant_naming_it(tmp_path):
         os.killpg(procs['inverter_controller_left'].pid, signal.SIGKILL)
         killed['wall'] = time.time()
 
+    from ev_common import shm
     bag = tmp_path / 'fault.mcap'
+    before = shm.fastdds_files()
     codes = run_graph('paper_route', None, 30.0, bag, tmp_path / 'logs', on_running=kill)
+    # the killed node could not remove its Fast DDS shared-memory files; the launcher did
+    assert shm.stale_since(before) == set()
     log = (tmp_path / 'logs' / 'plant.log').read_text()
     assert codes['plant'] == 3, log
     assert '/left/inverter_controller (/inverter/left/command)' in log
@@ -689,6 +694,7 @@ def test_a_wltc_slice_through_the_graph_equals_the_composed_runner(tmp_path):
                                     duration_s=duration, recording='windows')),
                    tmp_path / 'c.mcap', progress=False).bag_path
     t_end = int(duration * 1e9)
+    # the graph may answer the final output (inputs stamped t_N)
     inputs = {t.name: t_end for t in TOPICS if t.schedule.endswith('_input')}
     graph = topic_digests(tmp_path / 'g.mcap', inputs)
     assert graph == topic_digests(composed)

@@ -246,3 +246,30 @@ def test_a_file_for_another_node_is_not_silently_ignored(field, files, named):
     with pytest.raises(ConfigError, match=named) as err:
         resolve(Scenario(duration_s=0.01, **{field: path}))
     assert files[1] in str(err.value) and 'would not be applied' in str(err.value)
+
+
+def test_a_bag_of_another_contract_is_named(tmp_path):
+    """A bag whose rig.contract is not this rig's (or missing: contract v1 wrote none) is
+    refused by the analysis with the version named, not misread."""
+    from ev_common.bag import BagError, BagWriter, read_metadata
+    from ev_rig.analysis import load_run
+    good = run(resolve(Scenario(duration_s=0.02)), tmp_path / 'v2.mcap',
+               progress=False).bag_path
+    assert load_run(good).t_cmd.size == 20
+    meta = {k: v for k, v in read_metadata(good).items() if k != 'rig.contract'}
+    old = tmp_path / 'v1.mcap'
+    with BagWriter(old, TOPICS, meta) as bag:
+        for topic, msgs in read_bag(good).messages.items():
+            for t, data in msgs:
+                bag.write(topic, t, data)
+    with pytest.raises(BagError, match='written with topic contract v1; this rig reads v2'):
+        load_run(old)
+
+
+def test_a_run_of_part_of_a_vehicle_period_is_named():
+    """The vehicle-rate topics come once per 10 ms period: a run must be a whole number of
+    them (named, with the fix), not silently cut or padded."""
+    with pytest.raises(ValueError, match=r'duration_s 0.005 s is not a whole number of vehicle '
+                                         r'periods \(sim.tv_s = 0.01 s\)'):
+        resolve(Scenario(duration_s=0.005))
+    assert resolve(Scenario(duration_s=0.03)).n_vehicle_periods == 3

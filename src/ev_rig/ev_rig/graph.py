@@ -23,6 +23,7 @@ import time
 from pathlib import Path
 from typing import Callable
 
+from ev_common import shm
 from ev_common.domain import reserve_domain
 from ev_controllers.params import MASTER_STRATEGIES, SPEED_CONTROLLERS, TORQUE_CONTROLLERS
 from ev_rig.scenario import RECORDING, parse_window
@@ -108,6 +109,9 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
     env['RIG_CONTROLLER_PARAMS'] = r.controllers_files
     procs: dict[str, subprocess.Popen] = {}
     interrupted = False
+    # Fast DDS's shared-memory files before the run: those the run leaves (a node killed by a
+    # signal it cannot handle) are removed when every node has stopped
+    shm_before = shm.fastdds_files()
     try:
         rec = ['-p', f'bag:={bag}', '-p', f'route:={route}', '-p', f'duration_s:={r.duration_s}',
                '-p', f'delay_per_message_s:={recorder_delay_s}', '-p', f'recording:={recording}']
@@ -152,6 +156,10 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
     finally:
         _stop(procs)
         lease.release()
+        removed = shm.remove_stale(shm_before)
+        if removed:
+            print(f'graph: removed {len(removed)} shared-memory file(s) of this run\'s nodes '
+                  'from /dev/shm (a node that was killed could not)', file=sys.stderr)
     codes = {n: p.returncode for n, p in procs.items()}
     if interrupted:
         raise GraphInterrupted(codes)
