@@ -212,3 +212,41 @@ class PlantHost:
             values.extend(state)
         return values
 
+
+
+class PeriodRecord:
+    """What the plant sends once per vehicle period, collected tick by tick: the /plant/state
+    rows (t_s, then the state channels of :meth:`PlantHost.state_channels`) and the
+    /plant/samples rows of the period's switching periods. The plant node and the composed
+    runner both fill one, so their messages are built the same way."""
+
+    def __init__(self, ticks_per_period: int, periods_per_tick: int, sample_fields: int
+                 ) -> None:
+        self._samples = np.zeros((ticks_per_period * periods_per_tick, sample_fields))
+        self._rows = 0
+        self._states: list[list[float]] = []
+
+    def add_state(self, t_ns: int, channels: Sequence[float]) -> None:
+        """The state at the end of a tick (t_ns: the tick's end)."""
+        self._states.append([t_ns * 1e-9, *channels])
+
+    def add_samples(self, rows: np.ndarray) -> None:
+        """A tick's samples (a run that does not record them need not add them)."""
+        n = rows.shape[0]
+        self._samples[self._rows:self._rows + n] = rows
+        self._rows += n
+
+    def take_states(self) -> np.ndarray | None:
+        """The state rows so far (None if there are none), and start again."""
+        if not self._states:
+            return None
+        rows = np.array(self._states)
+        self._states.clear()
+        return rows
+
+    def take_samples(self) -> np.ndarray | None:
+        """The sample rows so far (None if none were added), and start again."""
+        if not self._rows:
+            return None
+        rows, self._rows = self._samples[:self._rows], 0
+        return rows

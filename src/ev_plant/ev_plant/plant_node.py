@@ -60,7 +60,7 @@ from ev_common.topics import (
 )
 from ev_controllers.inverter_controller import law_names, make_law_by_name
 from ev_controllers.params import load_inverter_controller_params
-from ev_plant.host import PlantHost
+from ev_plant.host import PeriodRecord, PlantHost
 from ev_plant.laws import fixed_switches
 from ev_plant.layout import SAMPLE_FIELDS
 from ev_plant.params import PlantParams
@@ -113,12 +113,10 @@ class PlantNode(Node):
         self.host = PlantHost(params, lambda name: make_law_by_name(name, ctl, ts))
         self.tc_ns = int(round(params.sim.tc_s * 1e9))
         self.tv_ns = int(round(params.sim.tv_s * 1e9))
-        m = params.sim.ticks_per_vehicle_period
-        #: the vehicle period's samples and states so far (published at its end), and the
+        #: the vehicle period's states and samples so far (published at its end), and the
         #: driver's command, held for the period
-        self._block = np.zeros((m * params.sim.periods_per_tick, len(SAMPLE_FIELDS)))
-        self._rows = 0
-        self._states: list[list[float]] = []
+        self._period = PeriodRecord(params.sim.ticks_per_vehicle_period,
+                                    params.sim.periods_per_tick, len(SAMPLE_FIELDS))
         self._driver: list[float] | None = None
         real_time = declare(self, 'real_time', False,
                             'pace the run so that simulated time follows the wall clock (each '
@@ -219,17 +217,15 @@ class PlantNode(Node):
         # the wheel speeds first: they are what the next step waits for (the controllers'
         # answer); the rest only feeds the driver's preview and the recorder
         self._pubs[WHEELS_TOPIC].publish(self._wheels)
-        self._states.append([t_ns * 1e-9, *self.host.state_channels(self._law_states)])
+        self._period.add_state(t_ns, self.host.state_channels(self._law_states))
         if t_ns % self.tv_ns == 0:
             self._clock = encode_clock(t_ns)
             self._pubs[CLOCK_TOPIC].publish(self._clock)
             self._pubs[PLANT_STATE_TOPIC].publish(self._enc_state.encode(
-                np.array(self._states)))
-            self._states.clear()
-            if self._rows:
-                self._pubs[SAMPLES_TOPIC].publish(self._enc_samples.encode(
-                    self._block[:self._rows]))
-                self._rows = 0
+                self._period.take_states()))
+            samples = self._period.take_samples()
+            if samples is not None:
+                self._pubs[SAMPLES_TOPIC].publish(self._enc_samples.encode(samples))
 
     def republish_state(self) -> None:
         """The present step's wheels again, and the last clock (the driver answers it with
@@ -290,10 +286,9 @@ class PlantNode(Node):
                 laws.append(law)
             if tuple(laws) != self._state_laws:
                 # new state columns: the rows so far go out under the old ones
-                if self._states:
-                    self._pubs[PLANT_STATE_TOPIC].publish(self._enc_state.encode(
-                        np.array(self._states)))
-                    self._states.clear()
+                states = self._period.take_states()
+                if states is not None:
+                    self._pubs[PLANT_STATE_TOPIC].publish(self._enc_state.encode(states))
                 self._state_laws = tuple(laws)
                 self._enc_state = messages.plant_state_encoder(
                     *(law_names(law)[1] for law in laws))
@@ -303,9 +298,7 @@ class PlantNode(Node):
                 samples = self.switching_periods(self._driver, spin_once, t_next)
         except (PlantError, ValueError) as exc:
             raise NodeFault(f'plant: {exc}') from None
-        n = samples.shape[0]
-        self._block[self._rows:self._rows + n] = samples
-        self._rows += n
+        self._period.add_samples(samples)
         if self.pacer is not None and self.pacer.wait(t_next // self.tc_ns):
             self.host.pacing_overruns += 1
         self.publish_state(t_next)

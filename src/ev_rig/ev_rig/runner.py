@@ -26,7 +26,6 @@ import time
 from pathlib import Path
 from typing import Callable
 
-import numpy as np
 import yaml
 
 from ev_common import messages
@@ -53,7 +52,7 @@ from ev_controllers.inverter_controller import (
     make_law_by_name,
 )
 from ev_driver.driver import Driver
-from ev_plant.host import PlantHost
+from ev_plant.host import PeriodRecord, PlantHost
 from ev_plant.layout import SAMPLE_FIELDS
 from ev_rig.scenario import ResolvedScenario, sample_blocks
 
@@ -145,9 +144,7 @@ def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
         (WHEELS_TOPIC, enc_wheels.layout, 1)]
     m = sim.ticks_per_vehicle_period
     keep_samples = sample_blocks(r).tolist()
-    block = np.zeros((m * sim.periods_per_tick, len(SAMPLE_NAMES)))
-    rows = sim.periods_per_tick
-    states: list[list[float]] = []
+    period = PeriodRecord(m, sim.periods_per_tick, len(SAMPLE_NAMES))
 
     t_compile = time.perf_counter()
     host.prepare(law_name, driver.command(0.0))
@@ -166,8 +163,8 @@ def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
             speeds_a, torques_a = host.wheel_outputs()
             write(WHEELS_TOPIC, 0, enc_wheels.encode(0, (), speeds_a.tolist(),
                                                      torques_a.tolist()))
-            write(PLANT_STATE_TOPIC, 0, enc_state.encode(np.array([[0.0,
-                                                                     *host.state_channels()]])))
+            period.add_state(0, host.state_channels())
+            write(PLANT_STATE_TOPIC, 0, enc_state.encode(period.take_states()))
             write(CLOCK_TOPIC, 0, encode_clock(0))
             speeds = speeds_a.tolist()
             for k in range(n_ticks):
@@ -193,15 +190,15 @@ def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
                 write_frame(pack(seq_a, tt_a, st_a, p_left,
                                  seq_a, tt_a, st_a, p_right,
                                  seq_b, tt_b, st_b, speeds, torques.tolist()), (t_a, t_b))
-                states.append([t_b * 1e-9, *host.state_channels()])
-                if keep_samples[j]:
-                    block[i * rows:(i + 1) * rows] = samples.array
+                period.add_state(t_b, host.state_channels())
+                if keep_samples[j]:     # a profile without them need not copy them
+                    period.add_samples(samples.array)
                 if i == m - 1:      # the vehicle period ends: clock, states and samples
                     write(CLOCK_TOPIC, t_b, encode_clock(t_b))
-                    write(PLANT_STATE_TOPIC, t_b, enc_state.encode(np.array(states)))
-                    states.clear()
-                    if keep_samples[j]:
-                        write(SAMPLES_TOPIC, t_b, enc_samples.encode(block))
+                    write(PLANT_STATE_TOPIC, t_b, enc_state.encode(period.take_states()))
+                    rows = period.take_samples()
+                    if rows is not None:
+                        write(SAMPLES_TOPIC, t_b, enc_samples.encode(rows))
                 if on_tick is not None:
                     on_tick(k)
                 prog.update(t_b * 1e-9)
