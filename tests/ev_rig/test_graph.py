@@ -1,7 +1,6 @@
 """SIL integration tests: the real node processes (ros2_ws/nodes/*.sh) on this machine's DDS
 (localhost only, this worker's ROS_DOMAIN_ID, set in tests/conftest.py). Every test starts
 its own processes through ev_rig.graph and stops only those."""
-import contextlib
 import os
 import signal
 import subprocess
@@ -16,52 +15,10 @@ from ev_common.bag import read_bag
 from ev_rig.graph import NODES, run_graph
 from ev_rig.runner import run
 from ev_rig.scenario import Scenario, resolve
+from tests.ev_rig.graph_helpers import assert_graph_bag_is_composed, per_topic, spinning_node
 
 CONFIG = Path(__file__).resolve().parents[2] / 'ros2_ws' / 'config'
 WINDOW_S = 0.1
-
-
-@contextlib.contextmanager
-def spinning_node(name: str):
-    """An rclpy node of the test process, spun on a thread until the block ends."""
-    import threading
-
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-    rclpy.init()
-    node = rclpy.create_node(name)
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    stop = threading.Event()
-    spinner = threading.Thread(target=lambda: [executor.spin_once(timeout_sec=0.05)
-                                               for _ in iter(stop.is_set, True)])
-    spinner.start()
-    try:
-        yield node
-    finally:
-        stop.set()
-        spinner.join()
-        node.destroy_node()
-        rclpy.shutdown()
-
-
-def _per_topic(path: Path) -> dict[str, list[tuple[int, bytes]]]:
-    bag = read_bag(path)
-    return {t: sorted(m) for t, m in bag.messages.items()}, bag.metadata
-
-
-def _assert_graph_bag_is_composed(graph: Path, composed: Path) -> dict:
-    """The graph's bag holds, topic by topic and message by message, the composed runner's
-    bytes and metadata; the graph may also have answered the plant's final state (inputs
-    stamped t_N), which the runner never asks. Returns the graph's messages per topic."""
-    g, g_meta = _per_topic(graph)
-    c, c_meta = _per_topic(composed)
-    assert g.keys() == c.keys() and g_meta == c_meta
-    for topic in c:
-        assert g[topic][:len(c[topic])] == c[topic], topic
-        assert len(g[topic]) - len(c[topic]) in (0, 1), topic
-    return g
-
 
 @pytest.fixture(scope='module')
 def graph_bag(tmp_path_factory):
@@ -77,7 +34,7 @@ def test_graph_equals_the_composed_runner(graph_bag, tmp_path):
     also answer the plant's final state (inputs stamped t_N), which the runner never asks."""
     composed = run(resolve(Scenario(duration_s=WINDOW_S)), tmp_path / 'c.mcap',
                    progress=False).bag_path
-    _assert_graph_bag_is_composed(graph_bag, composed)
+    assert_graph_bag_is_composed(graph_bag, composed)
 
 
 def test_vehicle_mode_graph_layers_the_overlay_and_keeps_the_recording_profile(tmp_path):
@@ -93,8 +50,8 @@ def test_vehicle_mode_graph_layers_the_overlay_and_keeps_the_recording_profile(t
     composed = run(resolve(Scenario(mechanics='vehicle', duration_s=WINDOW_S, recording=rec,
                                     sample_windows_s=window)), tmp_path / 'c.mcap',
                    progress=False).bag_path
-    g = _assert_graph_bag_is_composed(tmp_path / 'v.mcap', composed)
-    c = _per_topic(composed)[0]
+    g = assert_graph_bag_is_composed(tmp_path / 'v.mcap', composed)
+    c = per_topic(composed)[0]
     # the window [20, 50) ms is the vehicle periods 2, 3 and 4 of 10 ms, stamped at their ends
     assert [t // 1_000_000 for t, _d in g['/plant/samples']] == [30, 40, 50]
     base = run(resolve(Scenario(mechanics='vehicle', duration_s=WINDOW_S, recording=rec,
@@ -102,96 +59,19 @@ def test_vehicle_mode_graph_layers_the_overlay_and_keeps_the_recording_profile(t
                                 controllers_file=str(CONFIG / 'controllers.yaml'))),
                tmp_path / 'base.mcap', progress=False).bag_path
     # (tick 15: in the first vehicle period the reference is t_0's, 0, so no loop acts yet)
-    assert _per_topic(base)[0]['/inverter/left/command'][15] != c['/inverter/left/command'][15]
+    assert per_topic(base)[0]['/inverter/left/command'][15] != c['/inverter/left/command'][15]
 
 
 def test_two_graph_runs_are_bit_identical(graph_bag, tmp_path):
     codes = run_graph('paper_route', None, WINDOW_S, tmp_path / 'again.mcap', tmp_path / 'l')
     assert codes['plant'] == 0 and codes['recorder'] == 0, codes
-    a, _ = _per_topic(graph_bag)
-    b, _ = _per_topic(tmp_path / 'again.mcap')
+    a, _ = per_topic(graph_bag)
+    b, _ = per_topic(tmp_path / 'again.mcap')
     n_ticks = int(round(WINDOW_S / 1e-3))
     for topic in a:
         # the answer to the final state (t_N) may or may not make it before the stop
         assert [m for m in a[topic] if m[0] < n_ticks * 1_000_000] == \
             [m for m in b[topic] if m[0] < n_ticks * 1_000_000], topic
-
-
-def test_killing_a_controller_stops_the_plant_naming_it(tmp_path):
-    """SIGKILL the left inverter controller mid-run: the plant stops within 2 s with an error
-    that names the node, the bag up to then is complete and readable, and no shared-memory
-    file of the run is left in /dev/shm."""
-    killed = {}
-
-    def kill(procs):
-        # well past the first step, which may wait for late DDS matches: 1 s was once not
-        # enough on a loaded CI machine (the plant had done one tick). The 30 s run lasts
-        # about a minute at the graph's speed, so 3 s is still mid-run
-        time.sleep(3.0)
-        os.killpg(procs['inverter_controller_left'].pid, signal.SIGKILL)
-        killed['wall'] = time.time()
-
-    from ev_common import shm
-    bag = tmp_path / 'fault.mcap'
-    before = shm.fastdds_files()
-    codes = run_graph('paper_route', None, 30.0, bag, tmp_path / 'logs', on_running=kill)
-    # the killed node could not remove its Fast DDS shared-memory files; the launcher did
-    assert shm.stale_since(before) == set()
-    log = (tmp_path / 'logs' / 'plant.log').read_text()
-    assert codes['plant'] == 3, log
-    assert '/left/inverter_controller (/inverter/left/command)' in log
-    # the plant logs the fault after its 1 s step timeout; the log file's mtime is when it
-    # wrote it (the stop of the other nodes comes later), so that is "the plant stopped"
-    stopped_wall = (tmp_path / 'logs' / 'plant.log').stat().st_mtime
-    assert stopped_wall - killed['wall'] < 2.0
-    # the recorder closes a readable bag and says the run ended early. Only the killed node's
-    # topic may have a gap: what it had sent to the plant but not yet to the (slower)
-    # recorder died with its process, and the recorder says so rather than hiding it
-    rec_log = (tmp_path / 'logs' / 'recorder.log').read_text()
-    assert codes['recorder'] == 3 and 'the recording ends at' in rec_log
-    problems = rec_log.split('(data was lost): ')[1].split('. Bag:')[0].split('; ')
-    gaps = [p for p in problems if 'first missing' in p]
-    assert all(p.startswith('/inverter/left/command') for p in gaps), gaps
-    ticks = len(read_bag(bag).topic('/clock'))
-    assert 2 < ticks < 30000     # it stopped mid-run
-
-
-def test_bad_parameter_file_names_the_key(tmp_path):
-    doc = yaml.safe_load((CONFIG / 'plant.yaml').read_text())
-    doc['plant']['ros__parameters']['battery']['capacity_amp_h'] = 60.0
-    bad = tmp_path / 'plant.yaml'
-    bad.write_text(yaml.safe_dump(doc))
-    env = dict(os.environ, RIG_PLANT_PARAMS=str(bad))
-    r = subprocess.run(['bash', str(NODES / 'plant.sh')], env=env, capture_output=True,
-                       text=True, timeout=60)
-    assert r.returncode == 2
-    assert 'unknown parameter battery.capacity_amp_h' in r.stderr
-
-
-def test_slow_recorder_is_detected_not_short(tmp_path):
-    """A recorder that cannot keep up (30 ms per message) is stopped at the end of the run
-    with data still unwritten: it reports the recording as incomplete (exit 3) instead of
-    leaving a short bag that looks complete."""
-    codes = run_graph('paper_route', None, 0.2, tmp_path / 'slow.mcap', tmp_path / 'logs',
-                      recorder_delay_s=0.03)
-    log = (tmp_path / 'logs' / 'recorder.log').read_text()
-    assert codes['plant'] == 0
-    assert codes['recorder'] == 3, log
-    assert 'incomplete' in log and 'the recording ends at' in log
-    # the bag left behind says so itself: the analysis refuses it, naming what is missing,
-    # unless asked to take it (then it warns with the same words)
-    import sys
-
-    from ev_common.bag import read_bag, recording_problems
-    problems = recording_problems(read_bag(tmp_path / 'slow.mcap').metadata)
-    assert problems and problems[0].startswith('the recording ends at')
-    cmd = [sys.executable, '-m', 'ev_rig.analyze', str(tmp_path / 'slow.mcap'), '--no-plots']
-    refused = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
-    assert refused.returncode == 2 and 'the recording is incomplete' in refused.stderr
-    assert problems[0] in refused.stderr and 'Traceback' not in refused.stderr
-    taken = subprocess.run(cmd + ['--accept-incomplete'], capture_output=True, text=True,
-                           timeout=120)
-    assert 'warning' in taken.stderr and problems[0] in taken.stderr
 
 
 def test_replayed_bag_drives_the_differential_alone(graph_bag, tmp_path):
@@ -236,8 +116,8 @@ def test_switching_mode_equals_tick_mode(graph_bag, tmp_path):
     codes = run_graph('paper_route', None, window, tmp_path / 'sw.mcap', tmp_path / 'logs',
                       exchange='switching')
     assert codes['plant'] == 0 and codes['recorder'] == 0, codes
-    sw, _ = _per_topic(tmp_path / 'sw.mcap')
-    tick, _ = _per_topic(graph_bag)
+    sw, _ = per_topic(tmp_path / 'sw.mcap')
+    tick, _ = per_topic(graph_bag)
     end = int(round(window / 1e-3)) * 1_000_000
     for topic, msgs in tick.items():
         assert [m for m in sw[topic] if m[0] < end] == [m for m in msgs if m[0] < end], topic
@@ -259,71 +139,6 @@ def test_every_node_script_keeps_dds_on_this_machine(script):
     assert rng == 'LOCALHOST' and 0 <= int(domain) <= 232
 
 
-def test_nan_in_a_command_stops_the_plant_before_integrating(tmp_path):
-    """A controller that sends a NaN torque reference (here a stand-in for the left one, in
-    this test process): the plant rejects the command with an error that names the inverter,
-    the law and the parameter, and publishes no state after t_0 (nothing was integrated)."""
-    import math
-
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-    from sensor_msgs.msg import JointState
-
-    from ev_common import messages
-    from ev_common.ros import LOOP_QOS, PUBLISH_QOS, stamp_ns
-    from ev_common.topics import CLOCK_TOPIC, WHEELS_TOPIC, command_topic
-    from ev_controllers.inverter_controller import command_names, make_law
-    from ev_controllers.params import load_inverter_controller_params
-
-    params = make_law(load_inverter_controller_params(), 5e-5).params.tolist() + [0.0, 0.0]
-    params[0] = math.nan
-    enc = messages.command_encoder('dtc', command_names('dtc'))
-    rclpy.init()
-    node = rclpy.create_node('inverter_controller', namespace='left')
-    pub = node.create_publisher(JointState, command_topic('left'), PUBLISH_QOS)
-    clocks = []
-    node.create_subscription(JointState, WHEELS_TOPIC,
-                             lambda d: pub.publish(enc.encode(stamp_ns(d), params)), LOOP_QOS,
-                             raw=True)
-    node.create_subscription(JointState, '/differential/wheel_speed_reference',
-                             lambda d: None, LOOP_QOS, raw=True)
-    from rosgraph_msgs.msg import Clock
-    node.create_subscription(Clock, CLOCK_TOPIC, lambda d: clocks.append(stamp_ns(d)),
-                             LOOP_QOS, raw=True)
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    procs = {}
-    try:
-        for name, args in (('driver', []), ('differential', []),
-                           ('inverter_controller', ['right']),
-                           ('plant', ['-p', 'expected_nodes:=[/driver, /differential, '
-                                      '/left/inverter_controller, /right/inverter_controller]',
-                                      '-p', 'duration_s:=1.0'])):
-            log = (tmp_path / f'{name}.log').open('w')
-            procs[name] = subprocess.Popen(['bash', str(NODES / f'{name}.sh'), *args],
-                                           stdout=log, stderr=subprocess.STDOUT,
-                                           start_new_session=True)
-        deadline = time.monotonic() + 90
-        while procs['plant'].poll() is None and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.05)
-    finally:
-        for p in procs.values():
-            if p.poll() is None:
-                os.killpg(p.pid, signal.SIGINT)
-        for p in procs.values():
-            try:
-                p.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                os.killpg(p.pid, signal.SIGKILL)
-        node.destroy_node()
-        rclpy.shutdown()
-    log = (tmp_path / 'plant.log').read_text()
-    assert procs['plant'].returncode == 3, log
-    assert ("inverter left: command for law 'dtc' has non-finite parameters at [0]; "
-            "not integrated") in log
-    assert set(clocks) <= {0}
-
-
 def test_graph_equals_composed_in_vehicle_mode_on_a_cycle(tmp_path):
     """The scenario options reach every node: a drive cycle (driver parameter) in vehicle
     mechanics (a plant parameter override) gives the composed runner's bytes too."""
@@ -333,7 +148,7 @@ def test_graph_equals_composed_in_vehicle_mode_on_a_cycle(tmp_path):
     composed = run(resolve(Scenario(route='wltc_class3b', mechanics='vehicle',
                                     duration_s=window)), tmp_path / 'c.mcap',
                    progress=False).bag_path
-    _assert_graph_bag_is_composed(tmp_path / 'g.mcap', composed)
+    assert_graph_bag_is_composed(tmp_path / 'g.mcap', composed)
 
 
 @pytest.mark.parametrize('exchange', ['tick', 'switching'])
@@ -348,8 +163,8 @@ def test_intelligent_controllers_through_the_graph(tmp_path, exchange):
     composed = run(resolve(Scenario(duration_s=window, torque_controller='dtfc',
                                     speed_controller='fl')), tmp_path / 'c.mcap',
                    progress=False).bag_path
-    g, g_meta = _per_topic(tmp_path / 'g.mcap')
-    c, c_meta = _per_topic(composed)
+    g, g_meta = per_topic(tmp_path / 'g.mcap')
+    c, c_meta = per_topic(composed)
     assert g_meta == c_meta
     end = int(round(window / 1e-3)) * 1_000_000
     for topic in c:
@@ -448,7 +263,7 @@ def test_graph_equals_composed_with_two_different_motors(tmp_path):
                                     duration_s=WINDOW_S, plant_params_file=HOT_RL,
                                     name='hot_rl_motor')),
                    tmp_path / 'c.mcap', progress=False).bag_path
-    _assert_graph_bag_is_composed(tmp_path / 'g.mcap', composed)
+    assert_graph_bag_is_composed(tmp_path / 'g.mcap', composed)
     assert yaml.safe_load(read_bag(composed).metadata['rig.plant']['yaml'])['wheels']['rl'][
         'motor']['r_r_ohm'] == 0.28665
 
@@ -466,8 +281,8 @@ def _switching_equals_composed(tmp_path, route, window, plant_params=None,
                                     plant_params_file=plant_params,
                                     controllers_file=controller_params, **selection)),
                    tmp_path / 'c.mcap', progress=False).bag_path
-    sw, sw_meta = _per_topic(tmp_path / 'sw.mcap')
-    tick, tick_meta = _per_topic(composed)
+    sw, sw_meta = per_topic(tmp_path / 'sw.mcap')
+    tick, tick_meta = per_topic(composed)
     assert sw_meta == tick_meta
     for topic, msgs in tick.items():
         assert sw[topic][:len(msgs)] == msgs, topic
@@ -548,129 +363,6 @@ def test_switching_mode_equals_tick_mode_over_a_step_and_a_turn(tmp_path, torque
     assert np.min(np.abs(d.wheel_ref[after, 0] - d.wheel_ref[after, 1])) > 0.1
     if flux != 'rated':     # the strategy moves the flux reference inside the window
         assert np.ptp(d.flux_ref[:, 0]) > 0.01
-
-
-@pytest.mark.parametrize('args,named', [
-    (['--route', 'nonexistent_route'], "unknown route or cycle 'nonexistent_route'"),
-    (['--duration', '-1'], 'duration_s must be > 0'),
-    (['--plant-params', '/nonexistent/plant.yaml'], '/nonexistent/plant.yaml'),
-    (['--controller-params', '/etc/hostname'], '/etc/hostname'),
-    (['--scenario', 'nosuch'], "unknown scenario 'nosuch'"),
-    (['--out', '/proc/nonexistent/g.mcap'], '/proc/nonexistent'),
-    (['--plant-params', str(CONFIG / 'controllers_loss_min_flux.yaml')],
-     'it would not be applied'),
-])
-def test_launcher_names_bad_input_in_one_line(tmp_path, args, named):
-    """The graph launcher checks every file and value before it starts a node: one line that
-    names the problem, exit code 2, no traceback (as the composed runner)."""
-    import sys
-    out = [] if '--out' in args else ['--out', str(tmp_path / 'g.mcap')]
-    p = subprocess.run([sys.executable, '-m', 'ev_rig.graph', *args, *out, '--no-analyze'],
-                       capture_output=True, text=True, timeout=60)
-    assert p.returncode == 2, p.stderr
-    lines = p.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith('error: ') and named in lines[0], p.stderr
-    assert 'Traceback' not in p.stderr and not (tmp_path / 'g.logs').exists()
-
-
-def test_two_graphs_started_together_do_not_mix(graph_bag, tmp_path):
-    """Two graphs started at the same moment from the same environment (same ROS_DOMAIN_ID):
-    the second finds the domain held and takes another (ev_common.domain), so both runs
-    complete and each bag is the single run's, byte for byte (the module's graph bag of the
-    same scenario)."""
-    import threading
-    codes = {}
-
-    def one(name):
-        codes[name] = run_graph('paper_route', None, WINDOW_S, tmp_path / f'{name}.mcap',
-                                tmp_path / f'{name}_logs')
-    threads = [threading.Thread(target=one, args=(n,)) for n in ('a', 'b')]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join(timeout=300)
-    domains = {(tmp_path / f'{n}_logs' / 'domain').read_text() for n in ('a', 'b')}
-    assert len(domains) == 2, domains
-    ref, ref_meta = _per_topic(graph_bag)
-    for name in ('a', 'b'):
-        assert codes[name]['plant'] == 0 and codes[name]['recorder'] == 0, codes
-        got, meta = _per_topic(tmp_path / f'{name}.mcap')
-        assert meta == ref_meta
-        for topic, msgs in ref.items():
-            assert got[topic] == msgs, (name, topic)
-
-
-def _run_pids(launcher_pid: int) -> list[int]:
-    """Processes whose environment names ``launcher_pid`` as their launcher."""
-    mark = f'RIG_LAUNCHER_PID={launcher_pid}'.encode()
-    pids = []
-    for env in Path('/proc').glob('[0-9]*/environ'):
-        try:
-            if mark in env.read_bytes().split(b'\0'):
-                pids.append(int(env.parent.name))
-        except OSError:
-            pass
-    return pids
-
-
-@contextlib.contextmanager
-def _stepping_launcher(tmp_path, **popen):
-    """``python -m ev_rig.graph`` for 60 s of the route, yielded once its plant steps; on exit
-    every process of that run that is still there is killed (only those: by their
-    RIG_LAUNCHER_PID)."""
-    import sys
-    launcher = subprocess.Popen([sys.executable, '-m', 'ev_rig.graph', '--duration', '60',
-                                 '--out', str(tmp_path / 'g.mcap'), '--no-analyze'], **popen)
-    plant_log = tmp_path / 'g.logs' / 'plant.log'
-    try:
-        deadline = time.monotonic() + 90
-        while time.monotonic() < deadline and not (
-                plant_log.exists() and 'starting:' in plant_log.read_text()):
-            time.sleep(0.2)
-        assert 'starting:' in plant_log.read_text()
-        yield launcher
-    finally:
-        for pid in _run_pids(launcher.pid):
-            with contextlib.suppress(ProcessLookupError):
-                os.kill(pid, signal.SIGKILL)
-        if launcher.poll() is None:
-            launcher.kill()
-
-
-def test_nodes_stop_when_the_launcher_is_killed(tmp_path):
-    """kill -9 of the launcher mid-run (it cleans nothing up): every node it started gets
-    SIGTERM from the kernel (PR_SET_PDEATHSIG) and exits, within 15 s (the recorder drains
-    and closes its bag first, which it bounds to 5 s of quiet)."""
-    with _stepping_launcher(tmp_path, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL) as launcher:
-        assert len(_run_pids(launcher.pid)) >= 6
-        launcher.kill()
-        launcher.wait()
-        deadline = time.monotonic() + 15
-        while _run_pids(launcher.pid) and time.monotonic() < deadline:
-            time.sleep(0.2)
-        assert _run_pids(launcher.pid) == []
-
-
-@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
-def test_a_signalled_launcher_cleans_up_and_says_what_is_left(tmp_path, sig):
-    """SIGINT, SIGTERM or SIGHUP to the launcher mid-run: exit 130, no traceback, every node
-    it started has stopped, and its summary says where the bag is and that the recording is
-    incomplete (the bag's rig.recording says the same). (The wait is generous: the launcher
-    gives each node 10 s to stop, and a loaded CI machine is slow.)"""
-    from ev_common.bag import read_bag, recording_problems
-    bag = tmp_path / 'g.mcap'
-    with _stepping_launcher(tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True) as launcher:
-        time.sleep(0.5)
-        launcher.send_signal(sig)
-        _out, err = launcher.communicate(timeout=120)
-        assert launcher.returncode == 130, err
-        assert 'Traceback' not in err and 'interrupted after' in err
-        assert f'{bag}: the recording is incomplete' in err
-        assert _run_pids(launcher.pid) == []
-        problems = recording_problems(read_bag(bag).metadata)
-        assert problems and problems[0] in err
 
 
 def test_a_wltc_slice_through_the_graph_equals_the_composed_runner(tmp_path):

@@ -24,6 +24,11 @@ from typing import Any, Mapping, Sequence
 
 import yaml
 
+#: The rig's nodes that read each kind of its parameter files (their ``--params-file``).
+PLANT_FILE_NODES = ('plant',)
+CONTROLLER_FILE_NODES = ('differential', 'inverter_controller')
+DRIVER_FILE_NODES = ('driver',)
+
 
 class ConfigError(ValueError):
     """A parameter file or mapping does not describe a valid configuration."""
@@ -126,8 +131,15 @@ def read_yaml_mapping(path: str | Path, what: str, error: type = None) -> dict:
         raise error(f'file not found: {path}')
     try:
         doc = yaml.safe_load(path.read_text())
+    except UnicodeDecodeError as exc:
+        raise error(f'{path}: not a text file (not UTF-8 at byte {exc.start}); expected YAML'
+                    ) from None
     except yaml.YAMLError as exc:
-        raise error(f'{path}: not valid YAML: {exc}') from None
+        # one line: where, and what the parser expected
+        mark = getattr(exc, 'problem_mark', None)
+        at = f':{mark.line + 1}:{mark.column + 1}' if mark is not None else ''
+        what_went_wrong = ' '.join(str(getattr(exc, 'problem', None) or exc).split())
+        raise error(f'{path}{at}: not valid YAML: {what_went_wrong}') from None
     if not isinstance(doc, Mapping):
         raise error(f'{path}: expected a mapping of {what} at the top level')
     return dict(doc)
@@ -150,17 +162,22 @@ def read_ros_params(path: str | Path, node_name: str, required: bool = True) -> 
     doc = read_yaml_mapping(path, 'node names')
     for key in _section_keys(node_name):
         if key in doc:
-            section = doc[key]
-            if not isinstance(section, Mapping) or 'ros__parameters' not in section:
-                raise ConfigError(f'{path}: section {key!r} has no ros__parameters mapping')
-            params = section['ros__parameters']
-            if not isinstance(params, Mapping):
-                raise ConfigError(f'{path}: {key}.ros__parameters must be a mapping')
-            return dict(params)
+            return _section_params(path, doc, key)
     if not required:
         return {}
     raise ConfigError(f'{path}: no section for node {node_name!r} (nor "/**"); '
                       f'sections present: {", ".join(map(str, doc))}')
+
+
+def _section_params(path: str | Path, doc: Mapping, key: str) -> dict:
+    """The ``ros__parameters`` mapping of section ``key`` of a params file's ``doc``."""
+    section = doc[key]
+    if not isinstance(section, Mapping) or 'ros__parameters' not in section:
+        raise ConfigError(f'{path}: section {key!r} has no ros__parameters mapping')
+    params = section['ros__parameters']
+    if not isinstance(params, Mapping):
+        raise ConfigError(f'{path}: {key}.ros__parameters must be a mapping')
+    return dict(params)
 
 
 def _section_keys(node_name: str) -> tuple[str, ...]:
@@ -170,17 +187,28 @@ def _section_keys(node_name: str) -> tuple[str, ...]:
 
 def check_sections(path: str | Path | Sequence[str | Path], node_names: Sequence[str],
                    what: str) -> None:
-    """Every file of a layered parameter set configures at least one of ``node_names``: a file
-    written for another node (a controllers overlay given as the plant's) would otherwise be
-    ignored without a word, as ROS 2 ignores sections of other nodes."""
+    """Every section of every file of a layered parameter set configures one of
+    ``node_names`` (the nodes that read these files), and each file configures at least one.
+    ROS 2 ignores a section for another node without a word (one file may serve many nodes),
+    so a section written for a node that never reads the file (``driver:`` in the plant's
+    file, a misspelt ``plnat:``), or a controllers overlay given as the plant's file, would
+    silently not be applied: each is a ConfigError naming the file and the section."""
+    keys = {k: n for n in node_names for k in _section_keys(n)}
     for f in params_files(path):
         if not f.is_file():
             raise ConfigError(f'parameter file not found: {f}')
         doc = read_yaml_mapping(f, 'node names')
-        if not any(k in doc for n in node_names for k in _section_keys(n)):
+        if not any(k in keys for k in doc):
             raise ConfigError(f'{f}: given as {what}, but it configures none of '
                               f'{", ".join(node_names)} (its sections: '
                               f'{", ".join(map(str, doc)) or "none"}): it would not be applied')
+        for k in doc:
+            if k not in keys:
+                raise ConfigError(
+                    f'{f}: section {k!r} configures no node that reads {what} (read by '
+                    f'{", ".join(node_names)}; a section is one of '
+                    f'{", ".join(sorted(keys))}): it would not be applied')
+            _section_params(f, doc, k)
 
 
 def require(condition: bool, field: str, message: str) -> None:

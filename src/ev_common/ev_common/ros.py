@@ -12,10 +12,11 @@ from typing import Any, Callable
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from ev_common.config import ConfigError, from_mapping
+from ev_common.config import ConfigError, check_sections, from_mapping
 
 #: Inside the lockstep loop at most two messages per topic are in flight (the driver previews
 #: one tick); a little depth keeps both.
@@ -35,8 +36,11 @@ RECORD_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
 
 #: Parameters every rclpy node declares itself (not part of a rig parameter set).
 _ROS_BUILTIN_PARAMS = ('use_sim_time', 'start_type_description_service')
-#: Exit codes of a node process.
-EXIT_OK, EXIT_CONFIG, EXIT_FAULT = 0, 2, 3
+#: Exit codes of a node process. EXIT_STOPPED: stopped by a signal before the run's end (a
+#: node that knows the run's end: the plant, and a launched graph's other nodes).
+EXIT_OK, EXIT_CONFIG, EXIT_FAULT, EXIT_STOPPED = 0, 2, 3, 4
+#: The parameter through which the launcher tells a node when the run ends.
+RUN_END_PARAM = 'run_end_s'
 
 
 class NodeFault(RuntimeError):
@@ -64,7 +68,9 @@ def load_node_params(node: Node, cls: type, exclude: tuple[str, ...] = ()) -> An
     try:
         return from_mapping(cls, unflatten(flat))
     except ConfigError as exc:
-        raise ConfigError(f'node {node.get_name()}: {exc}') from None
+        files = ' + '.join(params_files_of(sys.argv))
+        where = f' (--params-file {files}, and -p overrides)' if files else ''
+        raise ConfigError(f'node {node.get_name()}{where}: {exc}') from None
 
 
 def declare(node: Node, name: str, default: Any, description: str) -> Any:
@@ -74,6 +80,30 @@ def declare(node: Node, name: str, default: Any, description: str) -> Any:
         return node.get_parameter(name).value
     return node.declare_parameter(name, default, ParameterDescriptor(description=description)
                                   ).value
+
+
+class RunEnd:
+    """When a node's part of the run is done, so that a node stopped before that never exits
+    0 (run_node asks ``node.unfinished()`` when a signal stops it).
+
+    The launcher passes the run's end as ``run_end_s``; 0 (a node started by hand) means not
+    known, and then a signal is the normal end. A node serves stamps up to the run's last
+    step: its part is done once it has served ``run_end_s - period_s`` (its own period)."""
+
+    def __init__(self, node: Node, period_s: float) -> None:
+        end_s = declare(node, RUN_END_PARAM, 0.0,
+                        'the run\'s end (s), from the launcher: stopped before serving its '
+                        'last step the node exits 4 and says so (0: not known)')
+        self.end_ns = int(round(end_s * 1e9))
+        self.last_ns = int(round((end_s - period_s) * 1e9))
+
+    def unfinished(self, served_ns: int | None) -> str | None:
+        """Why the run is not done for this node, or None."""
+        if self.end_ns <= 0 or (served_ns is not None and served_ns >= self.last_ns):
+            return None
+        at = 'before its first step' if served_ns is None else \
+            f'having served t = {served_ns * 1e-9:.6f} s'
+        return f'{at}, of a run to {self.end_ns * 1e-9:g} s'
 
 
 class NodeStats:
@@ -123,7 +153,6 @@ class WaitLoop:
     """
 
     def __init__(self, node: Node) -> None:
-        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
         self.node = node
         self._subs = [(s.handle, s.msg_type, s.callback) for s in node.subscriptions]
         if not all(s.raw for s in node.subscriptions):
@@ -187,29 +216,57 @@ def die_with_launcher() -> None:
         pass
 
 
+def _init(own_signals: StopFlag | None) -> None:
+    """rclpy.init, with rclpy's signal handlers replaced by ``own_signals`` where given."""
+    if own_signals is None:
+        rclpy.init(args=sys.argv)
+        return
+    import signal
+
+    from rclpy.signals import SignalHandlerOptions
+
+    def stop(_sig, _frame) -> None:
+        own_signals.set = True
+    rclpy.init(args=sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, stop)
+    signal.signal(signal.SIGTERM, stop)
+
+
+def params_files_of(argv: list[str]) -> list[str]:
+    """The ``--params-file`` arguments of a node's command line, in order."""
+    return [argv[i + 1] for i, a in enumerate(argv[:-1]) if a == '--params-file']
+
+
 def run_node(make: Callable[[], Node], spin: Callable[[Node], None] | None = None,
-             own_signals: StopFlag | None = None) -> int:
+             own_signals: StopFlag | None = None, params_for: tuple[str, ...] = ()) -> int:
     """The Jazzy main pattern: init, build, spin, and always destroy and shut down.
 
+    ``params_for``: the rig's nodes that read this node's ``--params-file`` files. Before ROS
+    parses them, each must be a YAML mapping whose every section configures one of those
+    nodes (ev_common.config.check_sections): ROS would ignore a section of another node, and
+    rcl's parse errors reach Python as a traceback. A file ROS still refuses is a one-line
+    error too (exit 2).
+
     ConfigError -> exit 2 with the message; NodeFault -> exit 3; Ctrl-C / SIGTERM (external
-    shutdown) -> exit 0 after ``node.close()`` if it has one (a recorder closes its bag).
+    shutdown) -> exit 0 after ``node.close()`` if it has one (a recorder closes its bag), or 4
+    if ``node.unfinished()`` says why the run is not done (:class:`RunEnd`).
     With ``own_signals`` rclpy's signal handlers are off and the signals only set the flag,
     so the node's ``spin`` can finish its work (drain, close) with the context still alive.
     A node of a launched graph also stops when its launcher dies (:func:`die_with_launcher`).
     """
     die_with_launcher()
-    if own_signals is not None:
-        import signal
-
-        from rclpy.signals import SignalHandlerOptions
-
-        def stop(_sig, _frame) -> None:
-            own_signals.set = True
-        rclpy.init(args=sys.argv, signal_handler_options=SignalHandlerOptions.NO)
-        signal.signal(signal.SIGINT, stop)
-        signal.signal(signal.SIGTERM, stop)
-    else:
-        rclpy.init(args=sys.argv)
+    files = params_files_of(sys.argv)
+    try:
+        if files and params_for:
+            check_sections(files, params_for, f'{"/".join(params_for)} parameters')
+        _init(own_signals)
+    except ConfigError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return EXIT_CONFIG
+    except _rclpy.RCLError as exc:
+        print(f'error: ROS could not start the node with the arguments '
+              f'{" ".join(sys.argv[1:])}: {str(exc).splitlines()[0]}', file=sys.stderr)
+        return EXIT_CONFIG
     node = None
     code = EXIT_OK
     try:
@@ -219,7 +276,11 @@ def run_node(make: Callable[[], Node], spin: Callable[[Node], None] | None = Non
         else:
             spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        unfinished = getattr(node, 'unfinished', None)
+        why = unfinished() if unfinished is not None else None
+        if why:
+            print(f'stopped before the run\'s end: {why}', file=sys.stderr)
+            code = EXIT_STOPPED
     except ConfigError as exc:
         print(f'error: {exc}', file=sys.stderr)
         code = EXIT_CONFIG

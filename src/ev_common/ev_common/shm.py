@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Iterable
 
 SHM = Path('/dev/shm')
 _PREFIXES = ('fastrtps_', 'sem.fastrtps_')
@@ -26,12 +27,14 @@ def fastdds_files(root: Path = SHM) -> set[str]:
         return set()
 
 
-def files_in_use(root: Path = SHM) -> set[str]:
-    """Names of the files in ``root`` that some process has mapped or open (/proc/*/maps and
-    /proc/*/fd; the processes this user may inspect, i.e. every process of the rig's)."""
+def files_in_use(root: Path = SHM, pids: Iterable[int] | None = None) -> set[str]:
+    """Names of the files in ``root`` that some process (of ``pids``; default: any) has mapped
+    or open (/proc/*/maps and /proc/*/fd; the processes this user may inspect, i.e. every
+    process of the rig's)."""
     used: set[str] = set()
     prefix = str(root) + '/'
-    for pid in (p for p in os.listdir('/proc') if p.isdigit()):
+    procs = (p for p in os.listdir('/proc') if p.isdigit()) if pids is None else map(str, pids)
+    for pid in procs:
         try:
             with open(f'/proc/{pid}/maps') as f:
                 for line in f:

@@ -14,7 +14,17 @@ from sensor_msgs.msg import JointState
 
 from ev_common import messages
 from ev_common.cdr import decode_joint_state
-from ev_common.ros import LOOP_QOS, NodeFault, load_node_params, publisher, run_node
+from ev_common.config import CONTROLLER_FILE_NODES
+from ev_common.ros import (
+    LOOP_QOS,
+    RUN_END_PARAM,
+    NodeFault,
+    RunEnd,
+    declare,
+    load_node_params,
+    publisher,
+    run_node,
+)
 from ev_common.topics import DIFFERENTIAL_TOPIC, DRIVER_CHANNELS, DRIVER_TOPIC
 from ev_controllers.differential import wheel_speed_references
 from ev_controllers.params import DifferentialParams
@@ -26,11 +36,17 @@ _I_STEER = DRIVER_CHANNELS.index('steering_angle_rad')
 class DifferentialNode(Node):
     def __init__(self) -> None:
         super().__init__('differential', automatically_declare_parameters_from_overrides=True)
-        self.params = load_node_params(self, DifferentialParams)
+        self.params = load_node_params(self, DifferentialParams,
+                                       exclude=(RUN_END_PARAM, 'tv_s'))
+        self._run_end = RunEnd(self, declare(self, 'tv_s', 0.01, 'vehicle period (s): the '
+                                             'rate of the driver\'s commands'))
         self._enc = messages.reference_encoder()
         self._pub = publisher(self, JointState, DIFFERENTIAL_TOPIC)
         self.create_subscription(JointState, DRIVER_TOPIC, self._on_command, LOOP_QOS, raw=True)
         self._last = (None, b'')
+
+    def unfinished(self) -> str | None:
+        return self._run_end.unfinished(self._last[0])
 
     def _on_command(self, data: bytes) -> None:
         t_ns, _frame, names, pos, _v, _e = decode_joint_state(data)
@@ -47,7 +63,7 @@ class DifferentialNode(Node):
 
 
 def main() -> None:
-    sys.exit(run_node(DifferentialNode))
+    sys.exit(run_node(DifferentialNode, params_for=CONTROLLER_FILE_NODES))
 
 
 if __name__ == '__main__':

@@ -20,8 +20,16 @@ from sensor_msgs.msg import JointState
 
 from ev_common import messages
 from ev_common.cdr import JointStateDecoder
-from ev_common.config import ConfigError
-from ev_common.ros import LOOP_QOS, declare, load_node_params, publisher, run_node
+from ev_common.config import CONTROLLER_FILE_NODES, ConfigError
+from ev_common.ros import (
+    LOOP_QOS,
+    RUN_END_PARAM,
+    RunEnd,
+    declare,
+    load_node_params,
+    publisher,
+    run_node,
+)
 from ev_common.switching import N_MEAS
 from ev_common.topics import (
     DIFFERENTIAL_TOPIC,
@@ -37,7 +45,7 @@ from ev_common.topics import (
 from ev_controllers.inverter_controller import InverterController, command_names, law_names
 from ev_controllers.params import InverterControllerParams
 
-_NODE_PARAMS = ('side', 'tv_s', 'tc_s', 'ts_s', 'exchange')
+_NODE_PARAMS = ('side', 'tv_s', 'tc_s', 'ts_s', 'exchange', RUN_END_PARAM)
 
 
 class InverterControllerNode(Node):
@@ -88,6 +96,10 @@ class InverterControllerNode(Node):
                                                            for _ in range(3))
         self._wheels: tuple | None = None
         self._last = (None, b'')
+        self._run_end = RunEnd(self, tc_s)
+
+    def unfinished(self) -> str | None:
+        return self._run_end.unfinished(self._last[0])
 
     def _on_ref(self, data: bytes) -> None:
         t_ns, _f, _n, _p, vel, _e = self._dec_ref(data)
@@ -137,7 +149,7 @@ class InverterControllerNode(Node):
 
 
 def main() -> None:
-    sys.exit(run_node(InverterControllerNode))
+    sys.exit(run_node(InverterControllerNode, params_for=CONTROLLER_FILE_NODES))
 
 
 if __name__ == '__main__':

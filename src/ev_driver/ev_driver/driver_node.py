@@ -21,8 +21,8 @@ from sensor_msgs.msg import JointState
 
 from ev_common import messages
 from ev_common.cdr import decode_clock
-from ev_common.config import ConfigError
-from ev_common.ros import LOOP_QOS, declare, publisher, run_node
+from ev_common.config import DRIVER_FILE_NODES, ConfigError
+from ev_common.ros import LOOP_QOS, RunEnd, declare, publisher, run_node
 from ev_common.topics import CLOCK_TOPIC, DRIVER_TOPIC
 from ev_driver.driver import Driver
 from ev_driver.profiles import load_profile
@@ -42,10 +42,14 @@ class DriverNode(Node):
         if not tv_s > 0.0:
             raise ConfigError(f'node driver: parameter tv_s must be > 0, got {tv_s!r}')
         self.tv_ns = int(round(tv_s * 1e9))
+        self._run_end = RunEnd(self, tv_s)
         self._enc = messages.driver_encoder()
         self._pub = publisher(self, JointState, DRIVER_TOPIC)
         self.create_subscription(Clock, CLOCK_TOPIC, self._on_clock, LOOP_QOS, raw=True)
         self._sent: dict[int, bytes] = {}
+
+    def unfinished(self) -> str | None:
+        return self._run_end.unfinished(max(self._sent, default=None))
 
     def _command(self, t_ns: int) -> bytes:
         return self._enc.encode(t_ns, self.driver.command(t_ns * 1e-9))
@@ -68,7 +72,7 @@ class DriverNode(Node):
 
 
 def main() -> None:
-    sys.exit(run_node(DriverNode))
+    sys.exit(run_node(DriverNode, params_for=DRIVER_FILE_NODES))
 
 
 if __name__ == '__main__':

@@ -261,8 +261,12 @@ def _per_wheel_surface(phase: dict, i: int) -> dict:
 def load_trace(path: str | Path) -> SpeedTrace:
     path = Path(path)
     scale = {'speed_kmh': KM_PER_H, 'speed_km_per_h': KM_PER_H, 'speed_m_per_s': 1.0}
-    with path.open(newline='') as f:
-        rows = list(csv.reader(row for row in f if not row.startswith('#')))
+    try:
+        with path.open(newline='') as f:
+            rows = list(csv.reader(row for row in f if not row.startswith('#')))
+    except UnicodeDecodeError as exc:
+        raise ProfileError(f'{path}: not a text file (not UTF-8 at byte {exc.start}); '
+                           'expected a CSV trace') from None
     if not rows or len(rows[0]) != 2 or rows[0][0] != 'time_s' or rows[0][1] not in scale:
         raise ProfileError(f'{path}: expected a header "time_s,<speed>" with <speed> one of '
                            f'{", ".join(scale)}; got {rows[0] if rows else "an empty file"}')

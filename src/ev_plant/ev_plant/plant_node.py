@@ -32,7 +32,7 @@ from std_msgs.msg import Float64MultiArray
 
 from ev_common import messages
 from ev_common.cdr import JointStateDecoder, encode_clock
-from ev_common.config import ConfigError
+from ev_common.config import PLANT_FILE_NODES, ConfigError
 from ev_common.pacing import Pacer
 from ev_common.ros import (
     LOOP_QOS,
@@ -112,6 +112,8 @@ class PlantNode(Node):
         self.law_name = ctl.torque_controller
         self.host = PlantHost(params, lambda name: make_law_by_name(name, ctl, ts))
         self.tc_ns = int(round(params.sim.tc_s * 1e9))
+        self.n_ticks = int(round(self.duration_s * 1e9 / self.tc_ns))
+        self.ticks_done = 0
         self.tv_ns = int(round(params.sim.tv_s * 1e9))
         #: the vehicle period's states and samples so far (published at its end), and the
         #: driver's command, held for the period
@@ -337,6 +339,13 @@ class PlantNode(Node):
             for side in SIDES]
         return samples
 
+    def unfinished(self) -> str | None:
+        """The run's state when a signal stopped it before its end (run_node: exit 4)."""
+        if self.ticks_done >= self.n_ticks:
+            return None
+        return (f'{self.ticks_done} of {self.n_ticks} ticks done (t = '
+                f'{self.ticks_done * self.tc_ns * 1e-9:.6f} of {self.duration_s:g} s)')
+
 
 def spin(node: PlantNode) -> None:
     loop = WaitLoop(node)
@@ -345,7 +354,7 @@ def spin(node: PlantNode) -> None:
         loop.spin_once(timeout)
 
     node.wait_for_graph(spin_once)
-    n_ticks = int(round(node.duration_s * 1e9 / node.tc_ns))
+    n_ticks = node.n_ticks
     # compile the kernel for the configured law before the first step, not inside it
     node.host.prepare(node.law_name, [0.0, 0.0, 0.0, 0.0])
     node.get_logger().info(f'starting: {n_ticks} ticks of {node.tc_ns * 1e-6:g} ms')
@@ -359,6 +368,7 @@ def spin(node: PlantNode) -> None:
         t_ns = k * node.tc_ns
         node.step(t_ns, node.wait_inputs(t_ns, spin_once, node.republish_state,
                                          node.tick_inputs(t_ns)), spin_once)
+        node.ticks_done = k + 1
         if (k + 1) % tenth == 0 and k + 1 < n_ticks:
             wall = time.perf_counter() - t0
             sim = (k + 1) * node.tc_ns * 1e-9
@@ -377,7 +387,7 @@ def spin(node: PlantNode) -> None:
 
 
 def main() -> None:
-    sys.exit(run_node(PlantNode, spin))
+    sys.exit(run_node(PlantNode, spin, params_for=PLANT_FILE_NODES))
 
 
 if __name__ == '__main__':

@@ -14,6 +14,7 @@ signalled. DDS stays on this machine (scripts/env.sh), and each run has its own 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import re
 import signal
@@ -25,6 +26,7 @@ from typing import Callable
 
 from ev_common import shm
 from ev_common.domain import reserve_domain
+from ev_common.ros import EXIT_STOPPED, RUN_END_PARAM
 from ev_controllers.params import MASTER_STRATEGIES, SPEED_CONTROLLERS, TORQUE_CONTROLLERS
 from ev_rig.scenario import RECORDING, parse_window
 
@@ -130,12 +132,13 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
         if real_time:
             rec += ['-p', 'real_time:=true']
         procs['recorder'] = _start('recorder', rec, env, log_dir)
-        procs['driver'] = _start('driver', ['-p', f'route:={route}', '-p', f'tv_s:={sim.tv_s}'],
-                                 env, log_dir)
-        procs['differential'] = _start('differential', [], env, log_dir)
+        # the run's end: a node stopped before it has served its last step exits 4
+        end = ['-p', f'{RUN_END_PARAM}:={r.duration_s!r}', '-p', f'tv_s:={sim.tv_s}']
+        procs['driver'] = _start('driver', ['-p', f'route:={route}', *end], env, log_dir)
+        procs['differential'] = _start('differential', end, env, log_dir)
         for side in ('left', 'right'):
             procs[f'inverter_controller_{side}'] = _start('inverter_controller', [
-                side, '-p', f'tv_s:={sim.tv_s}', '-p', f'tc_s:={sim.tc_s}',
+                side, *end, '-p', f'tc_s:={sim.tc_s}',
                 '-p', f'ts_s:={sim.ts_s}',
                 '-p', f'exchange:={exchange}', *selection], env, log_dir,
                 f'inverter_controller_{side}')
@@ -190,10 +193,15 @@ def _wait_for_plant(procs, plant_log, on_running, step_timeout_s) -> None:
             on_running(procs)
             on_running = None
         dead = [n for n, p in procs.items() if n != 'plant' and p.poll() is not None]
+        if 'recorder' in dead:
+            # the plant does not wait for the recorder: what it steps now is not recorded
+            print(f'graph: the recorder died (exit {_exit_status(procs["recorder"].returncode)})'
+                  '; stopping the run', file=sys.stderr)
+            break
         if dead and procs['plant'].poll() is None:
-            # the plant notices a silent node itself (step timeout) and stops naming it;
-            # a dead recorder it does not notice: wait a bounded time for the plant to
-            # stop on its own (generous: a loaded machine may be slow), then stop it
+            # the plant notices a silent node itself (step timeout) and stops naming it:
+            # wait a bounded time for it to stop on its own (generous: a loaded machine may
+            # be slow), then stop it
             give_up = time.monotonic() + step_timeout_s + 5.0
             while procs['plant'].poll() is None and time.monotonic() < give_up:
                 time.sleep(0.05)
@@ -230,13 +238,42 @@ def stepping_time(codes: dict[str, int], log_dir: Path) -> tuple[int, float]:
     return int(m.group(1)), float(m.group(2))
 
 
+def _exit_status(code: int) -> str:
+    """``3``, or ``-9 (SIGKILL)`` for a process a signal ended."""
+    if code is not None and code < 0:
+        with contextlib.suppress(ValueError):
+            return f'{code} ({signal.Signals(-code).name})'
+    return str(code)
+
+
+def report_codes(codes: dict[str, int], log_dir: Path, bag: Path) -> None:
+    """What went wrong, node by node, on stderr: a node stopped before the run's end says
+    how far it got (one line); a failed one gets the tail of its log; a failed recorder also
+    what is on disk of the recording and how to recover it."""
+    for name, code in codes.items():
+        if code in (0, -signal.SIGINT):
+            continue
+        lines = (log_dir / f'{name}.log').read_text(errors='replace').splitlines()
+        if code == EXIT_STOPPED:
+            why = [x for x in lines if "stopped before the run's end" in x]
+            print(f'graph: {name} was stopped before the run\'s end'
+                  f'{": " + why[-1].split("end: ", 1)[1] if why else ""}', file=sys.stderr)
+            continue
+        print(f'graph: {name} failed (exit {_exit_status(code)}); last lines of its log:',
+              file=sys.stderr)
+        print('\n'.join('  ' + x for x in lines[-8:]), file=sys.stderr)
+    if codes.get('recorder') not in (0, None):
+        print(f'graph: {_bag_state(bag)}', file=sys.stderr)
+
+
 def _bag_state(bag: Path) -> str:
     """One line on what a run left on disk: the bag and whether its recording is complete."""
     from ev_common.bag import BagError, read_metadata, recording_problems
     partial = bag.with_name(bag.name + '.partial')
     if not bag.exists():
-        return (f'no bag was finished; {partial} holds what was written'
-                if partial.exists() else 'no bag was written')
+        return (f'the recording is partial: no bag was finished; {partial} holds what was '
+                f'written (recover it: python -m ev_rig.analyze --salvage {partial})'
+                if partial.exists() else 'the recording is lost: no bag was written')
     try:
         problems = recording_problems(read_metadata(bag))
     except BagError as exc:
@@ -323,11 +360,7 @@ def main(argv: list[str] | None = None) -> int:
             print('graph: the plant ' + paced[-1])
     print(f'graph: finished in {time.monotonic() - t0:.1f} s; exit codes {codes}; logs in '
           f'{log_dir}')
-    for name, code in codes.items():
-        if code not in (0, -signal.SIGINT):
-            print(f'graph: {name} failed (exit {code}); last lines of its log:', file=sys.stderr)
-            lines = (log_dir / f'{name}.log').read_text().splitlines()
-            print('\n'.join('  ' + x for x in lines[-8:]), file=sys.stderr)
+    report_codes(codes, log_dir, args.out)
     if codes.get('plant') != 0 or codes.get('recorder') != 0:
         return 1
     if not args.no_analyze:

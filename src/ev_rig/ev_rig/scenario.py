@@ -26,6 +26,8 @@ import numpy as np
 import yaml
 
 from ev_common.config import (
+    CONTROLLER_FILE_NODES,
+    PLANT_FILE_NODES,
     ConfigError,
     check_sections,
     config_dir,
@@ -182,14 +184,14 @@ def resolve(s: Scenario) -> ResolvedScenario:
     """Read and validate everything; errors name the file and key."""
     profile = load_profile(s.route)
     if s.plant_params_file:
-        check_sections(s.plant_params_file, ('plant',), 'plant parameters')
+        check_sections(s.plant_params_file, PLANT_FILE_NODES, 'plant parameters')
     plant = load_plant_params(s.plant_params_file)
     if s.mechanics is not None:
         plant = plant.with_sim(mechanics=s.mechanics)
     overrides = {k: v for k, v in (('torque_controller', s.torque_controller),
                                    ('speed_controller', s.speed_controller)) if v is not None}
     files = s.controllers_file or default_controllers_files(plant.sim.mechanics)
-    check_sections(files, ('differential', 'inverter_controller'), 'controller parameters')
+    check_sections(files, CONTROLLER_FILE_NODES, 'controller parameters')
     controller = load_inverter_controller_params(files, **overrides)
     if s.master_strategy is not None:
         controller = dataclasses.replace(controller, dtc=dataclasses.replace(
