@@ -93,6 +93,24 @@ def test_launcher_names_bad_input_in_one_line(tmp_path, args, named):
     assert 'Traceback' not in p.stderr and not (tmp_path / 'g.logs').exists()
 
 
+@pytest.mark.parametrize('entry', ['ev_rig.run', 'ev_rig.compare', 'ev_rig.wltp',
+                                   'ev_rig.graph'])
+def test_every_entry_point_names_a_bad_file_before_it_runs(tmp_path, entry):
+    """The runner, both studies and the launcher check every run's files before the first
+    run: a plant file that is not text is one ``error:`` line naming it, exit 2, nothing
+    written (a study used to fail in its first child run with a traceback)."""
+    bad = tmp_path / 'plant.yaml'
+    # an ELF-like header, then every byte value: 0x80, at 8 + 128, is the first that is not
+    # UTF-8 (the bytes before it are ASCII)
+    bad.write_bytes(b'\x7fELF\x02\x01\x01\x00' + bytes(range(256)))
+    p = subprocess.run([sys.executable, '-m', entry, '--plant-params', str(bad), '--out',
+                        str(tmp_path / 'out')], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2, p.stderr
+    assert p.stderr.strip().splitlines() == [
+        f'error: {bad}: not a text file (not UTF-8 at byte 136); expected YAML'], p.stderr
+    assert not (tmp_path / 'out').exists() or not any((tmp_path / 'out').rglob('*.mcap'))
+
+
 def _plant_file(edit):
     def make(path: Path) -> None:
         doc = yaml.safe_load((CONFIG / 'plant.yaml').read_text())

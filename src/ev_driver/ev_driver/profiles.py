@@ -303,7 +303,9 @@ def cycle_phases(name: str, duration_s: float) -> tuple[tuple[str, float, float]
 
 
 def available_profiles() -> list[str]:
-    return sorted(p.stem for p in DATA_DIR.iterdir() if p.suffix in ('.yaml', '.csv'))
+    """The shipped routes and cycles (data/phases.yaml is the cycles' phase table, not one)."""
+    return sorted(p.stem for p in DATA_DIR.iterdir()
+                  if p.suffix in ('.yaml', '.csv') and p.name != 'phases.yaml')
 
 
 def load_profile(name_or_path: str | Path) -> Route | SpeedTrace:
@@ -313,7 +315,7 @@ def load_profile(name_or_path: str | Path) -> Route | SpeedTrace:
     if not path.suffix:
         candidates = [DATA_DIR / f'{path.name}{ext}' for ext in ('.yaml', '.csv')]
         found = [c for c in candidates if c.is_file()]
-        if not found:
+        if not found or path.name not in available_profiles():
             raise ProfileError(f'unknown route or cycle {str(name_or_path)!r}; shipped: '
                                f'{", ".join(available_profiles())} (or give a .yaml/.csv path)')
         path = found[0]

@@ -273,17 +273,21 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--no-plots', action='store_true')
     args = ap.parse_args(argv)
     from ev_common.config import ConfigError, name_list
-    from ev_rig.scenario import load_scenario
+    from ev_rig.scenario import load_scenario, resolve
     try:
         torques = name_list(args.torque, TORQUE_CONTROLLERS, 'torque controller(s)')
         speeds = name_list(args.speed, SPEED_CONTROLLERS, 'speed controller(s)')
         base = (load_scenario(args.scenario) if args.scenario else
                 Scenario(route='paper_route', mechanics='motor_only'))
-    except ConfigError as exc:
+        base = base.replace(controllers_file=args.controller_params,
+                            plant_params_file=args.plant_params)
+        # every cell's files and values, before the first run
+        for tc in torques:
+            for sc in speeds:
+                resolve(base.replace(torque_controller=tc, speed_controller=sc))
+    except (ConfigError, ValueError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
-    base = base.replace(controllers_file=args.controller_params,
-                        plant_params_file=args.plant_params)
     args.out.mkdir(parents=True, exist_ok=True)
     print(f'comparison: {base.name or base.route}, {base.mechanics}, '
           f'{len(torques) * len(speeds)} runs -> {args.out}', flush=True)

@@ -27,6 +27,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from ev_common.bag import BagError, read_bag, recording_problems
+from ev_common.config import ConfigError
 from ev_common.ros import LOOP_QOS, NodeFault, declare, publisher, run_node, stamp_ns
 from ev_common.topics import CLOCK, MULTI_ARRAY
 
@@ -47,8 +48,8 @@ class ReplayNode(Node):
                          'replay a bag whose recording is marked incomplete (a failed run)')
         try:
             bag = read_bag(path)
-        except BagError as exc:
-            raise NodeFault(f'replay: {exc}') from None
+        except BagError as exc:       # bad input: exit 2, as a bad parameter
+            raise ConfigError(f'node replay: parameter bag: {exc}') from None
         problems = recording_problems(bag.metadata)
         if problems and not accept:
             raise NodeFault(f'replay: {path}: the recording is incomplete: '

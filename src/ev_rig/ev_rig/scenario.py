@@ -198,8 +198,8 @@ def resolve(s: Scenario) -> ResolvedScenario:
             controller.dtc, master_strategy=s.master_strategy))
     differential = load_differential_params(files)
     duration = profile.duration_s if s.duration_s is None else float(s.duration_s)
-    if not duration > 0.0:
-        raise ValueError(f'duration_s must be > 0, got {s.duration_s!r}')
+    if not 0.0 < duration < math.inf:
+        raise ValueError(f'duration_s must be > 0 and finite, got {s.duration_s!r}')
     periods = duration / plant.sim.tv_s
     if abs(periods - round(periods)) > 1e-9 * max(1.0, periods):
         raise ValueError(f'duration_s {duration:g} s is not a whole number of vehicle periods '

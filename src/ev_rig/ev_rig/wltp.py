@@ -32,9 +32,15 @@ from ev_controllers.params import (
     default_controllers_files,
 )
 from ev_rig.energy import EnergyBreakdown
+from ev_rig.scenario import Scenario, resolve
 
 DEFAULT_COMBOS = (('dtc', 'pi'), ('dtfc', 'fl'), ('dtnc', 'ann'))
 PAPER_ROUTE = 'paper_route'
+
+
+def _controller_files(mechanics: str, overlay: str | None) -> str | None:
+    """The rig's controller files for ``mechanics`` with ``overlay`` layered over them."""
+    return overlay and os.pathsep.join([default_controllers_files(mechanics), overlay])
 
 
 def run_one(route: str, mechanics: str, torque: str, speed: str, out: Path,
@@ -50,8 +56,7 @@ def run_one(route: str, mechanics: str, torque: str, speed: str, out: Path,
                                                                      str(duration_s)]) \
         + ([] if plant_params is None else ['--plant-params', plant_params]) \
         + ([] if controller_overlay is None else [
-            '--controller-params', os.pathsep.join([default_controllers_files(mechanics),
-                                                    controller_overlay])])
+            '--controller-params', _controller_files(mechanics, controller_overlay)])
     t0 = time.monotonic()
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
@@ -196,11 +201,22 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     combos = [(t, s) for t in TORQUE_CONTROLLERS for s in SPEED_CONTROLLERS] if args.grid \
         else args.combos
+    jobs = [(args.route, 'vehicle', t, s, args.duration) for t, s in combos] + \
+           [(PAPER_ROUTE, 'motor_only', t, s, None) for t, s in combos]
+    from ev_common.config import ConfigError
+    try:        # every run's files and values, before the first run (as ev_rig.run checks)
+        for route, mechanics, t, s, duration in jobs:
+            resolve(Scenario(route=route, mechanics=mechanics, torque_controller=t,
+                             speed_controller=s, duration_s=duration,
+                             plant_params_file=args.plant_params,
+                             controllers_file=_controller_files(mechanics,
+                                                                args.controller_overlay)))
+    except (ConfigError, ValueError) as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
     args.out.mkdir(parents=True, exist_ok=True)
     print(f'{len(combos)} combination(s) on {args.route} (vehicle) and {PAPER_ROUTE} '
           f'(motor_only), {args.jobs} at a time; bags and plots in {args.out}', flush=True)
-    jobs = [(args.route, 'vehicle', t, s, args.duration) for t, s in combos] + \
-           [(PAPER_ROUTE, 'motor_only', t, s, None) for t, s in combos]
     results: dict[tuple, dict] = {}
     t0 = time.monotonic()
     with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
