@@ -24,9 +24,9 @@ import yaml
 
 from ev_common.config import ConfigError, from_mapping, read_yaml_mapping, require
 from ev_common.topics import SURFACE_NAMES, WHEEL_NAMES
+from ev_common.units import M_PER_S_PER_KM_PER_H
 
 DATA_DIR = Path(__file__).resolve().parent / 'data'
-KM_PER_H = 1.0 / 3.6
 
 
 @dataclasses.dataclass(frozen=True)
@@ -161,7 +161,7 @@ class Route:
             if patch.covers(t_s):
                 for w in patch.wheels:
                     surfaces[WHEEL_NAMES.index(w)] = patch.surface
-        return Setpoint(v * KM_PER_H, math.radians(ph.steering_angle_deg),
+        return Setpoint(v * M_PER_S_PER_KM_PER_H, math.radians(ph.steering_angle_deg),
                         math.atan(ph.grade_percent / 100.0),
                         tuple(SURFACE_NAMES.index(s) for s in surfaces))
 
@@ -171,8 +171,8 @@ class Route:
         for i, ph in enumerate(self.phases):
             v_prev = self.phases[i - 1].speed_km_per_h if i > 0 else 0.0
             if ph.speed_ramp_s == 0.0 and ph.speed_km_per_h != v_prev:
-                steps.append((self.phase_starts_s[i], v_prev * KM_PER_H,
-                              ph.speed_km_per_h * KM_PER_H))
+                steps.append((self.phase_starts_s[i], v_prev * M_PER_S_PER_KM_PER_H,
+                              ph.speed_km_per_h * M_PER_S_PER_KM_PER_H))
         return steps
 
 
@@ -260,7 +260,8 @@ def _per_wheel_surface(phase: dict, i: int) -> dict:
 
 def load_trace(path: str | Path) -> SpeedTrace:
     path = Path(path)
-    scale = {'speed_kmh': KM_PER_H, 'speed_km_per_h': KM_PER_H, 'speed_m_per_s': 1.0}
+    scale = {'speed_kmh': M_PER_S_PER_KM_PER_H, 'speed_km_per_h': M_PER_S_PER_KM_PER_H,
+             'speed_m_per_s': 1.0}
     try:
         with path.open(newline='') as f:
             rows = list(csv.reader(row for row in f if not row.startswith('#')))

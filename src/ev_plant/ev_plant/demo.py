@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ev_common.units import KM_PER_H_PER_M_PER_S
 from ev_plant import laws
 from ev_plant.layout import SAMPLE_FIELDS, SOC, WHEEL_NAMES
 from ev_plant.params import PlantParams, load_plant_params
@@ -69,7 +70,8 @@ def report(res: DemoResult) -> str:
     tail = t >= t[-1] - 0.2
     lines = [f'== {res.mechanics}: {t[-1] + plant.params.sim.ts_s:.2f} s simulated in '
              f'{res.wall_s:.2f} s wall ({(t[-1]) / res.wall_s:.1f}x real time)',
-             f'   vehicle speed {plant.vehicle_speed_m_per_s() * 3.6:7.2f} km/h, distance '
+             f'   vehicle speed {plant.vehicle_speed_m_per_s() * KM_PER_H_PER_M_PER_S:7.2f} km/h, '
+             'distance '
              f'{plant.distance_m():8.2f} m, SOC {plant.state[SOC]:.5f}']
     lines.append(f'   {"wheel":<5} {"omega_m rad/s":>13} {"T mean N m":>11} {"T p-p N m":>10} '
                  f'{"|psi_s| Wb":>10} {"|i_s| max A":>11}')
@@ -102,7 +104,7 @@ def plot(results: list[DemoResult], path: Path) -> None:
         r_w = res.plant.params.vehicle.wheel_radius_m
         for w in WHEEL_NAMES:
             row[0].plot(t, s[f'omega_m_rad_per_s_{w}'] / res.plant.params.vehicle.gear_ratio
-                        * r_w * 3.6, label=w)
+                        * r_w * KM_PER_H_PER_M_PER_S, label=w)
             row[1].plot(t, s[f'torque_n_m_{w}'], lw=0.3, label=w)
         row[0].set(title=f'{res.mechanics}: wheel surface speed', xlabel='t (s)',
                    ylabel='km/h')
@@ -142,7 +144,7 @@ def main(argv: list[str] | None = None) -> int:
     plot(results, out / 'plant_demo.png')
     print(f'wrote {out / "plant_demo.png"} and the samples (.npz)')
     sync_kmh = 2 * math.pi * SCENARIOS[0][1] / params.motor.pole_pairs \
-        * params.vehicle.wheel_radius_m * 3.6
+        * params.vehicle.wheel_radius_m * KM_PER_H_PER_M_PER_S
     print(f'(motor_only ends near the 20 Hz synchronous wheel speed, {sync_kmh:.1f} km/h, less '
           'the slip that carries the road load)')
     return 0

@@ -57,11 +57,11 @@ from ev_common.topics import (
     command_topic,
     law_state_channels,
 )
+from ev_common.units import KM_PER_H_PER_M_PER_S
 from ev_driver.profiles import SpeedTrace, load_profile
 from ev_plant.layout import SAMPLE_FIELDS
 from ev_rig.energy import (
     GTR15_SPEED_KM_PER_H,
-    KM_PER_H,
     EnergyBreakdown,
     energy_between,
     excursions,
@@ -487,7 +487,7 @@ def analyze(path: str | Path, accept_incomplete: bool = False) -> tuple[RunMetri
     route = scen.get('route', '')
     profile = load_profile(route) if route else None
     trace = profile if isinstance(profile, SpeedTrace) else None
-    err = (speed - v_ref) * KM_PER_H
+    err = (speed - v_ref) * KM_PER_H_PER_M_PER_S
     err_max = float(np.max(np.abs(err))) if n else float('nan')
     t_end = d.t_plant[1:n + 1]
     excursion_list = []
@@ -497,7 +497,7 @@ def analyze(path: str | Path, accept_incomplete: bool = False) -> tuple[RunMetri
         beyond = np.maximum(speed - hi, lo - speed)
     elif vehicle:
         band_kind = '+/-2 km/h around the reference'
-        beyond = np.abs(speed - v_ref) - GTR15_SPEED_KM_PER_H / KM_PER_H
+        beyond = np.abs(speed - v_ref) - GTR15_SPEED_KM_PER_H / KM_PER_H_PER_M_PER_S
     else:
         # a route's steps in motor_only mechanics test the speed loop (rise time, overshoot
         # above); they are not a trace for a car to follow
@@ -597,8 +597,8 @@ def report(m: RunMetrics) -> str:
             by_t.setdefault(round(s.t_step_s, 6), []).append(s)
     r_w = m.wheel_radius_m
     for ts_, ss in sorted(by_t.items()):
-        v_from = np.mean([s.from_rad_per_s for s in ss]) * r_w * KM_PER_H
-        v_to = np.mean([s.to_rad_per_s for s in ss]) * r_w * KM_PER_H
+        v_from = np.mean([s.from_rad_per_s for s in ss]) * r_w * KM_PER_H_PER_M_PER_S
+        v_to = np.mean([s.to_rad_per_s for s in ss]) * r_w * KM_PER_H_PER_M_PER_S
         lines.append(f'  {ts_:6.2f}  {v_from:6.1f} -> {v_to:6.1f}'
                      f'             {_fmt(_mean(s.rise_time_s for s in ss), ".4f")}'
                      f'     {_fmt(_mean(s.overshoot_percent for s in ss), "6.2f")}')

@@ -35,9 +35,9 @@ import math
 
 import numpy as np
 
+from ev_common.units import KM_PER_H_PER_M_PER_S, M_PER_S_PER_KM_PER_H
 from ev_plant.params import GRAVITY_M_PER_S2
 
-KM_PER_H = 3.6
 GTR15_SPEED_KM_PER_H = 2.0
 GTR15_TIME_S = 1.0
 
@@ -160,7 +160,7 @@ def gtr15_band(time_s, speed_m_per_s, t: np.ndarray) -> tuple[np.ndarray, np.nda
         inside = j0 + k < j1
         lo = np.where(inside, np.minimum(lo, vs[j]), lo)
         hi = np.where(inside, np.maximum(hi, vs[j]), hi)
-    tol = GTR15_SPEED_KM_PER_H / KM_PER_H
+    tol = GTR15_SPEED_KM_PER_H * M_PER_S_PER_KM_PER_H
     return lo - tol, hi + tol
 
 
@@ -173,5 +173,5 @@ def excursions(t: np.ndarray, beyond_m_per_s: np.ndarray, dt_s: float
         breaks = np.flatnonzero(np.diff(idx) > 1)
         for a, b in zip(np.r_[idx[0], idx[breaks + 1]], np.r_[idx[breaks], idx[-1]]):
             out.append((float(t[a]), float(t[b] + dt_s),
-                        float(np.max(beyond_m_per_s[a:b + 1]) * KM_PER_H)))
+                        float(np.max(beyond_m_per_s[a:b + 1]) * KM_PER_H_PER_M_PER_S)))
     return out

@@ -10,8 +10,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ev_common.topics import WHEEL_NAMES  # noqa: E402
+from ev_common.units import KM_PER_H_PER_M_PER_S  # noqa: E402
 from ev_driver.profiles import SpeedTrace, load_profile  # noqa: E402
-from ev_rig.analysis import KM_PER_H, RunData, RunMetrics  # noqa: E402
+from ev_rig.analysis import RunData, RunMetrics  # noqa: E402
 from ev_rig.energy import gtr15_band  # noqa: E402
 
 _COLORS = {'fl': 'tab:blue', 'fr': 'tab:orange', 'rl': 'tab:green', 'rr': 'tab:red'}
@@ -73,12 +74,13 @@ def write_plots(m: RunMetrics, d: RunData, out_stem: Path) -> list[Path]:
     a1.set_ylabel('wheel speed (rad/s)')
     a1.legend(ncol=4, fontsize=8, title='measured (solid), reference (dashed)',
               title_fontsize=8)
-    v_ref = d.driver['speed_reference_m_per_s'] * KM_PER_H
+    v_ref = d.driver['speed_reference_m_per_s'] * KM_PER_H_PER_M_PER_S
     a2.plot(tcm, _thin(v_ref), 'k--', lw=1, label='driver reference')
     if m.mechanics == 'vehicle':
-        a2.plot(tp, _thin(d.state['vx_m_per_s']) * KM_PER_H, 'k', lw=1, label='vehicle vx')
+        a2.plot(tp, _thin(d.state['vx_m_per_s']) * KM_PER_H_PER_M_PER_S, 'k', lw=1,
+                label='vehicle vx')
     else:
-        a2.plot(tp, _thin(d.wheel_speed.mean(axis=1)) * r_w * KM_PER_H, 'k', lw=1,
+        a2.plot(tp, _thin(d.wheel_speed.mean(axis=1)) * r_w * KM_PER_H_PER_M_PER_S, 'k', lw=1,
                 label='mean wheel surface speed')
     for a, b, _e in m.vehicle_speed_excursions:
         a2.axvspan(a, b, color='r', alpha=0.3, lw=0)
@@ -98,9 +100,10 @@ def write_plots(m: RunMetrics, d: RunData, out_stem: Path) -> list[Path]:
         lo, hi = gtr15_band(profile.time_s, profile.speed_m_per_s, t_end)
         fig, ax = plt.subplots(figsize=(9, 3.8))
         te = _thin(t_end)
-        ax.fill_between(te, _thin(lo - v_trace) * KM_PER_H, _thin(hi - v_trace) * KM_PER_H,
+        ax.fill_between(te, _thin(lo - v_trace) * KM_PER_H_PER_M_PER_S,
+                        _thin(hi - v_trace) * KM_PER_H_PER_M_PER_S,
                         color='tab:green', alpha=0.2, lw=0, label='GTR 15 band')
-        ax.plot(te, _thin(v - v_trace) * KM_PER_H, 'k', lw=0.6, label='v - v_trace')
+        ax.plot(te, _thin(v - v_trace) * KM_PER_H_PER_M_PER_S, 'k', lw=0.6, label='v - v_trace')
         for a, b, _e in m.vehicle_speed_excursions:
             ax.axvspan(a, b, color='r', alpha=0.4, lw=0)
         for e in m.energy_by_phase[1:]:

@@ -50,6 +50,7 @@ import numpy as np
 
 from ev_common.config import ConfigError, from_mapping, name_list
 from ev_common.topics import SIDE_WHEELS, SIDES, WHEEL_NAMES
+from ev_common.units import KM_PER_H_PER_M_PER_S
 from ev_controllers.params import MASTER_STRATEGIES, SPEED_CONTROLLERS, TORQUE_CONTROLLERS
 from ev_plant.params import PlantParams
 
@@ -63,7 +64,6 @@ LONG_SCENARIOS = {'d': ('worn_tyre_rr', 'right')}
 PULL_OUT_S = 0.05
 #: How many master-change times a record keeps per side (the count is always complete).
 CHANGE_TIMES_KEPT = 20
-KM_PER_H_PER_M_PER_S = 3.6
 
 
 @dataclasses.dataclass(frozen=True)
