@@ -41,14 +41,17 @@ def _write_both_ways(tmp_path, n=300, chunk=4096):
              rng.normal(size=(3, 5))) for _ in range(n)]
     w_enc = JointStateEncoder(NAMES, '', 0, 4, 4)
     s_enc = Float64MultiArrayEncoder('period', 'a,b,c,d,e', 5)
-    one = tmp_path / 'one.mcap'
+    # the same file name in two folders: a bag names its own file in its rosbag2 record
+    (tmp_path / 'one').mkdir()
+    (tmp_path / 'framed').mkdir()
+    one = tmp_path / 'one' / 'run.mcap'
     with BagWriter(one, TOPICS, {'rig.test': {'yaml': 'a: 1'}}, chunk_size=chunk) as bag:
         for k, (v, e, s) in enumerate(data):
             t = k * 1_000_000
             bag.write('/clock', t, encode_clock(t))
             bag.write('/w', t, w_enc.encode(t, (), v, e))
             bag.write('/s', t, s_enc.encode(s))
-    framed = tmp_path / 'framed.mcap'
+    framed = tmp_path / 'framed' / 'run.mcap'
     with BagWriter(framed, TOPICS, {'rig.test': {'yaml': 'a: 1'}}, chunk_size=chunk) as bag:
         frame = bag.frame([('/clock', clock_layout(), 0),
                            ('/w', joint_state_layout(NAMES, '', 0, 4, 4), 0),
@@ -84,7 +87,7 @@ def test_three_readers_decode_every_message(tmp_path):
                 assert np.array_equal(np.array(msg.data).reshape(3, 5), data[k][2])
             got[channel.topic] += 1
         assert got == {'/clock': len(data), '/w': len(data), '/s': len(data)}
-        assert {m.name for m in reader.iter_metadata()} == {'rig.test'}
+        assert {m.name for m in reader.iter_metadata()} == {'rig.test', 'rosbag2'}
     from rosbags.highlevel import AnyReader
     with AnyReader([path]) as reader:
         n = 0

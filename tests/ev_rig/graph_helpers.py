@@ -11,6 +11,7 @@ import sys
 import time
 from pathlib import Path
 
+from ev_common import rosbag2
 from ev_common.bag import read_bag
 
 #: The module each node process runs (its command line), by the launcher's name for it.
@@ -22,9 +23,18 @@ NODE_MODULES = {'plant': 'ev_plant.plant_node', 'recorder': 'ev_rig.recorder_nod
 
 
 def per_topic(path: Path) -> tuple[dict[str, list[tuple[int, bytes]]], dict]:
-    """A bag's messages per topic, in stamp order, and its metadata."""
+    """A bag's messages per topic, in stamp order, and its metadata of the run (without the
+    rosbag2 record, which names the bag's own file and counts its messages)."""
     bag = read_bag(path)
-    return {t: sorted(m) for t, m in bag.messages.items()}, bag.metadata
+    meta = {k: v for k, v in bag.metadata.items() if k != rosbag2.RECORD_NAME}
+    return {t: sorted(m) for t, m in bag.messages.items()}, meta
+
+
+def channel_metadata(path: Path) -> dict[str, dict[str, str]]:
+    """Per topic the metadata of its channel (offered QoS, type hash)."""
+    from mcap.reader import make_reader
+    with path.open('rb') as f:
+        return {c.topic: dict(c.metadata) for c in make_reader(f).get_summary().channels.values()}
 
 
 def assert_graph_bag_is_composed(graph: Path, composed: Path) -> dict:
@@ -34,6 +44,7 @@ def assert_graph_bag_is_composed(graph: Path, composed: Path) -> dict:
     g, g_meta = per_topic(graph)
     c, c_meta = per_topic(composed)
     assert g.keys() == c.keys() and g_meta == c_meta
+    assert channel_metadata(graph) == channel_metadata(composed)
     for topic in c:
         assert g[topic][:len(c[topic])] == c[topic], topic
         assert len(g[topic]) - len(c[topic]) in (0, 1), topic

@@ -116,9 +116,13 @@ def test_ctrl_c_leaves_a_readable_bag(tmp_path):
 
 
 def test_same_configuration_gives_bit_identical_bags(tmp_path):
+    """The same scenario to the same file name (a bag names its own file in its rosbag2
+    record) in two folders: the same bytes."""
     r = resolve(Scenario(duration_s=0.2))
-    a = run(r, tmp_path / 'a.mcap', progress=False).bag_path.read_bytes()
-    b = run(r, tmp_path / 'b.mcap', progress=False).bag_path.read_bytes()
+    (tmp_path / 'a').mkdir()
+    (tmp_path / 'b').mkdir()
+    a = run(r, tmp_path / 'a' / 'run.mcap', progress=False).bag_path.read_bytes()
+    b = run(r, tmp_path / 'b' / 'run.mcap', progress=False).bag_path.read_bytes()
     assert a == b
 
 

@@ -23,7 +23,7 @@ import numpy as np
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 
-from ev_common import __version__
+from ev_common import __version__, rosbag2
 from ev_common.cdr import Layout, compile_packer
 from ev_common.jit import jit
 from ev_common.mcap_writer import _MESSAGE_FIELDS, OP_CHUNK, OP_MESSAGE, McapWriter
@@ -122,13 +122,19 @@ class BagWriter:
                                   threaded=threaded)
         schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
-        for topic in topics:
+        self._topics = list(topics)
+        for topic in self._topics:
             if topic.type not in schemas:
                 schemas[topic.type] = self._writer.register_schema(
                     name=topic.type, encoding='ros2msg',
                     data=message_definition(topic.type).encode())
+            try:        # the offered QoS and the type hash, as rosbag2 records them
+                meta = rosbag2.channel_metadata(topic, _share_dirs())
+            except FileNotFoundError as exc:
+                raise BagError(f'{exc} (is AMENT_PREFIX_PATH set?)') from None
             self._channels[topic.name] = self._writer.register_channel(
-                topic=topic.name, message_encoding='cdr', schema_id=schemas[topic.type])
+                topic=topic.name, message_encoding='cdr', schema_id=schemas[topic.type],
+                metadata=meta)
         self._sequence = [0] * len(self._channels)
         self._add = self._writer.add_message
         for name, data in (metadata or {}).items():
@@ -163,6 +169,12 @@ class BagWriter:
     def close(self) -> Path:
         """Write the summary, close the file and give it its final name."""
         if not self._closed:
+            # what ros2 bag reads of a bag it did not write itself: the distribution and the
+            # bag's metadata (the counts and times of everything written)
+            _n, t_min, t_max, per_channel = self._writer.totals()
+            counts = {name: per_channel[cid] for name, cid in self._channels.items()}
+            self._writer.add_metadata(rosbag2.RECORD_NAME, rosbag2.metadata_record(
+                self.path.name, self._topics, counts, _share_dirs(), t_min, t_max))
             self._closed = True
             self._writer.finish()
             self._file.close()

@@ -229,6 +229,13 @@ class McapWriter:
             + struct.pack('<Q', self._offset - index_start) + _string(self._compression)
             + struct.pack('<QQ', len(data), len(raw))))
 
+    def totals(self) -> tuple[int, int, int, dict[int, int]]:
+        """(messages, first log time, last log time, messages per channel id) so far; flushes
+        the open chunk, so call it only when no more messages come (a bag's last metadata)."""
+        if self._parts:
+            self._finish_chunk()
+        return (self._message_count, self._t_min or 0, self._t_max, dict(self._channel_counts))
+
     def finish(self) -> None:
         """Flush the last chunk, wait for the writer thread, write the summary and footer."""
         self._finish_chunk()

@@ -14,22 +14,32 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    LivelinessPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+)
 
 from ev_common.config import ConfigError, check_sections, from_mapping
+from ev_common.topics import PUBLISHER_QOS
 
 #: Inside the lockstep loop at most two messages per topic are in flight (the driver previews
 #: one tick); a little depth keeps both.
 LOOP_QOS = QoSProfile(depth=8, reliability=ReliabilityPolicy.RELIABLE,
                       history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
-#: Publishers keep a deep, transient-local history, so that a recorder outside the loop that
-#: falls behind for a while, or whose match with a publisher completes only after that
-#: publisher's first messages (discovery is not symmetric in time under load), still gets
-#: every message (it checks completeness at the end). The loop's own subscriptions are
-#: volatile, so a late match there never replays old steps into the loop.
-PUBLISH_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                         history=HistoryPolicy.KEEP_LAST,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: Publishers keep a deep, transient-local history (ev_common.topics.PUBLISHER_QOS, what every
+#: bag records as the topics' offered QoS), so that a recorder outside the loop that falls
+#: behind for a while, or whose match with a publisher completes only after that publisher's
+#: first messages (discovery is not symmetric in time under load), still gets every message
+#: (it checks completeness at the end). The loop's own subscriptions are volatile, so a late
+#: match there never replays old steps into the loop.
+PUBLISH_QOS = QoSProfile(depth=PUBLISHER_QOS.depth,
+                         reliability=ReliabilityPolicy[PUBLISHER_QOS.reliability.upper()],
+                         history=HistoryPolicy[PUBLISHER_QOS.history.upper()],
+                         durability=DurabilityPolicy[PUBLISHER_QOS.durability.upper()],
+                         liveliness=LivelinessPolicy[PUBLISHER_QOS.liveliness.upper()])
 RECORD_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                         history=HistoryPolicy.KEEP_ALL,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)

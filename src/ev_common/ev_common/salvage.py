@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
+from ev_common import rosbag2
 from ev_common.bag import LIBRARY, BagError, BagWriter, mark_recording
 from ev_common.topics import TOPICS
 
@@ -77,7 +78,8 @@ def salvage(path: str | Path, out: str | Path | None = None) -> SalvageReport:
                                            f'({LIBRARY!r}): nothing to salvage')
                     elif isinstance(record, Channel):
                         channels[record.id] = record.topic
-                    elif isinstance(record, Metadata):
+                    elif isinstance(record, Metadata) and record.name != rosbag2.RECORD_NAME:
+                        # (the salvaged bag gets its own rosbag2 record, of what it holds)
                         metadata[record.name] = dict(record.metadata)
                     elif isinstance(record, Message):
                         topic = channels.get(record.channel_id)

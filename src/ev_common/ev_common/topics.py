@@ -84,6 +84,29 @@ SWITCHING_MODE_TOPICS = ('/inverter/left/measurement', '/inverter/right/measurem
 SCHEDULES = ('vehicle_input', 'vehicle_output', 'vehicle_state', 'tick_input', 'tick_output',
              'tick_state', 'switching')
 
+#: The ROS 2 distribution the rig's interfaces and bags are for (bag metadata ``rosbag2``).
+ROS_DISTRO = 'jazzy'
+
+
+@dataclasses.dataclass(frozen=True)
+class OfferedQos:
+    """The QoS a topic's publisher offers, in rmw's policy names (what rosbag2 records as
+    a topic's ``offered_qos_profiles``). Deadline, lifespan and the liveliness lease are the
+    rmw's defaults, which Fast DDS reports as infinite."""
+
+    history: str
+    depth: int
+    reliability: str
+    durability: str
+    liveliness: str = 'automatic'
+
+
+#: Every publisher of the rig: a deep, transient-local, reliable history, so that a recorder
+#: outside the loop that falls behind for a while, or whose match with a publisher completes
+#: only after that publisher's first messages, still gets every message (ev_common.ros).
+PUBLISHER_QOS = OfferedQos(history='keep_last', depth=1000, reliability='reliable',
+                           durability='transient_local')
+
 
 @dataclasses.dataclass(frozen=True)
 class Topic:
