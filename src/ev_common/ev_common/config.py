@@ -17,6 +17,8 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import re
+import sys
 import types
 import typing
 from pathlib import Path
@@ -154,19 +156,90 @@ def name_list(value: str, known, what: str) -> list[str]:
     return names
 
 
+#: rcl's words for true and false (rcl_yaml_param_parser, parse.c get_value); only unquoted.
+_RCL_TRUE = frozenset('Y y yes Yes YES true True TRUE on On ON'.split())
+_RCL_FALSE = frozenset('N n no No NO false False FALSE off Off OFF'.split())
+_RCL_INF = frozenset(f'{s}.{i}' for s in ('', '+', '-') for i in ('inf', 'Inf', 'INF'))
+#: What C's strtol (base 0) and strtod read whole (their endptr at the end).
+_STRTOL = re.compile(r'[ \t\n\v\f\r]*[+-]?(0[xX][0-9a-fA-F]+|0[0-7]*|[1-9][0-9]*)')
+_STRTOD = re.compile(r'[ \t\n\v\f\r]*[+-]?((\d+\.?\d*|\.\d+)([eE][+-]?\d+)?|inf|infinity'
+                     r'|nan(\([0-9A-Za-z_]*\))?)', re.IGNORECASE)
+_STRTOD_HEX = re.compile(r'[ \t\n\v\f\r]*[+-]?0[xX]([0-9a-fA-F]+\.?[0-9a-fA-F]*|\.[0-9a-fA-F]+)'
+                         r'([pP][+-]?\d+)?')
+
+
+def rcl_scalar(text: str, quoted: bool, where: str) -> Any:
+    """A YAML scalar of a params file typed as rcl types it (parse.c ``get_value``), which is
+    how a node started with ``--params-file`` gets it: quoted is a string; else a bool word,
+    then an integer C's strtol (base 0: ``0x10`` is 16, ``010`` is 8) reads whole and in
+    range, then a double strtod reads whole without overflow (``5e-5``, ``1.``, ``.inf``),
+    else a string (``1_000`` and ``1e999`` stay strings). PyYAML's YAML 1.1 rules differ
+    (``5e-5`` is a string there, ``1_000`` an integer)."""
+    if quoted:
+        return text
+    if text == '':
+        raise ConfigError(f'{where}: no value (rcl refuses an empty value)')
+    if text in _RCL_TRUE:
+        return True
+    if text in _RCL_FALSE:
+        return False
+    if _STRTOL.fullmatch(text):
+        body = text.strip()
+        sign, digits = (-1, body[1:]) if body[0] == '-' else (1, body.lstrip('+'))
+        base = 16 if digits[:2] in ('0x', '0X') else 8 if len(digits) > 1 and digits[0] == '0' \
+            else 10
+        value = sign * int(digits, base)
+        if -2 ** 63 <= value < 2 ** 63:          # else strtol's ERANGE: not an integer
+            return value
+    if text in _RCL_INF:
+        return -math.inf if text[0] == '-' else math.inf
+    if _STRTOD_HEX.fullmatch(text):
+        body = text.strip()
+        value = float.fromhex(body if 'p' in body.lower() else body + 'p0')
+    elif _STRTOD.fullmatch(text):
+        value = float(text.strip().split('(')[0])
+    else:
+        return text
+    # strtod's ERANGE (overflow to inf, underflow below the normal range): rcl keeps the text
+    literal_inf = 'inf' in text.lower()
+    if (math.isinf(value) and not literal_inf) or (0.0 < abs(value) < sys.float_info.min) or (
+            value == 0.0 and re.search(r'[1-9]', text.lower().split('e')[0].split('p')[0])
+            and not text.strip().lower().startswith(('0x',))):
+        return text
+    return value
+
+
+def _rcl_node(node: yaml.Node, where: str) -> Any:
+    """A composed YAML node as rcl reads a params file: mappings of names, sequences of one
+    scalar type (an array parameter), scalars by :func:`rcl_scalar`."""
+    if isinstance(node, yaml.MappingNode):
+        return {str(k.value): _rcl_node(v, f'{where}.{k.value}' if where else str(k.value))
+                for k, v in node.value}
+    if isinstance(node, yaml.SequenceNode):
+        items = [_rcl_node(v, f'{where}[{i}]') for i, v in enumerate(node.value)]
+        kinds = {type(v) for v in items}
+        if len(kinds) > 1 or any(isinstance(v, (dict, list)) for v in items):
+            raise ConfigError(f'{where}: a list parameter holds values of one type (rcl refuses '
+                              f'mixed {sorted(k.__name__ for k in kinds)})')
+        return items
+    return rcl_scalar(node.value, node.style in ("'", '"'), where)
+
+
+def read_params_file(path: str | Path) -> dict:
+    """The top-level mapping of a ROS 2 params file, its values typed as rcl types them
+    (:func:`rcl_scalar`): what a node given the file with ``--params-file`` reads."""
+    path = Path(path)
+    read_yaml_mapping(path, 'node names')        # the named errors: missing, not text, not YAML
+    with path.open() as f:
+        node = yaml.compose(f, Loader=yaml.SafeLoader)
+    return _rcl_node(node, '') if node is not None else {}
+
+
 def read_ros_params(path: str | Path, node_name: str, required: bool = True) -> dict:
-    """The ``ros__parameters`` mapping of ``node_name`` (as ``name``, ``/name``, ``/**/name``
-    or ``/**``) in a ROS 2 params file; ``{}`` if the file has none and not ``required``."""
-    if not Path(path).is_file():
-        raise ConfigError(f'parameter file not found: {path}')
-    doc = read_yaml_mapping(path, 'node names')
-    for key in _section_keys(node_name):
-        if key in doc:
-            return _section_params(path, doc, key)
-    if not required:
-        return {}
-    raise ConfigError(f'{path}: no section for node {node_name!r} (nor "/**"); '
-                      f'sections present: {", ".join(map(str, doc))}')
+    """The ``ros__parameters`` of ``node_name`` in one ROS 2 params file: every section that
+    configures it (:func:`_section_keys`) merged in the order the sections appear, as rcl
+    applies them; ``{}`` if the file has none and not ``required``."""
+    return read_layered_params([path], node_name, required)
 
 
 def _section_params(path: str | Path, doc: Mapping, key: str) -> dict:
@@ -197,7 +270,7 @@ def check_sections(path: str | Path | Sequence[str | Path], node_names: Sequence
     for f in params_files(path):
         if not f.is_file():
             raise ConfigError(f'parameter file not found: {f}')
-        doc = read_yaml_mapping(f, 'node names')
+        doc = read_params_file(f)
         if not any(k in keys for k in doc):
             raise ConfigError(f'{f}: given as {what}, but it configures none of '
                               f'{", ".join(node_names)} (its sections: '
@@ -256,13 +329,31 @@ def merge_params(base: Mapping, overlay: Mapping) -> dict:
     return out
 
 
-def read_layered_params(path: str | Path | Sequence[str | Path], node_name: str) -> dict:
-    """The merged ``ros__parameters`` of ``node_name`` over the files of ``path``; a file of
-    an overlay need not have a section for the node."""
+def read_layered_params(path: str | Path | Sequence[str | Path], node_name: str,
+                        required: bool = True) -> dict:
+    """The ``ros__parameters`` of ``node_name`` over the files of ``path``, as a node started
+    with one ``--params-file`` per file gets them: rcl keeps one entry per section name, in the
+    order the names first appear over all the files (a later file's section of a name updates
+    that entry, key by key), and the node takes every entry that configures it in that order,
+    later entries' keys winning. So ``/**`` then ``plant`` in a file gives ``plant``'s values,
+    ``plant`` then ``/**`` gives ``/**``'s (a test checks this against rcl itself). The first
+    file must configure the node (when ``required``); an overlay need not."""
     files = params_files(path)
-    merged = read_ros_params(files[0], node_name)
-    for f in files[1:]:
-        merged = merge_params(merged, read_ros_params(f, node_name, required=False))
+    keys = _section_keys(node_name)
+    entries: dict[str, dict] = {}
+    for i, f in enumerate(files):
+        if not f.is_file():
+            raise ConfigError(f'parameter file not found: {f}')
+        doc = read_params_file(f)
+        found = [k for k in doc if k in keys]
+        if i == 0 and required and not found:
+            raise ConfigError(f'{f}: no section for node {node_name!r} (nor "/**"); '
+                              f'sections present: {", ".join(map(str, doc))}')
+        for key in found:
+            entries[key] = merge_params(entries.get(key, {}), _section_params(f, doc, key))
+    merged: dict = {}
+    for params in entries.values():
+        merged = merge_params(merged, params)
     return merged
 
 
