@@ -18,8 +18,21 @@ setup(
     maintainer_email='rig@example.org',
     description='EV drive SIL rig: electronic differential, speed and DTC controllers',
     license='Apache-2.0',
-    entry_points={'console_scripts': [
-        'differential_node = ev_controllers.differential_node:main',
-        'inverter_controller_node = ev_controllers.inverter_controller_node:main',
-    ]},
+    entry_points={
+        'console_scripts': [
+            'differential_node = ev_controllers.differential_node:main',
+            'inverter_controller_node = ev_controllers.inverter_controller_node:main',
+        ],
+        # the rig's controllers, registered as a user's are (ev_common.plugins)
+        'ev_rig.torque_controllers': [
+            'dtc = ev_controllers.plugins:DTC',
+            'dtfc = ev_controllers.plugins:DTFC',
+            'dtnc = ev_controllers.plugins:DTNC',
+        ],
+        'ev_rig.speed_controllers': [
+            'pi = ev_controllers.plugins:PI',
+            'fl = ev_controllers.plugins:FL',
+            'ann = ev_controllers.plugins:ANN',
+        ],
+    },
 )

@@ -72,7 +72,7 @@ phases:
      steering_angle_deg: 0.0, grade_percent: 0.0, surface: default}
 ''')
     r = resolve(Scenario(route=str(route), mechanics='vehicle'))
-    limit = r.controller.speed_params.torque_limit_n_m
+    limit = r.controller.speed_torque_limit_n_m
     path = run(r, tmp_path / 'stop.mcap', progress=False).bag_path
     m, d = analyze(path)
     braking = d.brake_torque > 0.0

@@ -21,14 +21,12 @@ evaluates the law itself and the plant takes only the brake torques from the com
 """
 from __future__ import annotations
 
+from ev_common.plugins import torque_controller
 from ev_common.switching import SwitchingLaw
 from ev_common.topics import BRAKE_CHANNELS
-from ev_controllers import dtc as _dtc
-from ev_controllers import dtfc as _dtfc
-from ev_controllers import dtnc as _dtnc
 from ev_controllers.dtc import P_PSI_REF, P_T_REF
 from ev_controllers.flux import FluxStrategy
-from ev_controllers.params import TORQUE_CONTROLLERS, InverterControllerParams
+from ev_controllers.params import InverterControllerParams
 from ev_controllers.speed import make_speed_controller
 
 SIDES = ('left', 'right')
@@ -36,31 +34,15 @@ SIDES = ('left', 'right')
 
 def make_law_by_name(name: str, p: InverterControllerParams, ts_s: float,
                      master_mode: int | None = None) -> SwitchingLaw:
-    """A fresh switching law of torque controller ``name`` with the parameters of ``p``: what
-    the plant does when it hosts the law a controller names in its command (tick mode)."""
-    return _registered(name)[1](p, ts_s, master_mode)
-
-
-#: name -> (module with PARAM_NAMES and STATE_NAMES, constructor from the controller params)
-_LAWS = {
-    'dtc': (_dtc, lambda p, ts, mode: _dtc.dtc(p.dtc, ts, mode)),
-    'dtfc': (_dtfc, lambda p, ts, mode: _dtfc.dtfc(p.dtc, p.dtfc, ts, mode)),
-    'dtnc': (_dtnc, lambda p, ts, mode: _dtnc.dtnc(p.dtc, p.dtnc, ts, mode)),
-}
-assert tuple(_LAWS) == TORQUE_CONTROLLERS
-
-
-def _registered(name: str):
-    if name not in _LAWS:
-        raise ValueError(f'unknown torque controller {name!r}; '
-                         f'known: {", ".join(TORQUE_CONTROLLERS)}')
-    return _LAWS[name]
+    """A fresh switching law of torque controller ``name`` (any registered one,
+    ev_common.plugins) with the parameters of ``p``."""
+    return torque_controller(name).make(p, ts_s, master_mode)
 
 
 def law_names(name: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
     """(parameter names, state names) of law ``name``: the channel names of its topics."""
-    module = _registered(name)[0]
-    return module.PARAM_NAMES, module.STATE_NAMES
+    plugin = torque_controller(name)
+    return plugin.param_names, plugin.state_names
 
 
 def command_names(name: str) -> tuple[str, ...]:
@@ -95,7 +77,7 @@ class InverterController:
         self.side = side
         self.speed_loop = make_speed_controller(p, tc_s)
         self.law = make_law(p, ts_s, master_mode)
-        self._limit_n_m = p.speed_params.torque_limit_n_m
+        self._limit_n_m = p.speed_torque_limit_n_m
         self._gear = p.friction_brake.gear_ratio
         #: None with the rated flux (the paper's): the law keeps dtc.flux_reference_wb
         self.flux = None if p.flux.strategy == 'rated' else FluxStrategy(

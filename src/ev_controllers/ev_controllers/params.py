@@ -15,9 +15,10 @@ from pathlib import Path
 from ev_common.config import config_dir, load_params, require
 from ev_controllers.flux import FluxParams
 
-#: Torque (switching-law) controllers: conventional DTC, fuzzy DTFC, neural DTNC.
+#: The paper's torque (switching-law) controllers: conventional DTC, fuzzy DTFC, neural DTNC
+#: (its studies' grid). Any registered one may be configured (ev_common.plugins).
 TORQUE_CONTROLLERS = ('dtc', 'dtfc', 'dtnc')
-#: Speed controllers (paper Table 3): PI, fuzzy PI (FL), neural (ANN).
+#: The paper's speed controllers (Table 3): PI, fuzzy PI (FL), neural (ANN).
 SPEED_CONTROLLERS = ('pi', 'fl', 'ann')
 #: How one inverter's vector is chosen for its two motors (ev_controllers.dtc, step 2): the
 #: paper's variable master-slave control, one motor always the master, or the mean of both.
@@ -184,17 +185,19 @@ class InverterControllerParams:
     friction_brake: FrictionBrakeParams
 
     @property
-    def speed_params(self) -> SpeedPiParams | IncrementalSpeedParams:
-        """The section of the configured speed controller."""
-        return getattr(self, f'speed_{self.speed_controller}')
+    def speed_torque_limit_n_m(self) -> float:
+        """The configured speed controller's torque limit (its plug-in says where it is)."""
+        from ev_common.plugins import speed_controller
+        return speed_controller(self.speed_controller).torque_limit_n_m(self)
 
     def __post_init__(self) -> None:
-        require(self.torque_controller in TORQUE_CONTROLLERS, 'torque_controller',
-                f'unknown torque controller {self.torque_controller!r}; '
-                f'known: {", ".join(TORQUE_CONTROLLERS)}')
-        require(self.speed_controller in SPEED_CONTROLLERS, 'speed_controller',
-                f'unknown speed controller {self.speed_controller!r}; '
-                f'known: {", ".join(SPEED_CONTROLLERS)}')
+        # any registered controller, the rig's or a plug-in's (ev_common.plugins)
+        from ev_common.plugins import speed_controllers, torque_controllers
+        for field, known in (('torque_controller', torque_controllers()),
+                             ('speed_controller', speed_controllers())):
+            name = getattr(self, field)
+            require(name in known, field, f'unknown {field.replace("_", " ")} {name!r}; '
+                    f'registered: {", ".join(known)}')
 
 
 @dataclasses.dataclass(frozen=True)

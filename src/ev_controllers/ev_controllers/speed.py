@@ -117,15 +117,9 @@ def neural_speed_map(weights_file: str) -> Callable[[float, float], float]:
 
 
 def make_speed_controller(p: InverterControllerParams, tc_s: float):
-    """A fresh speed controller of the configured kind (files are read and checked here), its
-    output range extended below -T_max by the friction brakes' reach."""
-    reach = p.friction_brake.reach_n_m
-    if p.speed_controller == 'pi':
-        return SpeedPi(p.speed_pi, tc_s, reach)
-    if p.speed_controller == 'fl':
-        return IncrementalSpeed(p.speed_fl, fuzzy_speed_map(p.speed_fl.surface_file), 'FL',
-                                reach)
-    if p.speed_controller == 'ann':
-        return IncrementalSpeed(p.speed_ann, neural_speed_map(p.speed_ann.weights_file), 'ANN',
-                                reach)
-    raise ValueError(f'unknown speed controller {p.speed_controller!r}')
+    """A fresh speed controller of the configured kind, from the registry
+    (ev_common.plugins; the rig's PI, FL and ANN are ev_controllers.plugins'): its files are
+    read and checked here, its output range extended below -T_max by the friction brakes'
+    reach."""
+    from ev_common.plugins import speed_controller
+    return speed_controller(p.speed_controller).make(p, tc_s)

@@ -32,8 +32,9 @@ from std_msgs.msg import Float64MultiArray
 
 from ev_common import messages
 from ev_common.cdr import JointStateDecoder, encode_clock
-from ev_common.config import PLANT_FILE_NODES, ConfigError
+from ev_common.config import PLANT_FILE_NODES, ConfigError, config_dir, read_layered_params
 from ev_common.pacing import Pacer
+from ev_common.plugins import torque_controller
 from ev_common.ros import (
     LOOP_QOS,
     NodeFault,
@@ -58,8 +59,6 @@ from ev_common.topics import (
     measurement_topic,
     switching_topic,
 )
-from ev_controllers.inverter_controller import law_names, make_law_by_name
-from ev_controllers.params import load_inverter_controller_params
 from ev_plant.host import PeriodRecord, PlantHost
 from ev_plant.laws import fixed_switches
 from ev_plant.layout import SAMPLE_FIELDS
@@ -107,10 +106,13 @@ class PlantNode(Node):
         torque = declare(self, 'torque_controller', '',
                          'law to compile the kernel for at start (empty: the controllers '
                          'file\'s); any law a command names is hosted')
-        ctl = load_inverter_controller_params(controllers_file or None,
-                                              **({'torque_controller': torque} if torque else {}))
-        self.law_name = ctl.torque_controller
-        self.host = PlantHost(params, lambda name: make_law_by_name(name, ctl, ts))
+        files = controllers_file or str(config_dir() / 'controllers.yaml')
+        self.law_name = torque or read_layered_params(
+            files, 'inverter_controller').get('torque_controller', '')
+        # the law's plug-in reads its parameters from the same files (ev_common.plugins: the
+        # plant does not import the package that defines a law)
+        self.host = PlantHost(params, lambda name: torque_controller(name).host(name, files, ts))
+        torque_controller(self.law_name)        # a named error now, not at the first step
         self.tc_ns = int(round(params.sim.tc_s * 1e9))
         self.n_ticks = int(round(self.duration_s * 1e9 / self.tc_ns))
         self.ticks_done = 0
@@ -140,8 +142,8 @@ class PlantNode(Node):
         self._enc_samples = messages.samples_encoder([n for n, _u in SAMPLE_FIELDS])
         #: the law each side's state channels are named for, and the /plant/state encoder
         self._state_laws = (self.law_name, self.law_name)
-        self._enc_state = messages.plant_state_encoder(law_names(self.law_name)[1],
-                                                       law_names(self.law_name)[1])
+        names = torque_controller(self.law_name).state_names
+        self._enc_state = messages.plant_state_encoder(names, names)
         #: switching mode: the law states the controllers sent for the tick's end
         self._law_states: list[list[float]] | None = None
         if self.exchange == 'switching':
@@ -293,7 +295,7 @@ class PlantNode(Node):
                     self._pubs[PLANT_STATE_TOPIC].publish(self._enc_state.encode(states))
                 self._state_laws = tuple(laws)
                 self._enc_state = messages.plant_state_encoder(
-                    *(law_names(law)[1] for law in laws))
+                    *(torque_controller(law).state_names for law in laws))
             if self.exchange == 'tick':
                 samples = self.host.step(self._driver).array
             else:

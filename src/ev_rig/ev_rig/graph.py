@@ -26,8 +26,9 @@ from typing import Callable
 
 from ev_common import shm
 from ev_common.domain import reserve_domain
+from ev_common.plugins import speed_controllers, torque_controllers
 from ev_common.ros import EXIT_STOPPED, RUN_END_PARAM
-from ev_controllers.params import MASTER_STRATEGIES, SPEED_CONTROLLERS, TORQUE_CONTROLLERS
+from ev_controllers.params import MASTER_STRATEGIES
 from ev_rig.scenario import RECORDING, parse_window
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -296,9 +297,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--exchange', choices=('tick', 'switching'), default='tick',
                     help='tick: the plant hosts the laws (default); switching: one exchange '
                          'per switching period, the controllers run the laws')
-    ap.add_argument('--torque-controller', choices=TORQUE_CONTROLLERS,
+    ap.add_argument('--torque-controller', choices=tuple(torque_controllers()),
                     help='both inverters (default: as in the controllers file)')
-    ap.add_argument('--speed-controller', choices=SPEED_CONTROLLERS,
+    ap.add_argument('--speed-controller', choices=tuple(speed_controllers()),
                     help='both inverters (default: as in the controllers file)')
     ap.add_argument('--master-strategy', choices=MASTER_STRATEGIES,
                     help='both inverters (default: as in the controllers file)')

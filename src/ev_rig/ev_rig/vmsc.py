@@ -49,9 +49,10 @@ from pathlib import Path
 import numpy as np
 
 from ev_common.config import ConfigError, from_mapping, name_list
+from ev_common.plugins import speed_controllers, torque_controllers
 from ev_common.topics import SIDE_WHEELS, SIDES, WHEEL_NAMES
 from ev_common.units import KM_PER_H_PER_M_PER_S
-from ev_controllers.params import MASTER_STRATEGIES, SPEED_CONTROLLERS, TORQUE_CONTROLLERS
+from ev_controllers.params import MASTER_STRATEGIES
 from ev_plant.params import PlantParams
 
 #: The study's scenarios (ros2_ws/config/scenarios) by letter, and the side whose motors
@@ -313,8 +314,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--long', action='store_true', help='add scenario d (WLTC 3b, ~10 min)')
     ap.add_argument('--scenarios', help='comma-separated letters (default: a,b,c; d with --long)')
     ap.add_argument('--strategies', default=','.join(MASTER_STRATEGIES))
-    ap.add_argument('--torque-controller', choices=TORQUE_CONTROLLERS)
-    ap.add_argument('--speed-controller', choices=SPEED_CONTROLLERS)
+    ap.add_argument('--torque-controller', choices=tuple(torque_controllers()))
+    ap.add_argument('--speed-controller', choices=tuple(speed_controllers()))
     ap.add_argument('--workers', type=int, default=os.cpu_count() or 1,
                     help='runs at once (default: one per core)')
     ap.add_argument('--no-plots', action='store_true')

@@ -1,0 +1,114 @@
+"""The registry of controllers: torque controllers (switching laws) and speed controllers, found
+through Python entry points, so that a user's controller needs no edit of the rig.
+
+Two entry-point groups; each entry's name is the controller's name (what ``torque_controller``
+and ``speed_controller`` in the controllers file select) and its object is one of the
+dataclasses below::
+
+    [project.entry-points."ev_rig.torque_controllers"]
+    my_law = "my_package.law:PLUGIN"          # a TorqueControllerPlugin
+    [project.entry-points."ev_rig.speed_controllers"]
+    my_pi = "my_package.speed:PLUGIN"         # a SpeedControllerPlugin
+
+The rig's own DTC, DTFC and DTNC, and PI, FL and ANN, register the same way (ev_controllers'
+setup.py). The plant hosts whichever law a command names by looking it up here (it does not
+import the package that defines it), and the inverter controllers build theirs from here.
+docs/plugins.md says how to write one.
+"""
+from __future__ import annotations
+
+import dataclasses
+import functools
+from importlib.metadata import entry_points
+from typing import Any, Callable
+
+from ev_common.config import ConfigError
+
+TORQUE_GROUP = 'ev_rig.torque_controllers'
+SPEED_GROUP = 'ev_rig.speed_controllers'
+#: The first parameters of every law, which the inverter controller writes each tick: the
+#: torque references of the side's front and rear motor, and the stator flux reference.
+LAW_REFERENCE_NAMES = ('torque_reference_n_m_front', 'torque_reference_n_m_rear',
+                       'flux_reference_wb')
+
+
+@dataclasses.dataclass(frozen=True)
+class TorqueControllerPlugin:
+    """A switching law the rig can run (the contract of ev_common.switching).
+
+    ``param_names``: the law's parameter vector, which the inverter controller sends every
+    tick (its command's channels); it starts with :data:`LAW_REFERENCE_NAMES`.
+    ``state_names``: the law's state vector (the ``<side>_<name>`` columns of /plant/state).
+    ``make(params, ts_s, master_mode)``: a fresh ``SwitchingLaw`` from the controllers file's
+    parameters (an ``ev_controllers.params.InverterControllerParams``: the motor model, bands
+    and flux reference of its ``dtc`` section are every law's) at switching period ``ts_s``.
+    ``load_params(controllers_files, name)``: those parameters from the files (how the plant,
+    which hosts the law in tick mode, gets them without importing the package).
+    """
+
+    param_names: tuple[str, ...]
+    state_names: tuple[str, ...]
+    make: Callable[[Any, float, int | None], Any]
+    load_params: Callable[[str | None, str], Any]
+
+    def host(self, name: str, controllers_files: str | None, ts_s: float) -> Any:
+        """The law as the plant hosts it: from the controllers files the run uses."""
+        return self.make(self.load_params(controllers_files, name), ts_s, None)
+
+
+@dataclasses.dataclass(frozen=True)
+class SpeedControllerPlugin:
+    """A speed controller: ``make(params, tc_s)`` returns an object whose
+    ``step(omega_ref_rad_per_s, omega_rad_per_s)`` gives the torque reference (N m at the motor
+    shaft) once per control tick ``tc_s``; ``params`` as for :class:`TorqueControllerPlugin`.
+    ``torque_limit_n_m(params)``: the most torque it asks for (the brakes take the rest)."""
+
+    make: Callable[[Any, float], Any]
+    torque_limit_n_m: Callable[[Any], float]
+
+
+@functools.lru_cache(maxsize=None)
+def _load(group: str) -> dict[str, Any]:
+    want = TorqueControllerPlugin if group == TORQUE_GROUP else SpeedControllerPlugin
+    out = {}
+    for ep in sorted(entry_points(group=group), key=lambda e: e.name):
+        where = f'entry point {ep.name!r} = {ep.value!r} of group {group}'
+        try:
+            obj = ep.load()
+        except Exception as exc:        # a broken plug-in is named, not a traceback
+            raise ConfigError(f'{where}: cannot be loaded: {type(exc).__name__}: {exc}'
+                              ) from None
+        if not isinstance(obj, want):
+            raise ConfigError(f'{where}: is a {type(obj).__name__}, not a {want.__name__}')
+        if want is TorqueControllerPlugin and \
+                tuple(obj.param_names[:3]) != LAW_REFERENCE_NAMES:
+            raise ConfigError(f'{where}: its parameters must start with '
+                              f'{LAW_REFERENCE_NAMES}, got {tuple(obj.param_names[:3])}')
+        out[ep.name] = obj
+    return out
+
+
+def torque_controllers() -> dict[str, TorqueControllerPlugin]:
+    """Every registered torque controller, by name."""
+    return _load(TORQUE_GROUP)
+
+
+def speed_controllers() -> dict[str, SpeedControllerPlugin]:
+    """Every registered speed controller, by name."""
+    return _load(SPEED_GROUP)
+
+
+def torque_controller(name: str) -> TorqueControllerPlugin:
+    known = torque_controllers()
+    if name not in known:
+        raise ConfigError(f'unknown torque controller {name!r}; registered: '
+                          f'{", ".join(known) or "none"} (entry points of {TORQUE_GROUP})')
+    return known[name]
+
+
+def speed_controller(name: str) -> SpeedControllerPlugin:
+    known = speed_controllers()
+    if name not in known:
+        raise ConfigError(f'unknown speed controller {name!r}; registered: '
+                          f'{", ".join(known) or "none"} (entry points of {SPEED_GROUP})')
+    return known[name]
