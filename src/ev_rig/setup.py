@@ -17,8 +17,12 @@ setup(
     maintainer_email='rig@example.org',
     description='EV drive SIL rig: scenarios, composed runner, bag analysis and plots',
     license='Apache-2.0',
-    entry_points={'console_scripts': [
-        'recorder_node = ev_rig.recorder_node:main',
-        'replay_node = ev_rig.replay_node:main',
-    ]},
+    entry_points={
+        'console_scripts': [
+            'recorder_node = ev_rig.recorder_node:main',
+            'replay_node = ev_rig.replay_node:main',
+        ],
+        # the `sil` fixture of ev_rig.testing, for users' SIL tests
+        'pytest11': ['ev_rig = ev_rig.testing'],
+    },
 )

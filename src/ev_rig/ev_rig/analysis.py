@@ -391,6 +391,21 @@ def _intervals(t: np.ndarray, mask: np.ndarray, dt: float, merge_s: float = 0.02
     return out
 
 
+def _speed_torque_limit_n_m(ctl: dict, path: str | Path) -> float:
+    """The run's speed-controller torque limit: its section's (the rig's PI, FL, ANN), or
+    what its plug-in says (ev_common.plugins) from the run's controller parameters."""
+    section = ctl.get(f"speed_{ctl['speed_controller']}")
+    if section is not None:
+        return float(section['torque_limit_n_m'])
+    from ev_common.config import ConfigError, from_mapping
+    from ev_controllers.params import InverterControllerParams
+    try:
+        return from_mapping(InverterControllerParams, ctl).speed_torque_limit_n_m
+    except ConfigError as exc:
+        raise BagError(f'{path}: its speed controller {ctl["speed_controller"]!r} is a '
+                       f'plug-in that is not installed here: {exc}') from None
+
+
 def analyze(path: str | Path, accept_incomplete: bool = False) -> tuple[RunMetrics, RunData]:
     d = load_run(path, accept_incomplete)
     scen = d.metadata.get('rig.scenario', {})
@@ -398,7 +413,7 @@ def analyze(path: str | Path, accept_incomplete: bool = False) -> tuple[RunMetri
     plant = d.metadata.get('rig.plant', {})
     band = float(ctl['dtc']['torque_band_n_m'])
     psi_ref = float(ctl['dtc']['flux_reference_wb'])
-    limit = float(ctl[f"speed_{ctl['speed_controller']}"]['torque_limit_n_m'])
+    limit = _speed_torque_limit_n_m(ctl, path)
     tc = float(plant['sim']['tc_s'])
     n = len(d.t_cmd)
     t = d.t_cmd

@@ -1,0 +1,60 @@
+"""Controllers as plug-ins (ev_common.plugins): the example package under examples/ installed
+from its own pyproject.toml, outside the rig's sources, runs through the composed runner and
+the graph (its own SIL tests, written with ev_rig.testing); a broken plug-in is named."""
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+from ev_common.plugins import speed_controllers, torque_controllers
+
+ROOT = Path(__file__).resolve().parents[2]
+EXAMPLE = ROOT / 'examples' / 'ev_two_level_dtc'
+
+
+def test_the_rigs_own_controllers_are_registered_as_plug_ins():
+    assert set(torque_controllers()) >= {'dtc', 'dtfc', 'dtnc'}
+    assert set(speed_controllers()) >= {'pi', 'fl', 'ann'}
+    assert all(type(p).__module__ == 'ev_common.plugins' for p in torque_controllers().values())
+
+
+def test_the_plant_does_not_import_the_controllers_package():
+    """ev_plant declares only ev_common (package.xml): it finds laws through the registry."""
+    sources = (ROOT / 'src' / 'ev_plant' / 'ev_plant').glob('*.py')
+    assert not [p.name for p in sources if 'import ev_controllers' in p.read_text()
+                or 'from ev_controllers' in p.read_text()]
+
+
+def test_an_out_of_tree_package_runs_its_own_sil_tests(tmp_path):
+    """pip installs the example (no edit of the rig, no network: --no-build-isolation uses
+    the venv's setuptools) into a folder of its own on PYTHONPATH, so the venv stays as it
+    was; the example's tests then run its law and speed controller through the composed
+    runner and a graph run, with the rig's ``sil`` fixture."""
+    target = tmp_path / 'site'
+    subprocess.run([sys.executable, '-m', 'pip', 'install', '--quiet', '--no-deps',
+                    '--no-build-isolation', '--target', str(target), str(EXAMPLE)],
+                   check=True, capture_output=True, timeout=300)
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+        [str(target), *filter(None, [os.environ.get('PYTHONPATH')])]))
+    p = subprocess.run([sys.executable, '-m', 'pytest', '-q', '-p', 'no:cacheprovider',
+                        str(EXAMPLE / 'tests'), '--rootdir', str(tmp_path)],
+                       capture_output=True, text=True, timeout=600, env=env, cwd=tmp_path)
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-2000:]
+    assert '4 passed' in p.stdout
+
+
+def test_a_broken_plug_in_is_named(tmp_path):
+    """An entry point whose object cannot be imported: the runner names the entry point and
+    why, exit 2 (no traceback)."""
+    dist = tmp_path / 'broken_plugin-0.1.dist-info'
+    dist.mkdir()
+    (dist / 'METADATA').write_text('Metadata-Version: 2.1\nName: broken-plugin\nVersion: 0.1\n')
+    (dist / 'entry_points.txt').write_text('[ev_rig.torque_controllers]\n'
+                                           'broken = no_such_module:PLUGIN\n')
+    env = dict(os.environ, PYTHONPATH=str(tmp_path))
+    p = subprocess.run([sys.executable, '-m', 'ev_rig.run', '--duration', '0.01', '--out',
+                        str(tmp_path / 'r.mcap'), '--quiet'], capture_output=True, text=True,
+                       timeout=120, env=env)
+    assert p.returncode == 2, p.stderr
+    assert "entry point 'broken' = 'no_such_module:PLUGIN'" in p.stderr
+    assert 'cannot be loaded: ModuleNotFoundError' in p.stderr and 'Traceback' not in p.stderr
