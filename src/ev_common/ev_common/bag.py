@@ -137,6 +137,9 @@ class BagWriter:
                 metadata=meta)
         self._sequence = [0] * len(self._channels)
         self._add = self._writer.add_message
+        #: a live view (ev_rig.live.LiveView) that also gets every message written, or None
+        self.tap = None
+        self.topic_of = {cid: name for name, cid in self._channels.items()}
         for name, data in (metadata or {}).items():
             self._writer.add_metadata(name, dict(data))
         self._closed = False
@@ -154,6 +157,8 @@ class BagWriter:
         seq = self._sequence[cid] + 1
         self._sequence[cid] = seq
         self._add(cid, t_ns, data, t_ns, seq)
+        if self.tap is not None:
+            self.tap.message(topic, t_ns, data)
 
     def add_metadata(self, name: str, data: Mapping[str, str]) -> None:
         """One more named string map (what is known only at the end of a run)."""
@@ -215,9 +220,13 @@ class TickFrame:
         self.entries = tuple(entries)
         self.size = rel
         self._add = bag._writer.add_frame
+        self._bag = bag
 
     def write(self, data: bytes, times: tuple) -> None:
         self._add(data, self.entries, times)
+        tap = self._bag.tap
+        if tap is not None:
+            tap.frame(data, self.entries, self._bag.topic_of)
 
 
 @dataclasses.dataclass

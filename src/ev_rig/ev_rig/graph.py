@@ -74,7 +74,7 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
               speed_controller: str | None = None, recording: str = 'auto',
               sample_windows_s: tuple[tuple[float, float], ...] = (),
               master_strategy: str | None = None, name: str = '',
-              description: str = '', real_time: bool = False) -> dict[str, int]:
+              description: str = '', real_time: bool = False, live: str = '') -> dict[str, int]:
     """Run the graph; returns every process's exit code (plant, recorder, ...).
 
     ``step_timeout_s``: how long the plant waits for a step's commands before it stops the run
@@ -86,7 +86,9 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
     ``plant_params``: the plant's parameter files, ``os.pathsep``-separated and layered (a
     scenario's overlays). ``master_strategy``: override of the controllers' (dtc section).
     ``name``, ``description``: the scenario's, for the bag's metadata. ``real_time``: the plant
-    paces the run at real time (ev_common.pacing) and counts the ticks that start late."""
+    paces the run at real time (ev_common.pacing) and counts the ticks that start late.
+    ``live``: ``[HOST:]PORT`` on which the recorder streams what it records to Foxglove
+    (ev_rig.live); empty: no live view."""
     from ev_rig.scenario import Scenario, resolve
     r = resolve(Scenario(route=route, mechanics=mechanics, duration_s=duration_s,
                          torque_controller=torque_controller, speed_controller=speed_controller,
@@ -132,6 +134,8 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
                           scenario_name=name, scenario_description=description)
         if real_time:
             rec += ['-p', 'real_time:=true']
+        if live:
+            rec += ['-p', f'live:={live}']
         procs['recorder'] = _start('recorder', rec, env, log_dir)
         # the run's end: a node stopped before it has served its last step exits 4
         end = ['-p', f'{RUN_END_PARAM}:={r.duration_s!r}', '-p', f'tv_s:={sim.tv_s}']
@@ -311,6 +315,9 @@ def main(argv: list[str] | None = None) -> int:
                     help='pace the run so that simulated time follows the wall clock, and '
                          'count the ticks that start late (default: as fast as the lockstep '
                          'goes)')
+    ap.add_argument('--live', nargs='?', const='', metavar='[HOST:]PORT',
+                    help='the recorder streams the run to Foxglove while it goes (ev_rig.live; '
+                         'default 127.0.0.1:8765): with --real-time a live SIL view')
     ap.add_argument('--no-analyze', action='store_true')
     args = ap.parse_args(argv)
     from ev_common.config import ConfigError
@@ -326,9 +333,17 @@ def main(argv: list[str] | None = None) -> int:
         # every file and value checked here, with the runner's named errors, before any node
         # starts (the nodes would each report it, in their logs)
         resolve(s)
+        live = ''
+        if args.live is not None:
+            from ev_rig.live import parse_live
+            host, port = parse_live(args.live)
+            live = f'{host}:{port}'
     except (ConfigError, ValueError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
+    if live:
+        print(f'graph: live view: open ws://{live} in Foxglove (layout '
+              'docs/foxglove/ev_rig.json)', file=sys.stderr)
     try:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         log_dir.mkdir(parents=True, exist_ok=True)
@@ -349,7 +364,7 @@ def main(argv: list[str] | None = None) -> int:
                           speed_controller=s.speed_controller, recording=s.recording,
                           sample_windows_s=s.sample_windows_s,
                           master_strategy=s.master_strategy, name=s.name,
-                          description=s.description, real_time=args.real_time)
+                          description=s.description, real_time=args.real_time, live=live)
     except GraphInterrupted as exc:
         print(f'graph: interrupted after {time.monotonic() - t0:.1f} s; every node it started '
               f'has stopped (exit codes {exc.codes}); logs in {log_dir}', file=sys.stderr)

@@ -31,6 +31,7 @@ from std_msgs.msg import Float64MultiArray
 
 from ev_common.bag import BagWriter, ends_early, mark_recording
 from ev_common.cdr import decode_float64_multi_array
+from ev_common.config import ConfigError
 from ev_common.ros import (
     RECORD_QOS,
     NodeFault,
@@ -246,6 +247,15 @@ class RecorderNode(Node):
         self.ts_s = scenario.plant.sim.ts_s
         self.n_expected = scenario.n_ticks
         self.bag = BagWriter(Path(bag), TOPICS, scenario.metadata(), compression=compression)
+        live = declare(self, 'live', '', 'stream what is recorded to Foxglove on [HOST:]PORT '
+                       '(ev_rig.live; empty: no live view)')
+        if live:
+            from ev_rig.live import LiveView, parse_live
+            try:
+                self.bag.tap = LiveView(TOPICS, *parse_live(live))
+            except (OSError, ValueError) as exc:
+                raise ConfigError(f'node recorder: parameter live: {exc}') from None
+            self.get_logger().info(f'live view: {self.bag.tap.url}')
         #: per topic what arrived, in memory flat with the run's length (StampTrack)
         self.stamps = {t.name: StampTrack(self.tv_ns if t.schedule.startswith('vehicle')
                                           else self.tc_ns) for t in TOPICS}
@@ -315,6 +325,8 @@ class RecorderNode(Node):
                 'ticks': max(0, self.stamps[WHEELS_TOPIC].count - 1)}
 
     def close(self) -> None:
+        if self.bag.tap is not None:
+            self.bag.tap.close()
         pacing = self.pacing()
         self.bag.add_metadata('rig.pacing', {'yaml': yaml.safe_dump(pacing)})
         problems = completeness(self.stamps, self.tc_ns, self.tv_ns, self.n_expected)

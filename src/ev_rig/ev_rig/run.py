@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 
 from ev_common.config import ConfigError
+from ev_common.topics import TOPICS
 from ev_controllers.params import MASTER_STRATEGIES
 from ev_rig.runner import run
 from ev_rig.scenario import (
@@ -60,7 +61,25 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument('--analyze', action='store_true',
                     help='print the metrics summary and write plots next to the bag')
     ap.add_argument('--quiet', action='store_true', help='no progress display')
+    ap.add_argument('--live', nargs='?', const='', metavar='[HOST:]PORT',
+                    help='stream the run to Foxglove while it goes (ev_rig.live; default '
+                         '127.0.0.1:8765); open ws://HOST:PORT in Foxglove')
+    ap.add_argument('--real-time', action='store_true',
+                    help='pace the run at real time (a live SIL view; default: as fast as it '
+                         'goes)')
     return ap
+
+
+def _pacer(tc_s: float):
+    """``on_tick`` that holds tick k until t_0 + (k + 1) Tc of wall time (ev_common.pacing)."""
+    from ev_common.pacing import Pacer
+    pacer = Pacer(tc_s, 2e-4)
+
+    def on_tick(k: int) -> None:
+        if k == 0:              # after the compilation, at the first tick's end
+            pacer.start()
+        pacer.wait(k + 1)
+    return on_tick
 
 
 def _sigterm(_signum, _frame) -> None:
@@ -90,8 +109,24 @@ def main(argv: list[str] | None = None) -> int:
         print(f'error: cannot create the bag\'s folder {bag_path.parent}: {exc.strerror}',
               file=sys.stderr)
         return 2
+    live = None
+    if args.live is not None:
+        from ev_rig.live import LiveView, parse_live
+        try:
+            live = LiveView(TOPICS, *parse_live(args.live))
+        except (OSError, ValueError) as exc:
+            print(f'error: {exc}', file=sys.stderr)
+            return 2
+        print(f'live view: open {live.url} in Foxglove (layout docs/foxglove/ev_rig.json)',
+              file=sys.stderr)
+    on_tick = _pacer(resolved.plant.sim.tc_s) if args.real_time else None
     signal.signal(signal.SIGTERM, _sigterm)
-    result = run(resolved, bag_path, progress=not args.quiet, compression=args.compression)
+    try:
+        result = run(resolved, bag_path, progress=not args.quiet, compression=args.compression,
+                     live=live, on_tick=on_tick)
+    finally:
+        if live is not None:
+            live.close()
     status = 'interrupted' if result.interrupted else 'done'
     size_mb = result.bag_path.stat().st_size / 1e6
     print(f'{status}: {result.sim_time_s:.3f} s simulated in {result.wall_time_s:.2f} s '

@@ -114,10 +114,12 @@ class Progress:
 
 
 def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
-        compression: str = 'zstd', on_tick: Callable[[int], None] | None = None) -> RunResult:
+        compression: str = 'zstd', on_tick: Callable[[int], None] | None = None,
+        live=None) -> RunResult:
     """Run scenario ``r`` and record it to ``bag_path``. Ctrl-C ends the run early with a
     complete, readable bag (``RunResult.interrupted``); any other error closes the bag too and
     is re-raised. ``on_tick(k)`` is called after each tick (tests use it to interrupt).
+    ``live``: an ev_rig.live.LiveView that streams what is recorded while the run goes.
 
     A tick's three messages are encoded together by one :class:`ev_common.bag.TickFrame`; the
     bytes are those of encoding each message on its own (as a node publishes it).
@@ -155,6 +157,7 @@ def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
     k = 0
     interrupted = False
     with BagWriter(bag_path, TOPICS, r.metadata(), compression=compression) as bag:
+        bag.tap = live
         frame = bag.frame(tick_messages)
         pack, write_frame = frame.pack, frame.write
         write = bag.write
