@@ -3,7 +3,8 @@ while a run goes, reads the advertised channels (the rig's topics, CDR with thei
 schemas) and receives messages it decodes as the bag's own. Protocol: foxglove.sdk.v1, the
 subprotocol foxglove-sdk 0.30 speaks (foxglove.websocket.v1's ops: advertise as JSON,
 messageData as binary opcode 1, u32 subscription, u64 log time, payload).
-"""import json
+"""
+import json
 import socket
 import struct
 import subprocess
