@@ -25,16 +25,25 @@ def test_compiled_forward_equals_numpy_forward():
 
 
 def test_lm_fits_a_smooth_function_and_is_reproducible():
-    """LM on a 1-6-1 net fits sin on [-pi, pi] far better than a line, and the same seed
-    gives the same weights bit for bit."""
+    """LM on a 1-6-1 net fits sin on [-pi, pi], checked on the net itself rather than on the
+    trainer's own record: on points between the training points its error against sin is
+    far below that of the best straight line (least squares, np.polyfit, a second method),
+    and the same seed gives the same weights bit for bit."""
     x = np.linspace(-np.pi, np.pi, 200)[:, None]
     d = np.sin(x)
     a = train_lm(x, d, (1, 6, 1), np.ones(1), seed=1, iterations=60)
     b = train_lm(x, d, (1, 6, 1), np.ones(1), seed=1, iterations=60)
     assert all(np.array_equal(p, q) for p, q in zip(a.net.weights, b.net.weights))
-    # the best straight line leaves an MSE of ~0.19; a 6-neuron net reaches < 1e-4
-    assert a.mse_history[-1] < 1e-4
-    assert all(h1 <= h0 for h0, h1 in zip(a.mse_history, a.mse_history[1:]))
+    x_mid = 0.5 * (x[1:] + x[:-1])           # never seen in training
+    net_mse = float(np.mean((a.net.forward(x_mid) - np.sin(x_mid)) ** 2))
+    line = np.polyval(np.polyfit(x[:, 0], d[:, 0], 1), x_mid[:, 0])
+    line_mse = float(np.mean((line - np.sin(x_mid[:, 0])) ** 2))
+    # the line leaves ~0.19; six tanh neurons on a smooth function reach < 1e-4 (measured
+    # ~1e-5): three orders of magnitude, which no under-trained net reaches
+    assert line_mse > 0.15 and net_mse < 1e-4
+    # and the trainer's record agrees with that (its last MSE is the fit's on x)
+    train_mse = float(np.mean((a.net.forward(x) - d) ** 2))
+    assert a.mse_history[-1] == pytest.approx(train_mse, rel=1e-6)
 
 
 def test_weights_file_checks(tmp_path):

@@ -134,18 +134,24 @@ def test_normal_loads_sum_to_weight_and_split_by_geometry(params):
     assert n[0] + n[1] == pytest.approx(p.mass_kg * G * p.cg_to_rear_axle_m / p.wheelbase_m)
     assert n[2] + n[3] == pytest.approx(p.mass_kg * G * p.cg_to_front_axle_m / p.wheelbase_m)
     assert n[0] == pytest.approx(n[1]) and n[2] == pytest.approx(n[3])
-    # accelerating, braking and turning on a grade: the sum stays M g cos(grade)
+    # accelerating, braking and turning on a grade, the loads balance the body as a rigid
+    # body's equations say, written as balances (not as the code's transfer formula): the sum
+    # carries M g cos(grade); about the centre of gravity, the pitch moment of the axle loads
+    # takes the inertial and grade forces acting at the CG height h, and the roll moment of
+    # the side loads over the half track the lateral force at h
     for ax, ay, grade in ((3.0, 0.0, 0.0), (-5.0, 2.0, 0.1), (1.0, -4.0, -0.05)):
         plant.state[AX_FILT], plant.state[AY_FILT] = ax, ay
         r = RoadInput.flat(plant.params.tyre, grade_rad=grade)
         n = plant.normal_loads_n(r)
-        assert np.sum(n) == pytest.approx(p.mass_kg * G * math.cos(grade), rel=1e-12)
+        m, h = p.mass_kg, p.cg_height_m
+        assert np.sum(n) == pytest.approx(m * G * math.cos(grade), rel=1e-12)
+        front, rear = n[0] + n[1], n[2] + n[3]
+        left, right = n[0] + n[2], n[1] + n[3]
+        pitch = rear * p.cg_to_rear_axle_m - front * p.cg_to_front_axle_m
+        assert pitch == pytest.approx(h * m * (ax + G * math.sin(grade)), rel=1e-12, abs=1e-9)
+        roll = (left - right) * p.track_width_m / 2
+        assert roll == pytest.approx(h * m * ay, rel=1e-12, abs=1e-9)
         assert (n[0] > n[1]) == (ay > 0)  # right-turn acceleration loads the left wheels
-        # longitudinal transfer: M a_x h / L off the front axle, against the static split
-        front_static = p.mass_kg * G * (p.cg_to_rear_axle_m * math.cos(grade)
-                                        - p.cg_height_m * math.sin(grade)) / p.wheelbase_m
-        assert n[0] + n[1] == pytest.approx(
-            front_static - p.mass_kg * ax * p.cg_height_m / p.wheelbase_m, rel=1e-12)
 
 
 @pytest.mark.parametrize('surface', [(10.0, 1.9, 1.0, 0.97), (12.0, 2.3, 0.82, 1.0),
