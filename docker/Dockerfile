@@ -10,6 +10,8 @@ COPY src/ src/
 COPY ros2_ws/ ros2_ws/
 COPY benchmarks/ benchmarks/
 COPY tests/ tests/
+COPY examples/ examples/
+COPY docs/ docs/
 COPY pyproject.toml README.md ./
 # torch==2.13.0 from a stock PyPI is the CUDA build (GBs); point PIP_INDEX_URL / PIP_EXTRA_INDEX_URL
 # at a CPU wheel index at build time if the image should stay small.
