@@ -115,3 +115,38 @@ def test_missing_bag_says_so(tmp_path):
     (tmp_path / 'y.mcap.partial').write_bytes(b'')
     with pytest.raises(BagError, match='did not finish'):
         read_bag(tmp_path / 'y.mcap')
+
+
+def test_both_writers_write_the_same_bag(tmp_path):
+    """The lean writer and the mcap package's (the recorder's): the same messages, metadata
+    (the rosbag2 record included), channel metadata and statistics, as every reader sees them."""
+    from mcap.reader import make_reader
+
+    from ev_common.bag import read_bag
+    rng = np.random.default_rng(2)
+    enc = JointStateEncoder(NAMES, '', 0, 4, 4)
+    paths = []
+    for writer in ('lean', 'mcap'):
+        (tmp_path / writer).mkdir()
+        path = tmp_path / writer / 'run.mcap'
+        with BagWriter(path, TOPICS, {'rig.test': {'yaml': 'a: 1'}}, chunk_size=4096,
+                       writer=writer) as bag:
+            for k in range(500):
+                t = k * 1_000_000
+                bag.write('/w', t, enc.encode(t, (), [float(k)] * 4, list(rng.normal(size=4))))
+                bag.write('/clock', t, encode_clock(t))
+        paths.append(path)
+        rng = np.random.default_rng(2)
+    a, b = (read_bag(p) for p in paths)
+    assert a.messages == b.messages and a.metadata == b.metadata and a.types == b.types
+
+    def summary(p):
+        with p.open('rb') as f:
+            s = make_reader(f).get_summary()
+        return ({c.topic: dict(c.metadata) for c in s.channels.values()},
+                s.statistics.message_count, s.statistics.message_start_time,
+                s.statistics.message_end_time)
+    assert summary(paths[0]) == summary(paths[1])
+    with pytest.raises(BagError, match='tick frames need the lean writer'):
+        with BagWriter(tmp_path / 'f.mcap', TOPICS, writer='mcap') as bag:
+            bag.frame([('/clock', clock_layout(), 0)]).write(b'', (0,))

@@ -100,26 +100,81 @@ def message_definition(type_name: str) -> str:
     return ''.join(parts)
 
 
+class _ReferenceWriter:
+    """The ``mcap`` package's Writer behind the lean writer's interface (no tick frames)."""
+
+    def __init__(self, stream, profile: str, library: str, compression: str,
+                 chunk_size: int) -> None:
+        from mcap.writer import CompressionType, Writer
+        kind = {'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4,
+                'none': CompressionType.NONE}[compression]
+        self._w = Writer(stream, chunk_size=chunk_size, compression=kind)
+        self._w.start(profile=profile, library=library)
+        self._counts: dict[int, int] = {}
+        self._t_min: int | None = None
+        self._t_max = 0
+        self.register_schema = self._w.register_schema
+        self.add_metadata = self._w.add_metadata
+
+    def register_channel(self, topic: str, message_encoding: str, schema_id: int,
+                         metadata: Mapping[str, str] | None = None) -> int:
+        cid = self._w.register_channel(topic, message_encoding, schema_id, dict(metadata or {}))
+        self._counts[cid] = 0
+        return cid
+
+    def add_message(self, channel_id: int, log_time: int, data: bytes, publish_time: int,
+                    sequence: int = 0) -> None:
+        self._w.add_message(channel_id, log_time, data, publish_time, sequence=sequence)
+        self._counts[channel_id] += 1
+        if self._t_min is None or log_time < self._t_min:
+            self._t_min = log_time
+        if log_time > self._t_max:
+            self._t_max = log_time
+
+    def add_frame(self, *_args) -> None:
+        raise BagError('tick frames need the lean writer (BagWriter(writer="lean"))')
+
+    def totals(self) -> tuple[int, int, int, dict[int, int]]:
+        return sum(self._counts.values()), self._t_min or 0, self._t_max, dict(self._counts)
+
+    def finish(self) -> None:
+        self._w.finish()
+
+
+#: The MCAP writers a BagWriter can use: the lean one of the hot path, and the ``mcap``
+#: package's reference writer (benchmarks/mcap_writer.py measures both).
+WRITERS = ('lean', 'mcap')
+
+
 class BagWriter:
     """Writes CDR-encoded messages of the given topics to an MCAP file (see module docstring).
 
     ``write(topic, t_ns, data)`` with the stamp of the message as log and publish time.
     ``metadata``: named string maps stored in the bag (scenario, parameters), so that a bag
     describes the run that made it.
+
+    ``writer``: ``lean`` (ev_common.mcap_writer: ~4.5x cheaper per message, with tick frames;
+    the composed runner needs it, ~3 messages per 1 ms tick at ~10x real time, where the
+    reference writer would take ~45 % of the time) or ``mcap`` (the ``mcap`` package's
+    Writer: the recorder node uses it, whose ~4 300 messages per wall second leave its cost
+    at a few per cent of a core). Both write the same records; readers see the same bag.
     """
 
     def __init__(self, path: str | Path, topics: Iterable[Topic],
                  metadata: Mapping[str, Mapping[str, str]] | None = None,
                  compression: str = 'zstd', chunk_size: int = 4 * 1024 * 1024,
-                 threaded: bool = True) -> None:
+                 threaded: bool = True, writer: str = 'lean') -> None:
         self.path = Path(path)
         self.partial_path = self.path.with_name(self.path.name + '.partial')
         self.path.parent.mkdir(parents=True, exist_ok=True)
         if compression not in ('zstd', 'lz4', 'none'):
             raise BagError(f'unknown compression {compression!r}; use zstd, lz4 or none')
+        if writer not in WRITERS:
+            raise BagError(f'unknown MCAP writer {writer!r}; use {" or ".join(WRITERS)}')
         self._file = self.partial_path.open('wb')
         self._writer = McapWriter(self._file, 'ros2', LIBRARY, compression, chunk_size,
-                                  threaded=threaded)
+                                  threaded=threaded) if writer == 'lean' else \
+            _ReferenceWriter(self._file, 'ros2', LIBRARY, compression, chunk_size)
         schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
         self._topics = list(topics)

@@ -1,7 +1,9 @@
 """A lean MCAP writer for the rig's hot path (format: https://mcap.dev/spec, version 0).
 
-The ``mcap`` package's writer costs ~5 us per message in Python; the composed runner writes ten
-messages per 1 ms tick, which alone would cap it near 20x real time. This writer does one
+The ``mcap`` package's writer costs ~4.5x as much per message in Python (benchmarks/
+mcap_writer.py); the composed runner writes three messages per 1 ms tick at ~10x real time,
+where it would take ~45 % of the run's time, so the runner keeps this writer (the recorder node,
+with a far larger budget per message, uses the package's). This writer does one
 ``struct.pack`` and two list appends per message and the rest per chunk: message records go into
 compressed chunks, each followed by its message index records; the summary section holds the
 schemas, channels, statistics, chunk indexes and metadata indexes, with summary offsets, so

@@ -246,7 +246,10 @@ class RecorderNode(Node):
         self.tv_ns = int(round(scenario.plant.sim.tv_s * 1e9))
         self.ts_s = scenario.plant.sim.ts_s
         self.n_expected = scenario.n_ticks
-        self.bag = BagWriter(Path(bag), TOPICS, scenario.metadata(), compression=compression)
+        # the mcap package's writer: the recorder's budget per message (a DDS take costs far
+        # more) leaves room for the reference implementation (BagWriter's docstring)
+        self.bag = BagWriter(Path(bag), TOPICS, scenario.metadata(), compression=compression,
+                             writer='mcap')
         live = declare(self, 'live', '', 'stream what is recorded to Foxglove on [HOST:]PORT '
                        '(ev_rig.live; empty: no live view)')
         if live:
