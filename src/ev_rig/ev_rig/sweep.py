@@ -1,0 +1,496 @@
+"""Sweeps: many scenarios from one file, run through the composed runner on Dask distributed,
+resumable and fault-isolated, collected into one results table.
+
+    python -m ev_rig.sweep SWEEP.yaml [--out DIR] [--workers N] [--scheduler tcp://HOST:PORT]
+
+A sweep file (strictly validated; every error names the file and the key)::
+
+    name: band_study                 # the table's title (default: the file's stem)
+    base:                            # the fields of a scenario (ev_rig.scenario.Scenario),
+      route: paper_route             #   or `scenario: NAME` for a shipped / given file
+      mechanics: motor_only
+      duration_s: 2.0
+    axes:                            # the cartesian product of these values
+      torque_controller: [dtc, dtfc]
+      controller.dtc.torque_band_n_m: [0.5, 2.0]   # any controller parameter, dotted
+      plant.sim.ts_s: [2.5e-5, 5.0e-5]             # any plant parameter, dotted
+      plant.wheels.rl.motor.r_r_ohm: [0.2205, 0.28665]   # a per-motor override
+    runs:                            # and/or an explicit list of runs (each a set of values)
+      - {speed_controller: fl}
+    record: none                     # bags: none (deleted after the analysis), ticks,
+                                     #   windows or full (kept under DIR/runs/)
+    plots:                           # metrics against an axis, one line per value of `by`
+      - {x: controller.dtc.torque_band_n_m, y: energy_drawn_j, by: torque_controller}
+
+A scenario field (route, mechanics, torque_controller, speed_controller, master_strategy,
+duration_s, recording ...) is set directly; ``plant.<key>`` and ``controller.<key>`` become
+parameter overlays layered over the run's files (``plant: ros__parameters:`` and
+``/**/inverter_controller: ros__parameters:``), checked as every parameter file is.
+
+Each run is keyed by a hash of its resolved scenario (every parameter it runs with) and the
+rig's version; its result is written to ``DIR/runs/<key>/result.json`` as it finishes. A rerun
+of the sweep skips the runs whose result is there and redoes the ones that failed. A run that
+fails (a bad value, a diverging plant) is a row with its error; the others complete. The table:
+``DIR/results.parquet`` and ``DIR/results.md``, one row per run, one column per axis and per
+metric (the analysis' JSON, flattened: ``motors.fl.torque_ripple_rms_n_m``, ...).
+
+Engine: Dask distributed. By default a LocalCluster of worker processes, one thread each, as
+many as ``--workers`` (default: the machine's cores), on 127.0.0.1 with no dashboard;
+``--scheduler`` attaches to a running cluster instead (README: starting one, and how workers
+get the rig). Ctrl-C stops the workers and writes the table of what finished.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import hashlib
+import itertools
+import json
+import math
+import os
+import shutil
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from ev_common.config import ConfigError, read_yaml_mapping
+
+#: The keys of a sweep file.
+SWEEP_KEYS = ('name', 'base', 'axes', 'runs', 'record', 'plots')
+#: ``record``: what of each run's bag is kept (a recording profile, or none: no bag kept).
+RECORDS = ('none', 'ticks', 'windows', 'full')
+#: The prefixes of parameter keys (anything else is a scenario field).
+PLANT_PREFIX, CONTROLLER_PREFIX = 'plant.', 'controller.'
+#: Scenario fields a sweep may not set (the sweep owns where bags go and what they keep).
+_NOT_SWEPT = ('recording', 'sample_windows_s', 'plant_params_file', 'controllers_file')
+
+
+@dataclasses.dataclass(frozen=True)
+class RunSpec:
+    """One run of a sweep: its values (axis name -> value), the scenario fields and the
+    parameter overrides they make, and its key."""
+
+    values: dict
+    base: dict
+    record: str
+
+    def scenario_fields(self) -> dict:
+        return {k: v for k, v in self.values.items()
+                if not k.startswith((PLANT_PREFIX, CONTROLLER_PREFIX))}
+
+    def overrides(self, prefix: str) -> dict:
+        return {k[len(prefix):]: v for k, v in self.values.items() if k.startswith(prefix)}
+
+
+@dataclasses.dataclass(frozen=True)
+class Sweep:
+    name: str
+    path: Path
+    base: dict
+    runs: tuple[RunSpec, ...]
+    axes: tuple[str, ...]
+    record: str
+    #: (x axis, y metric, by axis or None) of each plot
+    plots: tuple[tuple[str, str, str | None], ...] = ()
+
+
+def _nested(dotted: dict) -> dict:
+    out: dict = {}
+    for key, value in dotted.items():
+        d = out
+        parts = key.split('.')
+        for p in parts[:-1]:
+            d = d.setdefault(p, {})
+        d[parts[-1]] = value
+    return out
+
+
+def load_sweep(path: str | Path) -> Sweep:
+    """Read and check a sweep file: keys, axis values, and that every run resolves (files,
+    parameters and values as for a single run), before anything runs."""
+    from ev_rig.scenario import Scenario
+    path = Path(path)
+    doc = read_yaml_mapping(path, 'sweep fields')
+    unknown = sorted(set(doc) - set(SWEEP_KEYS))
+    if unknown:
+        raise ConfigError(f'{path}: unknown key {unknown[0]!r}; a sweep has '
+                          f'{", ".join(SWEEP_KEYS)}')
+    base = doc.get('base') or {}
+    if not isinstance(base, dict):
+        raise ConfigError(f'{path}: base: expected a mapping of scenario fields')
+    fields = {f.name for f in dataclasses.fields(Scenario)} | {'scenario'}
+    for k in base:
+        if k not in fields or k in _NOT_SWEPT:
+            raise ConfigError(f'{path}: base.{k}: not a scenario field a sweep sets (fields: '
+                              f'{", ".join(sorted(fields - set(_NOT_SWEPT)))})')
+    record = doc.get('record', 'none')
+    if record not in RECORDS:
+        raise ConfigError(f'{path}: record: expected one of {", ".join(RECORDS)}, '
+                          f'got {record!r}')
+    axes = doc.get('axes') or {}
+    if not isinstance(axes, dict):
+        raise ConfigError(f'{path}: axes: expected a mapping of name -> list of values')
+    listed = doc.get('runs') or []
+    if not isinstance(listed, list) or not all(isinstance(r, dict) for r in listed):
+        raise ConfigError(f'{path}: runs: expected a list of mappings name -> value')
+    for name, values in axes.items():
+        if not isinstance(values, list) or not values:
+            raise ConfigError(f'{path}: axes.{name}: expected a non-empty list of values')
+    names = list(axes) + [k for r in listed for k in r if k not in axes]
+    for name in names:
+        _check_key(path, name, fields)
+    combos = [dict(zip(axes, c)) for c in itertools.product(*axes.values())] if axes else []
+    combos += [dict(r) for r in listed]
+    if not combos:
+        raise ConfigError(f'{path}: no runs: give axes, runs, or both')
+    runs = tuple(RunSpec(c, dict(base), record) for c in combos)
+    for i, spec in enumerate(runs):
+        try:
+            resolve_run(spec, None)
+        except (ConfigError, ValueError) as exc:
+            raise ConfigError(f'{path}: run {i + 1} {_label(spec.values)}: {exc}') from None
+    axes_names = tuple(dict.fromkeys(names))
+    plots = []
+    for i, spec in enumerate(doc.get('plots') or []):
+        if not isinstance(spec, dict) or set(spec) - {'x', 'y', 'by'} or not {'x', 'y'} <= \
+                set(spec):
+            raise ConfigError(f'{path}: plots[{i}]: expected a mapping with x, y and '
+                              f'optionally by')
+        for k in ('x', 'by'):
+            if spec.get(k) is not None and spec[k] not in axes_names:
+                raise ConfigError(f'{path}: plots[{i}].{k}: {spec[k]!r} is not an axis of the '
+                                  f'sweep ({", ".join(axes_names)})')
+        plots.append((spec['x'], str(spec['y']), spec.get('by')))
+    return Sweep(str(doc.get('name') or path.stem), path, dict(base), runs, axes_names,
+                 record, tuple(plots))
+
+
+def _check_key(path: Path, name: str, fields: set[str]) -> None:
+    if name.startswith((PLANT_PREFIX, CONTROLLER_PREFIX)):
+        if not all(name.split('.')[1:]):
+            raise ConfigError(f'{path}: {name!r}: a dotted parameter key needs every part')
+        return
+    if name not in fields or name in _NOT_SWEPT or name == 'scenario':
+        raise ConfigError(f'{path}: {name!r} is neither a scenario field a sweep sets nor a '
+                          f'plant.<key> / controller.<key> parameter')
+
+
+def _label(values: dict) -> str:
+    return ', '.join(f'{k}={v}' for k, v in values.items())
+
+
+def resolve_run(spec: RunSpec, folder: Path | None):
+    """The run's ResolvedScenario; its parameter overlays go to ``folder`` (a temporary one
+    when None: checking only)."""
+    import tempfile
+
+    from ev_controllers.params import default_controllers_files
+    from ev_rig.scenario import Scenario, default_plant_params_file, load_scenario, resolve
+    base = dict(spec.base)
+    scenario = load_scenario(base.pop('scenario')) if 'scenario' in base else Scenario()
+    recording = 'ticks' if spec.record == 'none' else spec.record
+    s = scenario.replace(**base, **spec.scenario_fields(), recording=recording)
+    tmp = None
+    if folder is None:
+        tmp = tempfile.TemporaryDirectory()
+        folder = Path(tmp.name)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        plant, ctl = spec.overrides(PLANT_PREFIX), spec.overrides(CONTROLLER_PREFIX)
+        if plant:
+            f = folder / 'overlay.plant.yaml'
+            f.write_text(yaml.safe_dump({'plant': {'ros__parameters': _nested(plant)}}))
+            s = s.replace(plant_params_file=os.pathsep.join(
+                [s.plant_params_file or str(default_plant_params_file()), str(f)]))
+        if ctl:
+            f = folder / 'overlay.controllers.yaml'
+            f.write_text(yaml.safe_dump({'/**/inverter_controller':
+                                         {'ros__parameters': _nested(ctl)}}))
+            mechanics = s.mechanics or 'motor_only'
+            s = s.replace(controllers_file=os.pathsep.join(
+                [s.controllers_file or default_controllers_files(mechanics), str(f)]))
+        return resolve(s)
+    finally:
+        if tmp is not None:
+            tmp.cleanup()
+
+
+def run_key(r) -> str:
+    """A run's key: its resolved scenario (every parameter) and the rig's version. The
+    overlays' folder is not part of it (the same values give the same key wherever)."""
+    from ev_rig import __version__
+    meta = {k: v for k, v in r.metadata().items()}
+    scen = yaml.safe_load(meta['rig.scenario']['yaml'])
+    for k in ('plant_params_files', 'controllers_files', 'plant_params_file', 'controllers_file'):
+        scen.pop(k, None)
+    meta['rig.scenario'] = yaml.safe_dump(scen, sort_keys=True)
+    text = json.dumps({'rig': __version__, 'run': meta}, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def flatten_metrics(m: dict, prefix: str = '') -> dict[str, Any]:
+    """The analysis' metrics as flat columns: scalars as they are; per-motor entries by wheel
+    (``motors.fl.torque_ripple_rms_n_m``); a motor's first step's rise time and overshoot;
+    the energy breakdown's fields; lists of lists left out."""
+    out: dict[str, Any] = {}
+    for k, v in m.items():
+        key = f'{prefix}{k}'
+        if k == 'bag' and not prefix:
+            continue            # where the bag was, not what the run did (the key says which)
+        if k == 'motors':
+            for motor in v:
+                w = motor['wheel']
+                for mk, mv in motor.items():
+                    if isinstance(mv, (int, float, str, bool)) and mk != 'wheel':
+                        out[f'motors.{w}.{mk}'] = mv
+                steps = motor.get('steps') or []
+                if steps:
+                    out[f'motors.{w}.first_step_rise_time_s'] = steps[0]['rise_time_s']
+                    out[f'motors.{w}.first_step_overshoot_percent'] = \
+                        steps[0]['overshoot_percent']
+        elif isinstance(v, dict):
+            out.update(flatten_metrics(v, f'{key}.'))
+        elif isinstance(v, (int, float, str, bool)) or v is None:
+            out[key] = v
+    return out
+
+
+def run_one(spec: RunSpec, out_dir: str, key: str) -> dict:
+    """One run on a worker: resolve, run, analyse, write its result file; never raises (a
+    failure is a result with its error)."""
+    folder = Path(out_dir) / 'runs' / key
+    t0 = time.monotonic()
+    result = {'key': key, 'values': spec.values, 'error': None, 'metrics': {}}
+    try:
+        from ev_rig.analysis import analyze
+        from ev_rig.runner import run
+        r = resolve_run(spec, folder)
+        bag = folder / 'run.mcap'
+        res = run(r, bag, progress=False)
+        if res.interrupted:
+            raise RuntimeError('interrupted')
+        metrics, _data = analyze(bag)
+        result['metrics'] = flatten_metrics(json.loads(json.dumps(
+            dataclasses.asdict(metrics), default=float)))
+        result['sim_s_per_wall_s'] = res.real_time_factor
+        result['bag'] = str(bag) if spec.record != 'none' else None
+        if spec.record == 'none':
+            bag.unlink()
+            for extra in folder.glob('run.metrics.json'):
+                extra.unlink()
+    except Exception as exc:        # the run's failure is its row; the sweep goes on
+        result['error'] = f'{type(exc).__name__}: {exc}'
+    result['wall_s'] = time.monotonic() - t0
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / 'result.json.partial').write_text(json.dumps(result, default=str))
+    os.replace(folder / 'result.json.partial', folder / 'result.json')
+    return result
+
+
+def finished(out_dir: Path, key: str) -> dict | None:
+    """The result of run ``key`` if it finished without an error, else None (to run)."""
+    f = out_dir / 'runs' / key / 'result.json'
+    try:
+        result = json.loads(f.read_text())
+    except (OSError, ValueError):
+        return None
+    return result if result.get('error') is None else None
+
+
+def write_table(sweep: Sweep, results: list[dict], out_dir: Path) -> tuple[Path, Path]:
+    """results.parquet and results.md: one row per run (the sweep's order), one column per
+    axis, then status, error and every metric."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    by_key = {r['key']: r for r in results}
+    keys = [k for k in (run_key(resolve_run(s, None)) for s in sweep.runs)]
+    rows = []
+    metric_names: list[str] = []
+    for spec, key in zip(sweep.runs, keys):
+        r = by_key.get(key)
+        row = {a: spec.values.get(a) for a in sweep.axes}
+        row['key'] = key
+        row['status'] = 'not run' if r is None else ('failed' if r['error'] else 'ok')
+        row['error'] = None if r is None else r['error']
+        row['wall_s'] = None if r is None else r.get('wall_s')
+        for name, value in (r or {}).get('metrics', {}).items():
+            if name not in metric_names:
+                metric_names.append(name)
+            row[name] = value
+        rows.append(row)
+    columns = list(sweep.axes) + ['key', 'status', 'error', 'wall_s'] + metric_names
+    table = {c: [_cell(row.get(c)) for row in rows] for c in columns}
+    pq.write_table(pa.table({c: _column(v) for c, v in table.items()}),
+                   out_dir / 'results.parquet')
+    md = out_dir / 'results.md'
+    shown = list(sweep.axes) + ['status'] + [m for m in _SUMMARY if m in metric_names]
+    lines = [f'# {sweep.name}', '', f'{len(rows)} runs: '
+             f'{sum(r["status"] == "ok" for r in rows)} ok, '
+             f'{sum(r["status"] == "failed" for r in rows)} failed, '
+             f'{sum(r["status"] == "not run" for r in rows)} not run. Every column is in '
+             f'results.parquet.', '', '| ' + ' | '.join(shown) + ' |',
+             '|' + '---|' * len(shown)]
+    for row in rows:
+        lines.append('| ' + ' | '.join(_fmt(row.get(c)) for c in shown) + ' |')
+    failed = [r for r in rows if r['status'] == 'failed']
+    if failed:
+        lines += ['', 'Failed runs:', ''] + [f'- {_label({a: r[a] for a in sweep.axes})}: '
+                                             f'{r["error"]}' for r in failed]
+    md.write_text('\n'.join(lines) + '\n')
+    write_plots(sweep, rows, out_dir)
+    return out_dir / 'results.parquet', md
+
+
+def write_plots(sweep: Sweep, rows: list[dict], out_dir: Path) -> list[Path]:
+    """``plot_<y>_vs_<x>.png`` per plot of the sweep file: the finished runs' metric y
+    against axis x, one line per value of ``by``."""
+    if not sweep.plots:
+        return []
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    files = []
+    for x, y, by in sweep.plots:
+        fig, ax = plt.subplots(figsize=(6, 4))
+        ok = [r for r in rows if r['status'] == 'ok' and isinstance(r.get(y), (int, float))]
+        groups = sorted({str(r.get(by)) for r in ok}) if by else ['']
+        for g in groups:
+            pts = sorted((r[x], r[y]) for r in ok if not by or str(r.get(by)) == g)
+            if pts:
+                ax.plot(*zip(*pts), 'o-', label=f'{by} = {g}' if by else None)
+        ax.set_xlabel(x)
+        ax.set_ylabel(y)
+        ax.set_title(sweep.name)
+        if by:
+            ax.legend()
+        ax.grid(True, alpha=0.3)
+        f = out_dir / f'plot_{y}_vs_{x}.png'.replace('/', '_')
+        fig.tight_layout()
+        fig.savefig(f, dpi=100)
+        plt.close(fig)
+        files.append(f)
+    return files
+
+
+#: The metrics results.md shows (every one is in the Parquet table).
+_SUMMARY = ('motors.fl.torque_ripple_rms_n_m', 'motors.fl.torque_outside_band_fraction',
+            'motors.fl.first_step_rise_time_s', 'motors.fl.first_step_overshoot_percent',
+            'vehicle_speed_error_max_km_per_h', 'energy_drawn_j', 'energy_net_j')
+
+
+def _cell(v):
+    return json.dumps(v) if isinstance(v, (list, dict)) else v
+
+
+def _column(values: list):
+    import pyarrow as pa
+    kinds = {type(v) for v in values if v is not None}
+    if kinds <= {int, float} and kinds:
+        return pa.array([None if v is None else float(v) for v in values], pa.float64())
+    if kinds == {bool}:
+        return pa.array(values, pa.bool_())
+    return pa.array([None if v is None else str(v) for v in values], pa.string())
+
+
+def _fmt(v) -> str:
+    if v is None:
+        return ''
+    if isinstance(v, float):
+        return 'nan' if math.isnan(v) else f'{v:.4g}'
+    return str(v)
+
+
+def start_client(workers: int | None, scheduler: str | None):
+    """A Dask client: of a running cluster at ``scheduler``, or of a LocalCluster of worker
+    processes (one thread each) on 127.0.0.1 without a dashboard."""
+    from dask.distributed import Client, LocalCluster
+    if scheduler:
+        return Client(scheduler, timeout='30s'), None
+    cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                           processes=True, host='127.0.0.1', dashboard_address=None,
+                           silence_logs=40)
+    return Client(cluster), cluster
+
+
+def run_sweep(sweep: Sweep, out_dir: Path, workers: int | None = None,
+              scheduler: str | None = None, serial: bool = False,
+              progress=print) -> list[dict]:
+    """Run every run of ``sweep`` not finished yet; returns every run's result (those of
+    earlier invocations included). ``serial``: in this process, without Dask (the reference
+    the Dask runs are tested against)."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    todo, results = [], []
+    for spec in sweep.runs:
+        key = run_key(resolve_run(spec, None))
+        done = finished(out_dir, key)
+        if done is not None:
+            results.append(done)
+        elif key not in {k for k, _s in todo}:
+            todo.append((key, spec))
+    progress(f'sweep {sweep.name}: {len(sweep.runs)} runs, {len(results)} already done, '
+             f'{len(todo)} to run -> {out_dir}')
+    t0 = time.monotonic()
+    if serial or not todo:
+        for i, (key, spec) in enumerate(todo, 1):
+            results.append(run_one(spec, str(out_dir), key))
+            _report(progress, i, len(todo), results[-1], t0)
+        return results
+    client, cluster = start_client(workers, scheduler)
+    try:
+        progress(f'  cluster: {client.scheduler_info()["address"]} with '
+                 f'{len(client.scheduler_info()["workers"])} worker(s), ready after '
+                 f'{time.monotonic() - t0:.1f} s')
+        from dask.distributed import as_completed
+        futures = [client.submit(run_one, spec, str(out_dir), key, key=f'ev_rig-run-{key}',
+                                 pure=False) for key, spec in todo]
+        for i, fut in enumerate(as_completed(futures), 1):
+            results.append(fut.result())
+            _report(progress, i, len(todo), results[-1], t0)
+    except KeyboardInterrupt:
+        progress('  interrupted: stopping the workers; the table holds what finished')
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    return results
+
+
+def _report(progress, i: int, n: int, r: dict, t0: float) -> None:
+    status = f'failed: {r["error"]}' if r['error'] else f'{r["wall_s"]:.1f} s'
+    progress(f'  [{i}/{n}] {_label(r["values"])}: {status} ({time.monotonic() - t0:.0f} s '
+             'so far)')
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog='python -m ev_rig.sweep', description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument('sweep', help='the sweep file (YAML)')
+    ap.add_argument('--out', type=Path, help='output folder (default: out/sweeps/<name>)')
+    ap.add_argument('--workers', type=int, help='local worker processes (default: cores)')
+    ap.add_argument('--scheduler', help='attach to a running Dask scheduler, tcp://HOST:PORT')
+    ap.add_argument('--serial', action='store_true', help='run in this process, no Dask')
+    ap.add_argument('--fresh', action='store_true', help='forget earlier results first')
+    args = ap.parse_args(argv)
+    try:
+        sweep = load_sweep(args.sweep)
+        if args.workers is not None and args.workers < 1:
+            raise ConfigError(f'--workers must be >= 1, got {args.workers}')
+    except (ConfigError, ValueError) as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+    out = args.out or Path('out') / 'sweeps' / sweep.name
+    if args.fresh and (out / 'runs').exists():
+        shutil.rmtree(out / 'runs')
+    results = run_sweep(sweep, out, args.workers, args.scheduler, args.serial,
+                        progress=lambda s: print(s, flush=True))
+    parquet, md = write_table(sweep, results, out)
+    print(f'\n{md.read_text()}\nwrote {parquet} and {md}')
+    failed = [r for r in results if r['error']]
+    return 1 if failed or len(results) < len(sweep.runs) else 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
