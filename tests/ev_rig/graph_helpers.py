@@ -80,7 +80,10 @@ def node_pid(launcher_pid: int, node: str) -> int:
 def stepping_launcher(tmp_path: Path, duration_s: float = 60.0, **popen):
     """``python -m ev_rig.graph`` for ``duration_s`` of the route, yielded once its plant
     steps; on exit every process of that run that is still there is killed (only those: by
-    their RIG_LAUNCHER_PID)."""
+    their RIG_LAUNCHER_PID). The Popen gets ``shm_before``: Fast DDS's /dev/shm files before
+    the launch, and ``run_files()``: those the run's processes have mapped or open now."""
+    from ev_common import shm
+    shm_before = shm.fastdds_files()
     launcher = subprocess.Popen([sys.executable, '-m', 'ev_rig.graph', '--duration',
                                  str(duration_s), '--out', str(tmp_path / 'g.mcap'),
                                  '--no-analyze'], **popen)
@@ -91,6 +94,8 @@ def stepping_launcher(tmp_path: Path, duration_s: float = 60.0, **popen):
                 plant_log.exists() and 'starting:' in plant_log.read_text()):
             time.sleep(0.2)
         assert 'starting:' in plant_log.read_text()
+        launcher.shm_before = shm_before
+        launcher.run_files = lambda: shm.files_in_use(pids=run_pids(launcher.pid))
         yield launcher
     finally:
         for pid in run_pids(launcher.pid):

@@ -241,11 +241,10 @@ def test_any_node_killed_stops_the_run_and_the_launcher_names_it(tmp_path, node)
     incomplete, or, where the recorder died, said to be partial with the command that
     recovers it; nothing of the run is left."""
     bag = tmp_path / 'g.mcap'
-    before = shm.fastdds_files()
     with stepping_launcher(tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                            text=True) as launcher:
         time.sleep(2.0)
-        files = shm.files_in_use(pids=run_pids(launcher.pid))
+        files = launcher.run_files()
         os.kill(node_pid(launcher.pid, node), signal.SIGKILL)
         killed_wall = time.time()
         _out, err = launcher.communicate(timeout=120)
@@ -269,7 +268,7 @@ def test_any_node_killed_stops_the_run_and_the_launcher_names_it(tmp_path, node)
         problems = assert_report_is_the_bags(bag, 60_000)
         assert problems[0].startswith('the recording ends at'), (problems, err)
         assert f'{bag}: the recording is incomplete' in err, err
-    assert_nothing_of_the_run_is_left(launcher.pid, files, before)
+    assert_nothing_of_the_run_is_left(launcher.pid, files, launcher.shm_before)
 
 
 def test_slow_recorder_is_detected_not_short(tmp_path):
@@ -367,15 +366,14 @@ def test_nodes_stop_when_the_launcher_is_killed(tmp_path):
     SIGTERM from the kernel (PR_SET_PDEATHSIG) and exits, within 15 s (the recorder drains
     and closes its bag first, which it bounds to 5 s of quiet), and the nodes, exiting on
     that signal, remove their own shared-memory files: none of the run's is left."""
-    before = shm.fastdds_files()
     with stepping_launcher(tmp_path, stdout=subprocess.DEVNULL,
                            stderr=subprocess.DEVNULL) as launcher:
         assert len(run_pids(launcher.pid)) >= 6
-        files = shm.files_in_use(pids=run_pids(launcher.pid))
+        files = launcher.run_files()
         assert files            # Fast DDS's shared-memory transport is in use
         launcher.kill()
         launcher.wait()
-        assert_nothing_of_the_run_is_left(launcher.pid, files, before)
+        assert_nothing_of_the_run_is_left(launcher.pid, files, launcher.shm_before)
 
 
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
@@ -385,17 +383,16 @@ def test_a_signalled_launcher_cleans_up_and_says_what_is_left(tmp_path, sig):
     incomplete (the bag's rig.recording says the same). (The wait is generous: the launcher
     gives each node 10 s to stop, and a loaded CI machine is slow.)"""
     bag = tmp_path / 'g.mcap'
-    before = shm.fastdds_files()
     with stepping_launcher(tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                            text=True) as launcher:
         time.sleep(0.5)
-        files = shm.files_in_use(pids=run_pids(launcher.pid))
+        files = launcher.run_files()
         launcher.send_signal(sig)
         _out, err = launcher.communicate(timeout=120)
         assert launcher.returncode == 130, err
         assert 'Traceback' not in err and 'interrupted after' in err
         assert f'{bag}: the recording is incomplete' in err
-        assert_nothing_of_the_run_is_left(launcher.pid, files, before)
+        assert_nothing_of_the_run_is_left(launcher.pid, files, launcher.shm_before)
         problems = recording_problems(read_bag(bag).metadata)
         assert problems and problems[0] in err
 

@@ -30,14 +30,19 @@ def test_an_out_of_tree_package_runs_its_own_sil_tests(tmp_path):
     the venv's setuptools) into a folder of its own on PYTHONPATH, so the venv stays as it
     was; the example's tests then run its law and speed controller through the composed
     runner and a graph run, with the rig's ``sil`` fixture."""
+    import shutil
     target = tmp_path / 'site'
+    # built from a copy: setuptools writes build/ and egg-info next to the sources
+    source = tmp_path / 'src'
+    shutil.copytree(EXAMPLE, source, ignore=shutil.ignore_patterns('build', '*.egg-info',
+                                                                   '__pycache__'))
     subprocess.run([sys.executable, '-m', 'pip', 'install', '--quiet', '--no-deps',
-                    '--no-build-isolation', '--target', str(target), str(EXAMPLE)],
+                    '--no-build-isolation', '--target', str(target), str(source)],
                    check=True, capture_output=True, timeout=300)
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(
         [str(target), *filter(None, [os.environ.get('PYTHONPATH')])]))
     p = subprocess.run([sys.executable, '-m', 'pytest', '-q', '-p', 'no:cacheprovider',
-                        str(EXAMPLE / 'tests'), '--rootdir', str(tmp_path)],
+                        str(source / 'tests'), '--rootdir', str(tmp_path)],
                        capture_output=True, text=True, timeout=600, env=env, cwd=tmp_path)
     assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-2000:]
     assert '4 passed' in p.stdout

@@ -98,17 +98,17 @@ def speed_controllers() -> dict[str, SpeedControllerPlugin]:
     return _load(SPEED_GROUP)
 
 
-def torque_controller(name: str) -> TorqueControllerPlugin:
-    known = torque_controllers()
+def _lookup(group: str, what: str, name: str):
+    known = _load(group)
     if name not in known:
-        raise ConfigError(f'unknown torque controller {name!r}; registered: '
-                          f'{", ".join(known) or "none"} (entry points of {TORQUE_GROUP})')
+        raise ConfigError(f'unknown {what} {name!r}; registered: '
+                          f'{", ".join(known) or "none"} (entry points of {group})')
     return known[name]
+
+
+def torque_controller(name: str) -> TorqueControllerPlugin:
+    return _lookup(TORQUE_GROUP, 'torque controller', name)
 
 
 def speed_controller(name: str) -> SpeedControllerPlugin:
-    known = speed_controllers()
-    if name not in known:
-        raise ConfigError(f'unknown speed controller {name!r}; registered: '
-                          f'{", ".join(known) or "none"} (entry points of {SPEED_GROUP})')
-    return known[name]
+    return _lookup(SPEED_GROUP, 'speed controller', name)
