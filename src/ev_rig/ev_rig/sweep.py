@@ -240,6 +240,13 @@ def flatten_metrics(m: dict, prefix: str = '') -> dict[str, Any]:
         key = f'{prefix}{k}'
         if k == 'bag' and not prefix:
             continue            # where the bag was, not what the run did (the key says which)
+        if k == 'commutations_per_s' and v:
+            # per inverter leg (left a b c, right a b c), and their mean: the switching frequency
+            for side, legs in zip(('left', 'right'), v):
+                for leg, n in zip('abc', legs):
+                    out[f'commutations_per_s.{side}.{leg}'] = n
+            out['commutations_per_s_mean'] = sum(sum(legs) for legs in v) / 6.0
+            continue
         if k == 'motors':
             for motor in v:
                 w = motor['wheel']
@@ -276,6 +283,8 @@ def run_one(spec: RunSpec, out_dir: str, key: str) -> dict:
         result['metrics'] = flatten_metrics(json.loads(json.dumps(
             dataclasses.asdict(metrics), default=float)))
         result['sim_s_per_wall_s'] = res.real_time_factor
+        # the cost of a simulated second on this worker (the kernel's compilation included)
+        result['metrics']['wall_s_per_sim_s'] = 1.0 / res.real_time_factor
         result['bag'] = str(bag) if spec.record != 'none' else None
         if spec.record == 'none':
             bag.unlink()
@@ -378,7 +387,8 @@ def write_plots(sweep: Sweep, rows: list[dict], out_dir: Path) -> list[Path]:
 #: The metrics results.md shows (every one is in the Parquet table).
 _SUMMARY = ('motors.fl.torque_ripple_rms_n_m', 'motors.fl.torque_outside_band_fraction',
             'motors.fl.first_step_rise_time_s', 'motors.fl.first_step_overshoot_percent',
-            'vehicle_speed_error_max_km_per_h', 'energy_drawn_j', 'energy_net_j')
+            'commutations_per_s_mean', 'vehicle_speed_error_max_km_per_h', 'energy_drawn_j',
+            'energy_net_j', 'wall_s_per_sim_s')
 
 
 def _cell(v):
