@@ -30,7 +30,7 @@ def _file(tmp_path, **doc) -> Path:
     ({'axes': {'controller.dtc.torque_band_n_m': [0.5, -1.0]}},
      'run 2 controller.dtc.torque_band_n_m=-1.0'),
     ({'axes': {'torque_controller': ['dtc']}, 'record': 'some'}, 'record: expected one of'),
-    ({'axes': {'recording': ['full']}}, "'recording' is neither"),
+    ({'axes': {'plant_params_file': ['x.yaml']}}, "'plant_params_file' is neither"),
     ({}, 'no runs: give axes, runs, or both'),
     ({'axes': {'torque_controller': ['dtc']}, 'plots': [{'x': 'mass', 'y': 'energy_drawn_j'}]},
      "plots[0].x: 'mass' is not an axis"),

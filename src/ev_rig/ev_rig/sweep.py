@@ -17,8 +17,9 @@ A sweep file (strictly validated; every error names the file and the key)::
       plant.wheels.rl.motor.r_r_ohm: [0.2205, 0.28665]   # a per-motor override
     runs:                            # and/or an explicit list of runs (each a set of values)
       - {speed_controller: fl}
-    record: none                     # bags: none (deleted after the analysis), ticks,
-                                     #   windows or full (kept under DIR/runs/)
+    record: none                     # bags: none (deleted after the analysis, recorded with
+                                     #   the scenario's profile), or kept under DIR/runs/
+                                     #   with the profile ticks, windows or full
     plots:                           # metrics against an axis, one line per value of `by`
       - {x: controller.dtc.torque_band_n_m, y: energy_drawn_j, by: torque_controller}
 
@@ -64,8 +65,8 @@ SWEEP_KEYS = ('name', 'base', 'axes', 'runs', 'record', 'plots')
 RECORDS = ('none', 'ticks', 'windows', 'full')
 #: The prefixes of parameter keys (anything else is a scenario field).
 PLANT_PREFIX, CONTROLLER_PREFIX = 'plant.', 'controller.'
-#: Scenario fields a sweep may not set (the sweep owns where bags go and what they keep).
-_NOT_SWEPT = ('recording', 'sample_windows_s', 'plant_params_file', 'controllers_file')
+#: Scenario fields a sweep may not set (the sweep layers its overlays over the run's files).
+_NOT_SWEPT = ('plant_params_file', 'controllers_file')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -122,6 +123,14 @@ def load_sweep(path: str | Path) -> Sweep:
     if not isinstance(base, dict):
         raise ConfigError(f'{path}: base: expected a mapping of scenario fields')
     fields = {f.name for f in dataclasses.fields(Scenario)} | {'scenario'}
+    if 'sample_windows_s' in base:
+        windows = base['sample_windows_s']
+        if not isinstance(windows, list) or not all(
+                isinstance(w, list) and len(w) == 2 and
+                all(isinstance(x, (int, float)) for x in w) for w in windows):
+            raise ConfigError(f'{path}: base.sample_windows_s: expected a list of [start, end] '
+                              f'pairs (s), got {windows!r}')
+        base['sample_windows_s'] = tuple((float(a), float(b)) for a, b in windows)
     for k in base:
         if k not in fields or k in _NOT_SWEPT:
             raise ConfigError(f'{path}: base.{k}: not a scenario field a sweep sets (fields: '
@@ -191,8 +200,9 @@ def resolve_run(spec: RunSpec, folder: Path | None):
     from ev_rig.scenario import Scenario, default_plant_params_file, load_scenario, resolve
     base = dict(spec.base)
     scenario = load_scenario(base.pop('scenario')) if 'scenario' in base else Scenario()
-    recording = 'ticks' if spec.record == 'none' else spec.record
-    s = scenario.replace(**base, **spec.scenario_fields(), recording=recording)
+    s = scenario.replace(**base, **spec.scenario_fields())
+    if spec.record != 'none':
+        s = s.replace(recording=spec.record)
     tmp = None
     if folder is None:
         tmp = tempfile.TemporaryDirectory()
