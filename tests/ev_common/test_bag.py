@@ -125,6 +125,7 @@ def test_both_writers_write_the_same_bag(tmp_path):
     from ev_common.bag import read_bag
     rng = np.random.default_rng(2)
     enc = JointStateEncoder(NAMES, '', 0, 4, 4)
+    s_enc = Float64MultiArrayEncoder('period', 'a,b,c,d,e', 5)
     paths = []
     for writer in ('lean', 'mcap'):
         (tmp_path / writer).mkdir()
@@ -135,6 +136,8 @@ def test_both_writers_write_the_same_bag(tmp_path):
                 t = k * 1_000_000
                 bag.write('/w', t, enc.encode(t, (), [float(k)] * 4, list(rng.normal(size=4))))
                 bag.write('/clock', t, encode_clock(t))
+                # every channel, the last one included (the writers number them differently)
+                bag.write('/s', t, s_enc.encode(rng.normal(size=(2, 5))))
         paths.append(path)
         rng = np.random.default_rng(2)
     a, b = (read_bag(p) for p in paths)

@@ -190,7 +190,8 @@ class BagWriter:
             self._channels[topic.name] = self._writer.register_channel(
                 topic=topic.name, message_encoding='cdr', schema_id=schemas[topic.type],
                 metadata=meta)
-        self._sequence = [0] * len(self._channels)
+        # by channel id (the lean writer counts channels from 0, the mcap package from 1)
+        self._sequence = dict.fromkeys(self._channels.values(), 0)
         self._add = self._writer.add_message
         #: a live view (ev_rig.live.LiveView) that also gets every message written, or None
         self.tap = None

@@ -293,8 +293,9 @@ def run_one(spec: RunSpec, out_dir: str, key: str) -> dict:
         result['metrics'] = flatten_metrics(json.loads(json.dumps(
             dataclasses.asdict(metrics), default=float)))
         result['sim_s_per_wall_s'] = res.real_time_factor
-        # the cost of a simulated second on this worker (the kernel's compilation included)
-        result['metrics']['wall_s_per_sim_s'] = 1.0 / res.real_time_factor
+        # the cost of a simulated second on this worker (the kernel's compilation included):
+        # a column of the table, not a metric (it is not the run's result)
+        result['wall_s_per_sim_s'] = 1.0 / res.real_time_factor
         result['bag'] = str(bag) if spec.record != 'none' else None
         if spec.record == 'none':
             bag.unlink()
@@ -335,17 +336,20 @@ def write_table(sweep: Sweep, results: list[dict], out_dir: Path) -> tuple[Path,
         row['status'] = 'not run' if r is None else ('failed' if r['error'] else 'ok')
         row['error'] = None if r is None else r['error']
         row['wall_s'] = None if r is None else r.get('wall_s')
+        row['wall_s_per_sim_s'] = None if r is None else r.get('wall_s_per_sim_s')
         for name, value in (r or {}).get('metrics', {}).items():
             if name not in metric_names:
                 metric_names.append(name)
             row[name] = value
         rows.append(row)
-    columns = list(sweep.axes) + ['key', 'status', 'error', 'wall_s'] + metric_names
+    columns = list(sweep.axes) + ['key', 'status', 'error', 'wall_s', 'wall_s_per_sim_s'] \
+        + metric_names
     table = {c: [_cell(row.get(c)) for row in rows] for c in columns}
     pq.write_table(pa.table({c: _column(v) for c, v in table.items()}),
                    out_dir / 'results.parquet')
     md = out_dir / 'results.md'
-    shown = list(sweep.axes) + ['status'] + [m for m in _SUMMARY if m in metric_names]
+    shown = list(sweep.axes) + ['status'] + [m for m in _SUMMARY if m in metric_names] + [
+        'wall_s_per_sim_s']
     lines = [f'# {sweep.name}', '', f'{len(rows)} runs: '
              f'{sum(r["status"] == "ok" for r in rows)} ok, '
              f'{sum(r["status"] == "failed" for r in rows)} failed, '
@@ -398,7 +402,7 @@ def write_plots(sweep: Sweep, rows: list[dict], out_dir: Path) -> list[Path]:
 _SUMMARY = ('motors.fl.torque_ripple_rms_n_m', 'motors.fl.torque_outside_band_fraction',
             'motors.fl.first_step_rise_time_s', 'motors.fl.first_step_overshoot_percent',
             'commutations_per_s_mean', 'vehicle_speed_error_max_km_per_h', 'energy_drawn_j',
-            'energy_net_j', 'wall_s_per_sim_s')
+            'energy_net_j')
 
 
 def _cell(v):
