@@ -113,3 +113,21 @@ def test_resume_skips_finished_runs_and_a_failing_run_is_a_row(tmp_path):
     assert 'Failed runs:' in md.read_text() and 'none.npz' in md.read_text()
     assert os.path.getsize(parquet) > 0
     assert (out / 'plot_energy_drawn_j_vs_torque_controller.png').stat().st_size > 1000
+
+
+def test_a_group_axis_sets_several_fields_at_once(tmp_path):
+    """``strategy: [{torque_controller: dtc, speed_controller: pi}, ...]``: each value is a set
+    of settings (the paper's strategies are pairs); the product runs over the groups, the
+    table shows a group as its values joined, and a bad key inside a group is named."""
+    sweep = load_sweep(_file(tmp_path, axes={
+        'strategy': [{'torque_controller': 'dtc', 'speed_controller': 'pi'},
+                     {'torque_controller': 'dtfc', 'speed_controller': 'fl'}],
+        'plant.vehicle.mass_kg': [1309.0, 1771.0]}))
+    assert len(sweep.runs) == 4
+    r = resolve_run(sweep.runs[3], None)
+    assert (r.controller.torque_controller, r.controller.speed_controller) == ('dtfc', 'fl')
+    assert r.plant.vehicle.mass_kg == 1771.0
+    _parquet, md = write_table(sweep, [], tmp_path / 'out')
+    assert '| dtfc+fl | 1771.0 | not run |' in md.read_text()
+    with pytest.raises(ConfigError, match="'speed_controler' is neither"):
+        load_sweep(_file(tmp_path, axes={'strategy': [{'speed_controler': 'pi'}]}))

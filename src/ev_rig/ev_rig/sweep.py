@@ -12,6 +12,9 @@ A sweep file (strictly validated; every error names the file and the key)::
       duration_s: 2.0
     axes:                            # the cartesian product of these values
       torque_controller: [dtc, dtfc]
+      strategy:                      # a group axis: each value sets several at once
+        - {speed_controller: pi, master_strategy: vmsc}
+        - {speed_controller: fl, master_strategy: mean}
       controller.dtc.torque_band_n_m: [0.5, 2.0]   # any controller parameter, dotted
       plant.sim.ts_s: [2.5e-5, 5.0e-5]             # any plant parameter, dotted
       plant.wheels.rl.motor.r_r_ohm: [0.2205, 0.28665]   # a per-motor override
@@ -78,12 +81,28 @@ class RunSpec:
     base: dict
     record: str
 
+    def settings(self) -> dict:
+        """The values with every group axis (a mapping of fields and parameters, e.g.
+        ``strategy: {torque_controller: dtc, speed_controller: pi}``) spread out."""
+        out = {}
+        for k, v in self.values.items():
+            if _is_group(k, v):
+                out.update(v)
+            else:
+                out[k] = v
+        return out
+
     def scenario_fields(self) -> dict:
-        return {k: v for k, v in self.values.items()
+        return {k: v for k, v in self.settings().items()
                 if not k.startswith((PLANT_PREFIX, CONTROLLER_PREFIX))}
 
     def overrides(self, prefix: str) -> dict:
-        return {k[len(prefix):]: v for k, v in self.values.items() if k.startswith(prefix)}
+        return {k[len(prefix):]: v for k, v in self.settings().items() if k.startswith(prefix)}
+
+
+def _is_group(name: str, value) -> bool:
+    """A group axis: not a parameter key, and its values are mappings of settings."""
+    return isinstance(value, dict) and not name.startswith((PLANT_PREFIX, CONTROLLER_PREFIX))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -150,7 +169,13 @@ def load_sweep(path: str | Path) -> Sweep:
             raise ConfigError(f'{path}: axes.{name}: expected a non-empty list of values')
     names = list(axes) + [k for r in listed for k in r if k not in axes]
     for name in names:
-        _check_key(path, name, fields)
+        values = axes.get(name) or [r[name] for r in listed if name in r]
+        if all(_is_group(name, v) for v in values):
+            for group in values:        # a group axis: each value is a set of settings
+                for key in group:
+                    _check_key(path, key, fields)
+        else:
+            _check_key(path, name, fields)
     combos = [dict(zip(axes, c)) for c in itertools.product(*axes.values())] if axes else []
     combos += [dict(r) for r in listed]
     if not combos:
@@ -188,7 +213,12 @@ def _check_key(path: Path, name: str, fields: set[str]) -> None:
 
 
 def _label(values: dict) -> str:
-    return ', '.join(f'{k}={v}' for k, v in values.items())
+    return ', '.join(f'{k}={_value_label(v)}' for k, v in values.items())
+
+
+def _value_label(v) -> str:
+    """A value as a table shows it: a group's values joined (``dtc+pi``)."""
+    return '+'.join(str(x) for x in v.values()) if isinstance(v, dict) else str(v)
 
 
 def resolve_run(spec: RunSpec, folder: Path | None):
@@ -325,13 +355,15 @@ def write_table(sweep: Sweep, results: list[dict], out_dir: Path) -> tuple[Path,
     axis, then status, error and every metric."""
     import pyarrow as pa
     import pyarrow.parquet as pq
+    out_dir.mkdir(parents=True, exist_ok=True)
     by_key = {r['key']: r for r in results}
     keys = [k for k in (run_key(resolve_run(s, None)) for s in sweep.runs)]
     rows = []
     metric_names: list[str] = []
     for spec, key in zip(sweep.runs, keys):
         r = by_key.get(key)
-        row = {a: spec.values.get(a) for a in sweep.axes}
+        row = {a: _value_label(spec.values[a]) if _is_group(a, spec.values.get(a))
+               else spec.values.get(a) for a in sweep.axes}
         row['key'] = key
         row['status'] = 'not run' if r is None else ('failed' if r['error'] else 'ok')
         row['error'] = None if r is None else r['error']

@@ -1,0 +1,61 @@
+"""Sweep throughput: the same 8 runs of the paper route (the 3 x 3 grid's first 8 cells, 20 s
+each, motor_only) serially in one process and on a local Dask cluster of 2 worker processes.
+
+    python benchmarks/sweep_throughput.py [--duration 20] [--runs 8]
+
+Prints the serial time, the cluster's start-up, the cluster's time for the runs (started and
+compiled workers), and the speed-up. The figures are this machine's (2 cores); no test asserts
+on them.
+"""
+from __future__ import annotations
+
+import argparse
+import itertools
+import tempfile
+import time
+from pathlib import Path
+
+import yaml
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument('--duration', type=float, default=20.0)
+    ap.add_argument('--runs', type=int, default=8)
+    args = ap.parse_args()
+    from ev_rig.sweep import load_sweep, resolve_run, run_key, run_one, start_client
+    pairs = list(itertools.product(('dtc', 'dtfc', 'dtnc'), ('pi', 'fl', 'ann')))[:args.runs]
+    with tempfile.TemporaryDirectory() as d:
+        f = Path(d) / 'bench.yaml'
+        f.write_text(yaml.safe_dump({
+            'name': 'throughput', 'base': {'route': 'paper_route', 'mechanics': 'motor_only',
+                                           'duration_s': args.duration, 'recording': 'ticks'},
+            'runs': [{'torque_controller': t, 'speed_controller': s} for t, s in pairs]}))
+        sweep = load_sweep(f)
+        jobs = [(s, run_key(resolve_run(s, None))) for s in sweep.runs]
+        t0 = time.perf_counter()
+        for spec, key in jobs:
+            assert run_one(spec, str(Path(d) / 'serial'), key)['error'] is None
+        serial = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        client, cluster = start_client(2, None)
+        startup = time.perf_counter() - t0
+        try:
+            t0 = time.perf_counter()
+            futures = [client.submit(run_one, spec, str(Path(d) / 'dask'), key, pure=False)
+                       for spec, key in jobs]
+            assert all(fu.result()['error'] is None for fu in futures)
+            parallel = time.perf_counter() - t0
+        finally:
+            client.close()
+            cluster.close()
+    print(f'{len(jobs)} runs of {args.duration:g} s of the paper route (motor_only):')
+    print(f'  serial, one process:        {serial:7.1f} s')
+    print(f'  local Dask, 2 workers:      {parallel:7.1f} s (start-up {startup:.1f} s more)')
+    print(f'  speed-up:                   {serial / parallel:7.2f}x '
+          f'({serial / (parallel + startup):.2f}x with the start-up)')
+
+
+if __name__ == '__main__':
+    main()
