@@ -16,7 +16,7 @@ BASE = {'route': 'paper_route', 'mechanics': 'motor_only', 'duration_s': 0.02}
 
 def _file(tmp_path, **doc) -> Path:
     path = tmp_path / 'sweep.yaml'
-    path.write_text(yaml.safe_dump({'base': BASE, **doc}))
+    path.write_text(yaml.safe_dump({'base': BASE, **doc}, sort_keys=False))
     return path
 
 
@@ -128,6 +128,6 @@ def test_a_group_axis_sets_several_fields_at_once(tmp_path):
     assert (r.controller.torque_controller, r.controller.speed_controller) == ('dtfc', 'fl')
     assert r.plant.vehicle.mass_kg == 1771.0
     _parquet, md = write_table(sweep, [], tmp_path / 'out')
-    assert '| dtfc+fl | 1771.0 | not run |' in md.read_text()
+    assert '| dtfc+fl | 1771 | not run |' in md.read_text()
     with pytest.raises(ConfigError, match="'speed_controler' is neither"):
         load_sweep(_file(tmp_path, axes={'strategy': [{'speed_controler': 'pi'}]}))
