@@ -287,6 +287,9 @@ def flatten_metrics(m: dict, prefix: str = '') -> dict[str, Any]:
                     out[f'commutations_per_s.{side}.{leg}'] = n
             out['commutations_per_s_mean'] = sum(sum(legs) for legs in v) / 6.0
             continue
+        if k == 'vehicle_speed_excursions':
+            out['vehicle_speed_excursions_count'] = len(v)      # GTR 15: beyond the band
+            continue
         if k == 'motors':
             for motor in v:
                 w = motor['wheel']
@@ -433,8 +436,8 @@ def write_plots(sweep: Sweep, rows: list[dict], out_dir: Path) -> list[Path]:
 #: The metrics results.md shows (every one is in the Parquet table).
 _SUMMARY = ('motors.fl.torque_ripple_rms_n_m', 'motors.fl.torque_outside_band_fraction',
             'motors.fl.first_step_rise_time_s', 'motors.fl.first_step_overshoot_percent',
-            'commutations_per_s_mean', 'vehicle_speed_error_max_km_per_h', 'energy_drawn_j',
-            'energy_net_j')
+            'commutations_per_s_mean', 'vehicle_speed_error_max_km_per_h',
+            'vehicle_speed_excursions_count', 'energy_drawn_j', 'energy_net_j')
 
 
 def _cell(v):
