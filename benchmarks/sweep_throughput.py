@@ -24,7 +24,7 @@ def main() -> None:
     ap.add_argument('--duration', type=float, default=20.0)
     ap.add_argument('--runs', type=int, default=8)
     args = ap.parse_args()
-    from ev_rig.sweep import load_sweep, resolve_run, run_key, run_one, start_client
+    from ev_rig.sweep import load_sweep, prewarm, resolve_run, run_key, run_one, start_client
     pairs = list(itertools.product(('dtc', 'dtfc', 'dtnc'), ('pi', 'fl', 'ann')))[:args.runs]
     with tempfile.TemporaryDirectory() as d:
         f = Path(d) / 'bench.yaml'
@@ -34,12 +34,15 @@ def main() -> None:
             'runs': [{'torque_controller': t, 'speed_controller': s} for t, s in pairs]}))
         sweep = load_sweep(f)
         jobs = [(s, run_key(resolve_run(s, None))) for s in sweep.runs]
+        # both sides compiled first: the serial process here, the workers at their start-up
+        warm_serial = prewarm()
         t0 = time.perf_counter()
         for spec, key in jobs:
             assert run_one(spec, str(Path(d) / 'serial'), key)['error'] is None
         serial = time.perf_counter() - t0
         t0 = time.perf_counter()
         client, cluster = start_client(2, None)
+        client.run(prewarm)
         startup = time.perf_counter() - t0
         try:
             t0 = time.perf_counter()
@@ -51,8 +54,10 @@ def main() -> None:
             client.close()
             cluster.close()
     print(f'{len(jobs)} runs of {args.duration:g} s of the paper route (motor_only):')
-    print(f'  serial, one process:        {serial:7.1f} s')
-    print(f'  local Dask, 2 workers:      {parallel:7.1f} s (start-up {startup:.1f} s more)')
+    print(f'  serial, one process:        {serial:7.1f} s (after {warm_serial:.1f} s of '
+          'compilation)')
+    print(f'  local Dask, 2 workers:      {parallel:7.1f} s (start-up, compilation included, '
+          f'{startup:.1f} s more)')
     print(f'  speed-up:                   {serial / parallel:7.2f}x '
           f'({serial / (parallel + startup):.2f}x with the start-up)')
 

@@ -462,6 +462,23 @@ def _fmt(v) -> str:
     return str(v)
 
 
+def prewarm(laws: tuple[str, ...] = ('dtc', 'dtfc', 'dtnc')) -> float:
+    """Compile what a run compiles, once per process: a 10 ms run of each law. The kernel that
+    hosts a law is compiled per process and law (ev_common.jit), ~1-2 s each, so a fresh
+    worker would pay it inside its first runs; the sweep pays it at start-up instead, in
+    every worker at once. Returns the seconds it took."""
+    import tempfile
+
+    from ev_rig.runner import run
+    from ev_rig.scenario import Scenario, resolve
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory() as d:
+        for law in laws:
+            run(resolve(Scenario(duration_s=0.01, torque_controller=law)),
+                Path(d) / f'{law}.mcap', progress=False)
+    return time.perf_counter() - t0
+
+
 def start_client(workers: int | None, scheduler: str | None):
     """A Dask client: of a running cluster at ``scheduler``, or of a LocalCluster of worker
     processes (one thread each) on 127.0.0.1 without a dashboard."""
@@ -499,9 +516,10 @@ def run_sweep(sweep: Sweep, out_dir: Path, workers: int | None = None,
         return results
     client, cluster = start_client(workers, scheduler)
     try:
+        client.run(prewarm)         # every worker compiles the law hosts now, in parallel
         progress(f'  cluster: {client.scheduler_info()["address"]} with '
-                 f'{len(client.scheduler_info()["workers"])} worker(s), ready after '
-                 f'{time.monotonic() - t0:.1f} s')
+                 f'{len(client.scheduler_info()["workers"])} worker(s), ready (compiled) '
+                 f'after {time.monotonic() - t0:.1f} s')
         from dask.distributed import as_completed
         futures = [client.submit(run_one, spec, str(out_dir), key, key=f'ev_rig-run-{key}',
                                  pure=False) for key, spec in todo]
