@@ -24,7 +24,7 @@ def main() -> None:
     ap.add_argument('--duration', type=float, default=20.0)
     ap.add_argument('--runs', type=int, default=8)
     args = ap.parse_args()
-    from ev_rig.sweep import load_sweep, prewarm, resolve_run, run_key, run_one, start_client
+    from ev_rig.sweep import load_sweep, prewarm, run_one, start_client
     pairs = list(itertools.product(('dtc', 'dtfc', 'dtnc'), ('pi', 'fl', 'ann')))[:args.runs]
     with tempfile.TemporaryDirectory() as d:
         f = Path(d) / 'bench.yaml'
@@ -33,7 +33,7 @@ def main() -> None:
                                            'duration_s': args.duration, 'recording': 'ticks'},
             'runs': [{'torque_controller': t, 'speed_controller': s} for t, s in pairs]}))
         sweep = load_sweep(f)
-        jobs = [(s, run_key(resolve_run(s, None))) for s in sweep.runs]
+        jobs = list(zip(sweep.runs, sweep.keys))
         # both sides compiled first: the serial process here, the workers at their start-up
         warm_serial = prewarm()
         t0 = time.perf_counter()

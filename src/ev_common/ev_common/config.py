@@ -124,15 +124,17 @@ def to_mapping(obj: Any) -> dict:
     return conv(obj)
 
 
-def read_yaml_mapping(path: str | Path, what: str, error: type = None) -> dict:
+def read_yaml_mapping(path: str | Path, what: str, error: type = None,
+                      load=yaml.safe_load) -> dict:
     """The top-level mapping of a YAML file; ``error`` (default ConfigError) names the file
-    when it is missing, does not parse, or is not a mapping (of ``what``)."""
+    when it is missing, does not parse, or is not a mapping (of ``what``). ``load``: the
+    parser (text -> document), PyYAML's safe loader unless told."""
     error = error or ConfigError
     path = Path(path)
     if not path.is_file():
         raise error(f'file not found: {path}')
     try:
-        doc = yaml.safe_load(path.read_text())
+        doc = load(path.read_text())
     except UnicodeDecodeError as exc:
         raise error(f'{path}: not a text file (not UTF-8 at byte {exc.start}); expected YAML'
                     ) from None
@@ -228,11 +230,13 @@ def _rcl_node(node: yaml.Node, where: str) -> Any:
 def read_params_file(path: str | Path) -> dict:
     """The top-level mapping of a ROS 2 params file, its values typed as rcl types them
     (:func:`rcl_scalar`): what a node given the file with ``--params-file`` reads."""
-    path = Path(path)
-    read_yaml_mapping(path, 'node names')        # the named errors: missing, not text, not YAML
-    with path.open() as f:
-        node = yaml.compose(f, Loader=yaml.SafeLoader)
-    return _rcl_node(node, '') if node is not None else {}
+    def load(text: str):
+        node = yaml.compose(text, Loader=yaml.SafeLoader)
+        try:
+            return _rcl_node(node, '') if node is not None else None
+        except ConfigError as exc:
+            raise ConfigError(f'{path}: {exc}') from None
+    return read_yaml_mapping(path, 'node names', load=load)
 
 
 def read_ros_params(path: str | Path, node_name: str, required: bool = True) -> dict:

@@ -21,6 +21,7 @@ definitions (``share/<pkg>/msg/<Type>.json``), the ones rmw reports for a live p
 """
 from __future__ import annotations
 
+import functools
 import json
 from pathlib import Path
 from typing import Iterable, Mapping
@@ -38,7 +39,13 @@ INFINITE_DURATION = {'sec': 9223372036, 'nsec': 854775807}
 
 
 def type_hash(type_name: str, share_dirs: Iterable[Path]) -> str:
-    """The RIHS01 hash of ``pkg/msg/Type``, from its installed type description."""
+    """The RIHS01 hash of ``pkg/msg/Type``, from its installed type description (read once
+    per process: every bag asks for it twice, at its channels and in its rosbag2 record)."""
+    return _type_hash(type_name, tuple(share_dirs))
+
+
+@functools.lru_cache(maxsize=None)
+def _type_hash(type_name: str, share_dirs: tuple[Path, ...]) -> str:
     pkg, _, name = type_name.partition('/msg/')
     for share in share_dirs:
         path = share / pkg / 'msg' / f'{name}.json'

@@ -115,6 +115,8 @@ class Sweep:
     record: str
     #: (x axis, y metric, by axis or None) of each plot
     plots: tuple[tuple[str, str, str | None], ...] = ()
+    #: each run's key (run_key of its resolved scenario), computed when the file is checked
+    keys: tuple[str, ...] = ()
 
 
 def _nested(dotted: dict) -> dict:
@@ -181,9 +183,10 @@ def load_sweep(path: str | Path) -> Sweep:
     if not combos:
         raise ConfigError(f'{path}: no runs: give axes, runs, or both')
     runs = tuple(RunSpec(c, dict(base), record) for c in combos)
+    keys = []
     for i, spec in enumerate(runs):
         try:
-            resolve_run(spec, None)
+            keys.append(run_key(resolve_run(spec, None)))
         except (ConfigError, ValueError) as exc:
             raise ConfigError(f'{path}: run {i + 1} {_label(spec.values)}: {exc}') from None
     axes_names = tuple(dict.fromkeys(names))
@@ -199,7 +202,7 @@ def load_sweep(path: str | Path) -> Sweep:
                                   f'sweep ({", ".join(axes_names)})')
         plots.append((spec['x'], str(spec['y']), spec.get('by')))
     return Sweep(str(doc.get('name') or path.stem), path, dict(base), runs, axes_names,
-                 record, tuple(plots))
+                 record, tuple(plots), tuple(keys))
 
 
 def _check_key(path: Path, name: str, fields: set[str]) -> None:
@@ -360,10 +363,9 @@ def write_table(sweep: Sweep, results: list[dict], out_dir: Path) -> tuple[Path,
     import pyarrow.parquet as pq
     out_dir.mkdir(parents=True, exist_ok=True)
     by_key = {r['key']: r for r in results}
-    keys = [k for k in (run_key(resolve_run(s, None)) for s in sweep.runs)]
     rows = []
     metric_names: list[str] = []
-    for spec, key in zip(sweep.runs, keys):
+    for spec, key in zip(sweep.runs, sweep.keys):
         r = by_key.get(key)
         row = {a: _value_label(spec.values[a]) if _is_group(a, spec.values.get(a))
                else spec.values.get(a) for a in sweep.axes}
@@ -499,8 +501,7 @@ def run_sweep(sweep: Sweep, out_dir: Path, workers: int | None = None,
     the Dask runs are tested against)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     todo, results = [], []
-    for spec in sweep.runs:
-        key = run_key(resolve_run(spec, None))
+    for spec, key in zip(sweep.runs, sweep.keys):
         done = finished(out_dir, key)
         if done is not None:
             results.append(done)
