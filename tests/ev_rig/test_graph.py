@@ -319,6 +319,7 @@ def test_paced_mode_follows_the_wall_clock_and_reports_overruns(tmp_path):
     assert codes['plant'] == 0 and codes['recorder'] == 0, codes
     n, wall = stepping_time(codes, tmp_path / 'l')
     assert n == round(duration / 1e-3)
+    # the plant's clock starts before its pacer's, and logs to the millisecond
     assert wall >= duration - 1e-3
     d = load_run(tmp_path / 'rt.mcap')
     pacing = d.metadata['rig.pacing']

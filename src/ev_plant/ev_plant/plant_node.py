@@ -360,10 +360,12 @@ def spin(node: PlantNode) -> None:
     # compile the kernel for the configured law before the first step, not inside it
     node.host.prepare(node.law_name, [0.0, 0.0, 0.0, 0.0])
     node.get_logger().info(f'starting: {n_ticks} ticks of {node.tc_ns * 1e-6:g} ms')
+    # the stepping time starts with the pacing (the first publish may take milliseconds): a
+    # paced run's time is then at least its simulated time
+    t0 = time.perf_counter()
     if node.pacer is not None:
         node.pacer.start()
     node.publish_state(0)
-    t0 = time.perf_counter()
     # progress in the log every 10 % of a run longer than a minute of simulated time
     tenth = n_ticks // 10 if node.duration_s > 60.0 else n_ticks + 1
     for k in range(n_ticks):
@@ -382,7 +384,7 @@ def spin(node: PlantNode) -> None:
     from rclpy.duration import Duration
     for pub in node._pubs.values():
         pub.wait_for_all_acked(Duration(seconds=5.0))
-    node.get_logger().info(f'done: {n_ticks} ticks in {wall:.2f} s '
+    node.get_logger().info(f'done: {n_ticks} ticks in {wall:.3f} s '
                            f'({node.duration_s / wall if wall else 0:.2f}x real time)')
     if node.pacer is not None:
         node.get_logger().info(node.pacer.summary())
