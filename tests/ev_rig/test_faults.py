@@ -365,15 +365,24 @@ def test_nodes_stop_when_the_launcher_is_killed(tmp_path):
     """kill -9 of the launcher mid-run (it cleans nothing up): every node it started gets
     SIGTERM from the kernel (PR_SET_PDEATHSIG) and exits, within 15 s (the recorder drains
     and closes its bag first, which it bounds to 5 s of quiet), and the nodes, exiting on
-    that signal, remove their own shared-memory files: none of the run's is left."""
+    that signal, remove their own shared-memory files: none of the run's is left. A Fast DDS
+    file created during the run that no process uses (as a port file is that Fast DDS's own
+    cleanup leaves when the nodes exit together) is removed by the last node out: a file the
+    test plants stands for it."""
     with stepping_launcher(tmp_path, stdout=subprocess.DEVNULL,
                            stderr=subprocess.DEVNULL) as launcher:
         assert len(run_pids(launcher.pid)) >= 6
         files = launcher.run_files()
         assert files            # Fast DDS's shared-memory transport is in use
-        launcher.kill()
-        launcher.wait()
-        assert_nothing_of_the_run_is_left(launcher.pid, files, launcher.shm_before)
+        planted = shm.SHM / f'fastrtps_port_left_by_test_{os.getpid()}'
+        planted.write_bytes(b'')
+        try:
+            launcher.kill()
+            launcher.wait()
+            assert_nothing_of_the_run_is_left(launcher.pid, files, launcher.shm_before)
+            assert not planted.exists()
+        finally:
+            planted.unlink(missing_ok=True)
 
 
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM, signal.SIGHUP])

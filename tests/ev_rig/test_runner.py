@@ -115,6 +115,38 @@ def test_ctrl_c_leaves_a_readable_bag(tmp_path):
     assert len(problems) == 1 and 'interrupted' in problems[0]
 
 
+# the 11th /plant/wheels: the initial one and ticks 0..9, the first vehicle period's last
+# tick; the 2nd /driver/command: the second vehicle period's first message
+@pytest.mark.parametrize('topic,count', [('/plant/wheels', 11), ('/driver/command', 2)])
+def test_a_signal_mid_tick_stops_the_run_after_that_tick(tmp_path, topic, count):
+    """SIGINT delivered in the middle of a tick (right after its /plant/wheels of a vehicle
+    period's last tick, before that period's /plant/state; or right after a period's first
+    message) stops the run only once the tick is whole: the bag is complete up to its last
+    tick, and says it was interrupted. (The signal is sent from the bag's tap, so it lands at
+    that exact point every time; the subprocess test above cannot aim.)"""
+    bag = tmp_path / 'run.mcap'
+
+    class SignalOnce:
+        count = 0
+
+        def message(self, name, _t_ns, _data):
+            if name == topic:
+                self.count += 1
+                if self.count == count:
+                    signal.raise_signal(signal.SIGINT)
+
+        def frame(self, _data, entries, topics_by_channel):
+            for cid, _slot, _rel in entries:
+                self.message(topics_by_channel[cid], None, None)
+
+    result = run(resolve(Scenario(duration_s=0.1, recording='full')), bag, progress=False,
+                 live=SignalOnce())
+    assert result.interrupted and result.ticks == (10 if topic == '/plant/wheels' else 11)
+    assert _check_complete(bag) == result.ticks
+    from ev_common.bag import recording_problems
+    assert 'interrupted' in recording_problems(read_bag(bag).metadata)[0]
+
+
 def test_same_configuration_gives_bit_identical_bags(tmp_path):
     """The same scenario to the same file name (a bag names its own file in its rosbag2
     record) in two folders: the same bytes."""

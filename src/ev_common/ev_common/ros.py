@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 import sys
+from pathlib import Path
 from typing import Any, Callable
 
 import rclpy
@@ -22,6 +23,7 @@ from rclpy.qos import (
     ReliabilityPolicy,
 )
 
+from ev_common import shm
 from ev_common.config import ConfigError, check_sections, from_mapping
 from ev_common.topics import PUBLISHER_QOS
 
@@ -226,6 +228,22 @@ def die_with_launcher() -> None:
         pass
 
 
+def clean_up_after_launcher() -> list[str]:
+    """Where this node's launcher is gone (killed, so it could not clean up): remove the
+    run's Fast DDS files that no process uses any more (ev_common.shm; the launcher's
+    snapshot names what was there before the run). Called once this node's participant is
+    destroyed, so the last node of the run to exit finds all of them unused. Returns the
+    names removed."""
+    launcher, before = os.environ.get('RIG_LAUNCHER_PID'), os.environ.get(shm.BEFORE_ENV)
+    if not launcher or not before or str(os.getppid()) == launcher:
+        return []
+    try:
+        names = set(Path(before).read_text().split())
+    except OSError:
+        return []       # the snapshot is gone with its folder: nothing to compare with
+    return shm.remove_stale(names)
+
+
 def _init(own_signals: StopFlag | None) -> None:
     """rclpy.init, with rclpy's signal handlers replaced by ``own_signals`` where given."""
     if own_signals is None:
@@ -311,6 +329,7 @@ def run_node(make: Callable[[], Node], spin: Callable[[Node], None] | None = Non
                     code = EXIT_FAULT
             node.destroy_node()
         rclpy.try_shutdown()
+        clean_up_after_launcher()
     return code
 
 

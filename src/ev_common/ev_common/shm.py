@@ -7,7 +7,10 @@ they stay until the machine restarts (Fast DDS's own ``fastdds shm clean`` remov
 zombies, but the CLI is not on PyPI). The graph launcher takes a snapshot of these files before
 it starts a run's nodes and, once every node has stopped, removes the ones the run created that
 no process still has mapped or open (:func:`remove_stale`): a concurrent run's files are in use
-and are left alone.
+and are left alone. A launcher killed by kill -9 cannot; then each node, as it exits, does the
+same with the launcher's snapshot (:data:`BEFORE_ENV`), and the last one out finds every file
+of the run unused. (Nodes that all exit at once, on the SIGTERM of the launcher's death, race
+in Fast DDS's own cleanup of the port files they share, and some can stay.)
 """
 from __future__ import annotations
 
@@ -16,6 +19,8 @@ from pathlib import Path
 from typing import Iterable
 
 SHM = Path('/dev/shm')
+#: The environment variable naming the launcher's snapshot file (one name per line).
+BEFORE_ENV = 'RIG_SHM_BEFORE'
 _PREFIXES = ('fastrtps_', 'sem.fastrtps_')
 
 

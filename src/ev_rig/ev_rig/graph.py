@@ -115,8 +115,11 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
     procs: dict[str, subprocess.Popen] = {}
     interrupted = False
     # Fast DDS's shared-memory files before the run: those the run leaves (a node killed by a
-    # signal it cannot handle) are removed when every node has stopped
+    # signal it cannot handle) are removed when every node has stopped; by this process, or, if
+    # it is killed, by the nodes as they exit (ev_common.ros.clean_up_after_launcher)
     shm_before = shm.fastdds_files()
+    (log_dir / 'shm_before').write_text(''.join(f'{name}\n' for name in sorted(shm_before)))
+    env[shm.BEFORE_ENV] = str(log_dir / 'shm_before')
     try:
         rec = ['-p', f'bag:={bag}', '-p', f'route:={route}', '-p', f'duration_s:={r.duration_s}',
                '-p', f'delay_per_message_s:={recorder_delay_s}', '-p', f'recording:={recording}']

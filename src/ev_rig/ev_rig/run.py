@@ -124,6 +124,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         result = run(resolved, bag_path, progress=not args.quiet, compression=args.compression,
                      live=live, on_tick=on_tick)
+    except KeyboardInterrupt:   # while the laws compiled: no tick was run, no bag written
+        print('interrupted before the first tick; no bag written', file=sys.stderr)
+        return 130
     finally:
         if live is not None:
             live.close()

@@ -20,8 +20,11 @@ Command line: ``python -m ev_rig.run --help``.
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Callable
@@ -113,12 +116,36 @@ class Progress:
             self.stream.flush()
 
 
+@contextlib.contextmanager
+def _stop_between_ticks():
+    """While the tick loop runs, SIGINT and SIGTERM only ask it to stop (the yielded list gets
+    the signal): it stops after a whole tick, so the bag never holds half of one (a tick's
+    wheels without its vehicle period's state). Only the main thread can take signals; run from
+    another thread the loop has no stop request and Ctrl-C is the caller's."""
+    asked: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield asked
+        return
+    previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+
+    def ask(signum, _frame) -> None:
+        asked.append(signum)
+    for sig in previous:
+        signal.signal(sig, ask)
+    try:
+        yield asked
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
 def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
         compression: str = 'zstd', on_tick: Callable[[int], None] | None = None,
         live=None) -> RunResult:
-    """Run scenario ``r`` and record it to ``bag_path``. Ctrl-C ends the run early with a
-    complete, readable bag (``RunResult.interrupted``); any other error closes the bag too and
-    is re-raised. ``on_tick(k)`` is called after each tick (tests use it to interrupt).
+    """Run scenario ``r`` and record it to ``bag_path``. Ctrl-C or SIGTERM ends the run early,
+    after the tick under way, with a complete, readable bag (``RunResult.interrupted``); any
+    other error closes the bag too and is re-raised. ``on_tick(k)`` is called after each tick
+    (a KeyboardInterrupt it raises stops the run as a signal does).
     ``live``: an ev_rig.live.LiveView that streams what is recorded while the run goes.
 
     A tick's three messages are encoded together by one :class:`ev_common.bag.TickFrame`; the
@@ -156,7 +183,8 @@ def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
     t_start = time.perf_counter()
     k = 0
     interrupted = False
-    with BagWriter(bag_path, TOPICS, r.metadata(), compression=compression) as bag:
+    with BagWriter(bag_path, TOPICS, r.metadata(), compression=compression) as bag, \
+            _stop_between_ticks() as stop_asked:
         bag.tap = live
         frame = bag.frame(tick_messages)
         pack, write_frame = frame.pack, frame.write
@@ -202,12 +230,20 @@ def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
                     rows = period.take_samples()
                     if rows is not None:
                         write(SAMPLES_TOPIC, t_b, enc_samples.encode(rows))
-                if on_tick is not None:
-                    on_tick(k)
                 prog.update(t_b * 1e-9)
-            k = n_ticks
-        except KeyboardInterrupt:
+                if on_tick is not None:
+                    try:
+                        on_tick(k)
+                    except KeyboardInterrupt:
+                        stop_asked.append(signal.SIGINT)
+                if stop_asked:
+                    k += 1          # ticks 0..k are whole
+                    break
+            else:
+                k = n_ticks
+        except KeyboardInterrupt:   # before the first tick, or where no handler could be set
             interrupted = True
+        interrupted = interrupted or k < n_ticks
         # as the graph's recorder writes them: the composed runner is never paced, and its
         # recording is incomplete only when the run was interrupted
         bag.add_metadata('rig.pacing', {'yaml': yaml.safe_dump(
