@@ -32,6 +32,7 @@ def _file(tmp_path, **doc) -> Path:
     ({'axes': {'torque_controller': ['dtc']}, 'record': 'some'}, 'record: expected one of'),
     ({'axes': {'plant_params_file': ['x.yaml']}}, "'plant_params_file' is neither"),
     ({}, 'no runs: give axes, runs, or both'),
+    ({'axes': {'torque_controller': ['dtc']}, 'report': 'table3'}, 'report: expected one of'),
     ({'axes': {'torque_controller': ['dtc']}, 'plots': [{'x': 'mass', 'y': 'energy_drawn_j'}]},
      "plots[0].x: 'mass' is not an axis"),
 ])
@@ -131,3 +132,114 @@ def test_a_group_axis_sets_several_fields_at_once(tmp_path):
     assert '| dtfc+fl | 1771 | not run |' in md.read_text()
     with pytest.raises(ConfigError, match="'speed_controler' is neither"):
         load_sweep(_file(tmp_path, axes={'strategy': [{'speed_controler': 'pi'}]}))
+
+
+# --- the studies as sweeps -------------------------------------------------------------------
+
+SWEEPS = Path(__file__).resolve().parents[2] / 'ros2_ws' / 'config' / 'sweeps'
+
+
+def test_the_shipped_study_sweeps_are_what_the_study_commands_run():
+    """ros2_ws/config/sweeps/{compare,wltp}.yaml are the sweeps python -m ev_rig.compare and
+    python -m ev_rig.wltp build with their defaults, and each resolves (every run checked)."""
+    from ev_controllers.params import SPEED_CONTROLLERS, TORQUE_CONTROLLERS
+    from ev_rig import compare, wltp
+    built = {'compare': compare.sweep_document(TORQUE_CONTROLLERS, SPEED_CONTROLLERS),
+             'wltp': wltp.sweep_document('wltc_class3b', wltp.DEFAULT_COMBOS)}
+    for name, doc in built.items():
+        shipped = yaml.safe_load((SWEEPS / f'{name}.yaml').read_text())
+        assert shipped == json.loads(json.dumps(doc)), name      # tuples as YAML lists
+        sweep = load_sweep(SWEEPS / f'{name}.yaml')
+        assert sweep.report == name and len(sweep.runs) == (9 if name == 'compare' else 6)
+
+
+def test_the_comparison_as_a_sweep_gives_the_table_of_its_runs(tmp_path, capsys):
+    """python -m ev_rig.compare (now a sweep on Dask) on a short scenario: its table.md is the
+    table of the cells computed directly from the same scenarios (ev_rig.runner, then the
+    analysis and compare.cell_of in this process), and a rerun skips both runs."""
+    from ev_rig.analysis import analyze
+    from ev_rig.compare import Cell, cell_of, table
+    from ev_rig.compare import main as compare_main
+    from ev_rig.runner import run
+    from ev_rig.scenario import Scenario, resolve
+    scenario = tmp_path / 'short.yaml'
+    scenario.write_text(yaml.safe_dump({'route': 'paper_route', 'mechanics': 'motor_only',
+                                        'duration_s': 0.05, 'recording': 'full'}))
+    out = tmp_path / 'compare'
+    args = ['--scenario', str(scenario), '--torque', 'dtc,dtfc', '--speed', 'pi', '--out',
+            str(out), '--workers', '2', '--no-plots']
+    assert compare_main(args) == 0
+    cells = []
+    for tc in ('dtc', 'dtfc'):
+        r = resolve(Scenario(route='paper_route', mechanics='motor_only', duration_s=0.05,
+                             recording='full', torque_controller=tc, speed_controller='pi'))
+        bag = tmp_path / f'{tc}.mcap'
+        run(r, bag, progress=False)
+        m, d = analyze(bag)
+        cells.append(cell_of(m, d))
+    # the cells' bag paths differ (the sweep keeps its own): the table does not show them
+    assert (out / 'table.md').read_text() == table(cells) + '\n'
+    written = [Cell(**c) for c in json.loads((out / 'compare.json').read_text())]
+    assert [c.torque_controller for c in written] == ['dtc', 'dtfc']
+    assert all(Path(c.bag).exists() for c in written)     # the plots read them
+    capsys.readouterr()
+    assert compare_main(args) == 0
+    assert 'sweep compare: 2 runs, 2 already done, 0 to run' in capsys.readouterr().out
+
+
+def test_the_wltp_study_pairs_each_cycle_run_with_its_paper_route_run(tmp_path, capsys):
+    """python -m ev_rig.wltp --duration (a slice of the cycle), serial: one row per
+    combination, each with the cycle run's metrics and its own combination's paper-route
+    energy, equal to summary_row of the metrics the analysis gives for the same scenarios."""
+    from ev_rig.analysis import analyze
+    from ev_rig.runner import run
+    from ev_rig.scenario import Scenario, resolve
+    from ev_rig.wltp import main as wltp_main
+    from ev_rig.wltp import summary_row
+    out = tmp_path / 'wltp'
+    assert wltp_main(['--combos', 'dtc:pi,dtfc:fl', '--duration', '0.5', '--out', str(out),
+                      '--serial', '--no-plots']) == 0
+    rows = json.loads((out / 'wltp.json').read_text())
+    assert [(r['torque_controller'], r['speed_controller']) for r in rows] == [
+        ('dtc', 'pi'), ('dtfc', 'fl')]
+
+    def metrics(route, mechanics, duration, t, sc):
+        r = resolve(Scenario(route=route, mechanics=mechanics, duration_s=duration,
+                             torque_controller=t, speed_controller=sc))
+        bag = tmp_path / f'{route}_{t}.mcap'
+        run(r, bag, progress=False)
+        import dataclasses
+        return json.loads(json.dumps(dataclasses.asdict(analyze(bag)[0]), default=float))
+    for row, (t, sc) in zip(rows, (('dtc', 'pi'), ('dtfc', 'fl'))):
+        expected = summary_row(metrics('wltc_class3b', 'vehicle', 0.5, t, sc),
+                               metrics('paper_route', 'motor_only', None, t, sc))
+        for k, v in expected.items():
+            if k != 'wall_s':       # the cost of the run, not its result
+                assert json.dumps(row[k]) == json.dumps(v), k     # NaN (a phase not ended)
+
+
+def test_the_local_cluster_listens_on_loopback_only_and_serves_no_dashboard():
+    """The default cluster (start_client without a scheduler): every listening TCP socket of
+    this process and of its worker processes is on 127.0.0.1 (the OS's own table, via
+    psutil), none is Dask's usual 8787, and the scheduler serves no dashboard page."""
+    import urllib.error
+    import urllib.request
+
+    import psutil
+
+    from ev_rig.sweep import start_client
+    client, cluster = start_client(2, None)
+    try:
+        me = psutil.Process()
+        listening = [c.laddr for p in [me, *me.children(recursive=True)]
+                     for c in p.net_connections(kind='tcp') if c.status == psutil.CONN_LISTEN]
+        assert len(listening) >= 3, listening       # the scheduler and two workers at least
+        assert {a.ip for a in listening} == {'127.0.0.1'}, listening
+        assert 8787 not in {a.port for a in listening}
+        port = next(iter(cluster.scheduler.http_server._sockets.values())).getsockname()[1]
+        with pytest.raises(urllib.error.HTTPError) as err:
+            urllib.request.urlopen(f'http://127.0.0.1:{port}/status', timeout=10)
+        assert err.value.code == 404
+    finally:
+        client.close()
+        cluster.close()

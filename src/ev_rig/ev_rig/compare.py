@@ -37,8 +37,8 @@ from pathlib import Path
 import numpy as np
 
 from ev_controllers.params import SPEED_CONTROLLERS, TORQUE_CONTROLLERS
-from ev_rig.analysis import PAPER_TABLE3, RunData, RunMetrics, analyze, load_run
-from ev_rig.scenario import Scenario
+from ev_rig.analysis import PAPER_TABLE3, RunData, RunMetrics, load_run
+from ev_rig.sweep import Report, add_sweep_arguments, run_study
 
 WHEEL = 'fr'      # the paper's Fig 12 shows the right front motor
 
@@ -107,23 +107,45 @@ def cell_of(m: RunMetrics, d: RunData) -> Cell:
                                        m.energy.inverter_switching_loss_j)))
 
 
-def run_grid(out: Path, torques, speeds, progress: bool = False,
-             base: Scenario | None = None) -> list[Cell]:
-    """The grid on ``base`` (default: the paper route in motor_only mechanics)."""
-    from ev_rig.runner import run
-    from ev_rig.scenario import default_bag_path, resolve
-    base = base or Scenario(route='paper_route', mechanics='motor_only')
-    cells = []
-    for tc in torques:
-        for sc in speeds:
-            r = resolve(base.replace(torque_controller=tc, speed_controller=sc))
-            bag = default_bag_path(r, out)
-            result = run(r, bag, progress=progress)
-            print(f'  {tc.upper():5s}+ {sc.upper():4s} {result.sim_time_s:.1f} s simulated at '
-                  f'{result.real_time_factor:.1f}x real time -> {bag}', flush=True)
-            m, d = analyze(bag)
-            cells.append(cell_of(m, d))
-    return cells
+def sweep_document(torques, speeds, scenario: str | None = None,
+                   controller_params: str | None = None,
+                   plant_params: str | None = None) -> dict:
+    """The comparison as a sweep file (ev_rig.sweep): the grid of torque x speed controllers
+    on the paper route in motor_only mechanics (or on ``scenario``), each bag kept with the
+    scenario's recording profile (the plots read them), reported as this study."""
+    base: dict = {'scenario': scenario} if scenario else {'route': 'paper_route',
+                                                          'mechanics': 'motor_only'}
+    if controller_params:
+        base['controllers_file'] = controller_params
+    if plant_params:
+        base['plant_params_file'] = plant_params
+    return {'name': 'compare', 'base': base,
+            'axes': {'torque_controller': list(torques), 'speed_controller': list(speeds)},
+            'record': 'scenario', 'report': 'compare'}
+
+
+class CompareReport(Report):
+    """The comparison's tables and plots (ev_rig.sweep.Report): each run's :class:`Cell`,
+    computed on the worker from the run's analysis."""
+
+    def row(self, metrics: RunMetrics, data: RunData, _metrics_json: dict) -> dict:
+        return dataclasses.asdict(cell_of(metrics, data))
+
+    def write(self, sweep, results: list[dict], out_dir: Path, plots: bool = True
+              ) -> tuple[str, list[Path]]:
+        cells = [Cell(**r['report']) for r in results]
+        if not cells:
+            return 'comparison: no run finished', []
+        text = table(cells)
+        files = [out_dir / 'table.md', out_dir / 'compare.json']
+        files[0].write_text(text + '\n')
+        files[1].write_text(json.dumps([dataclasses.asdict(c) for c in cells], indent=1))
+        if plots and all(Path(c.bag).exists() for c in cells):
+            files += write_plots(cells, out_dir)
+        return text, files
+
+
+REPORT = CompareReport()
 
 
 def _f(x: float, spec: str) -> str:
@@ -270,38 +292,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--plant-params',
                     help='plant parameter file(s), ":"-separated and layered (e.g. plant.yaml, '
                          'iron_loss.plant.yaml and inverter_losses.plant.yaml)')
-    ap.add_argument('--no-plots', action='store_true')
+    add_sweep_arguments(ap)
     args = ap.parse_args(argv)
     from ev_common.config import ConfigError, name_list
-    from ev_rig.scenario import load_scenario, resolve
     try:
-        torques = name_list(args.torque, TORQUE_CONTROLLERS, 'torque controller(s)')
-        speeds = name_list(args.speed, SPEED_CONTROLLERS, 'speed controller(s)')
-        base = (load_scenario(args.scenario) if args.scenario else
-                Scenario(route='paper_route', mechanics='motor_only'))
-        base = base.replace(controllers_file=args.controller_params,
-                            plant_params_file=args.plant_params)
-        # every cell's files and values, before the first run
-        for tc in torques:
-            for sc in speeds:
-                resolve(base.replace(torque_controller=tc, speed_controller=sc))
+        doc = sweep_document(name_list(args.torque, TORQUE_CONTROLLERS, 'torque controller(s)'),
+                             name_list(args.speed, SPEED_CONTROLLERS, 'speed controller(s)'),
+                             args.scenario, args.controller_params, args.plant_params)
     except (ConfigError, ValueError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
-    args.out.mkdir(parents=True, exist_ok=True)
-    print(f'comparison: {base.name or base.route}, {base.mechanics}, '
-          f'{len(torques) * len(speeds)} runs -> {args.out}', flush=True)
-    cells = run_grid(args.out, torques, speeds, base=base)
-    text = table(cells)
-    print()
-    print(text)
-    (args.out / 'table.md').write_text(text + '\n')
-    (args.out / 'compare.json').write_text(json.dumps([dataclasses.asdict(c) for c in cells],
-                                                      indent=1))
-    if not args.no_plots:
-        files = write_plots(cells, args.out)
-        print('\nplots: ' + ', '.join(str(f) for f in files))
-    return 0
+    return run_study(doc, args.out, args)
 
 
 if __name__ == '__main__':

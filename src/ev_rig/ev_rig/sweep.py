@@ -22,14 +22,24 @@ A sweep file (strictly validated; every error names the file and the key)::
       - {speed_controller: fl}
     record: none                     # bags: none (deleted after the analysis, recorded with
                                      #   the scenario's profile), or kept under DIR/runs/
-                                     #   with the profile ticks, windows or full
+                                     #   with the scenario's own profile (scenario) or the
+                                     #   profile ticks, windows or full
     plots:                           # metrics against an axis, one line per value of `by`
       - {x: controller.dtc.torque_band_n_m, y: energy_drawn_j, by: torque_controller}
+    report: compare                  # a study's own tables and plots besides the sweep's
+                                     #   (REPORTS: compare, wltp)
 
 A scenario field (route, mechanics, torque_controller, speed_controller, master_strategy,
 duration_s, recording ...) is set directly; ``plant.<key>`` and ``controller.<key>`` become
 parameter overlays layered over the run's files (``plant: ros__parameters:`` and
-``/**/inverter_controller: ros__parameters:``), checked as every parameter file is.
+``/**/inverter_controller: ros__parameters:``), checked as every parameter file is. The base
+may name the run's files (``plant_params_file``, ``controllers_file``: layered, ``:``-separated,
+as ``ev_rig.run`` takes them); the overlays go over them.
+
+``report``: a study of the rig whose tables and plots the sweep writes too (``compare``: the
+paper's Table 3 grid, ``wltp``: the cycle's energy and GTR 15 table), from figures each worker
+computes with the run's analysis (``result.json``'s ``report``). ``python -m ev_rig.compare``
+and ``python -m ev_rig.wltp`` write such a sweep file and run it.
 
 Each run is keyed by a hash of its resolved scenario (every parameter it runs with) and the
 rig's version; its result is written to ``DIR/runs/<key>/result.json`` as it finishes. A rerun
@@ -63,13 +73,37 @@ import yaml
 from ev_common.config import ConfigError, read_yaml_mapping
 
 #: The keys of a sweep file.
-SWEEP_KEYS = ('name', 'base', 'axes', 'runs', 'record', 'plots')
-#: ``record``: what of each run's bag is kept (a recording profile, or none: no bag kept).
-RECORDS = ('none', 'ticks', 'windows', 'full')
+SWEEP_KEYS = ('name', 'base', 'axes', 'runs', 'record', 'plots', 'report')
+#: ``record``: what of each run's bag is kept (none; the scenario's own profile; a profile).
+RECORDS = ('none', 'scenario', 'ticks', 'windows', 'full')
 #: The prefixes of parameter keys (anything else is a scenario field).
 PLANT_PREFIX, CONTROLLER_PREFIX = 'plant.', 'controller.'
-#: Scenario fields a sweep may not set (the sweep layers its overlays over the run's files).
+#: Scenario fields only the base or a group axis may set: the run's files, which the overlays
+#: layer over (an axis of bare files would hide which parameter the runs differ in; a group
+#: sets a whole configuration, e.g. a mechanics mode with its controller files).
 _NOT_SWEPT = ('plant_params_file', 'controllers_file')
+#: The studies a sweep can report as: name -> module whose ``REPORT`` is a :class:`Report`.
+REPORTS = {'compare': 'ev_rig.compare', 'wltp': 'ev_rig.wltp'}
+
+
+class Report:
+    """A study's tables and plots from a sweep's runs. ``row`` runs on the worker, after the
+    run's analysis, and returns what the study needs of the run (JSON); ``write`` runs where
+    the sweep was started, with the finished runs' results (the sweep's order; each has its
+    ``values`` and that ``report``), writes the study's files into ``out_dir`` (its plots
+    only if ``plots``) and returns (the text to print, the files written)."""
+
+    def row(self, metrics, data, metrics_json: dict) -> dict:
+        raise NotImplementedError
+
+    def write(self, sweep: 'Sweep', results: list[dict], out_dir: Path, plots: bool = True
+              ) -> tuple[str, list[Path]]:
+        raise NotImplementedError
+
+
+def report_of(name: str) -> Report:
+    import importlib
+    return importlib.import_module(REPORTS[name]).REPORT
 
 
 @dataclasses.dataclass(frozen=True)
@@ -80,6 +114,8 @@ class RunSpec:
     values: dict
     base: dict
     record: str
+    #: the study's report (REPORTS) whose row each run computes, or None
+    report: str | None = None
 
     def settings(self) -> dict:
         """The values with every group axis (a mapping of fields and parameters, e.g.
@@ -117,6 +153,8 @@ class Sweep:
     plots: tuple[tuple[str, str, str | None], ...] = ()
     #: each run's key (run_key of its resolved scenario), computed when the file is checked
     keys: tuple[str, ...] = ()
+    #: the study this sweep also reports as (REPORTS), or None
+    report: str | None = None
 
 
 def _nested(dotted: dict) -> dict:
@@ -130,12 +168,22 @@ def _nested(dotted: dict) -> dict:
     return out
 
 
-def load_sweep(path: str | Path) -> Sweep:
-    """Read and check a sweep file: keys, axis values, and that every run resolves (files,
-    parameters and values as for a single run), before anything runs."""
+class RunConfigError(ConfigError):
+    """A run of a sweep does not resolve; ``cause`` is the run's own error (a study that
+    built the sweep itself names only that)."""
+
+    def __init__(self, message: str, cause: str) -> None:
+        super().__init__(message)
+        self.cause = cause
+
+
+def load_sweep(path: str | Path, doc: dict | None = None) -> Sweep:
+    """Read and check a sweep file (or ``doc``, the mapping it would hold; ``path`` then only
+    names it): keys, axis values, and that every run resolves (files, parameters and values
+    as for a single run), before anything runs."""
     from ev_rig.scenario import Scenario
     path = Path(path)
-    doc = read_yaml_mapping(path, 'sweep fields')
+    doc = read_yaml_mapping(path, 'sweep fields') if doc is None else dict(doc)
     unknown = sorted(set(doc) - set(SWEEP_KEYS))
     if unknown:
         raise ConfigError(f'{path}: unknown key {unknown[0]!r}; a sweep has '
@@ -153,13 +201,17 @@ def load_sweep(path: str | Path) -> Sweep:
                               f'pairs (s), got {windows!r}')
         base['sample_windows_s'] = tuple((float(a), float(b)) for a, b in windows)
     for k in base:
-        if k not in fields or k in _NOT_SWEPT:
-            raise ConfigError(f'{path}: base.{k}: not a scenario field a sweep sets (fields: '
-                              f'{", ".join(sorted(fields - set(_NOT_SWEPT)))})')
+        if k not in fields:
+            raise ConfigError(f'{path}: base.{k}: not a scenario field (fields: '
+                              f'{", ".join(sorted(fields))})')
     record = doc.get('record', 'none')
     if record not in RECORDS:
         raise ConfigError(f'{path}: record: expected one of {", ".join(RECORDS)}, '
                           f'got {record!r}')
+    report = doc.get('report')
+    if report is not None and report not in REPORTS:
+        raise ConfigError(f'{path}: report: expected one of {", ".join(REPORTS)}, '
+                          f'got {report!r}')
     axes = doc.get('axes') or {}
     if not isinstance(axes, dict):
         raise ConfigError(f'{path}: axes: expected a mapping of name -> list of values')
@@ -174,21 +226,22 @@ def load_sweep(path: str | Path) -> Sweep:
         values = axes.get(name) or [r[name] for r in listed if name in r]
         if all(_is_group(name, v) for v in values):
             for group in values:        # a group axis: each value is a set of settings
-                for key in group:
-                    _check_key(path, key, fields)
+                for key in group:       # (a whole configuration: its files may be in it)
+                    _check_key(path, key, fields, files_allowed=True)
         else:
             _check_key(path, name, fields)
     combos = [dict(zip(axes, c)) for c in itertools.product(*axes.values())] if axes else []
     combos += [dict(r) for r in listed]
     if not combos:
         raise ConfigError(f'{path}: no runs: give axes, runs, or both')
-    runs = tuple(RunSpec(c, dict(base), record) for c in combos)
+    runs = tuple(RunSpec(c, dict(base), record, report) for c in combos)
     keys = []
     for i, spec in enumerate(runs):
         try:
             keys.append(run_key(resolve_run(spec, None)))
         except (ConfigError, ValueError) as exc:
-            raise ConfigError(f'{path}: run {i + 1} {_label(spec.values)}: {exc}') from None
+            raise RunConfigError(f'{path}: run {i + 1} {_label(spec.values)}: {exc}',
+                                 str(exc)) from None
     axes_names = tuple(dict.fromkeys(names))
     plots = []
     for i, spec in enumerate(doc.get('plots') or []):
@@ -202,15 +255,15 @@ def load_sweep(path: str | Path) -> Sweep:
                                   f'sweep ({", ".join(axes_names)})')
         plots.append((spec['x'], str(spec['y']), spec.get('by')))
     return Sweep(str(doc.get('name') or path.stem), path, dict(base), runs, axes_names,
-                 record, tuple(plots), tuple(keys))
+                 record, tuple(plots), tuple(keys), report)
 
 
-def _check_key(path: Path, name: str, fields: set[str]) -> None:
+def _check_key(path: Path, name: str, fields: set[str], files_allowed: bool = False) -> None:
     if name.startswith((PLANT_PREFIX, CONTROLLER_PREFIX)):
         if not all(name.split('.')[1:]):
             raise ConfigError(f'{path}: {name!r}: a dotted parameter key needs every part')
         return
-    if name not in fields or name in _NOT_SWEPT or name == 'scenario':
+    if name not in fields or (name in _NOT_SWEPT and not files_allowed) or name == 'scenario':
         raise ConfigError(f'{path}: {name!r} is neither a scenario field a sweep sets nor a '
                           f'plant.<key> / controller.<key> parameter')
 
@@ -234,7 +287,7 @@ def resolve_run(spec: RunSpec, folder: Path | None):
     base = dict(spec.base)
     scenario = load_scenario(base.pop('scenario')) if 'scenario' in base else Scenario()
     s = scenario.replace(**base, **spec.scenario_fields())
-    if spec.record != 'none':
+    if spec.record not in ('none', 'scenario'):
         s = s.replace(recording=spec.record)
     tmp = None
     if folder is None:
@@ -325,9 +378,11 @@ def run_one(spec: RunSpec, out_dir: str, key: str) -> dict:
         res = run(r, bag, progress=False)
         if res.interrupted:
             raise RuntimeError('interrupted')
-        metrics, _data = analyze(bag)
-        result['metrics'] = flatten_metrics(json.loads(json.dumps(
-            dataclasses.asdict(metrics), default=float)))
+        metrics, data = analyze(bag)
+        metrics_json = json.loads(json.dumps(dataclasses.asdict(metrics), default=float))
+        result['metrics'] = flatten_metrics(metrics_json)
+        if spec.report is not None:
+            result['report'] = report_of(spec.report).row(metrics, data, metrics_json)
         result['sim_s_per_wall_s'] = res.real_time_factor
         # the cost of a simulated second on this worker (the kernel's compilation included):
         # a column of the table, not a metric (it is not the run's result)
@@ -356,7 +411,8 @@ def finished(out_dir: Path, key: str) -> dict | None:
     return result if result.get('error') is None else None
 
 
-def write_table(sweep: Sweep, results: list[dict], out_dir: Path) -> tuple[Path, Path]:
+def write_table(sweep: Sweep, results: list[dict], out_dir: Path, plots: bool = True
+                ) -> tuple[Path, Path]:
     """results.parquet and results.md: one row per run (the sweep's order), one column per
     axis, then status, error and every metric."""
     import pyarrow as pa
@@ -400,7 +456,8 @@ def write_table(sweep: Sweep, results: list[dict], out_dir: Path) -> tuple[Path,
         lines += ['', 'Failed runs:', ''] + [f'- {_label({a: r[a] for a in sweep.axes})}: '
                                              f'{r["error"]}' for r in failed]
     md.write_text('\n'.join(lines) + '\n')
-    write_plots(sweep, rows, out_dir)
+    if plots:
+        write_plots(sweep, rows, out_dir)
     return out_dir / 'results.parquet', md
 
 
@@ -487,9 +544,12 @@ def start_client(workers: int | None, scheduler: str | None):
     from dask.distributed import Client, LocalCluster
     if scheduler:
         return Client(scheduler, timeout='30s'), None
+    # dashboard_address=None does not stop the scheduler's HTTP server (dask/distributed
+    # #8136, #7207): it would take port 8787 on every interface it may; a random port on
+    # loopback, without the dashboard's pages, is what is left of it
     cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                           processes=True, host='127.0.0.1', dashboard_address=None,
-                           silence_logs=40)
+                           processes=True, host='127.0.0.1', dashboard_address='127.0.0.1:0',
+                           scheduler_kwargs={'dashboard': False}, silence_logs=40)
     return Client(cluster), cluster
 
 
@@ -503,6 +563,8 @@ def run_sweep(sweep: Sweep, out_dir: Path, workers: int | None = None,
     todo, results = [], []
     for spec, key in zip(sweep.runs, sweep.keys):
         done = finished(out_dir, key)
+        if done is not None and sweep.report is not None and 'report' not in done:
+            done = None     # finished by a sweep without this study's report: run it again
         if done is not None:
             results.append(done)
         elif key not in {k for k, _s in todo}:
@@ -536,10 +598,73 @@ def run_sweep(sweep: Sweep, out_dir: Path, workers: int | None = None,
     return results
 
 
+def write_report(sweep: Sweep, results: list[dict], out_dir: Path, plots: bool = True
+                 ) -> tuple[str, list[Path]]:
+    """The sweep's study report (``report:``) over its finished runs, in the sweep's order."""
+    by_key = {r['key']: r for r in results if r.get('error') is None and 'report' in r}
+    done = [by_key[k] for k in dict.fromkeys(sweep.keys) if k in by_key]
+    return report_of(sweep.report).write(sweep, done, out_dir, plots)
+
+
 def _report(progress, i: int, n: int, r: dict, t0: float) -> None:
     status = f'failed: {r["error"]}' if r['error'] else f'{r["wall_s"]:.1f} s'
     progress(f'  [{i}/{n}] {_label(r["values"])}: {status} ({time.monotonic() - t0:.0f} s '
              'so far)')
+
+
+def add_sweep_arguments(ap: argparse.ArgumentParser) -> None:
+    """The engine's options, on the sweep command and on the studies that run as sweeps."""
+    ap.add_argument('--workers', type=int, help='local worker processes (default: cores)')
+    ap.add_argument('--scheduler', help='attach to a running Dask scheduler, tcp://HOST:PORT')
+    ap.add_argument('--serial', action='store_true', help='run in this process, no Dask')
+    ap.add_argument('--fresh', action='store_true', help='forget earlier results first')
+    ap.add_argument('--no-plots', action='store_true', help="write no plot of the study's")
+
+
+def execute(sweep: Sweep, out: Path, args: argparse.Namespace) -> int:
+    """Run ``sweep`` into ``out`` with the engine's options, write its table (and its study's
+    report), print them; exit status 0, or 1 where a run failed or did not run."""
+    if args.fresh and (out / 'runs').exists():
+        shutil.rmtree(out / 'runs')
+    results = run_sweep(sweep, out, args.workers, args.scheduler, args.serial,
+                        progress=lambda s: print(s, flush=True))
+    parquet, md = write_table(sweep, results, out, plots=not args.no_plots)
+    print(f'\n{md.read_text()}\nwrote {parquet} and {md}')
+    if sweep.report is not None:
+        text, files = write_report(sweep, results, out, plots=not args.no_plots)
+        print(f'\n{text}\n\n{sweep.report}: ' + ', '.join(str(f) for f in files))
+    failed = [r for r in results if r['error']]
+    return 1 if failed or len(results) < len(sweep.runs) else 0
+
+
+def _check_workers(args: argparse.Namespace) -> None:
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError(f'--workers must be >= 1, got {args.workers}')
+
+
+def run_study(doc: dict, out: Path, args: argparse.Namespace) -> int:
+    """A study of the rig (ev_rig.compare, ev_rig.wltp) as the sweep ``doc``: checked as a
+    sweep file is (every run resolves, before any runs; a bad file is named in one line, as
+    by ev_rig.run), written to ``out/sweep.yaml`` (rerun it with ``python -m ev_rig.sweep``),
+    and run with the engine's options."""
+    path = out / 'sweep.yaml'
+    try:
+        _check_workers(args)
+        sweep = load_sweep(path, doc)
+    except RunConfigError as exc:
+        print(f'error: {exc.cause}', file=sys.stderr)
+        return 2
+    except (ConfigError, ValueError) as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        print(f'error: cannot create the study\'s folder {out}: {exc.strerror}', file=sys.stderr)
+        return 2
+    path.write_text(f'# written by the study; rerun: python -m ev_rig.sweep {path}\n'
+                    + yaml.safe_dump(doc, sort_keys=False))
+    return execute(sweep, out, args)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -547,27 +672,15 @@ def main(argv: list[str] | None = None) -> int:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument('sweep', help='the sweep file (YAML)')
     ap.add_argument('--out', type=Path, help='output folder (default: out/sweeps/<name>)')
-    ap.add_argument('--workers', type=int, help='local worker processes (default: cores)')
-    ap.add_argument('--scheduler', help='attach to a running Dask scheduler, tcp://HOST:PORT')
-    ap.add_argument('--serial', action='store_true', help='run in this process, no Dask')
-    ap.add_argument('--fresh', action='store_true', help='forget earlier results first')
+    add_sweep_arguments(ap)
     args = ap.parse_args(argv)
     try:
         sweep = load_sweep(args.sweep)
-        if args.workers is not None and args.workers < 1:
-            raise ConfigError(f'--workers must be >= 1, got {args.workers}')
+        _check_workers(args)
     except (ConfigError, ValueError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
-    out = args.out or Path('out') / 'sweeps' / sweep.name
-    if args.fresh and (out / 'runs').exists():
-        shutil.rmtree(out / 'runs')
-    results = run_sweep(sweep, out, args.workers, args.scheduler, args.serial,
-                        progress=lambda s: print(s, flush=True))
-    parquet, md = write_table(sweep, results, out)
-    print(f'\n{md.read_text()}\nwrote {parquet} and {md}')
-    failed = [r for r in results if r['error']]
-    return 1 if failed or len(results) < len(sweep.runs) else 0
+    return execute(sweep, args.out or Path('out') / 'sweeps' / sweep.name, args)
 
 
 if __name__ == '__main__':

@@ -1,29 +1,29 @@
 """WLTP comparison of the control strategies (paper Figs 13-15, in vehicle mechanics):
 
     python -m ev_rig.wltp [--route wltc_class3b] [--combos dtc:pi,dtfc:fl,dtnc:ann | --grid]
-                          [--out out/wltp] [--jobs 2]
+                          [--out out/wltp] [--workers 2] [--scheduler tcp://HOST:PORT]
 
-Each combination of torque and speed controller drives the cycle in vehicle mode in the composed
-runner (its own process; ``--jobs`` at a time) and is analysed from its bag
-(``python -m ev_rig.run --analyze``): the GTR 15 speed-tolerance excursions, the net battery
+The study is a sweep (ev_rig.sweep; it writes ``sweep.yaml`` into ``--out``, the shipped
+``ros2_ws/config/sweeps/wltp.yaml`` is its default): each combination of torque and speed
+controller drives the cycle in vehicle mode in the composed runner, on a Dask worker, and is
+analysed from its bag there: the GTR 15 speed-tolerance excursions, the net battery
 energy per phase and over the cycle (kWh/100 km), the losses, the energy balance's residual and
 the road-load cross-check. The same combinations also run the paper's 20 s route (motor_only,
 the paper's own mechanics) for its energy. Prints one side-by-side table, writes ``wltp.md``,
 ``wltp.json`` and ``wltp_energy.png`` (energy per phase) into ``--out``.
 
 The default combinations are the paper's pairings (each torque controller with the speed
-controller of its own family); ``--grid`` runs all nine (about 9 x 2.5 min of CPU).
+controller of its own family); ``--grid`` runs all nine (about 9 x 2.5 min of CPU). A rerun
+skips the runs already finished (``--fresh`` forgets them); the sweep's own table
+(``results.parquet``, ``results.md``) is written beside the study's.
 """
 from __future__ import annotations
 
 import argparse
-import concurrent.futures
 import json
 import math
 import os
-import subprocess
 import sys
-import time
 from pathlib import Path
 
 from ev_controllers.params import (
@@ -32,7 +32,7 @@ from ev_controllers.params import (
     default_controllers_files,
 )
 from ev_rig.energy import EnergyBreakdown
-from ev_rig.scenario import Scenario, resolve
+from ev_rig.sweep import Report, add_sweep_arguments, run_study
 
 DEFAULT_COMBOS = (('dtc', 'pi'), ('dtfc', 'fl'), ('dtnc', 'ann'))
 PAPER_ROUTE = 'paper_route'
@@ -43,28 +43,62 @@ def _controller_files(mechanics: str, overlay: str | None) -> str | None:
     return overlay and os.pathsep.join([default_controllers_files(mechanics), overlay])
 
 
-def run_one(route: str, mechanics: str, torque: str, speed: str, out: Path,
-            duration_s: float | None = None, plant_params: str | None = None,
-            controller_overlay: str | None = None) -> dict:
-    """One run and its analysis in a child process; returns its metrics (JSON).
-    ``plant_params``: the plant's parameter files (layered, ``os.pathsep``-separated);
-    ``controller_overlay``: controller files layered over the rig's for the mechanics."""
-    bag = out / f'{Path(route).stem}_{mechanics}_{torque}_{speed}.mcap'
-    cmd = [sys.executable, '-m', 'ev_rig.run', '--route', route, '--mechanics', mechanics,
-           '--torque-controller', torque, '--speed-controller', speed, '--out', str(bag),
-           '--quiet', '--analyze'] + ([] if duration_s is None else ['--duration',
-                                                                     str(duration_s)]) \
-        + ([] if plant_params is None else ['--plant-params', plant_params]) \
-        + ([] if controller_overlay is None else [
-            '--controller-params', _controller_files(mechanics, controller_overlay)])
-    t0 = time.monotonic()
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    if proc.returncode != 0:
-        raise RuntimeError(f'{" ".join(cmd)} failed (exit {proc.returncode}):\n'
-                           + '\n'.join(proc.stderr.splitlines()[-10:]))
-    metrics = json.loads(bag.with_suffix('.metrics.json').read_text())
-    metrics['wall_s'] = time.monotonic() - t0
-    return metrics
+def sweep_document(route: str, combos, duration_s: float | None = None,
+                   plant_params: str | None = None,
+                   controller_overlay: str | None = None) -> dict:
+    """The study as a sweep file (ev_rig.sweep): each combination (a group axis ``strategy``)
+    on two legs (a group axis ``leg``): the cycle in vehicle mechanics, and the paper's
+    20 s route in motor_only mechanics for its energy; no bag kept (the figures are the
+    analysis', computed on the workers)."""
+    legs = []
+    for leg_route, mechanics, duration in ((route, 'vehicle', duration_s),
+                                           (PAPER_ROUTE, 'motor_only', None)):
+        leg: dict = {'route': leg_route, 'mechanics': mechanics}
+        if duration is not None:
+            leg['duration_s'] = float(duration)
+        files = _controller_files(mechanics, controller_overlay)
+        if files:
+            leg['controllers_file'] = files
+        legs.append(leg)
+    doc: dict = {'name': 'wltp', 'base': {}, 'axes': {
+        'strategy': [{'torque_controller': t, 'speed_controller': sc} for t, sc in combos],
+        'leg': legs}, 'record': 'none', 'report': 'wltp'}
+    if plant_params:
+        doc['base']['plant_params_file'] = plant_params
+    return doc
+
+
+class WltpReport(Report):
+    """The study's table and plot (ev_rig.sweep.Report) from each run's metrics (JSON): the
+    cycle's runs in the table, each with the paper route's energy of its combination."""
+
+    def row(self, _metrics, _data, metrics_json: dict) -> dict:
+        return metrics_json
+
+    def write(self, sweep, results: list[dict], out_dir: Path, plots: bool = True
+              ) -> tuple[str, list[Path]]:
+        by_leg: dict[tuple, dict] = {}
+        for r in results:
+            leg, strategy = r['values']['leg'], r['values']['strategy']
+            m = dict(r['report'], wall_s=r['wall_s'])
+            by_leg[(leg['mechanics'], strategy['torque_controller'],
+                    strategy['speed_controller'])] = m
+        route = next((r['values']['leg']['route'] for r in results
+                      if r['values']['leg']['mechanics'] == 'vehicle'), '')
+        rows = [summary_row(m, by_leg.get(('motor_only', t, sc)))
+                for (mech, t, sc), m in by_leg.items() if mech == 'vehicle']
+        if not rows:
+            return 'wltp: no run of the cycle finished', []
+        text = table(rows, route)
+        files = [out_dir / 'wltp.md', out_dir / 'wltp.json']
+        files[0].write_text(text + '\n')
+        files[1].write_text(json.dumps(rows, indent=1))
+        if plots:
+            files.append(write_plot(rows, out_dir))
+        return text, files
+
+
+REPORT = WltpReport()
 
 
 def summary_row(m: dict, paper: dict | None) -> dict:
@@ -189,7 +223,6 @@ def main(argv: list[str] | None = None) -> int:
                     help='torque:speed pairs, comma-separated (default: dtc:pi,dtfc:fl,dtnc:ann)')
     ap.add_argument('--grid', action='store_true', help='all nine combinations')
     ap.add_argument('--out', type=Path, default=Path('out/wltp'))
-    ap.add_argument('--jobs', type=int, default=2, help='runs at a time (default 2)')
     ap.add_argument('--duration', type=float,
                     help='simulate only the first seconds of the cycle (a quick look)')
     ap.add_argument('--plant-params',
@@ -198,45 +231,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--controller-overlay',
                     help='controller file(s), ":"-separated, layered over the files the rig '
                          'uses for each run\'s mechanics (e.g. controllers_loss_min_flux.yaml)')
+    add_sweep_arguments(ap)
+    ap.add_argument('--jobs', type=int, dest='workers', help=argparse.SUPPRESS)  # the old name
     args = ap.parse_args(argv)
     combos = [(t, s) for t in TORQUE_CONTROLLERS for s in SPEED_CONTROLLERS] if args.grid \
         else args.combos
-    jobs = [(args.route, 'vehicle', t, s, args.duration) for t, s in combos] + \
-           [(PAPER_ROUTE, 'motor_only', t, s, None) for t, s in combos]
-    from ev_common.config import ConfigError
-    try:        # every run's files and values, before the first run (as ev_rig.run checks)
-        for route, mechanics, t, s, duration in jobs:
-            resolve(Scenario(route=route, mechanics=mechanics, torque_controller=t,
-                             speed_controller=s, duration_s=duration,
-                             plant_params_file=args.plant_params,
-                             controllers_file=_controller_files(mechanics,
-                                                                args.controller_overlay)))
-    except (ConfigError, ValueError) as exc:
-        print(f'error: {exc}', file=sys.stderr)
-        return 2
-    args.out.mkdir(parents=True, exist_ok=True)
-    print(f'{len(combos)} combination(s) on {args.route} (vehicle) and {PAPER_ROUTE} '
-          f'(motor_only), {args.jobs} at a time; bags and plots in {args.out}', flush=True)
-    results: dict[tuple, dict] = {}
-    t0 = time.monotonic()
-    with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-        futures = {pool.submit(run_one, *job[:4], args.out, job[4], args.plant_params,
-                               args.controller_overlay): job[:4] for job in jobs}
-        for fut in concurrent.futures.as_completed(futures):
-            job = futures[fut]
-            results[job] = fut.result()
-            print(f'  done {job[0]} {job[2].upper()} + {job[3].upper()} in '
-                  f'{results[job]["wall_s"]:.0f} s ({time.monotonic() - t0:.0f} s so far)',
-                  flush=True)
-    rows = [summary_row(results[(args.route, 'vehicle', t, s)],
-                        results.get((PAPER_ROUTE, 'motor_only', t, s))) for t, s in combos]
-    text = table(rows, args.route)
-    print('\n' + text)
-    (args.out / 'wltp.md').write_text(text + '\n')
-    (args.out / 'wltp.json').write_text(json.dumps(rows, indent=1))
-    print(f'\nwrote {args.out / "wltp.md"}, {args.out / "wltp.json"}, '
-          f'{write_plot(rows, args.out)}')
-    return 0
+    doc = sweep_document(args.route, combos, args.duration, args.plant_params,
+                         args.controller_overlay)
+    return run_study(doc, args.out, args)
 
 
 if __name__ == '__main__':
