@@ -3,7 +3,12 @@
 
     python -m ev_rig.compare [--out out/compare] [--torque dtc,dtfc] [--speed pi]
                              [--scenario hot_rl_motor] [--controller-params FILES]
-                             [--plant-params FILES]
+                             [--plant-params FILES] [--workers N | --scheduler ADDR | --serial]
+
+The study is a sweep (ev_rig.sweep, ``report: compare``; with the defaults it is the shipped
+``ros2_ws/config/sweeps/compare.yaml``): it writes ``sweep.yaml`` into ``--out`` and runs it on
+a local Dask cluster; each worker analyses its run and computes its cell; a rerun skips the
+runs already finished (``--fresh`` forgets them).
 
 ``--scenario`` runs the grid on a scenario file instead (ros2_ws/config/scenarios; e.g.
 ``hot_rl_motor``, where the left inverter's two motors differ); ``--controller-params`` layers
@@ -16,7 +21,7 @@ torque changes (T* - T beyond the band with opposite signs), where the torque-er
 (the DTC rule table, DTFC's Table 1) decides. With four equal motors it is nil.
 
 Each combination runs in the composed runner (the ROS graph gives the same bags: tests) and is
-recorded; every figure below is computed from those bags by ev_rig.analysis. Prints a table in
+recorded (``OUT/runs/<key>/run.mcap``); every figure below is computed from those bags by ev_rig.analysis. Prints a table in
 the layout of the paper's Table 3 (rise time, overshoot, steady-state speed error per speed
 controller) with the paper's values beside ours, then torque ripple against the +/- 0.5 N m band,
 flux ripple and energy; writes ``table.md``, ``compare.json`` and the comparison plots
