@@ -21,10 +21,11 @@ torque changes (T* - T beyond the band with opposite signs), where the torque-er
 (the DTC rule table, DTFC's Table 1) decides. With four equal motors it is nil.
 
 Each combination runs in the composed runner (the ROS graph gives the same bags: tests) and is
-recorded (``OUT/runs/<key>/run.mcap``); every figure below is computed from those bags by ev_rig.analysis. Prints a table in
-the layout of the paper's Table 3 (rise time, overshoot, steady-state speed error per speed
-controller) with the paper's values beside ours, then torque ripple against the +/- 0.5 N m band,
-flux ripple and energy; writes ``table.md``, ``compare.json`` and the comparison plots
+recorded (``OUT/runs/<key>/run.mcap``); every figure below is computed from those bags by
+ev_rig.analysis. Prints a table in the layout of the paper's Table 3 (rise time, overshoot,
+steady-state speed error per speed controller) with the paper's values beside ours, then torque
+ripple against the +/- 0.5 N m band, flux ripple and energy; writes ``table.md``,
+``compare.json`` and the comparison plots
 ``speed_zoom.png`` (Fig 12), ``torque.png`` (Fig 11) and ``energy.png`` (Figs 13-14).
 
 The paper's Table 3 gives one value per speed controller and does not say which torque
