@@ -4,9 +4,11 @@ each torque controller (DTC, DTFC, DTNC with the PI speed loop) in motor_only, w
 against conventional DTC (issue 5's budget: the fuzzy and neural laws within 2x).
 
 Each mode runs in a fresh process: the kernel is compiled first (timed separately), then the
-route runs 3 times; the table gives the median, min and max real-time factor (this shared
-2-core machine varies by ~20 % run to run), the cost per tick, and for comparison the kernel
-alone (the same two DTC laws, no driver, controllers or recording). Prints; no assertion.
+route runs 3 times with the compiled tick (ev_rig.tick, the default) and 3 times tick by tick
+in Python (``compiled=False``), interleaved; the table gives the median, min and max real-time
+factor of each (this shared 2-core machine varies by ~20 % run to run), the cost per tick, and
+for comparison the kernel alone (the same two DTC laws, no driver, controllers or recording).
+Prints; no assertion.
 
     .venv/bin/python benchmarks/runner_benchmark.py [--seconds 20]
 """
@@ -29,13 +31,16 @@ def child(mode: str, seconds: float, torque: str = 'dtc') -> dict:
 
     r = resolve(Scenario(mechanics=mode, duration_s=seconds, torque_controller=torque,
                          speed_controller='pi'))
-    walls, compile_s, size = [], 0.0, 0
+    walls, py_walls, compile_s, size = [], [], 0.0, 0
     with tempfile.TemporaryDirectory() as tmp:
+        run(r, Path(tmp) / 'warm.mcap', progress=False, compiled=False)    # compiles its entry
         for rep in range(3):
             res = run(r, Path(tmp) / f'{rep}.mcap', progress=False)
             walls.append(res.wall_time_s)
             compile_s = compile_s or res.compile_s
             size = res.bag_path.stat().st_size
+            py_walls.append(run(r, Path(tmp) / f'py{rep}.mcap', progress=False,
+                                compiled=False).wall_time_s)
     plant = Plant(r.plant)
     laws = [make_law(r.controller, r.plant.sim.ts_s) for _ in range(2)]
     road = RoadInput.flat(r.plant.tyre)
@@ -46,7 +51,10 @@ def child(mode: str, seconds: float, torque: str = 'dtc') -> dict:
         plant.advance(*laws, road)
     kernel = time.perf_counter() - t0
     walls.sort()
+    py_walls.sort()
     return {'mode': mode, 'torque': torque, 'sim_s': seconds, 'rtf': seconds / walls[1],
+            'python_rtf': seconds / py_walls[1], 'python_rtf_min': seconds / py_walls[-1],
+            'python_rtf_max': seconds / py_walls[0],
             'rtf_min': seconds / walls[-1], 'rtf_max': seconds / walls[0],
             'us_per_tick': walls[1] / n * 1e6, 'kernel_rtf': seconds / kernel,
             'kernel_us_per_tick': kernel / n * 1e6, 'compile_s': compile_s,
@@ -72,14 +80,17 @@ def main() -> None:
         rows.append(json.loads(out.stdout.strip().splitlines()[-1]))
     print(f'composed runner, paper route ({args.seconds:g} s), DTC at Ts from plant.yaml, '
           'recording to MCAP (zstd); median of 3 [min - max]')
-    print(f'{"mode":11s} {"law":5s} {"real-time factor":>24s} {"us/tick":>8s} '
-          f'{"kernel only":>12s} {"kernel us/tick":>15s} {"compile s":>9s} {"bag MB":>7s}')
+    print(f'{"mode":11s} {"law":5s} {"compiled tick":>24s} {"us/tick":>8s} '
+          f'{"tick by tick (Python)":>24s} {"kernel only":>12s} {"kernel us/tick":>15s} '
+          f'{"compile s":>9s} {"bag MB":>7s}')
     for r in rows:
         print(f'{r["mode"]:11s} {r["torque"]:5s} {r["rtf"]:8.1f}x '
               f'[{r["rtf_min"]:5.1f} - {r["rtf_max"]:5.1f}]x '
-              f'{r["us_per_tick"]:8.1f} {r["kernel_rtf"]:11.1f}x {r["kernel_us_per_tick"]:15.1f} '
+              f'{r["us_per_tick"]:8.1f} {r["python_rtf"]:8.1f}x '
+              f'[{r["python_rtf_min"]:5.1f} - {r["python_rtf_max"]:5.1f}]x '
+              f'{r["kernel_rtf"]:11.1f}x {r["kernel_us_per_tick"]:15.1f} '
               f'{r["compile_s"]:9.1f} {r["bag_mb"]:7.1f}')
-    print('target >= 10x real time (goal 20x)')
+    print('issue 16: >= 25x real time motor_only, >= 20x vehicle (the compiled tick)')
     base = rows[0]
     for r in rows[2:]:
         print(f'{r["torque"].upper()} costs {base["rtf"] / r["rtf"]:.2f}x the time of DTC in the '

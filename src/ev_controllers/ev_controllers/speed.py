@@ -1,7 +1,9 @@
 """Speed controllers, one per motor, run every control tick Tc: PI, fuzzy PI (FL), neural (ANN).
 
 Each has ``step(omega_ref_rad_per_s, omega_rad_per_s) -> torque reference (N m)`` and explicit
-state; :func:`make_speed_controller` builds the configured one.
+state; :func:`make_speed_controller` builds the configured one. Each also has ``compiled()``:
+the same loop as a compiled function on arrays (ev_common.speed_loop), which the composed
+runner calls inside its compiled tick; the two give the same torque references, bit for bit.
 """
 from __future__ import annotations
 
@@ -10,6 +12,8 @@ from typing import Callable
 
 import numpy as np
 
+from ev_common.jit import jit
+from ev_common.speed_loop import CompiledSpeedLoop, py_max, py_min
 from ev_controllers.fuzzy import bilinear_flat, data_file, load_surface
 from ev_controllers.neural import WORK_SIZE, load_mlp, mlp_forward
 from ev_controllers.params import (
@@ -56,6 +60,36 @@ class SpeedPi:
         return min(max(u, lower), limit)
 
 
+    def compiled(self) -> CompiledSpeedLoop:
+        """This loop, from its present state, as :func:`pi_step` on arrays."""
+        p = self.p
+        params = np.zeros(N_PI)
+        params[PI_KP] = p.kp_n_m_s_per_rad
+        params[PI_KI_TC] = p.ki_n_m_per_rad * self.tc_s      # the product step() forms first
+        params[PI_LIMIT] = p.torque_limit_n_m
+        params[PI_LOWER] = self.lower_n_m
+        return CompiledSpeedLoop(pi_step, np.array([self.integral_n_m]), params, np.zeros(0))
+
+
+#: Parameters of :func:`pi_step`.
+PI_KP, PI_KI_TC, PI_LIMIT, PI_LOWER = range(4)
+N_PI = 4
+
+
+@jit
+def pi_step(state, params, _table, omega_ref, omega):
+    """:meth:`SpeedPi.step` on arrays (state: the integral, N m); NaN for a non-finite error."""
+    e = omega_ref - omega
+    if not np.isfinite(e):
+        return np.nan
+    u = params[PI_KP] * e + state[0]
+    limit = params[PI_LIMIT]
+    lower = params[PI_LOWER]
+    if not ((u >= limit and e > 0.0) or (u <= lower and e < 0.0)):
+        state[0] += params[PI_KI_TC] * e
+    return py_min(py_max(u, lower), limit)
+
+
 def _check_error(e: float, omega_ref: float, omega: float, name: str) -> None:
     if not math.isfinite(e):
         raise ValueError(f'speed {name}: non-finite speed error from reference {omega_ref!r} '
@@ -92,16 +126,101 @@ class IncrementalSpeed:
                                   self.lower_n_m), p.torque_limit_n_m)
         return self.torque_n_m
 
+    def compiled(self) -> CompiledSpeedLoop | None:
+        """This loop, from its present state, on arrays: its map's compiled step
+        (:class:`SpeedMap`), or None for a map without one."""
+        step = getattr(self.fn, 'step', None)
+        if step is None:
+            return None
+        p = self.p
+        params = np.array([p.error_scale_rad_per_s, p.error_change_scale_rad_per_s,
+                           p.output_scale_n_m, self.lower_n_m, p.torque_limit_n_m,
+                           *self.fn.extra], dtype=float)
+        state = np.zeros(INC_WORK + WORK_SIZE)
+        state[INC_TORQUE] = self.torque_n_m
+        state[INC_E_PREV] = self.error_prev_rad_per_s
+        return CompiledSpeedLoop(step, state, params, self.fn.table)
 
-def fuzzy_speed_map(surface_file: str) -> Callable[[float, float], float]:
+
+#: State of the incremental steps: the torque reference, the previous error, then the map's
+#: inputs (2), output (1) and scratch (WORK_SIZE).
+INC_TORQUE, INC_E_PREV, INC_X, INC_Y, INC_WORK = 0, 1, 2, 4, 5
+#: Parameters of the incremental steps, then the map's own (FL: grid n, lo, hi).
+INC_ES, INC_DES, INC_OS, INC_LOWER, INC_LIMIT, INC_MAP = range(6)
+
+
+@jit
+def _normalised_errors(state, params, omega_ref, omega):
+    """(e_n, de_n) as :meth:`IncrementalSpeed.step` forms them; updates the previous error.
+    NaN for a non-finite error."""
+    e = omega_ref - omega
+    if not np.isfinite(e):
+        return np.nan, np.nan
+    prev = state[INC_E_PREV]
+    de = 0.0 if np.isnan(prev) else e - prev
+    state[INC_E_PREV] = e
+    e_n = py_min(py_max(e / params[INC_ES], -1.0), 1.0)
+    de_n = py_min(py_max(de / params[INC_DES], -1.0), 1.0)
+    return e_n, de_n
+
+
+@jit
+def _incremental_update(state, params, du):
+    state[INC_TORQUE] = py_min(py_max(state[INC_TORQUE] + params[INC_OS] * du,
+                                      params[INC_LOWER]), params[INC_LIMIT])
+    return state[INC_TORQUE]
+
+
+@jit
+def fl_step(state, params, table, omega_ref, omega):
+    """:meth:`IncrementalSpeed.step` with the fuzzy surface (table: the flat grid)."""
+    e_n, de_n = _normalised_errors(state, params, omega_ref, omega)
+    if np.isnan(e_n):
+        return np.nan
+    du = bilinear_flat(table, 0, int(params[INC_MAP]), params[INC_MAP + 1],
+                       params[INC_MAP + 2], e_n, de_n)
+    return _incremental_update(state, params, du)
+
+
+@jit
+def ann_step(state, params, table, omega_ref, omega):
+    """:meth:`IncrementalSpeed.step` with the neural map (table: the network's)."""
+    e_n, de_n = _normalised_errors(state, params, omega_ref, omega)
+    if np.isnan(e_n):
+        return np.nan
+    x = state[INC_X:INC_X + 2]
+    y = state[INC_Y:INC_Y + 1]
+    x[0] = e_n
+    x[1] = de_n
+    mlp_forward(table, x, y, state[INC_WORK:])
+    return _incremental_update(state, params, y[0])
+
+
+class SpeedMap:
+    """A normalised map f(e_n, de_n) of an incremental speed loop, callable from Python, with
+    its compiled step (fl_step, ann_step), the map's parameters and its table."""
+
+    def __init__(self, call: Callable[[float, float], float], step, extra: tuple,
+                 table: np.ndarray) -> None:
+        self._call = call
+        self.step = step
+        self.extra = extra
+        self.table = table
+
+    def __call__(self, e_n: float, de_n: float) -> float:
+        return self._call(e_n, de_n)
+
+
+def fuzzy_speed_map(surface_file: str) -> SpeedMap:
     """The compiled fuzzy PI surface as f(e_n, de_n)."""
     surface, _t = load_surface(data_file(surface_file), 'fuzzy_pi_speed')
     flat = np.ascontiguousarray(surface.values.ravel())
     n, lo, hi = surface.n, surface.lo, surface.hi
-    return lambda e_n, de_n: bilinear_flat(flat, 0, n, lo, hi, e_n, de_n)
+    return SpeedMap(lambda e_n, de_n: bilinear_flat(flat, 0, n, lo, hi, e_n, de_n), fl_step,
+                    (n, lo, hi), flat)
 
 
-def neural_speed_map(weights_file: str) -> Callable[[float, float], float]:
+def neural_speed_map(weights_file: str) -> SpeedMap:
     """The neural speed controller's net as f(e_n, de_n) (compiled forward pass)."""
     table = load_mlp(data_file(weights_file), ANN_SIZES).table()
     x = np.zeros(2)
@@ -113,7 +232,7 @@ def neural_speed_map(weights_file: str) -> Callable[[float, float], float]:
         x[1] = de_n
         mlp_forward(table, x, y, work)
         return float(y[0])
-    return f
+    return SpeedMap(f, ann_step, (), table)
 
 
 def make_speed_controller(p: InverterControllerParams, tc_s: float):

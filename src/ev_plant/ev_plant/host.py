@@ -163,13 +163,15 @@ class PlantHost:
             raise PlantError(f'inverter {side}: command for law {law_name!r} has non-finite '
                              f'parameters at {bad}; not integrated')
 
-    def prepare(self, law_name: str, driver: Sequence[float]) -> None:
+    def prepare(self, law_name: str, driver: Sequence[float], compile: bool = True) -> None:
         """Host a fresh law ``law_name`` on both sides and compile the kernel for it, so that the
-        first tick runs at full speed (its parameters arrive with the first commands)."""
+        first tick runs at full speed (its parameters arrive with the first commands);
+        ``compile=False``: only host them (a caller that compiles its own entry)."""
         for side in SIDES:
             self.laws[side] = self._law_factory(law_name)
             self.law_names[side] = law_name
-        self.plant.compile(self.laws['left'], self.laws['right'], self.road(driver))
+        if compile:
+            self.plant.compile(self.laws['left'], self.laws['right'], self.road(driver))
 
     def step(self, driver: Sequence[float]) -> Samples:
         """Advance one tick with the road of ``driver`` and the laws' present commands."""

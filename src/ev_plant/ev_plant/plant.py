@@ -221,10 +221,14 @@ class Plant:
         finite = self._entry_point(law_left.fn, law_right.fn, args)(*args)
         self.period_index += n_periods
         if not finite:
-            bad = np.flatnonzero(~np.isfinite(self.state))
-            raise PlantError(f'plant state became non-finite (slots {bad.tolist()}) by '
-                             f't = {self.time_s:.6f} s')
+            raise self.non_finite_error()
         return Samples(samples)
+
+    def non_finite_error(self) -> PlantError:
+        """The error of a state that became non-finite: which slots, by when."""
+        bad = np.flatnonzero(~np.isfinite(self.state))
+        return PlantError(f'plant state became non-finite (slots {bad.tolist()}) by '
+                          f't = {self.time_s:.6f} s')
 
     def compile(self, law_left: SwitchingLaw, law_right: SwitchingLaw, road: RoadInput) -> None:
         """Compile the kernel for this pair of laws now (a run's first tick would otherwise

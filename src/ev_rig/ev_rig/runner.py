@@ -56,8 +56,10 @@ from ev_controllers.inverter_controller import (
 )
 from ev_driver.driver import Driver
 from ev_plant.host import PeriodRecord, PlantHost
-from ev_plant.layout import SAMPLE_FIELDS
+from ev_plant.layout import OMEGA_W, SAMPLE_FIELDS
+from ev_plant.plant import PlantError
 from ev_rig.scenario import ResolvedScenario, sample_blocks
+from ev_rig.tick import DONE, PLANT_NOT_FINITE, SPEED_ERROR, CompiledTick, unsupported
 
 _WHEEL_INDEX = {w: i for i, w in enumerate(WHEEL_NAMES)}
 SAMPLE_NAMES = tuple(n for n, _u in SAMPLE_FIELDS)
@@ -116,6 +118,72 @@ class Progress:
             self.stream.flush()
 
 
+def _compiled_periods(fast: CompiledTick, r: ResolvedScenario, driver: Driver,
+                      controllers: dict[str, InverterController], write, write_frame, pack,
+                      encoders: tuple, keep_samples: list[bool], prog: Progress,
+                      stop_asked: list[int]) -> int:
+    """The run's ticks, a vehicle period per compiled call (ev_rig.tick), with exactly the
+    messages of the tick-by-tick loop in :func:`run`, in its order. Returns the ticks done
+    (whole: a stop request ends the run after the tick whose messages were being written)."""
+    enc_driver, enc_ref, enc_state, enc_samples = encoders
+    sim = r.plant.sim
+    tc_ns = int(round(sim.tc_s * 1e9))
+    m = sim.ticks_per_vehicle_period
+    n_samples = m * sim.periods_per_tick
+    k = 0
+    for j in range(r.n_ticks // m):
+        t_0 = k * tc_ns
+        cmd = driver.command(t_0 * 1e-9)
+        w_left, w_right = wheel_speed_references(cmd[0], cmd[1], r.differential)
+        write(DRIVER_TOPIC, t_0, enc_driver.encode(t_0, cmd))
+        write(DIFFERENTIAL_TOPIC, t_0, enc_ref.encode(t_0, (), (w_left, w_right, w_left,
+                                                                 w_right)))
+        status, done = fast.advance(m, cmd, w_left, w_right, t_0, tc_ns)
+        left = fast.commands['left'][:done].tolist()
+        right = fast.commands['right'][:done].tolist()
+        wheels = fast.wheels[:done].tolist()
+        for i in range(done):
+            t_a = k * tc_ns
+            t_b = t_a + tc_ns
+            seq_a, seq_b = k + 1, k + 2
+            tt_a, tt_b = (t_a, t_a), (t_b, t_b)
+            st_a, st_b = divmod(t_a, NS_PER_S), divmod(t_b, NS_PER_S)
+            w = wheels[i]
+            write_frame(pack(seq_a, tt_a, st_a, left[i], seq_a, tt_a, st_a, right[i],
+                             seq_b, tt_b, st_b, w[:4], w[4:]), (t_a, t_b))
+            if i == m - 1:      # the vehicle period ends: clock, states and samples
+                write(CLOCK_TOPIC, t_b, encode_clock(t_b))
+                write(PLANT_STATE_TOPIC, t_b, enc_state.encode(fast.states[:m]))
+                if keep_samples[j]:
+                    write(SAMPLES_TOPIC, t_b, enc_samples.encode(fast.samples[:n_samples]))
+            prog.update(t_b * 1e-9)
+            k += 1
+            if stop_asked:
+                return k
+        if status != DONE:
+            _raise_stop(fast, controllers, status, w_left, w_right)
+    return k
+
+
+def _raise_stop(fast: CompiledTick, controllers: dict[str, InverterController], status: int,
+                w_left: float, w_right: float) -> None:
+    """The error the tick-by-tick loop raises at the tick the compiled call stopped before."""
+    plant = fast.host.plant
+    if status == PLANT_NOT_FINITE:
+        plant.period_index += plant.params.sim.periods_per_tick   # the tick it integrated
+        raise plant.non_finite_error()
+    side = fast.stopped_side()
+    if status == SPEED_ERROR:       # the Python loop names it (its error check comes first)
+        x = plant.state
+        for s, ref in (('left', w_left), ('right', w_right)):
+            i_f, i_r = (_WHEEL_INDEX[w] for w in SIDE_WHEELS[s])
+            controllers[s].speed_loop.step(ref, 0.5 * (x[OMEGA_W + i_f] + x[OMEGA_W + i_r]))
+    law = controllers[side].p.torque_controller
+    raise PlantError(f'inverter {side}: command for law {law!r} has non-finite parameters at '
+                     f'[0, 1] (from the {controllers[side].p.speed_controller} speed loop); '
+                     'not integrated')
+
+
 @contextlib.contextmanager
 def _stop_between_ticks():
     """While the tick loop runs, SIGINT and SIGTERM only ask it to stop (the yielded list gets
@@ -141,7 +209,7 @@ def _stop_between_ticks():
 
 def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
         compression: str = 'zstd', on_tick: Callable[[int], None] | None = None,
-        live=None) -> RunResult:
+        live=None, compiled: bool | None = None) -> RunResult:
     """Run scenario ``r`` and record it to ``bag_path``. Ctrl-C or SIGTERM ends the run early,
     after the tick under way, with a complete, readable bag (``RunResult.interrupted``); any
     other error closes the bag too and is re-raised. ``on_tick(k)`` is called after each tick
@@ -150,6 +218,11 @@ def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
 
     A tick's three messages are encoded together by one :class:`ev_common.bag.TickFrame`; the
     bytes are those of encoding each message on its own (as a node publishes it).
+
+    ``compiled``: run each vehicle period's ticks in one compiled call (ev_rig.tick), or tick
+    by tick in Python (False: the reference it is tested against; the same bag, byte for
+    byte). Default (None): compiled where ev_rig.tick covers the controllers and no
+    ``on_tick`` is given (a paced run holds each tick, so it runs tick by tick).
     """
     sim = r.plant.sim
     tc_ns = int(round(sim.tc_s * 1e9))
@@ -175,15 +248,22 @@ def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
     keep_samples = sample_blocks(r).tolist()
     period = PeriodRecord(m, sim.periods_per_tick, len(SAMPLE_NAMES))
 
+    if compiled is None:
+        compiled = on_tick is None and unsupported(controllers) is None
     t_compile = time.perf_counter()
-    host.prepare(law_name, driver.command(0.0))
+    host.prepare(law_name, driver.command(0.0), compile=not compiled)
+    fast = None
+    if compiled:
+        fast = CompiledTick(host, controllers, m)
+        fast.compile(driver.command(0.0))
     compile_s = time.perf_counter() - t_compile
     n_ticks = r.n_ticks
     prog = Progress(n_ticks * sim.tc_s, progress)
+    metadata = r.metadata()     # the run's description (YAML): set-up, as the compilation
     t_start = time.perf_counter()
     k = 0
     interrupted = False
-    with BagWriter(bag_path, TOPICS, r.metadata(), compression=compression) as bag, \
+    with BagWriter(bag_path, TOPICS, metadata, compression=compression) as bag, \
             _stop_between_ticks() as stop_asked:
         bag.tap = live
         frame = bag.frame(tick_messages)
@@ -198,49 +278,54 @@ def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
             write(PLANT_STATE_TOPIC, 0, enc_state.encode(period.take_states()))
             write(CLOCK_TOPIC, 0, encode_clock(0))
             speeds = speeds_a.tolist()
-            for k in range(n_ticks):
-                t_a = k * tc_ns
-                t_b = t_a + tc_ns
-                j, i = divmod(k, m)
-                if i == 0:          # a vehicle period starts: the driver and the differential
-                    cmd = driver.command(t_a * 1e-9)
-                    w_left, w_right = wheel_speed_references(cmd[0], cmd[1], r.differential)
-                    write(DRIVER_TOPIC, t_a, enc_driver.encode(t_a, cmd))
-                    write(DIFFERENTIAL_TOPIC, t_a, enc_ref.encode(
-                        t_a, (), (w_left, w_right, w_left, w_right)))
-                p_left = controllers['left'].tick(w_left, speeds[i_lf], speeds[i_lr])
-                host.set_law_command('left', law_name, p_left)
-                p_right = controllers['right'].tick(w_right, speeds[i_rf], speeds[i_rr])
-                host.set_law_command('right', law_name, p_right)
-                samples = host.step(cmd)
-                wheel_speeds, torques = host.wheel_outputs()
-                speeds = wheel_speeds.tolist()
-                seq_a, seq_b = k + 1, k + 2
-                tt_a, tt_b = (t_a, t_a), (t_b, t_b)
-                st_a, st_b = divmod(t_a, NS_PER_S), divmod(t_b, NS_PER_S)
-                write_frame(pack(seq_a, tt_a, st_a, p_left,
-                                 seq_a, tt_a, st_a, p_right,
-                                 seq_b, tt_b, st_b, speeds, torques.tolist()), (t_a, t_b))
-                period.add_state(t_b, host.state_channels())
-                if keep_samples[j]:     # a profile without them need not copy them
-                    period.add_samples(samples.array)
-                if i == m - 1:      # the vehicle period ends: clock, states and samples
-                    write(CLOCK_TOPIC, t_b, encode_clock(t_b))
-                    write(PLANT_STATE_TOPIC, t_b, enc_state.encode(period.take_states()))
-                    rows = period.take_samples()
-                    if rows is not None:
-                        write(SAMPLES_TOPIC, t_b, enc_samples.encode(rows))
-                prog.update(t_b * 1e-9)
-                if on_tick is not None:
-                    try:
-                        on_tick(k)
-                    except KeyboardInterrupt:
-                        stop_asked.append(signal.SIGINT)
-                if stop_asked:
-                    k += 1          # ticks 0..k are whole
-                    break
+            if fast is not None:
+                k = _compiled_periods(fast, r, driver, controllers, write, write_frame, pack,
+                                      (enc_driver, enc_ref, enc_state, enc_samples),
+                                      keep_samples, prog, stop_asked)
             else:
-                k = n_ticks
+                for k in range(n_ticks):
+                    t_a = k * tc_ns
+                    t_b = t_a + tc_ns
+                    j, i = divmod(k, m)
+                    if i == 0:          # a vehicle period starts: the driver and the differential
+                        cmd = driver.command(t_a * 1e-9)
+                        w_left, w_right = wheel_speed_references(cmd[0], cmd[1], r.differential)
+                        write(DRIVER_TOPIC, t_a, enc_driver.encode(t_a, cmd))
+                        write(DIFFERENTIAL_TOPIC, t_a, enc_ref.encode(
+                            t_a, (), (w_left, w_right, w_left, w_right)))
+                    p_left = controllers['left'].tick(w_left, speeds[i_lf], speeds[i_lr])
+                    host.set_law_command('left', law_name, p_left)
+                    p_right = controllers['right'].tick(w_right, speeds[i_rf], speeds[i_rr])
+                    host.set_law_command('right', law_name, p_right)
+                    samples = host.step(cmd)
+                    wheel_speeds, torques = host.wheel_outputs()
+                    speeds = wheel_speeds.tolist()
+                    seq_a, seq_b = k + 1, k + 2
+                    tt_a, tt_b = (t_a, t_a), (t_b, t_b)
+                    st_a, st_b = divmod(t_a, NS_PER_S), divmod(t_b, NS_PER_S)
+                    write_frame(pack(seq_a, tt_a, st_a, p_left,
+                                     seq_a, tt_a, st_a, p_right,
+                                     seq_b, tt_b, st_b, speeds, torques.tolist()), (t_a, t_b))
+                    period.add_state(t_b, host.state_channels())
+                    if keep_samples[j]:     # a profile without them need not copy them
+                        period.add_samples(samples.array)
+                    if i == m - 1:      # the vehicle period ends: clock, states and samples
+                        write(CLOCK_TOPIC, t_b, encode_clock(t_b))
+                        write(PLANT_STATE_TOPIC, t_b, enc_state.encode(period.take_states()))
+                        rows = period.take_samples()
+                        if rows is not None:
+                            write(SAMPLES_TOPIC, t_b, enc_samples.encode(rows))
+                    prog.update(t_b * 1e-9)
+                    if on_tick is not None:
+                        try:
+                            on_tick(k)
+                        except KeyboardInterrupt:
+                            stop_asked.append(signal.SIGINT)
+                    if stop_asked:
+                        k += 1          # ticks 0..k are whole
+                        break
+                else:
+                    k = n_ticks
         except KeyboardInterrupt:   # before the first tick, or where no handler could be set
             interrupted = True
         interrupted = interrupted or k < n_ticks

@@ -1,0 +1,47 @@
+"""The compiled form of a speed controller: how the composed runner runs a speed loop inside
+its compiled tick (ev_rig.tick), as the plant kernel runs a switching law.
+
+A speed controller object (what a :class:`~ev_common.plugins.SpeedControllerPlugin` makes) has
+``step(omega_ref_rad_per_s, omega_rad_per_s) -> torque reference (N m)`` in Python, which the
+inverter controller node calls. It may also offer ``compiled() -> CompiledSpeedLoop | None``:
+the same controller as a compiled (:data:`ev_common.jit.jit`) function
+
+    fn(state: float64[:], params: float64[:], table: float64[:], omega_ref, omega) -> float
+
+with its own state, constant parameters and table (a fuzzy surface, a network's weights). It
+must give, tick by tick, exactly the torque references of ``step`` (the composed runner's bags
+are those of the Python loop, bit for bit: tested for the rig's PI, FL and ANN), and return NaN
+when the speed error is not finite (the runner then lets ``step`` name it). A controller
+without ``compiled()`` (or returning None) runs in Python, tick by tick, as before.
+"""
+from __future__ import annotations
+
+import dataclasses
+from typing import Callable
+
+import numpy as np
+
+from ev_common.jit import jit_inline
+
+
+@dataclasses.dataclass(frozen=True)
+class CompiledSpeedLoop:
+    """A speed loop as its compiled function and the arrays it works on (module docstring)."""
+
+    fn: Callable
+    state: np.ndarray
+    params: np.ndarray
+    table: np.ndarray
+
+
+@jit_inline
+def py_min(a, b):
+    """Python's ``min(a, b)`` on floats, exactly (the first unless the second is smaller),
+    so that a compiled loop clips as its Python twin does, signed zeros included."""
+    return b if b < a else a
+
+
+@jit_inline
+def py_max(a, b):
+    """Python's ``max(a, b)`` on floats, exactly (the first unless the second is larger)."""
+    return b if b > a else a
