@@ -20,10 +20,20 @@ from tests.ev_rig.graph_helpers import assert_graph_bag_is_composed, per_topic, 
 CONFIG = Path(__file__).resolve().parents[2] / 'ros2_ws' / 'config'
 WINDOW_S = 0.1
 
+
+def graph(*args, **kwargs) -> dict[str, int]:
+    """run_graph with a plant that waits up to 10 s for a step's commands: these tests compare
+    bags, not reaction times, and on a loaded 2-core CI machine (the other test worker
+    compiling kernels) a node can stall for over a second; the 1 s default, which makes a dead
+    node stop the run within 2 s, is the fault tests' (test_faults.py)."""
+    kwargs.setdefault('step_timeout_s', 10.0)
+    return run_graph(*args, **kwargs)
+
+
 @pytest.fixture(scope='module')
 def graph_bag(tmp_path_factory):
     d = tmp_path_factory.mktemp('graph')
-    codes = run_graph('paper_route', None, WINDOW_S, d / 'graph.mcap', d / 'logs')
+    codes = graph('paper_route', None, WINDOW_S, d / 'graph.mcap', d / 'logs')
     assert codes['plant'] == 0 and codes['recorder'] == 0, codes
     return d / 'graph.mcap'
 
@@ -44,7 +54,7 @@ def test_vehicle_mode_graph_layers_the_overlay_and_keeps_the_recording_profile(t
     the same scenario (whose speed loop, with the overlay's kp, differs from the base file's
     once the reference moves)."""
     window, rec = ((0.02, 0.05),), 'windows'
-    codes = run_graph('paper_route', 'vehicle', WINDOW_S, tmp_path / 'v.mcap', tmp_path / 'l',
+    codes = graph('paper_route', 'vehicle', WINDOW_S, tmp_path / 'v.mcap', tmp_path / 'l',
                       recording=rec, sample_windows_s=window)
     assert codes['plant'] == 0 and codes['recorder'] == 0, codes
     composed = run(resolve(Scenario(mechanics='vehicle', duration_s=WINDOW_S, recording=rec,
@@ -63,7 +73,7 @@ def test_vehicle_mode_graph_layers_the_overlay_and_keeps_the_recording_profile(t
 
 
 def test_two_graph_runs_are_bit_identical(graph_bag, tmp_path):
-    codes = run_graph('paper_route', None, WINDOW_S, tmp_path / 'again.mcap', tmp_path / 'l')
+    codes = graph('paper_route', None, WINDOW_S, tmp_path / 'again.mcap', tmp_path / 'l')
     assert codes['plant'] == 0 and codes['recorder'] == 0, codes
     a, _ = per_topic(graph_bag)
     b, _ = per_topic(tmp_path / 'again.mcap')
@@ -113,7 +123,7 @@ def test_switching_mode_equals_tick_mode(graph_bag, tmp_path):
     bit-identical. The law is the same compiled function on the same float64 measurement, in
     the same order, so nothing can differ; the test proves the graph keeps it so."""
     window = 0.02
-    codes = run_graph('paper_route', None, window, tmp_path / 'sw.mcap', tmp_path / 'logs',
+    codes = graph('paper_route', None, window, tmp_path / 'sw.mcap', tmp_path / 'logs',
                       exchange='switching')
     assert codes['plant'] == 0 and codes['recorder'] == 0, codes
     sw, _ = per_topic(tmp_path / 'sw.mcap')
@@ -143,7 +153,7 @@ def test_graph_equals_composed_in_vehicle_mode_on_a_cycle(tmp_path):
     """The scenario options reach every node: a drive cycle (driver parameter) in vehicle
     mechanics (a plant parameter override) gives the composed runner's bytes too."""
     window = 0.05
-    codes = run_graph('wltc_class3b', 'vehicle', window, tmp_path / 'g.mcap', tmp_path / 'l')
+    codes = graph('wltc_class3b', 'vehicle', window, tmp_path / 'g.mcap', tmp_path / 'l')
     assert codes['plant'] == 0 and codes['recorder'] == 0, codes
     composed = run(resolve(Scenario(route='wltc_class3b', mechanics='vehicle',
                                     duration_s=window)), tmp_path / 'c.mcap',
@@ -157,7 +167,7 @@ def test_intelligent_controllers_through_the_graph(tmp_path, exchange):
     (the plant hosts the fuzzy law with its table, checked by CRC) and in switching mode (the
     controllers run it) gives the composed runner's bytes on every tick topic."""
     window = 0.02
-    codes = run_graph('paper_route', None, window, tmp_path / 'g.mcap', tmp_path / 'l',
+    codes = graph('paper_route', None, window, tmp_path / 'g.mcap', tmp_path / 'l',
                       exchange=exchange, torque_controller='dtfc', speed_controller='fl')
     assert codes['plant'] == 0 and codes['recorder'] == 0, codes
     composed = run(resolve(Scenario(duration_s=window, torque_controller='dtfc',
@@ -256,7 +266,7 @@ HOT_RL = os.pathsep.join(str(p) for p in (CONFIG / 'plant.yaml',
 def test_graph_equals_composed_with_two_different_motors(tmp_path):
     """Scenario a (the hot rl motor, layered plant files) through the graph: the plant node
     gets both files (--params-file twice) and its bag equals the composed runner's."""
-    codes = run_graph('paper_route', 'motor_only', WINDOW_S, tmp_path / 'g.mcap',
+    codes = graph('paper_route', 'motor_only', WINDOW_S, tmp_path / 'g.mcap',
                       tmp_path / 'logs', plant_params=HOT_RL, name='hot_rl_motor')
     assert codes['plant'] == 0 and codes['recorder'] == 0, codes
     composed = run(resolve(Scenario(route='paper_route', mechanics='motor_only',
@@ -273,7 +283,7 @@ def _switching_equals_composed(tmp_path, route, window, plant_params=None,
     """The graph in switching exchange mode and the composed runner (tick mode) on the same
     scenario in motor_only mechanics: both bags' metadata and every tick topic equal, bit for
     bit. ``selection``: torque_controller / master_strategy. Returns the composed bag."""
-    codes = run_graph(route, 'motor_only', window, tmp_path / 'sw.mcap', tmp_path / 'logs',
+    codes = graph(route, 'motor_only', window, tmp_path / 'sw.mcap', tmp_path / 'logs',
                       plant_params=plant_params, controller_params=controller_params,
                       exchange='switching', **selection)
     assert codes['plant'] == 0 and codes['recorder'] == 0, codes
@@ -314,7 +324,7 @@ def test_paced_mode_follows_the_wall_clock_and_reports_overruns(tmp_path):
     from ev_rig.analysis import load_run
     from ev_rig.graph import stepping_time
     duration = 0.5
-    codes = run_graph('paper_route', None, duration, tmp_path / 'rt.mcap', tmp_path / 'l',
+    codes = graph('paper_route', None, duration, tmp_path / 'rt.mcap', tmp_path / 'l',
                       real_time=True)
     assert codes['plant'] == 0 and codes['recorder'] == 0, codes
     n, wall = stepping_time(codes, tmp_path / 'l')
@@ -377,7 +387,7 @@ def test_a_wltc_slice_through_the_graph_equals_the_composed_runner(tmp_path):
     from ev_common.topics import TOPICS
     from ev_rig.graph import NODE_LOGS, node_stats
     duration = 10.0
-    codes = run_graph('wltc_class3b', 'vehicle', duration, tmp_path / 'g.mcap', tmp_path / 'l',
+    codes = graph('wltc_class3b', 'vehicle', duration, tmp_path / 'g.mcap', tmp_path / 'l',
                       recording='windows')
     assert set(codes.values()) == {0}, codes
     rec = (tmp_path / 'l' / 'recorder.log').read_text()
@@ -389,7 +399,7 @@ def test_a_wltc_slice_through_the_graph_equals_the_composed_runner(tmp_path):
     t_end = int(duration * 1e9)
     # the graph may answer the final output (inputs stamped t_N)
     inputs = {t.name: t_end for t in TOPICS if t.schedule.endswith('_input')}
-    graph = topic_digests(tmp_path / 'g.mcap', inputs)
-    assert graph == topic_digests(composed)
+    digests = topic_digests(tmp_path / 'g.mcap', inputs)
+    assert digests == topic_digests(composed)
     # per tick the loop's topics, per 10 ms period the vehicle-rate ones (and t_0's)
-    assert graph['/plant/wheels'][0] == 10001 and graph['/plant/state'][0] == 1001
+    assert digests['/plant/wheels'][0] == 10001 and digests['/plant/state'][0] == 1001

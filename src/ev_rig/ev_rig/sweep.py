@@ -155,6 +155,8 @@ class Sweep:
     keys: tuple[str, ...] = ()
     #: the study this sweep also reports as (REPORTS), or None
     report: str | None = None
+    #: the (torque, speed) controller pairs its runs use: what a worker compiles at start-up
+    controllers: tuple[tuple[str, str], ...] = ()
 
 
 def _nested(dotted: dict) -> dict:
@@ -235,10 +237,13 @@ def load_sweep(path: str | Path, doc: dict | None = None) -> Sweep:
     if not combos:
         raise ConfigError(f'{path}: no runs: give axes, runs, or both')
     runs = tuple(RunSpec(c, dict(base), record, report) for c in combos)
-    keys = []
+    keys, pairs = [], []
     for i, spec in enumerate(runs):
         try:
-            keys.append(run_key(resolve_run(spec, None)))
+            resolved = resolve_run(spec, None)
+            keys.append(run_key(resolved))
+            pairs.append((resolved.controller.torque_controller,
+                          resolved.controller.speed_controller))
         except (ConfigError, ValueError) as exc:
             raise RunConfigError(f'{path}: run {i + 1} {_label(spec.values)}: {exc}',
                                  str(exc)) from None
@@ -255,7 +260,7 @@ def load_sweep(path: str | Path, doc: dict | None = None) -> Sweep:
                                   f'sweep ({", ".join(axes_names)})')
         plots.append((spec['x'], str(spec['y']), spec.get('by')))
     return Sweep(str(doc.get('name') or path.stem), path, dict(base), runs, axes_names,
-                 record, tuple(plots), tuple(keys), report)
+                 record, tuple(plots), tuple(keys), report, tuple(dict.fromkeys(pairs)))
 
 
 def _check_key(path: Path, name: str, fields: set[str], files_allowed: bool = False) -> None:
@@ -521,20 +526,23 @@ def _fmt(v) -> str:
     return str(v)
 
 
-def prewarm(laws: tuple[str, ...] = ('dtc', 'dtfc', 'dtnc')) -> float:
-    """Compile what a run compiles, once per process: a 10 ms run of each law. The kernel that
-    hosts a law is compiled per process and law (ev_common.jit), ~1-2 s each, so a fresh
-    worker would pay it inside its first runs; the sweep pays it at start-up instead, in
-    every worker at once. Returns the seconds it took."""
+def prewarm(pairs: tuple[tuple[str, str], ...] = (('dtc', 'pi'), ('dtfc', 'pi'),
+                                                  ('dtnc', 'pi'))) -> float:
+    """Compile what a run compiles, once per process: a 10 ms run of each (torque, speed)
+    controller pair. The compiled tick that hosts a law and a speed loop is compiled per
+    process and pair (ev_common.jit), ~1-2 s each, so a fresh worker would pay it inside its
+    first runs; the sweep pays it at start-up instead, in every worker at once. Returns the
+    seconds it took."""
     import tempfile
 
     from ev_rig.runner import run
     from ev_rig.scenario import Scenario, resolve
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as d:
-        for law in laws:
-            run(resolve(Scenario(duration_s=0.01, torque_controller=law)),
-                Path(d) / f'{law}.mcap', progress=False)
+        for law, speed in pairs:
+            run(resolve(Scenario(duration_s=0.01, torque_controller=law,
+                                 speed_controller=speed)),
+                Path(d) / f'{law}_{speed}.mcap', progress=False)
     return time.perf_counter() - t0
 
 
@@ -579,7 +587,8 @@ def run_sweep(sweep: Sweep, out_dir: Path, workers: int | None = None,
         return results
     client, cluster = start_client(workers, scheduler)
     try:
-        client.run(prewarm)         # every worker compiles the law hosts now, in parallel
+        # every worker compiles the run's compiled ticks now, in parallel
+        client.run(prewarm, sweep.controllers or (('dtc', 'pi'),))
         progress(f'  cluster: {client.scheduler_info()["address"]} with '
                  f'{len(client.scheduler_info()["workers"])} worker(s), ready (compiled) '
                  f'after {time.monotonic() - t0:.1f} s')
