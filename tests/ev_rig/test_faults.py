@@ -488,3 +488,19 @@ def test_replay_of_a_rig_bag_runs_to_its_end(tmp_path, marked_incomplete):
     assert f'replayed {total} messages' in replay.stderr
     assert {t: sorted(m) for t, m in got.items()} == \
         {t: sorted(d for _t, d in m) for t, m in recorded.messages.items()}
+
+
+def test_a_node_that_crashes_in_its_ros_teardown_keeps_the_status_it_gave(tmp_path, capsys):
+    """A node logs its exit status before it tears ROS down (ev_common.ros); if the teardown
+    then crashes (SIGSEGV: seen once after a peer was SIGKILLed), the launcher reports the
+    status the node gave and says what happened. A node killed before it gave one (no such
+    line) keeps its signal."""
+    from ev_common.ros import EXIT_STATUS_MARK
+    from ev_rig.graph import _status
+    (tmp_path / 'recorder.log').write_text(f'fault: recorder: incomplete\nstats: cpu_s=1.0\n'
+                                           f'{EXIT_STATUS_MARK}3\n')
+    (tmp_path / 'plant.log').write_text('[INFO] [plant]: starting: 100 ticks of 1 ms\n')
+    assert _status('recorder', -signal.SIGSEGV, tmp_path) == 3
+    assert 'recorder exited 3 and then died of -11 (SIGSEGV)' in capsys.readouterr().err
+    assert _status('plant', -signal.SIGKILL, tmp_path) == -signal.SIGKILL
+    assert _status('recorder', 0, tmp_path) == 0

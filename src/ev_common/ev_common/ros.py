@@ -51,6 +51,9 @@ _ROS_BUILTIN_PARAMS = ('use_sim_time', 'start_type_description_service')
 #: Exit codes of a node process. EXIT_STOPPED: stopped by a signal before the run's end (a
 #: node that knows the run's end: the plant, and a launched graph's other nodes).
 EXIT_OK, EXIT_CONFIG, EXIT_FAULT, EXIT_STOPPED = 0, 2, 3, 4
+#: The line a node writes to its log (stderr) with its exit status once its work is done,
+#: before it tears ROS down: what the launcher reports if the teardown crashes.
+EXIT_STATUS_MARK = 'exit status: '
 #: The parameter through which the launcher tells a node when the run ends.
 RUN_END_PARAM = 'run_end_s'
 
@@ -228,20 +231,14 @@ def die_with_launcher() -> None:
         pass
 
 
-def _launcher_alive() -> bool:
-    """Whether this node has a launcher (RIG_LAUNCHER_PID) and it is still its parent."""
-    launcher = os.environ.get('RIG_LAUNCHER_PID')
-    return bool(launcher) and str(os.getppid()) == launcher
-
-
 def clean_up_after_launcher() -> list[str]:
     """Where this node's launcher is gone (killed, so it could not clean up): remove the
     run's Fast DDS files that no process uses any more (ev_common.shm; the launcher's
     snapshot names what was there before the run). Called once this node's participant is
     destroyed, so the last node of the run to exit finds all of them unused. Returns the
     names removed."""
-    before = os.environ.get(shm.BEFORE_ENV)
-    if not os.environ.get('RIG_LAUNCHER_PID') or not before or _launcher_alive():
+    launcher, before = os.environ.get('RIG_LAUNCHER_PID'), os.environ.get(shm.BEFORE_ENV)
+    if not launcher or not before or str(os.getppid()) == launcher:
         return []
     try:
         names = set(Path(before).read_text().split())
@@ -333,17 +330,12 @@ def run_node(make: Callable[[], Node], spin: Callable[[Node], None] | None = Non
                 except NodeFault as exc:
                     print(f'fault: {exc}', file=sys.stderr)
                     code = EXIT_FAULT
-        if code == EXIT_FAULT and _launcher_alive():
-            # The node's outputs are closed and its fault said. A fault here is mostly a peer
-            # that died, and tearing a Fast DDS participant down after a peer was killed can
-            # crash the process (SIGSEGV, seen once in CI after the plant was SIGKILLed; the
-            # class of rmw_fastrtps#761, whose workaround is quick_exit), which would lose the
-            # exit status the launcher reports. Leave without the teardown: the launcher
-            # removes this node's /dev/shm files once every node has stopped (with no
-            # launcher left to do that, the node tears down and cleans up itself, below).
-            sys.stdout.flush()
-            sys.stderr.flush()
-            os._exit(code)
+        # the status decided, before the teardown: tearing a Fast DDS participant down after a
+        # peer was killed can crash the process (SIGSEGV, seen once in CI after the plant was
+        # SIGKILLed; the class of rmw_fastrtps#761), and the launcher then reads the status
+        # here instead of the signal (ev_rig.graph). The teardown itself stays: a publisher
+        # that leaves without it takes its unacknowledged messages with it.
+        print(f'{EXIT_STATUS_MARK}{code}', file=sys.stderr, flush=True)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

@@ -27,7 +27,7 @@ from typing import Callable
 from ev_common import shm
 from ev_common.domain import reserve_domain
 from ev_common.plugins import speed_controllers, torque_controllers
-from ev_common.ros import EXIT_STOPPED, RUN_END_PARAM
+from ev_common.ros import EXIT_STATUS_MARK, EXIT_STOPPED, RUN_END_PARAM
 from ev_controllers.params import MASTER_STRATEGIES
 from ev_rig.scenario import RECORDING, parse_window
 
@@ -171,7 +171,7 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
         if removed:
             print(f'graph: removed {len(removed)} shared-memory file(s) of this run\'s nodes '
                   'from /dev/shm (a node that was killed could not)', file=sys.stderr)
-    codes = {n: p.returncode for n, p in procs.items()}
+    codes = {n: _status(n, p.returncode, log_dir) for n, p in procs.items()}
     if interrupted:
         raise GraphInterrupted(codes)
     return codes
@@ -252,6 +252,25 @@ def _exit_status(code: int) -> str:
         with contextlib.suppress(ValueError):
             return f'{code} ({signal.Signals(-code).name})'
     return str(code)
+
+
+def _status(name: str, returncode: int, log_dir: Path) -> int:
+    """A node's exit status: its return code, or, where a signal ended it after it had logged
+    its status (ev_common.ros.EXIT_STATUS_MARK: its work was done, and the ROS teardown that
+    follows crashed), that status, with a line saying so."""
+    if returncode >= 0 or returncode == -signal.SIGINT:
+        return returncode
+    try:
+        lines = (log_dir / f'{name}.log').read_text(errors='replace').splitlines()
+    except OSError:
+        return returncode
+    marks = [x for x in lines[-4:] if x.startswith(EXIT_STATUS_MARK)]
+    if not marks:
+        return returncode
+    status = int(marks[-1][len(EXIT_STATUS_MARK):])
+    print(f'graph: {name} exited {status} and then died of {_exit_status(returncode)} while '
+          'tearing ROS down (its work was done; the status is the one it gave)', file=sys.stderr)
+    return status
 
 
 def report_codes(codes: dict[str, int], log_dir: Path, bag: Path) -> None:
