@@ -35,14 +35,14 @@ def main() -> None:
         sweep = load_sweep(f)
         jobs = list(zip(sweep.runs, sweep.keys))
         # both sides compiled first: the serial process here, the workers at their start-up
-        warm_serial = prewarm()
+        warm_serial = prewarm(sweep.controllers)
         t0 = time.perf_counter()
         for spec, key in jobs:
             assert run_one(spec, str(Path(d) / 'serial'), key)['error'] is None
         serial = time.perf_counter() - t0
         t0 = time.perf_counter()
         client, cluster = start_client(2, None)
-        client.run(prewarm)
+        client.run(prewarm, sweep.controllers)
         startup = time.perf_counter() - t0
         try:
             t0 = time.perf_counter()

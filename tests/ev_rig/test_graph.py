@@ -55,7 +55,7 @@ def test_vehicle_mode_graph_layers_the_overlay_and_keeps_the_recording_profile(t
     once the reference moves)."""
     window, rec = ((0.02, 0.05),), 'windows'
     codes = graph('paper_route', 'vehicle', WINDOW_S, tmp_path / 'v.mcap', tmp_path / 'l',
-                      recording=rec, sample_windows_s=window)
+                  recording=rec, sample_windows_s=window)
     assert codes['plant'] == 0 and codes['recorder'] == 0, codes
     composed = run(resolve(Scenario(mechanics='vehicle', duration_s=WINDOW_S, recording=rec,
                                     sample_windows_s=window)), tmp_path / 'c.mcap',
@@ -93,6 +93,7 @@ def test_replayed_bag_drives_the_differential_alone(graph_bag, tmp_path):
     from ev_common.ros import RECORD_QOS, stamp_ns
     from ev_common.topics import DIFFERENTIAL_TOPIC
 
+    recorded = dict(read_bag(graph_bag).topic(DIFFERENTIAL_TOPIC))
     got = {}
     with spinning_node('replay_test_capture') as node:
         node.create_subscription(JointState, DIFFERENTIAL_TOPIC,
@@ -107,11 +108,15 @@ def test_replayed_bag_drives_the_differential_alone(graph_bag, tmp_path):
                                  '-p', f'await_topic:={DIFFERENTIAL_TOPIC}'],
                                 stdout=logs['replay'], stderr=subprocess.STDOUT, timeout=120)
             assert rp.returncode == 0, (tmp_path / 'replay.log').read_text()
-            time.sleep(0.3)
+            # the capture may match the differential late (discovery, on a loaded machine):
+            # its transient-local history then arrives after the replay is done, so wait for
+            # it rather than a fixed time
+            deadline = time.monotonic() + 15
+            while not set(recorded) <= set(got) and time.monotonic() < deadline:
+                time.sleep(0.05)
         finally:
             os.killpg(ed.pid, signal.SIGINT)
             ed.wait(timeout=20)
-    recorded = dict(read_bag(graph_bag).topic(DIFFERENTIAL_TOPIC))
     # one reference per vehicle period of 10 ms
     assert len(recorded) >= int(round(WINDOW_S / 1e-2))
     assert {t: got[t] for t in recorded} == recorded
@@ -124,7 +129,7 @@ def test_switching_mode_equals_tick_mode(graph_bag, tmp_path):
     the same order, so nothing can differ; the test proves the graph keeps it so."""
     window = 0.02
     codes = graph('paper_route', None, window, tmp_path / 'sw.mcap', tmp_path / 'logs',
-                      exchange='switching')
+                  exchange='switching')
     assert codes['plant'] == 0 and codes['recorder'] == 0, codes
     sw, _ = per_topic(tmp_path / 'sw.mcap')
     tick, _ = per_topic(graph_bag)
@@ -168,7 +173,7 @@ def test_intelligent_controllers_through_the_graph(tmp_path, exchange):
     controllers run it) gives the composed runner's bytes on every tick topic."""
     window = 0.02
     codes = graph('paper_route', None, window, tmp_path / 'g.mcap', tmp_path / 'l',
-                      exchange=exchange, torque_controller='dtfc', speed_controller='fl')
+                  exchange=exchange, torque_controller='dtfc', speed_controller='fl')
     assert codes['plant'] == 0 and codes['recorder'] == 0, codes
     composed = run(resolve(Scenario(duration_s=window, torque_controller='dtfc',
                                     speed_controller='fl')), tmp_path / 'c.mcap',
@@ -267,7 +272,7 @@ def test_graph_equals_composed_with_two_different_motors(tmp_path):
     """Scenario a (the hot rl motor, layered plant files) through the graph: the plant node
     gets both files (--params-file twice) and its bag equals the composed runner's."""
     codes = graph('paper_route', 'motor_only', WINDOW_S, tmp_path / 'g.mcap',
-                      tmp_path / 'logs', plant_params=HOT_RL, name='hot_rl_motor')
+                  tmp_path / 'logs', plant_params=HOT_RL, name='hot_rl_motor')
     assert codes['plant'] == 0 and codes['recorder'] == 0, codes
     composed = run(resolve(Scenario(route='paper_route', mechanics='motor_only',
                                     duration_s=WINDOW_S, plant_params_file=HOT_RL,
@@ -284,8 +289,8 @@ def _switching_equals_composed(tmp_path, route, window, plant_params=None,
     scenario in motor_only mechanics: both bags' metadata and every tick topic equal, bit for
     bit. ``selection``: torque_controller / master_strategy. Returns the composed bag."""
     codes = graph(route, 'motor_only', window, tmp_path / 'sw.mcap', tmp_path / 'logs',
-                      plant_params=plant_params, controller_params=controller_params,
-                      exchange='switching', **selection)
+                  plant_params=plant_params, controller_params=controller_params,
+                  exchange='switching', **selection)
     assert codes['plant'] == 0 and codes['recorder'] == 0, codes
     composed = run(resolve(Scenario(route=route, mechanics='motor_only', duration_s=window,
                                     plant_params_file=plant_params,
@@ -325,7 +330,7 @@ def test_paced_mode_follows_the_wall_clock_and_reports_overruns(tmp_path):
     from ev_rig.graph import stepping_time
     duration = 0.5
     codes = graph('paper_route', None, duration, tmp_path / 'rt.mcap', tmp_path / 'l',
-                      real_time=True)
+                  real_time=True)
     assert codes['plant'] == 0 and codes['recorder'] == 0, codes
     n, wall = stepping_time(codes, tmp_path / 'l')
     assert n == round(duration / 1e-3)
@@ -388,7 +393,7 @@ def test_a_wltc_slice_through_the_graph_equals_the_composed_runner(tmp_path):
     from ev_rig.graph import NODE_LOGS, node_stats
     duration = 10.0
     codes = graph('wltc_class3b', 'vehicle', duration, tmp_path / 'g.mcap', tmp_path / 'l',
-                      recording='windows')
+                  recording='windows')
     assert set(codes.values()) == {0}, codes
     rec = (tmp_path / 'l' / 'recorder.log').read_text()
     assert f'complete, {int(duration * 1000)} ticks' in rec, rec
