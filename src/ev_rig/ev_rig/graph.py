@@ -203,8 +203,7 @@ def _wait_for_plant(procs, plant_log, on_running, step_timeout_s) -> None:
         dead = [n for n, p in procs.items() if n != 'plant' and p.poll() is not None]
         if 'recorder' in dead:
             # the plant does not wait for the recorder: what it steps now is not recorded
-            print(f'graph: the recorder died (exit {_exit_status(procs["recorder"].returncode)})'
-                  '; stopping the run', file=sys.stderr)
+            _recorder_died(procs)
             break
         if dead and procs['plant'].poll() is None:
             # the plant notices a silent node itself (step timeout) and stops naming it:
@@ -215,6 +214,17 @@ def _wait_for_plant(procs, plant_log, on_running, step_timeout_s) -> None:
                 time.sleep(0.05)
             break
         time.sleep(0.1)
+    else:
+        # the plant stopped first, but the recorder may have died before (its publishers
+        # stall on a dead reliable reader, and the plant's step timeout can beat this loop's
+        # next look on a loaded machine): say so all the same
+        if procs['recorder'].poll() not in (None, 0):
+            _recorder_died(procs)
+
+
+def _recorder_died(procs) -> None:
+    print(f'graph: the recorder died (exit {_exit_status(procs["recorder"].returncode)})'
+          '; stopping the run', file=sys.stderr)
 
 
 #: The nodes a run starts, by log name (``<log_dir>/<name>.log``).
