@@ -73,6 +73,12 @@ _I_VDC, _I_CU, _I_MAG, _I_KIN, _I_KIN_BODY, _I_DC_LINK, _I_OVERRUNS = (
     PLANT_STATE_CHANNELS.index(c) for c in (
         'v_dc_v', 'copper_loss_j', 'magnetic_energy_j', 'kinetic_energy_j',
         'body_kinetic_energy_j', 'dc_link_energy_j', 'pacing_overruns'))
+#: What a compiled host of the plant (ev_rig.tick) needs to build the same /plant/state rows:
+#: the slots, and the indices of the computed channels in the order v_dc_v, copper_loss_j,
+#: magnetic_energy_j, kinetic_energy_j, body_kinetic_energy_j, dc_link_energy_j,
+#: pacing_overruns (:meth:`PlantHost.state_channels` is the reference).
+STATE_SLOTS = _STATE_SLOTS
+COMPUTED_CHANNELS = (_I_VDC, _I_CU, _I_MAG, _I_KIN, _I_KIN_BODY, _I_DC_LINK, _I_OVERRUNS)
 #: Wheel index (fl fr rl rr) of each side's (front, rear) brake channel.
 _BRAKE_WHEELS = {side: tuple(WHEEL_NAMES.index(w) for w in SIDE_WHEELS[side]) for side in SIDES}
 assert len(_STATE_SLOTS) == len(PLANT_STATE_CHANNELS)

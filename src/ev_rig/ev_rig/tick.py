@@ -37,22 +37,12 @@ from ev_common.topics import SIDE_WHEELS, SIDES, WHEEL_NAMES
 from ev_controllers.dtc import P_T_REF
 from ev_controllers.inverter_controller import InverterController
 from ev_plant import kernel
-from ev_plant.host import (
-    _I_CU,
-    _I_DC_LINK,
-    _I_KIN,
-    _I_KIN_BODY,
-    _I_MAG,
-    _I_OVERRUNS,
-    _I_VDC,
-    _STATE_SLOTS,
-    PlantHost,
-)
+from ev_plant.host import COMPUTED_CHANNELS, STATE_SLOTS, PlantHost
 from ev_plant.layout import E_CU, N_SAMPLE, OMEGA_W, RD_BRAKE, SM_VDC
 
 #: How the call ended (``status[0]``): every tick done, or the tick it stopped before.
 DONE, SPEED_ERROR, BAD_COMMAND, PLANT_NOT_FINITE = 0, 1, 2, 3
-_N_CHANNELS = len(_STATE_SLOTS)
+_N_CHANNELS = len(STATE_SLOTS)
 
 
 @jit_law_host
@@ -61,13 +51,14 @@ def advance_ticks(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, period0, n_s
                   params_r, table_r, loop_l, loop_state_l, loop_params_l, loop_table_l,
                   loop_r, loop_state_r, loop_params_r, loop_table_r, command_l, command_r,
                   side_consts, wheels_of_side, brakes, omega_ref_l, omega_ref_r, state_slots,
-                  i_vdc, last_vdc, overruns, n_ticks, samples, commands_out_l,
+                  computed, last_vdc, overruns, n_ticks, samples, commands_out_l,
                   commands_out_r, wheels_out, states_out, tick_out, status):
     """``n_ticks`` ticks from period ``period0`` (module docstring), in place on the plant's
     arrays (x, sw, brakes, road) and the loops' and laws' states. ``command_l/_r``: each
     controller's law parameters (the command's first part, kept as the controller keeps
     them); ``side_consts``: per side (T_max, G), then B_max; ``wheels_of_side``: the wheel
-    index of the left front, left rear, right front, right rear. Per tick k the outputs get
+    index of the left front, left rear, right front, right rear; ``state_slots`` and
+    ``computed``: ev_plant.host.STATE_SLOTS and COMPUTED_CHANNELS. Per tick k the outputs get
     row k: ``commands_out_*`` (law parameters, then the front and rear brake torque),
     ``wheels_out`` (4 wheel speeds, 4 motor torques), ``states_out`` (t_s, then the
     PLANT_STATE_CHANNELS, then the left and right law's state); ``samples`` the tick's
@@ -142,13 +133,13 @@ def advance_ticks(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, period0, n_s
         row = states_out[k]
         for c in range(state_slots.size):
             row[1 + c] = x[state_slots[c]]
-        row[1 + i_vdc[0]] = last_vdc
-        row[1 + i_vdc[1]] = x[E_CU] + x[E_CU + 1] + x[E_CU + 2] + x[E_CU + 3]
-        row[1 + i_vdc[2]] = tick_out[kernel.TO_MAGNETIC]
-        row[1 + i_vdc[3]] = tick_out[kernel.TO_KINETIC]
-        row[1 + i_vdc[4]] = tick_out[kernel.TO_KINETIC_BODY]
-        row[1 + i_vdc[5]] = tick_out[kernel.TO_DC_LINK]
-        row[1 + i_vdc[6]] = overruns
+        row[1 + computed[0]] = last_vdc
+        row[1 + computed[1]] = x[E_CU] + x[E_CU + 1] + x[E_CU + 2] + x[E_CU + 3]
+        row[1 + computed[2]] = tick_out[kernel.TO_MAGNETIC]
+        row[1 + computed[3]] = tick_out[kernel.TO_KINETIC]
+        row[1 + computed[4]] = tick_out[kernel.TO_KINETIC_BODY]
+        row[1 + computed[5]] = tick_out[kernel.TO_DC_LINK]
+        row[1 + computed[6]] = overruns
         base = 1 + state_slots.size
         for i in range(n_sl):
             row[base + i] = state_l[i]
@@ -206,9 +197,8 @@ class CompiledTick:
         index = {w: i for i, w in enumerate(WHEEL_NAMES)}
         self._wheels_of_side = np.array([index[w] for s in SIDES for w in SIDE_WHEELS[s]],
                                         dtype=np.int64)
-        self._slots = np.ascontiguousarray(_STATE_SLOTS, dtype=np.int64)
-        self._computed = np.array([_I_VDC, _I_CU, _I_MAG, _I_KIN, _I_KIN_BODY, _I_DC_LINK,
-                                   _I_OVERRUNS], dtype=np.int64)
+        self._slots = np.ascontiguousarray(STATE_SLOTS, dtype=np.int64)
+        self._computed = np.array(COMPUTED_CHANNELS, dtype=np.int64)
         self._entry = None
 
     def compile(self, driver: list[float]) -> None:
@@ -246,9 +236,9 @@ class CompiledTick:
         host._last_vdc = self._entry(*args)
         done = int(self.status[1])
         plant.period_index += done * sim.periods_per_tick
-        # the t_s column, as PeriodRecord.add_state writes it (the tick's end, t_ns * 1e-9)
-        for k in range(done):
-            self.states[k, 0] = (t0_ns + (k + 1) * tc_ns) * 1e-9
+        # the t_s column, as PeriodRecord.add_state writes it (the tick's end, t_ns * 1e-9:
+        # an integer below 2^53 converts exactly, so numpy's product is Python's)
+        self.states[:done, 0] = (t0_ns + tc_ns * np.arange(1, done + 1)) * 1e-9
         if done:
             plant.tick_outputs(out=host._out)
         return int(self.status[0]), done
