@@ -64,8 +64,21 @@ def assert_nothing_of_the_run_is_left(launcher_pid: int, run_files: set[str],
     while run_pids(launcher_pid) and time.monotonic() < deadline:
         time.sleep(0.2)
     assert run_pids(launcher_pid) == []
+    ended = time.time()
+    time.sleep(0.5)     # let a concurrent run's file (below) show its later time
     left = {f for f in run_files - before if (shm.SHM / f).exists()}
+    # a port file (fastrtps_port7000..) is shared by every participant on the machine, in
+    # every domain: one that a concurrent test's run created again after this run ended (its
+    # change time is later) is that run's, not a leftover of this one
+    left = {f for f in left if not _changed_after(shm.SHM / f, ended)}
     assert left - shm.files_in_use() == set(), sorted(left)
+
+
+def _changed_after(path: Path, t: float) -> bool:
+    try:
+        return path.stat().st_ctime > t
+    except FileNotFoundError:
+        return True         # gone meanwhile: not left
 
 
 # --- bad input -------------------------------------------------------------------------------
