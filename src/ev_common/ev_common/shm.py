@@ -10,7 +10,7 @@ no process still has mapped or open (:func:`remove_stale`): a concurrent run's f
 and are left alone. A launcher killed by kill -9 cannot; then each node, as it exits, does the
 same with the launcher's snapshot (:data:`BEFORE_ENV`), and the last one out finds every file
 of the run unused. (Nodes that all exit at once, on the SIGTERM of the launcher's death, race
-in Fast DDS's own cleanup of the port files they share, and some can stay.)
+in Fast DDS's own cleanup of the port files they share: without this, some would stay.)
 """
 from __future__ import annotations
 

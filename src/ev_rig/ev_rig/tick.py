@@ -23,8 +23,9 @@ bytes (tests/ev_rig/test_tick.py runs both). What it does not cover, it declines
 (:func:`unsupported`): the runner then runs the Python path tick by tick.
 
 The call stops at the first tick it cannot finish as the Python path would (a non-finite speed
-error, a non-finite command, a non-finite plant state) and says which; the runner replays that
-tick in Python, which raises the error the Python path raises.
+error, a non-finite command, a non-finite plant state) and says which; the runner then raises
+the Python path's error (ev_rig.runner._raise_stop: the speed loops' own ``step`` names a
+non-finite speed error, the plant its non-finite state).
 """
 from __future__ import annotations
 
