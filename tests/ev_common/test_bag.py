@@ -70,6 +70,51 @@ def test_frames_write_the_same_bytes(tmp_path):
     assert one.read_bytes() == framed.read_bytes()
 
 
+def test_blocks_of_frames_write_the_same_bytes(tmp_path):
+    """Frames written a block at a time (``pack_block`` + ``write_block``: the composed
+    runner's vehicle period) give the bytes of writing them frame by frame (the tick-by-tick
+    runner), with blocks of 1 to 13 frames, two time slots, a single message between blocks,
+    and chunks (4 kB) that fill up inside a block: the chunk must still close after the frame
+    that fills it."""
+    rng = np.random.default_rng(2)
+    sizes = rng.integers(1, 14, size=60)
+    s_enc = Float64MultiArrayEncoder('period', 'a,b', 2)
+    values = rng.normal(size=(int(sizes.sum()), 8))
+    paths = []
+    for way in ('frames', 'blocks'):
+        (tmp_path / way).mkdir()
+        paths.append(tmp_path / way / 'run.mcap')
+        with BagWriter(paths[-1], TOPICS, chunk_size=4096) as bag:
+            frame = bag.frame([('/clock', clock_layout(), 0),
+                               ('/w', joint_state_layout(NAMES, '', 0, 4, 4), 1)])
+            k = 0
+            for n in sizes.tolist():
+                ks = np.arange(k, k + n, dtype=np.int64)
+                t_a, t_b = ks * 1_000_000, ks * 1_000_000 + 500_000
+                if way == 'frames':
+                    for i in range(n):
+                        a, b = int(t_a[i]), int(t_b[i])
+                        frame.write(frame.pack(k + i + 1, (a, a), divmod(a, NS_PER_S),
+                                               k + i + 1, (b, b), divmod(b, NS_PER_S),
+                                               values[k + i, :4].tolist(),
+                                               values[k + i, 4:].tolist()), (a, b))
+                else:
+                    data = frame.pack_block(ks + 1, np.stack((t_a, t_a), axis=1),
+                                            np.stack(np.divmod(t_a, NS_PER_S), axis=1),
+                                            ks + 1, np.stack((t_b, t_b), axis=1),
+                                            np.stack(np.divmod(t_b, NS_PER_S), axis=1),
+                                            values[k:k + n, :4], values[k:k + n, 4:])
+                    frame.write_block(data, np.stack((t_a, t_b), axis=1))
+                k += n
+                bag.write('/s', int(t_b[-1]), s_enc.encode(values[k - 1:k + 1, :2]))
+    frames, blocks = (p.read_bytes() for p in paths)
+    assert frames == blocks
+    with paths[1].open('rb') as f:
+        summary = make_reader(f).get_summary()
+        assert summary.statistics.chunk_count > 20
+        assert summary.statistics.message_count == 2 * len(values) + len(sizes)
+
+
 def test_three_readers_decode_every_message(tmp_path):
     path, _framed, data = _write_both_ways(tmp_path)
     with path.open('rb') as f:

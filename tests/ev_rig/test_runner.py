@@ -147,6 +147,26 @@ def test_a_signal_mid_tick_stops_the_run_after_that_tick(tmp_path, topic, count)
     assert 'interrupted' in recording_problems(read_bag(bag).metadata)[0]
 
 
+def test_a_signal_during_a_compiled_period_stops_the_run_at_its_end(tmp_path, monkeypatch):
+    """Without a live view the compiled tick writes a vehicle period's ticks as one block, so
+    a stop asked while a period runs (here: SIGINT from the driver's command of the second
+    period, at 10 ms) takes effect at that period's end: 20 whole ticks, each period with its
+    state, and the bag says it was interrupted."""
+    from ev_driver.driver import Driver
+    command = Driver.command
+
+    def command_then_signal(self, t_s):
+        if t_s == 0.01:
+            signal.raise_signal(signal.SIGINT)
+        return command(self, t_s)
+    monkeypatch.setattr(Driver, 'command', command_then_signal)
+    bag = tmp_path / 'run.mcap'
+    result = run(resolve(Scenario(duration_s=0.1, recording='full')), bag, progress=False)
+    assert result.interrupted and result.ticks == 20
+    assert _check_complete(bag) == 20
+    assert len(read_bag(bag).topic('/plant/state')) == 3     # t_0, and both periods' ends
+
+
 def test_same_configuration_gives_bit_identical_bags(tmp_path):
     """The same scenario to the same file name (a bag names its own file in its rosbag2
     record) in two folders: the same bytes."""

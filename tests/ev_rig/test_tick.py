@@ -7,8 +7,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from ev_common import messages
 from ev_common.bag import read_bag
-from ev_common.cdr import decode_joint_state
+from ev_common.cdr import (
+    NS_PER_S,
+    BlockPacker,
+    compile_packer,
+    decode_joint_state,
+)
 from ev_controllers.inverter_controller import InverterController, make_law_by_name
 from ev_controllers.params import SPEED_CONTROLLERS
 from ev_plant.host import PlantHost
@@ -16,7 +22,14 @@ from ev_plant.layout import VX
 from ev_plant.plant import PlantError
 from ev_rig.runner import _raise_stop, run
 from ev_rig.scenario import Scenario, resolve
-from ev_rig.tick import PLANT_NOT_FINITE, SPEED_ERROR, CompiledTick, unsupported
+from ev_rig.tick import (
+    PLANT_NOT_FINITE,
+    SPEED_ERROR,
+    TICK_FRAME_SOURCES,
+    CompiledTick,
+    TickFrames,
+    unsupported,
+)
 
 CONFIG = Path(__file__).resolve().parents[2] / 'ros2_ws' / 'config'
 
@@ -62,6 +75,34 @@ def test_the_compiled_tick_writes_the_python_loops_bag(tmp_path, mechanics, torq
         brakes = [decode_joint_state(data)[3][-1] for _t, data in
                   bag.topic('/inverter/left/command')]
         assert max(brakes) > 0.0, 'the friction brakes never engaged'
+
+
+def test_the_compiled_tick_frames_are_the_packers_bytes():
+    """ev_rig.tick.TickFrames (compiled) writes what the runner's generated struct packer
+    writes for the same tick: sequence numbers, times, stamps across a second boundary, and
+    float64 values of every kind (negative, subnormal, inf, nan)."""
+    lay_cmd = messages.command_encoder('dtc', ('a', 'b', 'c', 'd')).layout
+    lay_w = messages.wheels_encoder().layout
+    heads = [[('BQH', (5, 22 + lay.size, cid), 0), ('I', None, 0), ('QQ', None, 2)]
+             for cid, lay in ((1, lay_cmd), (2, lay_cmd), (3, lay_w))]
+    pack = compile_packer([lay_cmd, lay_cmd, lay_w], heads)
+    frames = TickFrames(BlockPacker([lay_cmd, lay_cmd, lay_w], heads), TICK_FRAME_SOURCES, 10)
+    rng = np.random.default_rng(3)
+    cmd_l, cmd_r = rng.normal(size=(10, 4)) * 1e3, rng.normal(size=(10, 4))
+    cmd_r[0] = (-0.0, 5e-324, np.inf, np.nan)
+    wheels = rng.normal(size=(10, 8)) * 100.0
+    k0, tc_ns = 999_995, 1_000_000        # ticks 999 995 .. 1 000 004: t crosses 1000 s
+    data, times = frames.fill(k0, tc_ns, cmd_l, cmd_r, wheels, 10)
+    expected = b''
+    for i in range(10):
+        t_a, t_b = (k0 + i) * tc_ns, (k0 + i + 1) * tc_ns
+        st_a, st_b = divmod(t_a, NS_PER_S), divmod(t_b, NS_PER_S)
+        expected += pack(k0 + i + 1, (t_a, t_a), st_a, cmd_l[i].tolist(),
+                         k0 + i + 1, (t_a, t_a), st_a, cmd_r[i].tolist(),
+                         k0 + i + 2, (t_b, t_b), st_b, wheels[i, :4].tolist(),
+                         wheels[i, 4:].tolist())
+        assert tuple(times[i]) == (t_a, t_b)
+    assert data == expected
 
 
 def test_every_shipped_speed_controller_and_the_rated_flux_run_compiled():

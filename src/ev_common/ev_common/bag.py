@@ -24,7 +24,7 @@ from mcap.exceptions import McapError
 from mcap.reader import make_reader
 
 from ev_common import __version__, rosbag2
-from ev_common.cdr import Layout, compile_packer
+from ev_common.cdr import BlockPacker, Layout, compile_packer
 from ev_common.jit import jit
 from ev_common.mcap_writer import _MESSAGE_FIELDS, OP_CHUNK, OP_MESSAGE, McapWriter
 from ev_common.topics import Topic
@@ -133,6 +133,8 @@ class _ReferenceWriter:
 
     def add_frame(self, *_args) -> None:
         raise BagError('tick frames need the lean writer (BagWriter(writer="lean"))')
+
+    add_frames = add_frame
 
     def totals(self) -> tuple[int, int, int, dict[int, int]]:
         return sum(self._counts.values()), self._t_min or 0, self._t_max, dict(self._counts)
@@ -273,6 +275,10 @@ class TickFrame:
             entries.append((cid, slot, rel))
             rel += 9 + _MESSAGE_FIELDS + size
         self.pack = compile_packer([m[1] for m in messages], heads, tail)
+        #: ``pack_block(*groups)``: many frames at once, each group with a row per frame
+        #: (:class:`ev_common.cdr.BlockPacker`); the frames :meth:`write_block` takes
+        self.block = None if tail else BlockPacker([m[1] for m in messages], heads)
+        self.pack_block = None if tail else self.block.pack
         self.entries = tuple(entries)
         self.size = rel
         self._add = bag._writer.add_frame
@@ -283,6 +289,21 @@ class TickFrame:
         tap = self._bag.tap
         if tap is not None:
             tap.frame(data, self.entries, self._bag.topic_of)
+
+    @property
+    def tapped(self) -> bool:
+        """Whether a live view gets the frames (it sees each as it is written)."""
+        return self._bag.tap is not None
+
+    def write_block(self, data: bytes, times: np.ndarray) -> None:
+        """``len(times)`` frames packed by :attr:`pack_block`; ``times[f]`` = frame f's log
+        times by slot (int64). The bag is byte for byte that of :meth:`write` per frame."""
+        self._bag._writer.add_frames(data, self.size, self.entries, times)
+        tap = self._bag.tap
+        if tap is not None:
+            for f in range(len(times)):
+                tap.frame(data[f * self.size:(f + 1) * self.size], self.entries,
+                          self._bag.topic_of)
 
 
 @dataclasses.dataclass

@@ -13,6 +13,7 @@ terminating NUL) + bytes + NUL; sequences are uint32 count + elements.
 """
 from __future__ import annotations
 
+import re
 import struct
 from typing import Callable, Sequence
 
@@ -162,6 +163,83 @@ def compile_packer(layouts: Sequence[Layout], heads: Sequence[tuple] = (),
     ns = {'S': packer, 'C': consts}
     exec(compile(src, '<ev_common.cdr packer>', 'exec'), ns)  # noqa: S102 (generated above)
     return ns['pack']
+
+
+_NUMPY_CODES = {'B': 'u1', 'H': '<u2', 'I': '<u4', 'i': '<i4', 'Q': '<u8', 'q': '<i8',
+                'd': '<f8'}
+
+
+class BlockPacker:
+    """:func:`compile_packer`'s frame for many frames at once: ``pack(*groups)`` takes each
+    variable group as an array with one row per frame (a scalar group: shape (n,); a group of
+    k values: (n, k)) and returns the n frames back to back, each byte for byte what
+    ``compile_packer(layouts, heads)(*row)`` packs (a test checks). The frames are one numpy
+    structured array (the constants in a template row, a field per variable piece at its
+    offset), so the cost is a few array copies per group for the whole block instead of one
+    Python call per frame.
+    """
+
+    def __init__(self, layouts: Sequence[Layout], heads: Sequence[tuple] = ()) -> None:
+        items = []
+        for i, lay in enumerate(layouts):
+            if heads:
+                items.extend(heads[i])
+            items.extend(lay.items)
+        names, formats, offsets = [], [], []
+        #: per variable group: its fields as (name, first column, columns)
+        self._groups: list[list[tuple[str, int, int]]] = []
+        #: per variable group: its pieces as (offset in the frame, struct code, values), for
+        #: compiled writers of the same frames (ev_rig.tick.TickFrames)
+        self.pieces: list[list[tuple[int, str, int]]] = []
+        consts: list[tuple[int, bytes]] = []
+        offset = 0
+        for f, c, n in items:
+            size = struct.calcsize('<' + f)
+            if c is not None:
+                consts.append((offset, struct.pack('<' + f, *c)))
+            else:
+                runs: list[list] = []       # runs of one code: 'QQ' is one field of 2
+                for count, code in re.findall(r'(\d*)([a-zA-Z])', f):
+                    if runs and runs[-1][0] == code:
+                        runs[-1][1] += int(count or 1)
+                    else:
+                        runs.append([code, int(count or 1)])
+                fields, column, at = [], 0, offset
+                self.pieces.append([])
+                for code, count in runs:
+                    self.pieces[-1].append((at, code, count))
+                    name = f'g{len(self._groups)}_{len(fields)}'
+                    names.append(name)
+                    formats.append((_NUMPY_CODES[code], (count,)) if n else _NUMPY_CODES[code])
+                    offsets.append(at)
+                    fields.append((name, column, count))
+                    column += count
+                    at += struct.calcsize(f'<{count}{code}')
+                self._groups.append(fields)
+            offset += size
+        self.size = offset
+        self.dtype = np.dtype({'names': names, 'formats': formats, 'offsets': offsets,
+                               'itemsize': offset})
+        template = bytearray(offset)
+        for at, block in consts:
+            template[at:at + len(block)] = block
+        #: one frame with every constant in place (zeros where the values go)
+        self.template = np.frombuffer(bytes(template), dtype=np.uint8)
+
+    def pack(self, *groups) -> bytes:
+        n = len(groups[0])
+        raw = np.empty((n, self.size), dtype=np.uint8)
+        raw[:] = self.template
+        frames = raw.reshape(-1).view(self.dtype)
+        for fields, values in zip(self._groups, groups, strict=True):
+            values = np.asarray(values)
+            if len(fields) == 1 and (values.ndim == 1 or fields[0][2] == values.shape[1]):
+                frames[fields[0][0]] = values
+            else:
+                for name, column, count in fields:
+                    frames[name] = values[:, column:column + count].reshape(
+                        frames[name].shape)
+        return raw.tobytes()
 
 
 def split_stamp(t_ns: int) -> tuple[int, int]:

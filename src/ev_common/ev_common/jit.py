@@ -18,4 +18,9 @@ jit_inline = nb.njit(cache=True, error_model='numpy', inline='always')
 #: unpickles to a different dispatcher object), so it always recompiles, and re-saving an index
 #: that holds such an entry can fail with "ReferenceError: underlying object has vanished"
 #: (seen here). Compiled once per process and law pair instead (~2 s); its callees stay cached.
-jit_law_host = nb.njit(cache=False, error_model='numpy')
+#: ``nogil``: these are the calls that run a tick (hundreds of microseconds); they touch only
+#: their arrays, so they let other threads hold the GIL meanwhile. The MCAP writer's thread
+#: then compresses while the kernel runs, instead of waiting for the next release of the GIL
+#: (measured: the composed runner 20-25 % faster in wall time on this 2-core machine, the
+#: tick-by-tick loop 1.7x; benchmarks/runner_benchmark.py).
+jit_law_host = nb.njit(cache=False, error_model='numpy', nogil=True)

@@ -4,16 +4,18 @@ The ``mcap`` package's writer costs ~4.5x as much per message in Python (benchma
 mcap_writer.py); the composed runner writes three messages per 1 ms tick at ~10x real time,
 where it would take ~45 % of the run's time, so the runner keeps this writer (the recorder node,
 with a far larger budget per message, uses the package's). This writer does one
-``struct.pack`` and two list appends per message and the rest per chunk: message records go into
+``struct.pack`` and three list appends per message, or (:meth:`McapWriter.add_frames`) a few
+operations per block of frames, and the rest per chunk: message records go into
 compressed chunks, each followed by its message index records; the summary section holds the
 schemas, channels, statistics, chunk indexes and metadata indexes, with summary offsets, so
 readers (``mcap``, ``mcap-ros2-support``, ``rosbags``) seek and index as usual. Chunk CRCs are
 written; the data-section and summary CRCs are 0 ("not computed", as the spec allows). Tests
 read its files with all three libraries.
 
-Compression and file output run on a writer thread (zstandard and lz4 release the GIL), fed in
-order through a short queue, so a second core compresses while the simulation runs; the output
-is the same bytes as a serial writer's.
+Compression, the message indexes and file output run on a writer thread (zstandard and lz4
+release the GIL, and so do the rig's kernels: ev_common.jit), fed in order through a short
+queue, so a second core compresses while the simulation runs; the output is the same bytes as a
+serial writer's.
 """
 from __future__ import annotations
 
@@ -81,7 +83,9 @@ class McapWriter:
         self._t_max = 0
         self._chunk_count = 0
         self._reset_chunk()
-        self._queue: queue.Queue = queue.Queue(maxsize=4)
+        # up to 8 chunks (32 MB) in flight: the simulation blocks only when the writer is
+        # that far behind
+        self._queue: queue.Queue = queue.Queue(maxsize=8)
         self._error: BaseException | None = None
         self._thread = None
         if threaded:
@@ -129,7 +133,12 @@ class McapWriter:
     def _reset_chunk(self) -> None:
         self._parts: list[bytes] = []
         self._chunk_len = 0
-        self._index: dict[int, list[int]] = {}
+        # the chunk's message index: the single messages' (channel, log time, offset) in
+        # three lists; per block of frames its offset, frame size, entries and times
+        self._cids: list[int] = []
+        self._times: list[int] = []
+        self._offsets: list[int] = []
+        self._blocks: list[tuple[int, int, tuple, np.ndarray]] = []
         self._c_min = None
         self._c_max = 0
 
@@ -156,11 +165,9 @@ class McapWriter:
 
     def add_message(self, channel_id: int, log_time: int, data: bytes, publish_time: int,
                     sequence: int = 0) -> None:
-        idx = self._index.get(channel_id)
-        if idx is None:
-            idx = self._index[channel_id] = []
-        idx.append(log_time)
-        idx.append(self._chunk_len)
+        self._cids.append(channel_id)
+        self._times.append(log_time)
+        self._offsets.append(self._chunk_len)
         self._parts.append(_MESSAGE_HEAD.pack(OP_MESSAGE, _MESSAGE_FIELDS + len(data), channel_id,
                                               sequence, log_time, publish_time))
         self._parts.append(data)
@@ -180,14 +187,11 @@ class McapWriter:
         message, in order; ``times``: the log times the entries refer to.
         """
         base = self._chunk_len
-        index = self._index
         counts = self._channel_counts
         for cid, slot, rel in entries:
-            idx = index.get(cid)
-            if idx is None:
-                idx = index[cid] = []
-            idx.append(times[slot])
-            idx.append(base + rel)
+            self._cids.append(cid)
+            self._times.append(times[slot])
+            self._offsets.append(base + rel)
             counts[cid] += 1
         self._parts.append(data)
         self._chunk_len += len(data)
@@ -199,31 +203,92 @@ class McapWriter:
         if self._chunk_len >= self._chunk_size:
             self._finish_chunk()
 
+    def add_frames(self, data: bytes, frame_size: int, entries: tuple, times: np.ndarray
+                   ) -> None:
+        """``len(times)`` frames of ``frame_size`` bytes each, back to back in ``data``, each
+        laid out as ``entries`` says (as :meth:`add_frame`); ``times[f]`` are frame f's log
+        times (int64, one column per slot). The file is byte for byte that of calling
+        :meth:`add_frame` once per frame (a chunk still closes after the frame that fills it),
+        at the cost of a few array operations for the whole block."""
+        n = len(times)
+        start = 0
+        while start < n:
+            # the frames this chunk takes: up to the first whose end reaches the chunk size
+            room = self._chunk_size - self._chunk_len
+            stop = min(n, start + max(1, -(-room // frame_size)))
+            part = data if stop - start == n else data[start * frame_size:stop * frame_size]
+            self._add_block(part, frame_size, entries, times[start:stop])
+            start = stop
+
+    def _add_block(self, data, frame_size: int, entries: tuple, times: np.ndarray) -> None:
+        n = len(times)
+        # the block's index is expanded on the writer thread, when its chunk is written
+        self._blocks.append((self._chunk_len, frame_size, entries, np.array(times)))
+        counts = self._channel_counts
+        for cid, _slot, _rel in entries:
+            counts[cid] += n
+        self._parts.append(data)
+        self._chunk_len += n * frame_size
+        t_lo, t_hi = int(times.min()), int(times.max())
+        if self._c_min is None or t_lo < self._c_min:
+            self._c_min = t_lo
+        if t_hi > self._c_max:
+            self._c_max = t_hi
+        if self._chunk_len >= self._chunk_size:
+            self._finish_chunk()
+
     def _finish_chunk(self) -> None:
         if not self._parts:
             return
-        n = sum(len(v) // 2 for v in self._index.values())
+        n = len(self._cids) + sum(len(t) * len(e) for _o, _s, e, t in self._blocks)
         self._message_count += n
         self._chunk_count += 1
         self._t_min = self._c_min if self._t_min is None else min(self._t_min, self._c_min)
         self._t_max = max(self._t_max, self._c_max)
-        self._submit((self._parts, self._index, self._c_min, self._c_max))
+        self._submit((self._parts, (self._cids, self._times, self._offsets, self._blocks),
+                      self._c_min, self._c_max))
         self._reset_chunk()
 
-    def _write_chunk(self, parts: list, index: dict, c_min: int, c_max: int) -> None:
+    @staticmethod
+    def _message_indexes(index: tuple) -> list[tuple[int, bytes]]:
+        """Per channel (ascending) its (log time, offset) pairs in the order the messages were
+        added, which is the order of their offsets in the chunk."""
+        cids, times, offsets, blocks = index
+        parts = [(np.array(cids, dtype=np.int64), np.array(times, dtype=np.int64),
+                  np.array(offsets, dtype=np.int64))]
+        for base, frame_size, entries, block_times in blocks:
+            n = len(block_times)
+            e_cids, slots, rel = (np.array(c, dtype=np.int64) for c in zip(*entries))
+            frame_base = base + frame_size * np.arange(n, dtype=np.int64)
+            parts.append((np.tile(e_cids, n), block_times[:, slots].reshape(-1),
+                          (frame_base[:, None] + rel).reshape(-1)))
+        cids, times, offsets = (np.concatenate(a) for a in zip(*parts))
+        if not len(cids):
+            return []
+        order = np.lexsort((offsets, cids))
+        cids, pairs = cids[order], np.stack((times[order], offsets[order]), axis=1)
+        bounds = np.flatnonzero(np.diff(cids)) + 1
+        return [(int(c[0]), p.astype('<u8').tobytes())
+                for c, p in zip(np.split(cids, bounds), np.split(pairs, bounds))]
+
+    def _write_chunk(self, parts: list, index: tuple, c_min: int, c_max: int) -> None:
+        # one write per chunk: each call that releases the GIL (write, compress, crc32) costs
+        # this thread a wait for the simulation's next release of it
         raw = b''.join(parts)
         data = self._compress(raw) if self._compress else raw
         chunk_start = self._offset
         body = (struct.pack('<QQQI', c_min, c_max, len(raw), zlib.crc32(raw))
                 + _string(self._compression) + struct.pack('<Q', len(data)))
-        self._write(_record(OP_CHUNK, body + data))
-        chunk_len = self._offset - chunk_start
-        index_start = self._offset
+        records = [_record(OP_CHUNK, body + data)]
+        chunk_len = len(records[0])
+        index_start = at = chunk_start + chunk_len
         offsets = []
-        for cid in sorted(index):
-            pairs = np.asarray(index[cid], dtype='<u8').tobytes()
-            offsets.append(struct.pack('<HQ', cid, self._offset))
-            self._write(_record(OP_MESSAGE_INDEX, struct.pack('<HI', cid, len(pairs)) + pairs))
+        for cid, pairs in self._message_indexes(index):
+            offsets.append(struct.pack('<HQ', cid, at))
+            records.append(_record(OP_MESSAGE_INDEX, struct.pack('<HI', cid, len(pairs))
+                                   + pairs))
+            at += len(records[-1])
+        self._write(b''.join(records))
         offsets_b = b''.join(offsets)
         self._chunk_index.append(_record(OP_CHUNK_INDEX, struct.pack(
             '<QQQQ', c_min, c_max, chunk_start, chunk_len)

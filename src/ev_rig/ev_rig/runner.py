@@ -32,7 +32,7 @@ from typing import Callable
 import yaml
 
 from ev_common import messages
-from ev_common.bag import BagWriter, ends_early, mark_recording
+from ev_common.bag import BagWriter, TickFrame, ends_early, mark_recording
 from ev_common.cdr import NS_PER_S, encode_clock
 from ev_common.topics import (
     CLOCK_TOPIC,
@@ -59,7 +59,15 @@ from ev_plant.host import PeriodRecord, PlantHost
 from ev_plant.layout import OMEGA_W, SAMPLE_FIELDS
 from ev_plant.plant import PlantError
 from ev_rig.scenario import ResolvedScenario, sample_blocks
-from ev_rig.tick import DONE, PLANT_NOT_FINITE, SPEED_ERROR, CompiledTick, unsupported
+from ev_rig.tick import (
+    DONE,
+    PLANT_NOT_FINITE,
+    SPEED_ERROR,
+    TICK_FRAME_SOURCES,
+    CompiledTick,
+    TickFrames,
+    unsupported,
+)
 
 _WHEEL_INDEX = {w: i for i, w in enumerate(WHEEL_NAMES)}
 SAMPLE_NAMES = tuple(n for n, _u in SAMPLE_FIELDS)
@@ -119,17 +127,21 @@ class Progress:
 
 
 def _compiled_periods(fast: CompiledTick, r: ResolvedScenario, driver: Driver,
-                      controllers: dict[str, InverterController], write, write_frame, pack,
+                      controllers: dict[str, InverterController], write, frame: TickFrame,
                       encoders: tuple, keep_samples: list[bool], prog: Progress,
                       stop_asked: list[int]) -> int:
     """The run's ticks, a vehicle period per compiled call (ev_rig.tick), with exactly the
-    messages of the tick-by-tick loop in :func:`run`, in its order. Returns the ticks done
-    (whole: a stop request ends the run after the tick whose messages were being written)."""
+    messages of the tick-by-tick loop in :func:`run`, in its order; the period's tick frames
+    are packed and written as one block. Returns the ticks done: a stop request ends the run
+    after the vehicle period under way (with a live view, which sees each tick as it is
+    written, after the tick under way), so the bag holds whole ticks and whole periods."""
     enc_driver, enc_ref, enc_state, enc_samples = encoders
     sim = r.plant.sim
     tc_ns = int(round(sim.tc_s * 1e9))
     m = sim.ticks_per_vehicle_period
     n_samples = m * sim.periods_per_tick
+    per_tick = frame.tapped
+    frames = TickFrames(frame.block, TICK_FRAME_SOURCES, m)
     k = 0
     for j in range(r.n_ticks // m):
         t_0 = k * tc_ns
@@ -139,27 +151,25 @@ def _compiled_periods(fast: CompiledTick, r: ResolvedScenario, driver: Driver,
         write(DIFFERENTIAL_TOPIC, t_0, enc_ref.encode(t_0, (), (w_left, w_right, w_left,
                                                                  w_right)))
         status, done = fast.advance(m, cmd, w_left, w_right, t_0, tc_ns)
-        left = fast.commands['left'][:done].tolist()
-        right = fast.commands['right'][:done].tolist()
-        wheels = fast.wheels[:done].tolist()
-        for i in range(done):
-            t_a = k * tc_ns
-            t_b = t_a + tc_ns
-            seq_a, seq_b = k + 1, k + 2
-            tt_a, tt_b = (t_a, t_a), (t_b, t_b)
-            st_a, st_b = divmod(t_a, NS_PER_S), divmod(t_b, NS_PER_S)
-            w = wheels[i]
-            write_frame(pack(seq_a, tt_a, st_a, left[i], seq_a, tt_a, st_a, right[i],
-                             seq_b, tt_b, st_b, w[:4], w[4:]), (t_a, t_b))
-            if i == m - 1:      # the vehicle period ends: clock, states and samples
-                write(CLOCK_TOPIC, t_b, encode_clock(t_b))
-                write(PLANT_STATE_TOPIC, t_b, enc_state.encode(fast.states[:m]))
-                if keep_samples[j]:
-                    write(SAMPLES_TOPIC, t_b, enc_samples.encode(fast.samples[:n_samples]))
-            prog.update(t_b * 1e-9)
-            k += 1
-            if stop_asked:
-                return k
+        data, times = frames.fill(k, tc_ns, fast.commands['left'], fast.commands['right'],
+                                  fast.wheels, done)
+        if per_tick:
+            for i in range(done):
+                frame.write(data[i * frame.size:(i + 1) * frame.size], tuple(times[i].tolist()))
+                if stop_asked and i < done - 1:    # the last one's period ends first
+                    return k + i + 1
+        else:
+            frame.write_block(data, times)
+        k += done
+        if done == m:       # the vehicle period ends: clock, states and samples
+            t_b = k * tc_ns
+            write(CLOCK_TOPIC, t_b, encode_clock(t_b))
+            write(PLANT_STATE_TOPIC, t_b, enc_state.encode(fast.states[:m]))
+            if keep_samples[j]:
+                write(SAMPLES_TOPIC, t_b, enc_samples.encode(fast.samples[:n_samples]))
+        prog.update(k * tc_ns * 1e-9)
+        if stop_asked:
+            return k
         if status != DONE:
             _raise_stop(fast, controllers, status, w_left, w_right)
     return k
@@ -279,7 +289,7 @@ def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
             write(CLOCK_TOPIC, 0, encode_clock(0))
             speeds = speeds_a.tolist()
             if fast is not None:
-                k = _compiled_periods(fast, r, driver, controllers, write, write_frame, pack,
+                k = _compiled_periods(fast, r, driver, controllers, write, frame,
                                       (enc_driver, enc_ref, enc_state, enc_samples),
                                       keep_samples, prog, stop_asked)
             else:

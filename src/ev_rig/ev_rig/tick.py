@@ -29,10 +29,13 @@ non-finite speed error, the plant its non-finite state).
 """
 from __future__ import annotations
 
+import inspect
+import struct
+
 import numba
 import numpy as np
 
-from ev_common.jit import jit_law_host
+from ev_common.jit import jit, jit_law_host
 from ev_common.speed_loop import py_min
 from ev_common.topics import SIDE_WHEELS, SIDES, WHEEL_NAMES
 from ev_controllers.dtc import P_T_REF
@@ -52,8 +55,8 @@ def advance_ticks(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, period0, n_s
                   params_r, table_r, loop_l, loop_state_l, loop_params_l, loop_table_l,
                   loop_r, loop_state_r, loop_params_r, loop_table_r, command_l, command_r,
                   side_consts, wheels_of_side, brakes, omega_ref_l, omega_ref_r, state_slots,
-                  computed, last_vdc, overruns, n_ticks, samples, commands_out_l,
-                  commands_out_r, wheels_out, states_out, tick_out, status):
+                  computed, last_vdc, overruns, n_ticks, t0_ns, tc_ns, samples,
+                  commands_out_l, commands_out_r, wheels_out, states_out, tick_out, status):
     """``n_ticks`` ticks from period ``period0`` (module docstring), in place on the plant's
     arrays (x, sw, brakes, road) and the loops' and laws' states. ``command_l/_r``: each
     controller's law parameters (the command's first part, kept as the controller keeps
@@ -63,7 +66,8 @@ def advance_ticks(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, period0, n_s
     row k: ``commands_out_*`` (law parameters, then the front and rear brake torque),
     ``wheels_out`` (4 wheel speeds, 4 motor torques), ``states_out`` (t_s, then the
     PLANT_STATE_CHANNELS, then the left and right law's state); ``samples`` the tick's
-    periods. ``status``: (how it ended, ticks done, the side it stopped at). Returns the bus
+    periods; ``t0_ns``, ``tc_ns``: the first tick's start and the tick (the t_s column).
+    ``status``: (how it ended, ticks done, the side it stopped at). Returns the bus
     voltage of the last tick's last period (for the next state row)."""
     n_p = command_l.size
     n_sl = state_l.size
@@ -132,6 +136,9 @@ def advance_ticks(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, period0, n_s
             wheels_out[k, w] = x[OMEGA_W + w]
             wheels_out[k, 4 + w] = tick_out[kernel.TO_TORQUE + w]
         row = states_out[k]
+        # t_s, as PeriodRecord.add_state writes it: the tick's end t_ns * 1e-9 (an integer
+        # below 2^53 converts exactly, so the product is Python's)
+        row[0] = (t0_ns + tc_ns * (k + 1)) * 1e-9
         for c in range(state_slots.size):
             row[1 + c] = x[state_slots[c]]
         row[1 + computed[0]] = last_vdc
@@ -151,6 +158,104 @@ def advance_ticks(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, period0, n_s
     return last_vdc
 
 
+#: Where a value of the runner's tick frame comes from (:class:`TickFrames`): per tick k,
+#: the sequence numbers k + 1 (the commands, stamped t_k) and k + 2 (the wheels, t_k+1), the
+#: stamps' times in ns and their (sec, nanosec), a column of the left or right command or of the
+#: wheel outputs.
+(SRC_SEQ_A, SRC_SEQ_B, SRC_T_A, SRC_T_B, SRC_STAMP_A, SRC_STAMP_B, SRC_CMD_L, SRC_CMD_R,
+ SRC_WHEELS) = range(9)
+#: The runner's tick frame, group by group (ev_rig.runner: the left command, the right
+#: command, the wheels; each message's sequence number, (log, publish) time, stamp, values).
+TICK_FRAME_SOURCES = ((SRC_SEQ_A, 0), (SRC_T_A, 0), (SRC_STAMP_A, 0), (SRC_CMD_L, 0),
+                      (SRC_SEQ_A, 0), (SRC_T_A, 0), (SRC_STAMP_A, 0), (SRC_CMD_R, 0),
+                      (SRC_SEQ_B, 0), (SRC_T_B, 0), (SRC_STAMP_B, 0), (SRC_WHEELS, 0),
+                      (SRC_WHEELS, 4))
+_NS_PER_S = 1_000_000_000
+
+
+@jit
+def fill_tick_frames(raw, times, template, table, k0, tc_ns, cmd_l, cmd_r, wheels, n):
+    """The bytes of ``n`` tick frames from tick ``k0`` into ``raw`` (``template`` per frame,
+    then each value of ``table``'s rows (offset, bytes, source, column) little-endian at its
+    offset; a float64 as its IEEE bits), and their (t_k, t_k+1) log times into ``times``."""
+    size = template.size
+    bits = np.empty(1, np.float64)
+    as_int = bits.view(np.int64)
+    for i in range(n):
+        b = i * size
+        raw[b:b + size] = template
+        t_a = (k0 + i) * tc_ns
+        t_b = t_a + tc_ns
+        times[i, 0] = t_a
+        times[i, 1] = t_b
+        for r in range(table.shape[0]):
+            src = table[r, 2]
+            col = table[r, 3]
+            if src == SRC_CMD_L:
+                bits[0] = cmd_l[i, col]
+                v = as_int[0]
+            elif src == SRC_CMD_R:
+                bits[0] = cmd_r[i, col]
+                v = as_int[0]
+            elif src == SRC_WHEELS:
+                bits[0] = wheels[i, col]
+                v = as_int[0]
+            elif src == SRC_SEQ_A:
+                v = k0 + i + 1
+            elif src == SRC_SEQ_B:
+                v = k0 + i + 2
+            elif src == SRC_T_A:
+                v = t_a
+            elif src == SRC_T_B:
+                v = t_b
+            elif src == SRC_STAMP_A:
+                v = t_a // _NS_PER_S if col == 0 else t_a % _NS_PER_S
+            else:
+                v = t_b // _NS_PER_S if col == 0 else t_b % _NS_PER_S
+            at = b + table[r, 0]
+            for j in range(table[r, 1]):
+                raw[at + j] = (v >> (8 * j)) & 255
+
+
+class TickFrames:
+    """The runner's tick frames of a vehicle period, written by compiled code: the bytes that
+    ``packer.pack`` gives for the same values (tests/ev_rig/test_tick.py: the bags are those
+    of the tick-by-tick loop), without a Python call per tick. ``sources``: per group of
+    ``packer`` (ev_common.cdr.BlockPacker) its (source, first column), as
+    :data:`TICK_FRAME_SOURCES`."""
+
+    def __init__(self, packer, sources, ticks_per_call: int) -> None:
+        rows = []
+        for pieces, (src, first) in zip(packer.pieces, sources, strict=True):
+            value = 0
+            for offset, code, count in pieces:
+                width = struct.calcsize('<' + code)
+                for i in range(count):
+                    column = first + value if src in (SRC_CMD_L, SRC_CMD_R, SRC_WHEELS) else \
+                        value if src in (SRC_STAMP_A, SRC_STAMP_B) else 0
+                    rows.append((offset + i * width, width, src, column))
+                    value += 1
+        self.size = packer.size
+        self._table = np.array(rows, dtype=np.int64)
+        self._template = np.ascontiguousarray(packer.template)
+        self._raw = np.empty(ticks_per_call * self.size, dtype=np.uint8)
+        self._times = np.empty((ticks_per_call, 2), dtype=np.int64)
+        self._entry = None
+
+    def fill(self, k0: int, tc_ns: int, cmd_l: np.ndarray, cmd_r: np.ndarray,
+             wheels: np.ndarray, n: int) -> tuple[bytes, np.ndarray]:
+        """The frames of ticks k0 .. k0 + n - 1 and their log times (a view: use it before
+        the next call)."""
+        args = (self._raw, self._times, self._template, self._table, k0, tc_ns, cmd_l, cmd_r,
+                wheels, n)
+        if self._entry is None:     # the dispatcher's typing costs more than the call
+            sig = tuple(numba.typeof(a) for a in args)
+            fill_tick_frames.compile(sig)
+            self._entry = fill_tick_frames.overloads[sig].entry_point
+        self._entry(*args)
+        return self._raw[:n * self.size].tobytes(), self._times[:n]
+
+
 def unsupported(controllers: dict[str, InverterController]) -> str | None:
     """Why these controllers cannot run in the compiled tick (None: they can): a flux strategy
     other than the rated flux (it runs in Python), or a speed loop without a compiled form."""
@@ -161,6 +266,12 @@ def unsupported(controllers: dict[str, InverterController]) -> str | None:
             return (f'the {c.p.speed_controller} speed controller of the {side} inverter has no '
                     'compiled form')
     return None
+
+
+#: Where the arguments of :func:`advance_ticks` that change between calls are.
+_PARAMETERS = list(inspect.signature(advance_ticks.py_func).parameters)
+_A_PERIOD, _A_OMEGA_REF, _A_LAST_VDC = (_PARAMETERS.index(p) for p in
+                                         ('period0', 'omega_ref_l', 'last_vdc'))
 
 
 class CompiledTick:
@@ -215,33 +326,41 @@ class CompiledTick:
         host, plant = self.host, self.host.plant
         sim = plant.params.sim
         road = plant._road_array(host.road(driver))
-        left, right = host.laws['left'], host.laws['right']
-        ll, lr = self._loops['left'], self._loops['right']
         n = min(n_ticks, self.n_ticks)
-        args = (
-            plant.state, plant.switch_state, plant._mp, plant._vp, plant._soc_bp, plant._ocv,
-            road, plant._vehicle_mode, plant.period_index, sim.substeps_per_period, sim.ts_s,
-            sim.periods_per_tick, left.fn, left.state, left.params, left.table, right.fn,
-            right.state, right.params, right.table, ll.fn, ll.state, ll.params, ll.table,
-            lr.fn, lr.state, lr.params, lr.table, self.controllers['left'].law.params,
-            self.controllers['right'].law.params, self._side_consts, self._wheels_of_side,
-            plant.brake_torque_n_m, omega_ref_left, omega_ref_right, self._slots,
-            self._computed, host._last_vdc, float(host.pacing_overruns), n, self.samples,
-            self.commands['left'], self.commands['right'], self.wheels, self.states,
-            self._tick_out, self.status)
         if self._entry is None:
-            # the dispatcher's typing of 44 arguments costs ~50 us a call: once per run
-            sig = tuple(numba.typeof(a) for a in args)
+            left, right = host.laws['left'], host.laws['right']
+            ll, lr = self._loops['left'], self._loops['right']
+            # the call's arguments; only those at _VARYING change from call to call
+            self._args = [
+                plant.state, plant.switch_state, plant._mp, plant._vp, plant._soc_bp,
+                plant._ocv, road, plant._vehicle_mode, plant.period_index,
+                sim.substeps_per_period, sim.ts_s, sim.periods_per_tick, left.fn, left.state,
+                left.params, left.table, right.fn, right.state, right.params, right.table,
+                ll.fn, ll.state, ll.params, ll.table, lr.fn, lr.state, lr.params, lr.table,
+                self.controllers['left'].law.params, self.controllers['right'].law.params,
+                self._side_consts, self._wheels_of_side, plant.brake_torque_n_m,
+                omega_ref_left, omega_ref_right, self._slots, self._computed, host._last_vdc,
+                float(host.pacing_overruns), n, t0_ns, tc_ns, self.samples,
+                self.commands['left'], self.commands['right'], self.wheels, self.states,
+                self._tick_out, self.status]
+            # the dispatcher's typing of 49 arguments costs ~50 us a call: once per run
+            sig = tuple(numba.typeof(a) for a in self._args)
             advance_ticks.compile(sig)
             self._entry = advance_ticks.overloads[sig].entry_point
+        args = self._args
+        args[_A_PERIOD] = plant.period_index
+        args[_A_OMEGA_REF] = omega_ref_left
+        args[_A_OMEGA_REF + 1] = omega_ref_right
+        args[_A_LAST_VDC] = host._last_vdc
+        args[_A_LAST_VDC + 1] = float(host.pacing_overruns)
+        args[_A_LAST_VDC + 2] = n
+        args[_A_LAST_VDC + 3] = t0_ns
+        args[_A_LAST_VDC + 4] = tc_ns
         host._last_vdc = self._entry(*args)
         done = int(self.status[1])
         plant.period_index += done * sim.periods_per_tick
-        # the t_s column, as PeriodRecord.add_state writes it (the tick's end, t_ns * 1e-9:
-        # an integer below 2^53 converts exactly, so numpy's product is Python's)
-        self.states[:done, 0] = (t0_ns + tc_ns * np.arange(1, done + 1)) * 1e-9
-        if done:
-            plant.tick_outputs(out=host._out)
+        if done:    # the last tick's outputs: those of the plant's state now
+            host._out[:] = self._tick_out
         return int(self.status[0]), done
 
     def stopped_side(self) -> str:
