@@ -221,7 +221,8 @@ def test_the_wltp_study_pairs_each_cycle_run_with_its_paper_route_run(tmp_path, 
 def test_the_local_cluster_listens_on_loopback_only_and_serves_no_dashboard():
     """The default cluster (start_client without a scheduler): every listening TCP socket of
     this process and of its worker processes is on 127.0.0.1 (the OS's own table, via
-    psutil), none is Dask's usual 8787, and the scheduler serves no dashboard page."""
+    psutil), none is Dask's usual 8787, the scheduler serves no dashboard page, and the
+    workers do not profile."""
     import urllib.error
     import urllib.request
 
@@ -240,6 +241,11 @@ def test_the_local_cluster_listens_on_loopback_only_and_serves_no_dashboard():
         with pytest.raises(urllib.error.HTTPError) as err:
             urllib.request.urlopen(f'http://127.0.0.1:{port}/status', timeout=10)
         assert err.value.code == 404
+        # nor do the workers sample the runs' stacks for the dashboard's profile (every
+        # 10 ms by default, each time taking the GIL from the run)
+        profiling = client.run(lambda: __import__('dask').config.get(
+            'distributed.worker.profile.enabled'))
+        assert list(profiling.values()) == [False, False]
     finally:
         client.close()
         cluster.close()

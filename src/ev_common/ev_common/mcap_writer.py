@@ -256,11 +256,18 @@ class McapWriter:
         cids, times, offsets, blocks = index
         parts = [(np.array(cids, dtype=np.int64), np.array(times, dtype=np.int64),
                   np.array(offsets, dtype=np.int64))]
-        for base, frame_size, entries, block_times in blocks:
-            n = len(block_times)
+        # the blocks of one frame layout at once (a chunk holds thousands of them)
+        layouts: dict[tuple, list] = {}
+        for block in blocks:
+            layouts.setdefault((block[1], block[2]), []).append(block)
+        for (frame_size, entries), group in layouts.items():
             e_cids, slots, rel = (np.array(c, dtype=np.int64) for c in zip(*entries))
-            frame_base = base + frame_size * np.arange(n, dtype=np.int64)
-            parts.append((np.tile(e_cids, n), block_times[:, slots].reshape(-1),
+            sizes = np.array([len(b[3]) for b in group], dtype=np.int64)
+            first = np.repeat(np.cumsum(sizes) - sizes, sizes)
+            frame_base = (np.repeat(np.array([b[0] for b in group], dtype=np.int64), sizes)
+                          + frame_size * (np.arange(int(sizes.sum()), dtype=np.int64) - first))
+            block_times = np.concatenate([b[3] for b in group])
+            parts.append((np.tile(e_cids, len(frame_base)), block_times[:, slots].reshape(-1),
                           (frame_base[:, None] + rel).reshape(-1)))
         cids, times, offsets = (np.concatenate(a) for a in zip(*parts))
         if not len(cids):

@@ -21,9 +21,9 @@ A sweep file (strictly validated; every error names the file and the key)::
     runs:                            # and/or an explicit list of runs (each a set of values)
       - {speed_controller: fl}
     record: none                     # bags: none (deleted after the analysis, recorded with
-                                     #   the scenario's profile), or kept under DIR/runs/
-                                     #   with the scenario's own profile (scenario) or the
-                                     #   profile ticks, windows or full
+                                     #   the scenario's profile, uncompressed), or kept under
+                                     #   DIR/runs/ with the scenario's own profile
+                                     #   (scenario) or the profile ticks, windows or full
     plots:                           # metrics against an axis, one line per value of `by`
       - {x: controller.dtc.torque_band_n_m, y: energy_drawn_j, by: torque_controller}
     report: compare                  # a study's own tables and plots besides the sweep's
@@ -380,7 +380,9 @@ def run_one(spec: RunSpec, out_dir: str, key: str) -> dict:
         from ev_rig.runner import run
         r = resolve_run(spec, folder)
         bag = folder / 'run.mcap'
-        res = run(r, bag, progress=False)
+        # a bag the sweep does not keep is only read back by the analysis: not compressed
+        res = run(r, bag, progress=False,
+                  compression='none' if spec.record == 'none' else 'zstd')
         if res.interrupted:
             raise RuntimeError('interrupted')
         metrics, data = analyze(bag)
@@ -549,15 +551,20 @@ def prewarm(pairs: tuple[tuple[str, str], ...] = (('dtc', 'pi'), ('dtfc', 'pi'),
 def start_client(workers: int | None, scheduler: str | None):
     """A Dask client: of a running cluster at ``scheduler``, or of a LocalCluster of worker
     processes (one thread each) on 127.0.0.1 without a dashboard."""
+    import dask
     from dask.distributed import Client, LocalCluster
     if scheduler:
         return Client(scheduler, timeout='30s'), None
     # dashboard_address=None does not stop the scheduler's HTTP server (dask/distributed
     # #8136, #7207): it would take port 8787 on every interface it may; a random port on
     # loopback, without the dashboard's pages, is what is left of it
-    cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                           processes=True, host='127.0.0.1', dashboard_address='127.0.0.1:0',
-                           scheduler_kwargs={'dashboard': False}, silence_logs=40)
+    # the workers' statistical profiler samples the running task's stack every 10 ms: it
+    # takes the GIL from the run each time, and it feeds only the dashboard's pages
+    with dask.config.set({'distributed.worker.profile.enabled': False}):
+        cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                               processes=True, host='127.0.0.1',
+                               dashboard_address='127.0.0.1:0',
+                               scheduler_kwargs={'dashboard': False}, silence_logs=40)
     return Client(cluster), cluster
 
 
