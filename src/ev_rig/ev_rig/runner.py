@@ -221,7 +221,8 @@ def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
         compression: str = 'zstd', on_tick: Callable[[int], None] | None = None,
         live=None, compiled: bool | None = None) -> RunResult:
     """Run scenario ``r`` and record it to ``bag_path``. Ctrl-C or SIGTERM ends the run early,
-    after the tick under way, with a complete, readable bag (``RunResult.interrupted``); any
+    after the tick under way (the compiled tick: after the vehicle period under way, unless a
+    live view watches), with a complete, readable bag (``RunResult.interrupted``); any
     other error closes the bag too and is re-raised. ``on_tick(k)`` is called after each tick
     (a KeyboardInterrupt it raises stops the run as a signal does).
     ``live``: an ev_rig.live.LiveView that streams what is recorded while the run goes.
