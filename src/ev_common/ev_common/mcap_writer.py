@@ -173,12 +173,7 @@ class McapWriter:
         self._parts.append(data)
         self._chunk_len += 9 + _MESSAGE_FIELDS + len(data)
         self._channel_counts[channel_id] += 1
-        if self._c_min is None or log_time < self._c_min:
-            self._c_min = log_time
-        if log_time > self._c_max:
-            self._c_max = log_time
-        if self._chunk_len >= self._chunk_size:
-            self._finish_chunk()
+        self._grown(log_time, log_time)
 
     def add_frame(self, data: bytes, entries: tuple, times: tuple) -> None:
         """Several complete message records at once (see :class:`ev_common.bag.TickFrame`).
@@ -195,13 +190,7 @@ class McapWriter:
             counts[cid] += 1
         self._parts.append(data)
         self._chunk_len += len(data)
-        t_lo, t_hi = min(times), max(times)
-        if self._c_min is None or t_lo < self._c_min:
-            self._c_min = t_lo
-        if t_hi > self._c_max:
-            self._c_max = t_hi
-        if self._chunk_len >= self._chunk_size:
-            self._finish_chunk()
+        self._grown(min(times), max(times))
 
     def add_frames(self, data: bytes, frame_size: int, entries: tuple, times: np.ndarray
                    ) -> None:
@@ -229,7 +218,11 @@ class McapWriter:
             counts[cid] += n
         self._parts.append(data)
         self._chunk_len += n * frame_size
-        t_lo, t_hi = int(times.min()), int(times.max())
+        self._grown(int(times.min()), int(times.max()))
+
+    def _grown(self, t_lo: int, t_hi: int) -> None:
+        """The open chunk took messages logged from t_lo to t_hi: its time range, and it
+        closes once it holds the chunk size."""
         if self._c_min is None or t_lo < self._c_min:
             self._c_min = t_lo
         if t_hi > self._c_max:

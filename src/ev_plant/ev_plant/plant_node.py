@@ -349,6 +349,15 @@ class PlantNode(Node):
                 f'{self.ticks_done * self.tc_ns * 1e-9:.6f} of {self.duration_s:g} s)')
 
 
+def _flush(node: PlantNode, timeout_s: float, topics=None) -> None:
+    """Wait until every subscriber has acknowledged what the plant published on ``topics``
+    (all by default), at most ``timeout_s`` per publisher."""
+    from rclpy.duration import Duration
+    for topic, pub in node._pubs.items():
+        if topics is None or topic in topics:
+            pub.wait_for_all_acked(Duration(seconds=timeout_s))
+
+
 def spin(node: PlantNode) -> None:
     loop = WaitLoop(node)
 
@@ -368,22 +377,30 @@ def spin(node: PlantNode) -> None:
     node.publish_state(0)
     # progress in the log every 10 % of a run longer than a minute of simulated time
     tenth = n_ticks // 10 if node.duration_s > 60.0 else n_ticks + 1
-    for k in range(n_ticks):
-        t_ns = k * node.tc_ns
-        node.step(t_ns, node.wait_inputs(t_ns, spin_once, node.republish_state,
-                                         node.tick_inputs(t_ns)), spin_once)
-        node.ticks_done = k + 1
-        if (k + 1) % tenth == 0 and k + 1 < n_ticks:
-            wall = time.perf_counter() - t0
-            sim = (k + 1) * node.tc_ns * 1e-9
-            node.get_logger().info(
-                f'progress: {sim:.0f} of {node.duration_s:g} s simulated ({sim / wall:.2f}x '
-                f'real time, ETA {(node.duration_s - sim) * wall / sim:.0f} s)')
+    try:
+        for k in range(n_ticks):
+            t_ns = k * node.tc_ns
+            node.step(t_ns, node.wait_inputs(t_ns, spin_once, node.republish_state,
+                                             node.tick_inputs(t_ns)), spin_once)
+            node.ticks_done = k + 1
+            if (k + 1) % tenth == 0 and k + 1 < n_ticks:
+                wall = time.perf_counter() - t0
+                sim = (k + 1) * node.tc_ns * 1e-9
+                node.get_logger().info(
+                    f'progress: {sim:.0f} of {node.duration_s:g} s simulated '
+                    f'({sim / wall:.2f}x real time, ETA '
+                    f'{(node.duration_s - sim) * wall / sim:.0f} s)')
+    except NodeFault:
+        # a fault (a silent node): what was published up to it still belongs in the bag. The
+        # recorder, the only reader of the per-period topics, may still lack their last
+        # messages (seen once: the last 10 /plant/state of a run whose controller was
+        # killed), and they die with this process's writers. Bounded: a dead reader never
+        # acknowledges; the per-tick topics have the killed node among their readers
+        _flush(node, 0.5, (PLANT_STATE_TOPIC, SAMPLES_TOPIC))
+        raise
     wall = time.perf_counter() - t0
     # the last state must reach the recorder before this process exits
-    from rclpy.duration import Duration
-    for pub in node._pubs.values():
-        pub.wait_for_all_acked(Duration(seconds=5.0))
+    _flush(node, 5.0)
     node.get_logger().info(f'done: {n_ticks} ticks in {wall:.3f} s '
                            f'({node.duration_s / wall if wall else 0:.2f}x real time)')
     if node.pacer is not None:
