@@ -330,7 +330,8 @@ class CompiledTick:
         if self._entry is None:
             left, right = host.laws['left'], host.laws['right']
             ll, lr = self._loops['left'], self._loops['right']
-            # the call's arguments; only those at _VARYING change from call to call
+            # the call's arguments; only those at _A_PERIOD, _A_OMEGA_REF (+1) and _A_LAST_VDC
+            # (+0 .. +4) change from call to call
             self._args = [
                 plant.state, plant.switch_state, plant._mp, plant._vp, plant._soc_bp,
                 plant._ocv, road, plant._vehicle_mode, plant.period_index,
