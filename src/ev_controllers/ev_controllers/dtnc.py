@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from ev_common.jit import jit
+from ev_common.jit import jit, jit_nrt
 from ev_common.switching import SwitchingLaw, vector_index
 from ev_controllers import dtc as _dtc
 from ev_controllers.dtc import (
@@ -72,7 +72,7 @@ def dtnc_inputs(state, params, master, x):
     return psi_a, psi_b
 
 
-@jit
+@jit_nrt
 def dtnc_law(state, params, table, meas, out):
     """DTNC with VMSC (module docstring); the kernel's law contract."""
     dtc_estimate(state, params, meas)

@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from ev_common.jit import jit, jit_inline, jit_law_host
+from ev_common.jit import jit, jit_inline, jit_law_host, jit_nrt
 from ev_plant.battery import open_circuit_voltage
 from ev_plant.inverter import (
     alpha_beta_voltage,
@@ -528,7 +528,7 @@ def advance_tick(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, period0, n_pe
     return np.all(np.isfinite(x))
 
 
-@jit
+@jit_nrt
 def integrate_fixed_vector(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, h, n_steps):
     """RK4 with a fixed switching state for ``n_steps`` of ``h``: for mechanics-only studies."""
     k = np.zeros((5, N_STATE))

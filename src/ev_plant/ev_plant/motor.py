@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ev_common.jit import jit
+from ev_common.jit import jit, jit_nrt
 from ev_plant.layout import (
     MP_DET,
     MP_F,
@@ -89,7 +89,7 @@ def iron_loss_power(psa, psb, f_hz, mp):
     return (mp[MP_KH] * abs(f_hz) + mp[MP_KE] * f_hz * f_hz) * (psa * psa + psb * psb)
 
 
-@jit
+@jit_nrt
 def sine_bench(mp, v_peak_v, f_hz, omega_m_fixed, free_shaft, t_end_s, h_s, t_avg_s):
     """A motor on an ideal balanced sinusoidal supply, for steady-state checks.
 

@@ -35,7 +35,7 @@ import struct
 import numba
 import numpy as np
 
-from ev_common.jit import jit, jit_law_host
+from ev_common.jit import jit_law_host, jit_nrt
 from ev_common.speed_loop import py_min
 from ev_common.topics import SIDE_WHEELS, SIDES, WHEEL_NAMES
 from ev_controllers.dtc import P_T_REF
@@ -173,7 +173,7 @@ TICK_FRAME_SOURCES = ((SRC_SEQ_A, 0), (SRC_T_A, 0), (SRC_STAMP_A, 0), (SRC_CMD_L
 _NS_PER_S = 1_000_000_000
 
 
-@jit
+@jit_nrt
 def fill_tick_frames(raw, times, template, table, k0, tc_ns, cmd_l, cmd_r, wheels, n):
     """The bytes of ``n`` tick frames from tick ``k0`` into ``raw`` (``template`` per frame,
     then each value of ``table``'s rows (offset, bytes, source, column) little-endian at its
