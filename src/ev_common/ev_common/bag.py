@@ -25,6 +25,7 @@ from mcap.reader import make_reader
 
 from ev_common import __version__, rosbag2
 from ev_common.cdr import BlockPacker, Layout, compile_packer
+from ev_common.config import safe_load
 from ev_common.jit import jit
 from ev_common.mcap_writer import _MESSAGE_FIELDS, OP_CHUNK, OP_MESSAGE, McapWriter
 from ev_common.topics import Topic
@@ -383,6 +384,17 @@ def _scan_messages(buf, cids, times, offsets, lengths):
     return n
 
 
+@jit
+def _gather_rows(buf, offsets, out):
+    """``out[i] = buf[offsets[i]:offsets[i] + out.shape[1]]``: a topic's messages of one length
+    as rows (numpy's fancy index would build an int64 index per byte first, 8x the data)."""
+    width = out.shape[1]
+    for i in range(offsets.shape[0]):
+        o = offsets[i]
+        for k in range(width):
+            out[i, k] = buf[o + k]
+
+
 def _decompress(compression: str, data: bytes, size: int) -> bytes:
     if compression == '':
         return data
@@ -440,7 +452,8 @@ def iter_topic_blocks(path: str | Path, topics: Iterable[str]
                     continue
                 ls = lens[sel]
                 if np.all(ls == ls[0]):
-                    block = buf[offs[sel, None] + np.arange(ls[0])]
+                    block = np.empty((sel.size, ls[0]), np.uint8)
+                    _gather_rows(buf, offs[sel], block)
                     yield topic, times[sel], block
                 else:
                     yield topic, times[sel], [buf[o:o + ln].tobytes()
@@ -501,11 +514,10 @@ def recording_problems(metadata: Mapping[str, Mapping[str, str]]) -> list[str]:
     """What a bag's ``rig.recording`` metadata (written by the recorder and the composed runner
     when they close the bag) says is missing; empty: the recording is complete (or the bag is
     from before that record, when an incomplete recording was not left behind)."""
-    import yaml
     rec = metadata.get('rig.recording')
     if not rec or 'yaml' not in rec:
         return []
-    value = yaml.safe_load(rec['yaml']) or {}
+    value = safe_load(rec['yaml']) or {}
     return [] if value.get('complete', True) else list(value.get('problems') or ['incomplete'])
 
 

@@ -124,11 +124,21 @@ def to_mapping(obj: Any) -> dict:
     return conv(obj)
 
 
+#: PyYAML's safe loader on libyaml's parser where PyYAML was built with it (the same documents
+#: and marks, ~10x faster: a sweep resolves its configuration files once per run).
+SAFE_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+
+
+def safe_load(text: str):
+    """``yaml.safe_load`` with :data:`SAFE_LOADER`."""
+    return yaml.load(text, Loader=SAFE_LOADER)
+
+
 def read_yaml_mapping(path: str | Path, what: str, error: type = None,
-                      load=yaml.safe_load) -> dict:
+                      load=safe_load) -> dict:
     """The top-level mapping of a YAML file; ``error`` (default ConfigError) names the file
     when it is missing, does not parse, or is not a mapping (of ``what``). ``load``: the
-    parser (text -> document), PyYAML's safe loader unless told."""
+    parser (text -> document), the safe loader (:func:`safe_load`) unless told."""
     error = error or ConfigError
     path = Path(path)
     if not path.is_file():
@@ -231,7 +241,7 @@ def read_params_file(path: str | Path) -> dict:
     """The top-level mapping of a ROS 2 params file, its values typed as rcl types them
     (:func:`rcl_scalar`): what a node given the file with ``--params-file`` reads."""
     def load(text: str):
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
+        node = yaml.compose(text, Loader=SAFE_LOADER)
         try:
             return _rcl_node(node, '') if node is not None else None
         except ConfigError as exc:

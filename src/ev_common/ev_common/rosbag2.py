@@ -66,9 +66,11 @@ def qos_profile(qos: OfferedQos) -> dict:
             'avoid_ros_namespace_conventions': False}
 
 
+@functools.lru_cache(maxsize=None)
 def offered_qos_profiles(qos: OfferedQos = PUBLISHER_QOS) -> str:
     """A channel's ``offered_qos_profiles``: the YAML list of its publishers' profiles (one:
-    every topic of the rig has one publisher)."""
+    every topic of the rig has one publisher). Kept per profile: a bag asks for it twice per
+    topic, and PyYAML's emitter takes ~1.5 ms each time."""
     return yaml.safe_dump([qos_profile(qos)], sort_keys=False)
 
 

@@ -33,15 +33,21 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import yaml
 
-from ev_common.bag import BagError, read_bag, read_metadata, read_topics, recording_problems
+from ev_common.bag import (
+    BagError,
+    read_bag,
+    read_metadata,
+    read_topics,
+    recording_problems,
+)
 from ev_common.cdr import (
     NS_PER_S,
     decode_float64_multi_array,
     decode_float64_multi_arrays,
     decode_joint_states,
 )
+from ev_common.config import safe_load
 from ev_common.topics import (
     BRAKE_CHANNELS,
     CONTRACT_VERSION,
@@ -274,7 +280,7 @@ def load_run(path: str | Path, accept_incomplete: bool = False) -> RunData:
     if not path.is_file():
         read_bag(path)              # the clear error (missing, or only a .partial)
     raw_meta = read_metadata(path)
-    meta = {k: yaml.safe_load(v['yaml']) for k, v in raw_meta.items() if 'yaml' in v}
+    meta = {k: safe_load(v['yaml']) for k, v in raw_meta.items() if 'yaml' in v}
     version = meta.get('rig.contract', {}).get('version', 1)
     if version != CONTRACT_VERSION:
         raise BagError(f'{path}: written with topic contract v{version}; this rig reads '

@@ -70,7 +70,7 @@ from typing import Any
 
 import yaml
 
-from ev_common.config import ConfigError, read_yaml_mapping
+from ev_common.config import ConfigError, read_yaml_mapping, safe_load
 
 #: The keys of a sweep file.
 SWEEP_KEYS = ('name', 'base', 'axes', 'runs', 'record', 'plots', 'report')
@@ -324,7 +324,7 @@ def run_key(r) -> str:
     overlays' folder is not part of it (the same values give the same key wherever)."""
     from ev_rig import __version__
     meta = {k: v for k, v in r.metadata().items()}
-    scen = yaml.safe_load(meta['rig.scenario']['yaml'])
+    scen = safe_load(meta['rig.scenario']['yaml'])
     for k in ('plant_params_files', 'controllers_files', 'plant_params_file', 'controllers_file'):
         scen.pop(k, None)
     meta['rig.scenario'] = yaml.safe_dump(scen, sort_keys=True)
@@ -548,6 +548,19 @@ def prewarm(pairs: tuple[tuple[str, str], ...] = (('dtc', 'pi'), ('dtfc', 'pi'),
     return time.perf_counter() - t0
 
 
+#: The local cluster's settings for its workers, besides Dask's defaults. The statistical
+#: profiler samples the running task's stack every 10 ms: it takes the GIL from the run each
+#: time, and it feeds only the dashboard's pages. MALLOC_TRIM_THRESHOLD_, which Dask's nanny sets
+#: to 64 KiB in each worker's environment so that freed memory goes back to the system at once,
+#: also fixes glibc's mmap threshold (128 KiB): every larger array a run allocates and frees
+#: (a period's messages, samples, chunk buffers) is then mapped, faulted in page by page and
+#: unmapped again. Measured: the same 8 runs 19 % slower serially with it set, as on the
+#: workers (benchmarks/sweep_throughput.py). None: the worker starts with glibc's defaults,
+#: as a serial run does.
+WORKER_CONFIG = {'distributed.worker.profile.enabled': False,
+                 'distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_': None}
+
+
 def start_client(workers: int | None, scheduler: str | None):
     """A Dask client: of a running cluster at ``scheduler``, or of a LocalCluster of worker
     processes (one thread each) on 127.0.0.1 without a dashboard."""
@@ -558,9 +571,7 @@ def start_client(workers: int | None, scheduler: str | None):
     # dashboard_address=None does not stop the scheduler's HTTP server (dask/distributed
     # #8136, #7207): it would take port 8787 on every interface it may; a random port on
     # loopback, without the dashboard's pages, is what is left of it
-    # the workers' statistical profiler samples the running task's stack every 10 ms: it
-    # takes the GIL from the run each time, and it feeds only the dashboard's pages
-    with dask.config.set({'distributed.worker.profile.enabled': False}):
+    with dask.config.set(WORKER_CONFIG):
         cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
                                processes=True, host='127.0.0.1',
                                dashboard_address='127.0.0.1:0',
