@@ -273,14 +273,17 @@ class McapWriter:
 
     def _write_chunk(self, parts: list, index: tuple, c_min: int, c_max: int) -> None:
         # one write per chunk: each call that releases the GIL (write, compress, crc32) costs
-        # this thread a wait for the simulation's next release of it
+        # this thread a wait for the simulation's next release of it. The chunk's records are
+        # joined once, then once more with the chunk's head and index (not three times over).
         raw = b''.join(parts)
+        size, crc = len(raw), zlib.crc32(raw)
         data = self._compress(raw) if self._compress else raw
+        size_data = len(data)
+        head = (struct.pack('<QQQI', c_min, c_max, size, crc) + _string(self._compression)
+                + struct.pack('<Q', size_data))
         chunk_start = self._offset
-        body = (struct.pack('<QQQI', c_min, c_max, len(raw), zlib.crc32(raw))
-                + _string(self._compression) + struct.pack('<Q', len(data)))
-        records = [_record(OP_CHUNK, body + data)]
-        chunk_len = len(records[0])
+        records = [struct.pack('<BQ', OP_CHUNK, len(head) + size_data), head, data]
+        chunk_len = 9 + len(head) + size_data
         index_start = at = chunk_start + chunk_len
         offsets = []
         for cid, pairs in self._message_indexes(index):
@@ -294,7 +297,7 @@ class McapWriter:
             '<QQQQ', c_min, c_max, chunk_start, chunk_len)
             + struct.pack('<I', len(offsets_b)) + offsets_b
             + struct.pack('<Q', self._offset - index_start) + _string(self._compression)
-            + struct.pack('<QQ', len(data), len(raw))))
+            + struct.pack('<QQ', size_data, size)))
 
     def totals(self) -> tuple[int, int, int, dict[int, int]]:
         """(messages, first log time, last log time, messages per channel id) so far; flushes
