@@ -115,6 +115,51 @@ def test_blocks_of_frames_write_the_same_bytes(tmp_path):
         assert summary.statistics.message_count == 2 * len(values) + len(sizes)
 
 
+def test_a_scratch_bag_holds_the_same_messages_without_crcs_and_message_indexes(tmp_path):
+    """A scratch bag (a sweep's run that keeps none) holds the normal bag's messages, record
+    for record: read back chunk by chunk (the analysis's reader) and by the mcap package, which
+    checks a chunk's CRC unless it is 0 (MCAP's "not computed"). It has neither CRCs nor
+    message index records, which MCAP makes optional."""
+    from mcap.records import Chunk, MessageIndex
+    from mcap.stream_reader import StreamReader
+
+    from ev_common.bag import iter_topic_blocks
+    rng = np.random.default_rng(4)
+    values = rng.normal(size=(400, 8))
+    w_enc = JointStateEncoder(NAMES, '', 0, 4, 4)
+    paths = {}
+    for scratch in (False, True):
+        (tmp_path / str(scratch)).mkdir()
+        paths[scratch] = tmp_path / str(scratch) / 'run.mcap'
+        with BagWriter(paths[scratch], TOPICS, chunk_size=4096, compression='none',
+                       scratch=scratch) as bag:
+            for k, v in enumerate(values):
+                t = k * 1_000_000
+                bag.write('/clock', t, encode_clock(t))
+                bag.write('/w', t, w_enc.encode(t, (), v[:4].tolist(), v[4:].tolist()))
+    blocks = {s: [(topic, times.tolist(), np.asarray(block).tobytes())
+                  for topic, times, block in iter_topic_blocks(p, ('/clock', '/w'))]
+              for s, p in paths.items()}
+    assert blocks[True] == blocks[False] and len(blocks[True]) > 10
+    kinds = {}
+    for s, p in paths.items():
+        with p.open('rb') as f:
+            records = list(StreamReader(f, skip_magic=False, emit_chunks=True).records)
+        kinds[s] = ([r.uncompressed_crc for r in records if isinstance(r, Chunk)],
+                    sum(isinstance(r, MessageIndex) for r in records))
+        with p.open('rb') as f:
+            got = [(c.topic, m.log_time, m.data)
+                   for _s, c, m in make_reader(f, validate_crcs=True).iter_messages()]
+        assert len(got) == 2 * len(values)
+        kinds[s] += (got,)
+    crcs, n_index, got = kinds[True]
+    assert set(crcs) == {0} and n_index == 0
+    assert 0 not in kinds[False][0] and kinds[False][1] > 0    # the normal bag has both
+    assert got == kinds[False][2]
+    with pytest.raises(BagError, match='lean writer'):
+        BagWriter(tmp_path / 'x.mcap', TOPICS, writer='mcap', scratch=True)
+
+
 def test_three_readers_decode_every_message(tmp_path):
     path, _framed, data = _write_both_ways(tmp_path)
     with path.open('rb') as f:

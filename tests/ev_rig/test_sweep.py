@@ -3,6 +3,8 @@ exactly the metrics of the same runs done serially; a rerun skips what finished 
 failed; a failing run is a row with its error and the others complete."""
 import json
 import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -218,11 +220,30 @@ def test_the_wltp_study_pairs_each_cycle_run_with_its_paper_route_run(tmp_path, 
                 assert json.dumps(row[k]) == json.dumps(v), k     # NaN (a phase not ended)
 
 
+def test_the_worker_settings_file_is_what_dask_reads_from_its_config_folder():
+    """Workers started by hand read the same file through DASK_CONFIG (the README's
+    command): Dask's own parser of the folder gives the settings the local cluster sets."""
+    from ev_common.config import config_dir
+    from ev_rig.sweep import worker_config
+    code = ('import json, dask, distributed; '
+            'print(json.dumps([dask.config.get("distributed.worker.profile.enabled"), '
+            'dask.config.get("distributed.nanny.pre-spawn-environ")]))')
+    env = {**os.environ, 'DASK_CONFIG': str(config_dir() / 'dask')}
+    out = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True,
+                         text=True, check=True, timeout=120).stdout
+    profile, environ = json.loads(out)
+    cfg = worker_config()
+    assert cfg == {'distributed.worker.profile.enabled': False,
+                   'distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_': None}
+    assert profile is False
+    assert environ['MALLOC_TRIM_THRESHOLD_'] is None and environ['OMP_NUM_THREADS'] == 1
+
+
 def test_the_local_cluster_listens_on_loopback_only_and_serves_no_dashboard():
     """The default cluster (start_client without a scheduler): every listening TCP socket of
     this process and of its worker processes is on 127.0.0.1 (the OS's own table, via
     psutil), none is Dask's usual 8787, the scheduler serves no dashboard page, and the
-    workers do not profile."""
+    workers run with ros2_ws/config/dask/rig-workers.yaml: no profiler, glibc's malloc."""
     import urllib.error
     import urllib.request
 
@@ -246,6 +267,11 @@ def test_the_local_cluster_listens_on_loopback_only_and_serves_no_dashboard():
         profiling = client.run(lambda: __import__('dask').config.get(
             'distributed.worker.profile.enabled'))
         assert list(profiling.values()) == [False, False]
+        # nor do they get the nanny's MALLOC_TRIM_THRESHOLD_ (a serial run does not either)
+        trim = client.run(lambda: __import__('os').environ.get('MALLOC_TRIM_THRESHOLD_'))
+        assert list(trim.values()) == [None, None]
+        assert 'OMP_NUM_THREADS' in __import__('dask').config.get(
+            'distributed.nanny.pre-spawn-environ')      # Dask's other defaults stay
     finally:
         client.close()
         cluster.close()

@@ -161,12 +161,13 @@ class BagWriter:
     reference writer would take ~45 % of the time) or ``mcap`` (the ``mcap`` package's
     Writer: the recorder node uses it, whose ~4 300 messages per wall second leave its cost
     at a few per cent of a core). Both write the same records; readers see the same bag.
+    ``scratch``: a bag read back once and deleted (ev_common.mcap_writer.McapWriter).
     """
 
     def __init__(self, path: str | Path, topics: Iterable[Topic],
                  metadata: Mapping[str, Mapping[str, str]] | None = None,
                  compression: str = 'zstd', chunk_size: int = 4 * 1024 * 1024,
-                 threaded: bool = True, writer: str = 'lean') -> None:
+                 threaded: bool = True, writer: str = 'lean', scratch: bool = False) -> None:
         self.path = Path(path)
         self.partial_path = self.path.with_name(self.path.name + '.partial')
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -174,9 +175,11 @@ class BagWriter:
             raise BagError(f'unknown compression {compression!r}; use zstd, lz4 or none')
         if writer not in WRITERS:
             raise BagError(f'unknown MCAP writer {writer!r}; use {" or ".join(WRITERS)}')
+        if scratch and writer != 'lean':
+            raise BagError('a scratch bag (no CRCs, no message indexes) needs the lean writer')
         self._file = self.partial_path.open('wb')
         self._writer = McapWriter(self._file, 'ros2', LIBRARY, compression, chunk_size,
-                                  threaded=threaded) if writer == 'lean' else \
+                                  threaded=threaded, scratch=scratch) if writer == 'lean' else \
             _ReferenceWriter(self._file, 'ros2', LIBRARY, compression, chunk_size)
         schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}

@@ -57,7 +57,7 @@ class McapWriter:
 
     def __init__(self, stream: BinaryIO, profile: str, library: str, compression: str = 'zstd',
                  chunk_size: int = 4 * 1024 * 1024, zstd_level: int = 1,
-                 threaded: bool = True) -> None:
+                 threaded: bool = True, scratch: bool = False) -> None:
         if compression == 'zstd':
             import zstandard
             self._compress = zstandard.ZstdCompressor(level=zstd_level).compress
@@ -70,6 +70,10 @@ class McapWriter:
         else:
             raise ValueError(f'unknown MCAP compression {compression!r}: zstd, lz4 or none')
         self._stream = stream
+        #: a file read back once, by chunk, and deleted (a sweep's run that keeps no bag):
+        #: without chunk CRCs (0, MCAP's "not computed") and message indexes (optional in
+        #: MCAP: readers that seek by time use them; the rig's analysis reads whole chunks)
+        self._scratch = scratch
         self._compression = compression
         self._chunk_size = chunk_size
         self._offset = 0
@@ -276,7 +280,7 @@ class McapWriter:
         # this thread a wait for the simulation's next release of it. The chunk's records are
         # joined once, then once more with the chunk's head and index (not three times over).
         raw = b''.join(parts)
-        size, crc = len(raw), zlib.crc32(raw)
+        size, crc = len(raw), 0 if self._scratch else zlib.crc32(raw)
         data = self._compress(raw) if self._compress else raw
         size_data = len(data)
         head = (struct.pack('<QQQI', c_min, c_max, size, crc) + _string(self._compression)
@@ -286,7 +290,7 @@ class McapWriter:
         chunk_len = 9 + len(head) + size_data
         index_start = at = chunk_start + chunk_len
         offsets = []
-        for cid, pairs in self._message_indexes(index):
+        for cid, pairs in [] if self._scratch else self._message_indexes(index):
             offsets.append(struct.pack('<HQ', cid, at))
             records.append(_record(OP_MESSAGE_INDEX, struct.pack('<HI', cid, len(pairs))
                                    + pairs))

@@ -219,7 +219,7 @@ def _stop_between_ticks():
 
 def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
         compression: str = 'zstd', on_tick: Callable[[int], None] | None = None,
-        live=None, compiled: bool | None = None) -> RunResult:
+        live=None, compiled: bool | None = None, scratch: bool = False) -> RunResult:
     """Run scenario ``r`` and record it to ``bag_path``. Ctrl-C or SIGTERM ends the run early,
     after the tick under way (the compiled tick: after the vehicle period under way, unless a
     live view watches), with a complete, readable bag (``RunResult.interrupted``); any
@@ -234,6 +234,8 @@ def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
     by tick in Python (False: the reference it is tested against; the same bag, byte for
     byte). Default (None): compiled where ev_rig.tick covers the controllers and no
     ``on_tick`` is given (a paced run holds each tick, so it runs tick by tick).
+    ``scratch``: the bag is only read back once, by chunk, then deleted (a sweep's run that
+    keeps no bag): written without CRCs and message indexes (ev_common.bag.BagWriter).
     """
     sim = r.plant.sim
     tc_ns = int(round(sim.tc_s * 1e9))
@@ -274,7 +276,8 @@ def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
     t_start = time.perf_counter()
     k = 0
     interrupted = False
-    with BagWriter(bag_path, TOPICS, metadata, compression=compression) as bag, \
+    with BagWriter(bag_path, TOPICS, metadata, compression=compression,
+                   scratch=scratch) as bag, \
             _stop_between_ticks() as stop_asked:
         bag.tap = live
         frame = bag.frame(tick_messages)

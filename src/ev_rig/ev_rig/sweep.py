@@ -70,7 +70,7 @@ from typing import Any
 
 import yaml
 
-from ev_common.config import ConfigError, read_yaml_mapping, safe_load
+from ev_common.config import ConfigError, config_dir, read_yaml_mapping, safe_load
 
 #: The keys of a sweep file.
 SWEEP_KEYS = ('name', 'base', 'axes', 'runs', 'record', 'plots', 'report')
@@ -380,9 +380,11 @@ def run_one(spec: RunSpec, out_dir: str, key: str) -> dict:
         from ev_rig.runner import run
         r = resolve_run(spec, folder)
         bag = folder / 'run.mcap'
-        # a bag the sweep does not keep is only read back by the analysis: not compressed
-        res = run(r, bag, progress=False,
-                  compression='none' if spec.record == 'none' else 'zstd')
+        # a bag the sweep does not keep is only read back by the analysis, chunk by chunk:
+        # not compressed, without CRCs and message indexes
+        scratch = spec.record == 'none'
+        res = run(r, bag, progress=False, compression='none' if scratch else 'zstd',
+                  scratch=scratch)
         if res.interrupted:
             raise RuntimeError('interrupted')
         metrics, data = analyze(bag)
@@ -548,17 +550,17 @@ def prewarm(pairs: tuple[tuple[str, str], ...] = (('dtc', 'pi'), ('dtfc', 'pi'),
     return time.perf_counter() - t0
 
 
-#: The local cluster's settings for its workers, besides Dask's defaults. The statistical
-#: profiler samples the running task's stack every 10 ms: it takes the GIL from the run each
-#: time, and it feeds only the dashboard's pages. MALLOC_TRIM_THRESHOLD_, which Dask's nanny sets
-#: to 64 KiB in each worker's environment so that freed memory goes back to the system at once,
-#: also fixes glibc's mmap threshold (128 KiB): every larger array a run allocates and frees
-#: (a period's messages, samples, chunk buffers) is then mapped, faulted in page by page and
-#: unmapped again. Measured: the same 8 runs 19 % slower serially with it set, as on the
-#: workers (benchmarks/sweep_throughput.py). None: the worker starts with glibc's defaults,
-#: as a serial run does.
-WORKER_CONFIG = {'distributed.worker.profile.enabled': False,
-                 'distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_': None}
+def worker_config() -> dict:
+    """The Dask settings of the workers that run sweeps (ros2_ws/config/dask/rig-workers.yaml,
+    which says why each), as ``dask.config.set`` takes them: dotted keys."""
+    doc = read_yaml_mapping(config_dir() / 'dask' / 'rig-workers.yaml', 'Dask settings')
+
+    def flat(prefix: str, value) -> dict:
+        if isinstance(value, dict):
+            return {k: v for key, sub in value.items() for k, v in flat(f'{prefix}{key}.', sub)
+                    .items()}
+        return {prefix[:-1]: value}
+    return flat('', doc)
 
 
 def start_client(workers: int | None, scheduler: str | None):
@@ -571,7 +573,7 @@ def start_client(workers: int | None, scheduler: str | None):
     # dashboard_address=None does not stop the scheduler's HTTP server (dask/distributed
     # #8136, #7207): it would take port 8787 on every interface it may; a random port on
     # loopback, without the dashboard's pages, is what is left of it
-    with dask.config.set(WORKER_CONFIG):
+    with dask.config.set(worker_config()):
         cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
                                processes=True, host='127.0.0.1',
                                dashboard_address='127.0.0.1:0',
