@@ -20,7 +20,7 @@ out="${RIG_OUT:-$RIG_ROOT/out}"
 "$RIG_VENV/bin/python" -m ev_rig.warmup
 echo
 echo "=== SIL: paper route through the ROS graph (motor_only, the paper's mechanics) ==="
-echo "    (about half a minute: the graph runs at ~1.4x real time on this machine, docs/graph.md)"
+echo "    (about half a minute: the graph runs at ~1.5x real time on this machine, docs/graph.md)"
 bash "$RIG_ROOT/ros2_ws/run_graph.sh" --route paper_route \
   --out "$out/paper_route_graph_motor_only_dtc_pi.mcap" "$@"
 echo

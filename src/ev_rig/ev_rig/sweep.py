@@ -49,9 +49,10 @@ fails (a bad value, a diverging plant) is a row with its error; the others compl
 metric (the analysis' JSON, flattened: ``motors.fl.torque_ripple_rms_n_m``, ...).
 
 Engine: Dask distributed. By default a LocalCluster of worker processes, one thread each, as
-many as ``--workers`` (default: the machine's cores), on 127.0.0.1 with no dashboard;
-``--scheduler`` attaches to a running cluster instead (README: starting one, and how workers
-get the rig). Ctrl-C stops the workers and writes the table of what finished.
+many as ``--workers`` (default: the machine's cores), on 127.0.0.1 with no dashboard, with the
+worker settings of ros2_ws/config/dask/rig-workers.yaml; ``--scheduler`` attaches to a running
+cluster instead (README: starting one, and how workers get the rig). Ctrl-C stops the workers
+and writes the table of what finished.
 """
 from __future__ import annotations
 
