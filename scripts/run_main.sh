@@ -6,7 +6,7 @@
 # through the composed runner (the same components in one process, ~10x faster), analysed the
 # same way, the 3 x 3 controller comparison of the paper (python -m ev_rig.compare), and WLTC
 # class 3b in vehicle mechanics with the three control strategies side by side, energy per
-# phase and the GTR 15 tolerance check (python -m ev_rig.wltp, about 6 minutes on 2 cores),
+# phase and the GTR 15 tolerance check (python -m ev_rig.wltp, the longest part),
 # and the master-strategy study with two different motors on one inverter (python -m
 # ev_rig.vmsc, about 30 s).
 # Bootstraps the environment first if it is missing or stale. Extra arguments go to
