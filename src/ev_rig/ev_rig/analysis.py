@@ -242,33 +242,59 @@ def _concat(parts: list, topic: str, path) -> tuple:
     return t, first[1], first[2], joined
 
 
-def _state_blocks(block) -> list[tuple[list, np.ndarray]]:
-    """A chunk's /plant/state messages as (dims, rows) groups: one for a block of one length,
-    one per message otherwise (the one-row state at t_0 shares a chunk with the periods')."""
-    if isinstance(block, np.ndarray):
-        return [decode_float64_multi_arrays(block)]
-    return [decode_float64_multi_array(b) for b in block]
+def _state_blocks(keep: tuple[str, ...]):
+    """A chunk decoder of /plant/state: (labels, rows) groups, one for a block of one length,
+    one per message otherwise (the one-row state at t_0 shares a chunk with the periods'),
+    each restricted to the channels in ``keep`` (copied: the chunk's bytes are not held)."""
+    wanted = set(keep)
+
+    def decode(block) -> list[tuple[list[str], np.ndarray]]:
+        groups = ([decode_float64_multi_arrays(block)] if isinstance(block, np.ndarray)
+                  else [decode_float64_multi_array(b) for b in block])
+        out = []
+        for dims, data in groups:
+            label = dims[1][0].split(',')
+            cols = [i for i, name in enumerate(label) if name in wanted]
+            out.append(([label[i] for i in cols], data[:, cols]))
+        return out
+    return decode
 
 
 def _state_rows(parts: list, keep: tuple[str, ...], path) -> tuple[list[str], np.ndarray]:
     """The /plant/state rows of every message in time order, restricted to the channels in
-    ``keep`` (column by name: messages of other columns, e.g. another law's, leave NaN)."""
+    ``keep`` (column by name: messages of other columns, e.g. another law's, leave NaN).
+    Consumes ``parts`` (emptied): each chunk's rows are released once copied into place, so
+    the run's states are in memory about once (a 30 min run's are ~0.9 GB)."""
     groups = [g for _times, value in parts for g in value]
+    parts.clear()
     if not groups:
         raise BagError(f'{path}: no topic {PLANT_STATE_TOPIC!r} in the bag')
-    times, blocks = [], []
-    labels = [dims[1][0].split(',') for dims, _data in groups]
-    names = [k for k in keep if any(k in lab for lab in labels)]
-    for (_dims, data), label in zip(groups, labels):
-        rows = np.full((data.shape[0], len(names)), np.nan)
-        for j, name in enumerate(names):
-            if name in label:
-                rows[:, j] = data[:, label.index(name)]
-        blocks.append(rows)
-        times.append(rows[:, 0])
-    rows = np.concatenate(blocks)
-    # a chunk's messages of one length come together (iter_topic_blocks): restore time order
-    return names, rows[np.argsort(np.concatenate(times), kind='stable')]
+    names = [k for k in keep if any(k in label for label, _rows in groups)]
+    # a chunk's messages of one length come together (iter_topic_blocks): time order is
+    # restored by placing each group's rows where the stable sort of the times puts them
+    times = np.concatenate([rows[:, label.index(names[0])] if names[0] in label
+                            else np.full(rows.shape[0], np.nan) for label, rows in groups])
+    where = np.empty(times.size, np.int64)
+    where[np.argsort(times, kind='stable')] = np.arange(times.size)
+    out = np.empty((times.size, len(names)))
+    start = 0
+    for g, (label, rows) in enumerate(groups):
+        k = rows.shape[0]
+        at = where[start:start + k]
+        if all(name in label for name in names):
+            block = rows[:, [label.index(name) for name in names]]
+        else:
+            block = np.full((k, len(names)), np.nan)
+            for j, name in enumerate(names):
+                if name in label:
+                    block[:, j] = rows[:, label.index(name)]
+        if k and at[-1] - at[0] == k - 1 and np.all(np.diff(at) == 1):
+            out[at[0]:at[0] + k] = block
+        else:
+            out[at] = block
+        groups[g] = None
+        start += k
+    return names, out
 
 
 def load_run(path: str | Path, accept_incomplete: bool = False) -> RunData:
@@ -300,7 +326,7 @@ def load_run(path: str | Path, accept_incomplete: bool = False) -> RunData:
         DRIVER_TOPIC: _joint_states(),
         DIFFERENTIAL_TOPIC: _joint_states(fields='velocity'),
         WHEELS_TOPIC: _joint_states(fields='velocity+effort'),
-        PLANT_STATE_TOPIC: _state_blocks,
+        PLANT_STATE_TOPIC: _state_blocks(state_keep),
         SAMPLES_TOPIC: decode_float64_multi_arrays,
         **{command_topic(s): _joint_states(cmd_keep) for s in SIDES},
     }
@@ -308,7 +334,7 @@ def load_run(path: str | Path, accept_incomplete: bool = False) -> RunData:
     t_d, _f, names_d, pos_d = _concat(raw[DRIVER_TOPIC], DRIVER_TOPIC, path)
     t_r, _f, names_r, (vel_r,) = _concat(raw[DIFFERENTIAL_TOPIC], DIFFERENTIAL_TOPIC, path)
     t_w, _f, names_w, (vel_w, eff_w) = _concat(raw[WHEELS_TOPIC], WHEELS_TOPIC, path)
-    names_s, pos_s = _state_rows(raw[PLANT_STATE_TOPIC], state_keep, path)
+    names_s, pos_s = _state_rows(raw.pop(PLANT_STATE_TOPIC), state_keep, path)
     order_r = [names_r.index(w) for w in WHEEL_NAMES]
     order_w = [names_w.index(w) for w in WHEEL_NAMES]
     # the ticks the plant advanced: a graph may also have answered the final state (t_N)
