@@ -54,11 +54,13 @@ def assert_report_is_the_bags(bag: Path, n_ticks: int) -> list[str]:
     return problems
 
 
-#: How soon after a node is killed the plant must have stopped (s): its 1 s step timeout, plus
-#: 2 s for the scheduling delays of a loaded 2-core CI machine (the other test worker compiling
-#: kernels: a 1 s stall of every node at once was seen). Unloaded it stops about 1 s after the
-#: kill, within the README's 2 s.
-STOP_BOUND_S = 3.0
+#: How soon after a node is killed the plant must have stopped (s): its 1 s step timeout, up to
+#: 0.5 s for the recorder to acknowledge the per-period topics before the plant exits on the
+#: fault (ev_plant.plant_node: it logs the fault after that), plus 2 s for the scheduling delays
+#: of a loaded 2-core CI machine (the other test worker compiling kernels: a 1 s stall of every
+#: node at once was seen; 3.01 s once, with the bound at 3.0 s before the acknowledgement wait
+#: was counted). Unloaded it stops about 1 s after the kill, within the README's 2 s.
+STOP_BOUND_S = 3.5
 
 
 def assert_nothing_of_the_run_is_left(launcher_pid: int, run_files: set[str],
