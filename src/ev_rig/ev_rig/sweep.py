@@ -21,7 +21,7 @@ A sweep file (strictly validated; every error names the file and the key)::
     runs:                            # and/or an explicit list of runs (each a set of values)
       - {speed_controller: fl}
     record: none                     # bags: none (deleted after the analysis, recorded with
-                                     #   the scenario's profile, uncompressed), or kept under
+                                     #   the scenario's profile as a scratch bag), or kept under
                                      #   DIR/runs/ with the scenario's own profile
                                      #   (scenario) or the profile ticks, windows or full
     plots:                           # metrics against an axis, one line per value of `by`
