@@ -2,8 +2,9 @@
 
 A function compiled without NRT that returned an array would hand its caller a reference it
 never took (numba lets such a function return only one of its arguments), and the caller's
-release would free the array early. Every compiled function of the rig is checked after the
-runs that compile them: none of those without NRT returns an array, in any specialisation.
+release would free the array early; one with NRT that returned a new array to a caller
+without NRT would leak it, never released. So no compiled function of the rig returns an array,
+in any specialisation: each is checked after the runs that compile them.
 """
 from __future__ import annotations
 
@@ -76,7 +77,8 @@ def compile_everything_and_check() -> dict:
     """In a process with an empty cache (so that every function compiles here and its
     dispatcher holds its specialisations; one loaded from the cache as a callee's part does
     not): the warm-up, then runs of every law and speed loop, compiled and tick by tick. Returns
-    the functions without NRT that were checked and the specialisations that return arrays."""
+    the functions checked, those of them without NRT, and the specialisations that return
+    arrays."""
     import tempfile
     from pathlib import Path
 
@@ -91,29 +93,32 @@ def compile_everything_and_check() -> dict:
                                  speed_controller=speed))
             run(r, Path(tmp) / f'{torque}.mcap', progress=False)
             run(r, Path(tmp) / f'{torque}_py.mcap', progress=False, compiled=False)
-    checked, bad = set(), []
+    checked, without_nrt, bad = set(), set(), []
     for name, disp in _rig_dispatchers().items():
-        if disp.targetoptions.get('_nrt', True):
-            continue
         for sig in disp.nopython_signatures:
             checked.add(name)
+            if disp.targetoptions.get('_nrt', True) is False:
+                without_nrt.add(name)
             if _holds_array(sig.return_type):
                 bad.append(f'{name}{sig}')
-    return {'checked': sorted(checked), 'bad': bad}
+    return {'checked': sorted(checked), 'without_nrt': sorted(without_nrt), 'bad': bad}
 
 
-def test_no_function_without_nrt_returns_an_array(tmp_path):
+def test_no_compiled_function_returns_an_array(tmp_path):
     env = {**os.environ, 'NUMBA_CACHE_DIR': str(tmp_path / 'numba')}
     proc = subprocess.run([sys.executable, '-m', 'tests.ev_common.test_jit'], env=env,
                           cwd=REPO, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
     out = json.loads(proc.stdout.strip().splitlines()[-1])
-    assert not out['bad'], f'compiled without NRT, yet return arrays: {out["bad"]}'
-    # the check saw the kernel and the laws' parts, not an empty set
+    assert not out['bad'], f'compiled functions that return arrays: {out["bad"]}'
+    # the check saw the kernel and the laws' parts, not an empty set, and both kinds
     for hot in ('ev_plant.kernel.derivative', 'ev_plant.kernel.rk4_step',
                 'ev_plant.kernel.measure', 'ev_plant.mechanics.magic_formula',
                 'ev_controllers.dtc.dtc_estimate', 'ev_controllers.dtfc.dtfc_law'):
-        assert hot in out['checked'], hot
+        assert hot in out['without_nrt'], hot
+    for with_nrt in ('ev_plant.kernel.advance_tick', 'ev_controllers.dtnc.dtnc_law',
+                     'ev_rig.tick.fill_tick_frames'):
+        assert with_nrt in out['checked'] and with_nrt not in out['without_nrt'], with_nrt
 
 
 if __name__ == '__main__':
