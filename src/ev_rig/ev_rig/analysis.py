@@ -34,13 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ev_common.bag import (
-    BagError,
-    read_bag,
-    read_metadata,
-    read_topics,
-    recording_problems,
-)
+from ev_common.bag import BagError, read_bag, read_metadata, read_topics, recording_problems
 from ev_common.cdr import (
     NS_PER_S,
     decode_float64_multi_array,

@@ -557,10 +557,12 @@ def worker_config() -> dict:
     doc = read_yaml_mapping(config_dir() / 'dask' / 'rig-workers.yaml', 'Dask settings')
 
     def flat(prefix: str, value) -> dict:
-        if isinstance(value, dict):
-            return {k: v for key, sub in value.items() for k, v in flat(f'{prefix}{key}.', sub)
-                    .items()}
-        return {prefix[:-1]: value}
+        if not isinstance(value, dict):
+            return {prefix: value}
+        out = {}
+        for key, sub in value.items():
+            out.update(flat(f'{prefix}.{key}' if prefix else key, sub))
+        return out
     return flat('', doc)
 
 
