@@ -20,7 +20,7 @@ import pytest
 from numba.core import types
 from numba.core.registry import CPUDispatcher
 
-from ev_common.jit import jit, jit_nrt
+from ev_common.jit import jit_nrt
 
 REPO = Path(__file__).resolve().parents[2]
 RIG_PACKAGES = ('ev_common', 'ev_plant', 'ev_controllers', 'ev_driver', 'ev_rig')
@@ -66,13 +66,6 @@ def test_a_function_that_allocates_needs_nrt():
     assert jit_nrt(scratch)(3) == 0.0
 
 
-def test_the_kernel_is_compiled_without_reference_counting():
-    from ev_plant import kernel
-    for fn in (kernel.derivative, kernel.rk4_step, kernel.measure, kernel.record):
-        assert fn.targetoptions.get('_nrt') is False, fn.py_func.__name__
-    assert jit(lambda x: x).targetoptions.get('_nrt') is False
-
-
 def compile_everything_and_check() -> dict:
     """In a process with an empty cache (so that every function compiles here and its
     dispatcher holds its specialisations; one loaded from the cache as a callee's part does
@@ -80,7 +73,6 @@ def compile_everything_and_check() -> dict:
     the functions checked, those of them without NRT, and the specialisations that return
     arrays."""
     import tempfile
-    from pathlib import Path
 
     from ev_rig.runner import run
     from ev_rig.scenario import Scenario, resolve
