@@ -7,16 +7,20 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ev_common.cdr import (
     NS_PER_S,
     Float64MultiArrayEncoder,
     JointStateEncoder,
+    JointTrajectoryEncoder,
     compile_packer,
     decode_clock,
     decode_float64_multi_array,
     decode_joint_state,
     decode_joint_states,
+    decode_joint_trajectories,
+    decode_joint_trajectory,
     encode_clock,
     joint_state_layout,
 )
@@ -48,6 +52,49 @@ def test_joint_state_round_trips_with_rclpy(names, frame, lengths):
     t, f, n, p, v, e = decode_joint_state(theirs)
     assert (t, f, n) == (T_NS, frame, list(names))
     assert [p.tolist(), v.tolist(), e.tolist()] == arrays
+
+
+@pytest.mark.parametrize('names', [('fl', 'fr', 'rl', 'rr'), ('a',), ('left_wheel', 'x')])
+def test_joint_trajectory_round_trips_with_rclpy(names):
+    rng = np.random.default_rng(11)
+    vel, acc = (rng.normal(size=len(names)).tolist() for _ in range(2))
+    ours = JointTrajectoryEncoder(names).encode(T_NS, vel, acc)
+    msg = deserialize_message(ours, JointTrajectory)
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (12, 345_678_901)
+    assert msg.header.frame_id == '' and list(msg.joint_names) == list(names)
+    assert len(msg.points) == 1
+    pt = msg.points[0]
+    assert list(pt.positions) == [] and list(pt.effort) == []
+    assert list(pt.velocities) == vel and list(pt.accelerations) == acc
+    assert (pt.time_from_start.sec, pt.time_from_start.nanosec) == (0, 0)
+    # theirs, with two points and every array, through the general decoder
+    ref = JointTrajectory()
+    ref.header.stamp.sec, ref.header.stamp.nanosec = 12, 345_678_901
+    ref.header.frame_id = 'odom'
+    ref.joint_names = list(names)
+    ref.points = [JointTrajectoryPoint(positions=vel, velocities=acc, accelerations=vel,
+                                       effort=acc),
+                  JointTrajectoryPoint(velocities=vel)]
+    ref.points[1].time_from_start.sec, ref.points[1].time_from_start.nanosec = 2, 5
+    t, frame, got_names, points = decode_joint_trajectory(serialize_message(ref))
+    assert (t, frame, got_names) == (T_NS, 'odom', list(names))
+    assert [[a.tolist() for a in p[:4]] for p in points] == [[vel, acc, vel, acc],
+                                                             [[], vel, [], []]]
+    assert [p[4] for p in points] == [0, 2 * NS_PER_S + 5]
+
+
+def test_joint_trajectories_decode_in_one_pass_as_one_by_one():
+    enc = JointTrajectoryEncoder(('fl', 'fr', 'rl', 'rr'))
+    rng = np.random.default_rng(5)
+    vel, acc = rng.normal(size=(30, 4)), rng.normal(size=(30, 4))
+    msgs = [enc.encode(T_NS + k * 10_000_000, vel[k], acc[k]) for k in range(30)]
+    block = np.frombuffer(b''.join(msgs), dtype=np.uint8).reshape(30, -1)
+    t, names, v, a = decode_joint_trajectories(block)
+    assert names == ['fl', 'fr', 'rl', 'rr']
+    assert t.tolist() == [T_NS + k * 10_000_000 for k in range(30)]
+    assert np.array_equal(v, vel) and np.array_equal(a, acc)
+    one = [decode_joint_trajectory(m) for m in msgs]
+    assert np.array_equal(np.array([p[3][0][1] for p in one]), vel)
 
 
 def test_multi_array_round_trips_with_rclpy():

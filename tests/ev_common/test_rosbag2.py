@@ -52,27 +52,25 @@ def offered():
     """What rmw reports for a live publisher of the rig's QoS, one per message type:
     (QoS profile, type hash) by type name."""
     import rclpy
-    from rosgraph_msgs.msg import Clock
-    from sensor_msgs.msg import JointState
-    from std_msgs.msg import Float64MultiArray
 
-    from ev_common.ros import PUBLISH_QOS
+    from ev_common.ros import PUBLISH_QOS, message_class
+    types = sorted({t.type for t in TOPICS})
     rclpy.init()
     node = rclpy.create_node('rosbag2_reference')
     out = {}
     try:
-        for i, t in enumerate((JointState, Float64MultiArray, Clock)):
-            node.create_publisher(t, f'/rosbag2_reference_{i}', PUBLISH_QOS)
+        for i, t in enumerate(types):
+            node.create_publisher(message_class(t), f'/rosbag2_reference_{i}', PUBLISH_QOS)
         deadline = time.monotonic() + 10
-        while len(out) < 3 and time.monotonic() < deadline:
-            for i in range(3):
+        while len(out) < len(types) and time.monotonic() < deadline:
+            for i in range(len(types)):
                 for info in node.get_publishers_info_by_topic(f'/rosbag2_reference_{i}'):
                     out[info.topic_type] = (info.qos_profile, str(info.topic_type_hash))
             time.sleep(0.05)
     finally:
         node.destroy_node()
         rclpy.shutdown()
-    assert len(out) == 3, out
+    assert set(out) == set(types), out
     return out
 
 

@@ -32,3 +32,16 @@ def test_turn_closed_form(delta_deg):
 def test_nan_is_rejected():
     with pytest.raises(ValueError, match='non-finite'):
         wheel_speed_references(float('nan'), 0.0, P)
+
+
+@pytest.mark.parametrize('delta_deg', (0.0, 7.0, -7.0))
+def test_the_wheels_reference_rates_are_the_time_derivative(delta_deg):
+    """At a held steering angle eqs 20-22 are linear in V, so the map of the speed's rate is the
+    derivative of the wheels' references: against a central difference of the references
+    along V(t) = V + a t (exact for a linear map, to rounding)."""
+    delta, a, h = math.radians(delta_deg), 1.7, 1e-3
+    rates = wheel_speed_references(a, delta, P)
+    ahead = wheel_speed_references(V + a * h, delta, P)
+    behind = wheel_speed_references(V - a * h, delta, P)
+    for rate, up, down in zip(rates, ahead, behind):
+        assert rate == pytest.approx((up - down) / (2 * h), rel=1e-9)

@@ -1,5 +1,6 @@
 """Routes and traces: the paper's Table 2, the shipped cycles against their provenance, and
 named errors for bad files."""
+import dataclasses
 import hashlib
 import math
 from pathlib import Path
@@ -8,7 +9,14 @@ import numpy as np
 import pytest
 
 from ev_driver.driver import Driver
-from ev_driver.profiles import DATA_DIR, ProfileError, load_profile, load_route, load_trace
+from ev_driver.profiles import (
+    DATA_DIR,
+    ProfileError,
+    load_profile,
+    load_route,
+    load_trace,
+    speed_rate_m_per_s2,
+)
 
 KMH = 1 / 3.6
 
@@ -44,8 +52,77 @@ def test_reference_steps(route):
 
 
 def test_driver_command_channels(route):
-    cmd = Driver(route).command(6.0)
-    assert cmd == [50 * KMH, math.radians(7.0), 0.0, 0.0, 0.0, 0.0, 0.0]
+    cmd = Driver(route, 0.01).command(6.0)
+    assert cmd == [50 * KMH, 0.0, math.radians(7.0), 0.0, 0.0, 0.0, 0.0, 0.0]
+
+
+# --- the speed reference's rate over a vehicle period -------------------------------------
+TV = 0.01
+
+
+def _ramp_error(profile, t_j: float) -> float:
+    """Largest |v(t_j) + a (t - t_j) - v(t)| over the period's 1 ms ticks (m/s)."""
+    a = speed_rate_m_per_s2(profile, t_j, TV)
+    v0 = profile.setpoint(t_j).speed_m_per_s
+    return max(abs(v0 + a * (i * 1e-3) - profile.setpoint(t_j + i * 1e-3).speed_m_per_s)
+               for i in range(10))
+
+
+def test_the_rate_follows_a_trace_exactly_within_each_period():
+    """WLTC 3b is linear between its 1 Hz samples and every 10 ms period lies in one segment:
+    the rate is the segment's slope (closed form (v1 - v0) / 1 s) and the ramp it defines meets
+    the trace at every tick (to rounding: 1e-12 m/s)."""
+    tr = load_profile('wltc_class3b')
+    for k in range(0, 180_000, 997):            # 181 periods spread over the cycle
+        t_j = k * TV
+        seg = int(t_j)
+        slope = tr.speed_m_per_s[seg + 1] - tr.speed_m_per_s[seg]
+        assert speed_rate_m_per_s2(tr, t_j, TV) == pytest.approx(slope, abs=1e-9)
+        assert _ramp_error(tr, t_j) < 1e-12
+
+
+def test_the_rate_follows_a_route_ramp_and_leaves_a_step_a_step(route):
+    """The paper route's start ramp (0 -> 70 km/h over 2 s) has rate 35/3.6 m/s2 in each of
+    its periods; a period that starts at a step (4 s) has rate 0 and the new speed; a route
+    whose step falls inside a period holds that period (rate 0), the step landing at the next
+    period's start."""
+    assert speed_rate_m_per_s2(route, 1.0, TV) == pytest.approx(35 * KMH, rel=1e-12)
+    assert speed_rate_m_per_s2(route, 1.99, TV) == pytest.approx(35 * KMH, rel=1e-9)
+    assert _ramp_error(route, 1.99) < 1e-12
+    assert speed_rate_m_per_s2(route, 2.0, TV) == 0.0
+    assert speed_rate_m_per_s2(route, 3.99, TV) == 0.0       # ends at the step: 70 held
+    assert speed_rate_m_per_s2(route, 4.0, TV) == 0.0
+    assert route.setpoint(4.0).speed_m_per_s == pytest.approx(50 * KMH)
+    off = load_profile(DATA_DIR / 'paper_route.yaml')
+    off = dataclasses.replace(off, phases=(
+        dataclasses.replace(off.phases[0], t_end_s=2.005, speed_ramp_s=2.005),
+        *off.phases[1:]))
+    # the ramp's end inside a period (a kink, not a step): the secant, which meets the route
+    # at the period's end
+    v_2 = 70 * KMH * 2.0 / 2.005
+    assert speed_rate_m_per_s2(off, 2.0, TV) == pytest.approx((70 * KMH - v_2) / TV, rel=1e-9)
+    stepped = dataclasses.replace(off, phases=(
+        off.phases[0], dataclasses.replace(off.phases[1], t_end_s=4.005), *off.phases[2:]))
+    assert speed_rate_m_per_s2(stepped, 4.0, TV) == 0.0      # the step at 4.005 s is inside
+    assert stepped.setpoint(4.0).speed_m_per_s == pytest.approx(70 * KMH)
+    assert stepped.setpoint(4.01).speed_m_per_s == pytest.approx(50 * KMH)
+
+
+def test_a_step_in_a_csv_trace_is_a_step(tmp_path):
+    """Two rows at one time are a step: the speed jumps there (right-continuous), a period
+    that holds it has rate 0, a period that ends at it ramps to the speed before it."""
+    tr = load_trace(_write(tmp_path, 's.csv',
+                           'time_s,speed_m_per_s\n0,0\n1,1\n1.005,1\n1.005,5\n3,5\n'))
+    assert tr.reference_steps() == [(1.005, 1.0, 5.0)]
+    assert tr.setpoint(1.005).speed_m_per_s == 5.0
+    assert tr.setpoint(1.004).speed_m_per_s == pytest.approx(1.0)
+    assert speed_rate_m_per_s2(tr, 1.0, TV) == 0.0            # 1.005 s lies inside
+    assert speed_rate_m_per_s2(tr, 0.99, TV) == pytest.approx(1.0, rel=1e-9)
+    assert speed_rate_m_per_s2(tr, 0.995, TV) == pytest.approx(0.5, rel=1e-9)  # kink at 1 s
+    assert Driver(tr, TV).command(1.0)[:2] == [tr.setpoint(1.0).speed_m_per_s, 0.0]
+    ends = load_trace(_write(tmp_path, 'e.csv', 'time_s,speed_m_per_s\n0,0\n1,1\n1,5\n3,5\n'))
+    assert speed_rate_m_per_s2(ends, 0.99, TV) == pytest.approx(1.0, rel=1e-9)   # to 1 m/s
+    assert speed_rate_m_per_s2(ends, 1.0, TV) == 0.0
 
 
 def test_shipped_cycles_match_provenance_checksums():
@@ -91,8 +168,11 @@ def test_unknown_route_name_lists_the_shipped_ones():
 
 
 def test_trace_with_time_going_backwards_names_the_line(tmp_path):
-    p = _write(tmp_path, 'c.csv', 'time_s,speed_kmh\n0,0\n1,5\n1,6\n')
+    p = _write(tmp_path, 'c.csv', 'time_s,speed_kmh\n0,0\n1,5\n0.5,6\n')
     with pytest.raises(ProfileError, match=r'c.csv:4: time must increase'):
+        load_trace(p)
+    p = _write(tmp_path, 'e.csv', 'time_s,speed_kmh\n0,0\n1,5\n1,6\n1,7\n')
+    with pytest.raises(ProfileError, match=r'e.csv:5: a third sample at 1.0 s'):
         load_trace(p)
     with pytest.raises(ProfileError, match='header'):
         load_trace(_write(tmp_path, 'd.csv', 'seconds,kmh\n0,0\n'))

@@ -326,6 +326,7 @@ def test_nan_in_a_command_stops_the_plant_before_integrating(tmp_path):
     from rclpy.executors import SingleThreadedExecutor
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import JointTrajectory
 
     from ev_common import messages
     from ev_common.ros import LOOP_QOS, PUBLISH_QOS, stamp_ns
@@ -343,7 +344,7 @@ def test_nan_in_a_command_stops_the_plant_before_integrating(tmp_path):
     node.create_subscription(JointState, WHEELS_TOPIC,
                              lambda d: pub.publish(enc.encode(stamp_ns(d), params)), LOOP_QOS,
                              raw=True)
-    node.create_subscription(JointState, '/differential/wheel_speed_reference',
+    node.create_subscription(JointTrajectory, '/differential/wheel_speed_reference',
                              lambda d: None, LOOP_QOS, raw=True)
     node.create_subscription(Clock, CLOCK_TOPIC, lambda d: clocks.append(stamp_ns(d)),
                              LOOP_QOS, raw=True)

@@ -88,7 +88,7 @@ def test_replayed_bag_drives_the_differential_alone(graph_bag, tmp_path):
     """Replay the recorded driver commands (and /clock) into a lone differential node, in
     lockstep with its output: every reference it sends equals the recorded one, byte for
     byte."""
-    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import JointTrajectory
 
     from ev_common.ros import RECORD_QOS, stamp_ns
     from ev_common.topics import DIFFERENTIAL_TOPIC
@@ -96,7 +96,7 @@ def test_replayed_bag_drives_the_differential_alone(graph_bag, tmp_path):
     recorded = dict(read_bag(graph_bag).topic(DIFFERENTIAL_TOPIC))
     got = {}
     with spinning_node('replay_test_capture') as node:
-        node.create_subscription(JointState, DIFFERENTIAL_TOPIC,
+        node.create_subscription(JointTrajectory, DIFFERENTIAL_TOPIC,
                                  lambda d: got.setdefault(stamp_ns(d), d), RECORD_QOS, raw=True)
         logs = {n: (tmp_path / f'{n}.log').open('w') for n in ('differential', 'replay')}
         ed = subprocess.Popen(['bash', str(NODES / 'differential.sh')],
@@ -227,7 +227,7 @@ def test_driver_previews_one_vehicle_period_and_repeats_a_repeated_step(tmp_path
             os.killpg(drv.pid, signal.SIGINT)
             drv.wait(timeout=20)
     assert [stamp_ns(d) // 1_000_000 for d in got] == expected
-    core, enc = Driver(load_profile('paper_route')), messages.driver_encoder()
+    core, enc = Driver(load_profile('paper_route'), 0.01), messages.driver_encoder()
     assert all(d == enc.encode(stamp_ns(d), core.command(stamp_ns(d) * 1e-9)) for d in got)
 
 

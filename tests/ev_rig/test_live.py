@@ -132,13 +132,13 @@ def test_the_shipped_layout_is_current_and_names_real_fields():
     assert shipped == json.loads(json.dumps(layout(STATE_NAMES)))
     sizes = {PLANT_STATE_TOPIC: {'data': len(plant_state_names(STATE_NAMES, STATE_NAMES))},
              WHEELS_TOPIC: {'velocity': 4, 'effort': 4},
-             '/differential/wheel_speed_reference': {'velocity': 4},
+             '/differential/wheel_speed_reference': {'points[0].velocities': 4},
              '/inverter/left/command': {'position': len(command_names('dtc'))},
              '/driver/command': {'position': len(DRIVER_CHANNELS)}}
     assert command_names('dtc')[4] == PARAM_NAMES[4] == 'torque_band_n_m'
     paths = re.findall(r'"value": "([^"]+)"', json.dumps(shipped))
     assert len(paths) > 15
     for p in paths:
-        topic, field, index = re.fullmatch(r'(/[\w/]+)\.(\w+)\[(\d+)\]', p).groups()
+        topic, field, index = re.fullmatch(r'(/[\w/]+)\.([\w.\[\]]+)\[(\d+)\]', p).groups()
         assert topic in {t.name for t in TOPICS}, p
         assert int(index) < sizes[topic][field], p

@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 from ev_common.bag import read_bag
-from ev_common.topics import SWITCHING_MODE_TOPICS, TOPICS
+from ev_common.topics import CONTRACT_VERSION, SWITCHING_MODE_TOPICS, TOPICS
 from ev_driver.profiles import DATA_DIR
 from ev_plant.host import PlantHost
 from ev_plant.plant import PlantError
@@ -318,7 +318,8 @@ def test_a_bag_of_another_contract_is_named(tmp_path):
         for topic, msgs in read_bag(good).messages.items():
             for t, data in msgs:
                 bag.write(topic, t, data)
-    with pytest.raises(BagError, match='written with topic contract v1; this rig reads v2'):
+    with pytest.raises(BagError, match=f'written with topic contract v1; this rig reads '
+                                       f'v{CONTRACT_VERSION}'):
         load_run(old)
 
 

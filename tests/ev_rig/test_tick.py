@@ -159,7 +159,7 @@ def _ready(law='dtc'):
 def test_where_the_compiled_tick_stops_the_python_loops_error_is_raised():
     """A state that is not finite, and a speed reference that is not: the compiled call stops
     before the tick and the runner raises what the Python loop raises there, word for word."""
-    driver = [0.0] * 8
+    driver = [0.0] * 9
     # a non-finite state: the plant's own error, by the same time
     r, host, controllers = _ready()
     host.plant.state[VX] = np.inf
@@ -174,15 +174,17 @@ def test_where_the_compiled_tick_stops_the_python_loops_error_is_raised():
     r, host, controllers = _ready()
     host.plant.state[VX] = np.inf
     fast = CompiledTick(host, controllers, 10)
-    status, done = fast.advance(10, driver, 1.0, 1.0, 0, 1_000_000)
+    refs = {'left': (1.0, 0.0), 'right': (1.0, 0.0)}
+    status, done = fast.advance(10, driver, refs['left'], refs['right'], 0, 1_000_000)
     assert (status, done) == (PLANT_NOT_FINITE, 0)
     with pytest.raises(PlantError) as err:
-        _raise_stop(fast, controllers, status, 1.0, 1.0)
+        _raise_stop(fast, controllers, status, refs, 0)
     assert str(err.value) == expected
     # a non-finite speed reference on the right: the PI names it
     r, host, controllers = _ready()
     fast = CompiledTick(host, controllers, 10)
-    status, done = fast.advance(10, driver, 1.0, float('nan'), 0, 1_000_000)
+    refs = {'left': (1.0, 0.0), 'right': (float('nan'), 0.0)}
+    status, done = fast.advance(10, driver, refs['left'], refs['right'], 0, 1_000_000)
     assert (status, done, fast.stopped_side()) == (SPEED_ERROR, 0, 'right')
     with pytest.raises(ValueError, match='speed PI: non-finite speed error from reference nan'):
-        _raise_stop(fast, controllers, status, 1.0, float('nan'))
+        _raise_stop(fast, controllers, status, refs, 0)

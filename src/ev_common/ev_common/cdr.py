@@ -86,6 +86,24 @@ def joint_state_layout(names: Sequence[str], frame_id: str, n_position: int, n_v
     return lay
 
 
+def joint_trajectory_layout(names: Sequence[str], n_velocities: int, n_accelerations: int
+                            ) -> Layout:
+    """trajectory_msgs/msg/JointTrajectory with one point: no positions or efforts, the
+    point's velocities and accelerations, time_from_start 0."""
+    lay = Layout()
+    lay.stamp()
+    lay.string('')
+    lay.const('I', 4, len(names))
+    for n in names:
+        lay.string(n)
+    lay.const('I', 4, 1)                  # one point
+    for n in (0, n_velocities, n_accelerations, 0):
+        lay.f64_sequence(n)
+    lay.const('i', 4, 0)                  # time_from_start: sec, nanosec
+    lay.const('I', 4, 0)
+    return lay
+
+
 def multi_array_layout(row_label: str, column_label: str, rows: int, columns: int) -> Layout:
     lay = Layout()
     lay.const('I', 4, 2)
@@ -267,6 +285,20 @@ class JointStateEncoder:
         return self._pack(split_stamp(t_ns), *groups)
 
 
+class JointTrajectoryEncoder:
+    """trajectory_msgs/msg/JointTrajectory of one point with fixed joint names
+    (:func:`joint_trajectory_layout`): ``encode(t_ns, velocities, accelerations)``."""
+
+    def __init__(self, names: Sequence[str]) -> None:
+        self.layout = joint_trajectory_layout(names, len(names), len(names))
+        self.names = tuple(names)
+        self._pack = compile_packer([self.layout])
+
+    def encode(self, t_ns: int, velocities: Sequence[float],
+               accelerations: Sequence[float]) -> bytes:
+        return self._pack(split_stamp(t_ns), velocities, accelerations)
+
+
 class Float64MultiArrayEncoder:
     """std_msgs/msg/Float64MultiArray of a 2-D (rows x columns) array, row-major.
 
@@ -350,6 +382,52 @@ def decode_joint_state(data: bytes) -> tuple[int, str, list[str], np.ndarray, np
     frame = r.string()
     names = [r.string() for _ in range(r.u32())]
     return (sec * NS_PER_S + nsec, frame, names, r.f64_seq(), r.f64_seq(), r.f64_seq())
+
+
+def decode_joint_trajectory(data: bytes) -> tuple[int, str, list[str], list[tuple]]:
+    """(t_ns, frame_id, joint_names, points), each point (positions, velocities,
+    accelerations, effort, time_from_start in ns)."""
+    r = _Reader(data)
+    sec = r.i32()
+    nsec = r.u32()
+    frame = r.string()
+    names = [r.string() for _ in range(r.u32())]
+    points = []
+    for _ in range(r.u32()):
+        arrays = [r.f64_seq() for _ in range(4)]
+        d_sec = r.i32()
+        points.append((*arrays, d_sec * NS_PER_S + r.u32()))
+    return sec * NS_PER_S + nsec, frame, names, points
+
+
+def decode_joint_trajectories(block: np.ndarray) -> tuple[np.ndarray, list[str], np.ndarray,
+                                                          np.ndarray]:
+    """Many one-point JointTrajectory messages of one topic and one length, as a (messages,
+    bytes) uint8 array (:func:`ev_common.bag.read_topics`): (t_ns, joint_names, the point's
+    velocities and accelerations, one row per message), in one vectorised pass."""
+    first = block[0].tobytes()
+    _t, _frame, names, points = decode_joint_trajectory(first)
+    if len(points) != 1:
+        raise ValueError(f'expected one-point JointTrajectory messages, got {len(points)} points')
+    r = _Reader(first)
+    r.i32(), r.u32(), r.string()
+    for _ in range(r.u32()):
+        r.string()
+    r.u32()
+    offsets = []
+    for _ in range(4):
+        cnt = r.u32()
+        if cnt:
+            r.align(8)
+        offsets.append((4 + r.pos, cnt))
+        r.pos += 8 * cnt
+    head_end = offsets[0][0]
+    if not np.all(block[:, 12:head_end] == block[0, 12:head_end]):
+        raise ValueError('JointTrajectory messages of one topic have different joint names')
+    sec = block[:, 4:8].copy().view('<i4').ravel().astype(np.int64)
+    nsec = block[:, 8:12].copy().view('<u4').ravel().astype(np.int64)
+    vel, acc = (block[:, off:off + 8 * cnt].copy().view('<f8') for off, cnt in offsets[1:3])
+    return sec * NS_PER_S + nsec, names, vel, acc
 
 
 class JointStateDecoder:

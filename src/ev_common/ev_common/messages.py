@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Sequence
 
-from ev_common.cdr import Float64MultiArrayEncoder, JointStateEncoder
+from ev_common.cdr import Float64MultiArrayEncoder, JointStateEncoder, JointTrajectoryEncoder
 from ev_common.topics import (
     DRIVER_CHANNELS,
     MEASUREMENT_CHANNELS,
@@ -21,9 +21,10 @@ def driver_encoder() -> JointStateEncoder:
     return JointStateEncoder(DRIVER_CHANNELS, n_position=len(DRIVER_CHANNELS))
 
 
-def reference_encoder() -> JointStateEncoder:
-    """/differential/wheel_speed_reference: velocity per wheel fl fr rl rr."""
-    return JointStateEncoder(WHEEL_NAMES, n_velocity=len(WHEEL_NAMES))
+def reference_encoder() -> JointTrajectoryEncoder:
+    """/differential/wheel_speed_reference: one point, velocities (the wheel speed references
+    at the period's start) and accelerations (their rates), fl fr rl rr."""
+    return JointTrajectoryEncoder(WHEEL_NAMES)
 
 
 def command_encoder(law_name: str, param_names: Sequence[str]) -> JointStateEncoder:

@@ -6,6 +6,7 @@ byte for byte what the composed runner records, and no time goes to building rcl
 """
 from __future__ import annotations
 
+import importlib
 import os
 import sys
 from pathlib import Path
@@ -56,6 +57,13 @@ EXIT_OK, EXIT_CONFIG, EXIT_FAULT, EXIT_STOPPED = 0, 2, 3, 4
 EXIT_STATUS_MARK = 'exit status: '
 #: The parameter through which the launcher tells a node when the run ends.
 RUN_END_PARAM = 'run_end_s'
+
+
+def message_class(type_name: str) -> type:
+    """The rclpy message class of an interface name (``sensor_msgs/msg/JointState``, a topic's
+    type in ev_common.topics or a bag's schema name)."""
+    pkg, kind, name = type_name.split('/')
+    return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
 
 
 class NodeFault(RuntimeError):

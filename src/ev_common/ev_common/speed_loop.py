@@ -34,6 +34,22 @@ class CompiledSpeedLoop:
     table: np.ndarray
 
 
+def _reference_at(reference, rate, elapsed_ns):
+    return reference + rate * (elapsed_ns * 1e-9)
+
+
+#: The speed reference of a tick ``elapsed_ns`` (integer ns) after the start of its vehicle
+#: period, from the period's reference and rate (/differential/wheel_speed_reference):
+#:
+#:     omega*(t_k) = omega*(t_j) + a (t_k - t_j)
+#:
+#: so that a ramp of the drive cycle is followed within the period and a step stays a step
+#: (its period has rate 0, ev_driver.profiles.speed_rate_m_per_s2). The inverter controller
+#: node, the composed runner and its compiled tick call this one function; on arrays (the
+#: analysis) its ``py_func`` gives the same floats.
+reference_at = jit_inline(_reference_at)
+
+
 @jit_inline
 def py_min(a, b):
     """Python's ``min(a, b)`` on floats, exactly (the first unless the second is smaller),

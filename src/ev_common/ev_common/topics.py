@@ -6,6 +6,8 @@ This module is the one place that defines it; docs/topics.md is generated from :
 travel as *named channels* in a ``sensor_msgs/msg/JointState``: ``name[i]`` is the channel
 (with its unit in the name) and ``position[i]`` its value; per-wheel signals use the wheel names
 fl, fr, rl, rr with ``velocity`` in rad/s and ``effort`` in N m, as JointState means them.
+A reference with its rate is a one-point ``trajectory_msgs/msg/JointTrajectory`` (velocities
+and accelerations of the wheels), the standard message of a setpoint with its derivative.
 What only the recorder reads travels in blocks, one message per vehicle period: a
 ``std_msgs/msg/Float64MultiArray`` of rows (ticks, or switching periods) whose ``dim[1].label``
 names the columns, the first being ``t_s``.
@@ -20,10 +22,13 @@ from __future__ import annotations
 
 import dataclasses
 
-#: The contract's version, in every bag's metadata (``rig.contract``): 2 is the multi-rate
-#: contract (vehicle-rate driver and differential, the plant's state and samples per vehicle
-#: period); 1 had every topic per tick. The analysis refuses bags of another version.
-CONTRACT_VERSION = 2
+#: The contract's version, in every bag's metadata (``rig.contract``): 3 is the multi-rate
+#: contract whose vehicle-rate references carry their rate over the period (the driver's speed
+#: reference rate, the differential's wheel speed references as a one-point trajectory with
+#: accelerations), so that the tick-rate speed loops follow a ramp within the period; 2 held
+#: the references as a staircase; 1 had every topic per tick. The analysis refuses bags of
+#: another version.
+CONTRACT_VERSION = 3
 
 WHEEL_NAMES = ('fl', 'fr', 'rl', 'rr')
 SIDES = ('left', 'right')
@@ -31,6 +36,7 @@ SIDES = ('left', 'right')
 SIDE_WHEELS = {'left': ('fl', 'rl'), 'right': ('fr', 'rr')}
 
 JOINT_STATE = 'sensor_msgs/msg/JointState'
+JOINT_TRAJECTORY = 'trajectory_msgs/msg/JointTrajectory'
 MULTI_ARRAY = 'std_msgs/msg/Float64MultiArray'
 CLOCK = 'rosgraph_msgs/msg/Clock'
 
@@ -38,7 +44,10 @@ CLOCK = 'rosgraph_msgs/msg/Clock'
 #: this tuple is a ``surface_index_<wheel>`` channel of /driver/command.
 SURFACE_NAMES = ('default', 'dry', 'wet', 'snow', 'ice')
 #: Channels of /driver/command (position[i]): the surface under each wheel, fl fr rl rr, last.
-DRIVER_CHANNELS = ('speed_reference_m_per_s', 'steering_angle_rad', 'grade_rad',
+#: ``speed_reference_rate_m_per_s2`` is the speed reference's rate over the vehicle period the
+#: command starts (ev_driver.profiles: 0 over a period that holds a step).
+DRIVER_CHANNELS = ('speed_reference_m_per_s', 'speed_reference_rate_m_per_s2',
+                   'steering_angle_rad', 'grade_rad',
                    *(f'surface_index_{w}' for w in WHEEL_NAMES))
 #: The last two channels of /inverter/<side>/command, after the law's parameters: friction
 #: brake torque of the side's front and rear wheel (N m at the wheel, >= 0).
@@ -150,12 +159,16 @@ TOPICS: tuple[Topic, ...] = (
     Topic(CLOCK_TOPIC, CLOCK, 'clock', 's', 'per vehicle period Tv (at its start; also t_0)',
           'plant', 'driver (and any node on sim time)', 'vehicle_state'),
     Topic(DRIVER_TOPIC, JOINT_STATE, 'name/position: ' + ', '.join(DRIVER_CHANNELS),
-          'm/s, rad (> 0 turns right), rad (> 0 uphill), index into SURFACE_NAMES per wheel',
+          'm/s, m/s2 (over the period; 0 over a period with a step), rad (> 0 turns right), '
+          'rad (> 0 uphill), index into SURFACE_NAMES per wheel',
           'per vehicle period Tv (at its start; sent one period ahead)', 'driver',
           'differential, plant (held for the period)', 'vehicle_input'),
-    Topic(DIFFERENTIAL_TOPIC, JOINT_STATE, 'name: fl fr rl rr; velocity: wheel speed reference',
-          'rad/s', 'per vehicle period Tv (at its start)', 'differential',
-          'inverter controllers (held for the period)', 'vehicle_input'),
+    Topic(DIFFERENTIAL_TOPIC, JOINT_TRAJECTORY, 'joint_names: fl fr rl rr; one point: '
+          'velocities: wheel speed reference at the period\'s start, accelerations: its rate '
+          'over the period, time_from_start 0; the reference at tick t_k of the period is '
+          'velocity + acceleration (t_k - t_j)', 'rad/s, rad/s2',
+          'per vehicle period Tv (at its start)', 'differential',
+          'inverter controllers (a ramp over the period)', 'vehicle_input'),
     *(Topic(command_topic(side), JOINT_STATE,
             'header.frame_id: law name; name/position: the law\'s parameters (torque '
             'references of the front and rear motor first), then '

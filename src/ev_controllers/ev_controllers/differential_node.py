@@ -2,8 +2,9 @@
 
 On every /driver/command (stamp t_j, one per vehicle period Tv) it publishes
 /differential/wheel_speed_reference stamped t_j: one reference per side, the same for the front
-and rear wheel, held by the inverter controllers for the period's ticks. Parameters: the
-``differential`` section of ros2_ws/config/controllers.yaml.
+and rear wheel, with its rate over the period (a one-point JointTrajectory: velocities and
+accelerations), which the inverter controllers follow as a ramp over the period's ticks.
+Parameters: the ``differential`` section of ros2_ws/config/controllers.yaml.
 """
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ import sys
 
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
 
 from ev_common import messages
 from ev_common.cdr import decode_joint_state
@@ -30,6 +32,7 @@ from ev_controllers.differential import wheel_speed_references
 from ev_controllers.params import DifferentialParams
 
 _I_SPEED = DRIVER_CHANNELS.index('speed_reference_m_per_s')
+_I_RATE = DRIVER_CHANNELS.index('speed_reference_rate_m_per_s2')
 _I_STEER = DRIVER_CHANNELS.index('steering_angle_rad')
 
 
@@ -41,7 +44,7 @@ class DifferentialNode(Node):
         self._run_end = RunEnd(self, declare(self, 'tv_s', 0.01, 'vehicle period (s): the '
                                              'rate of the driver\'s commands'))
         self._enc = messages.reference_encoder()
-        self._pub = publisher(self, JointState, DIFFERENTIAL_TOPIC)
+        self._pub = publisher(self, JointTrajectory, DIFFERENTIAL_TOPIC)
         self.create_subscription(JointState, DRIVER_TOPIC, self._on_command, LOOP_QOS, raw=True)
         self._last = (None, b'')
 
@@ -56,9 +59,12 @@ class DifferentialNode(Node):
                                 f'{list(DRIVER_CHANNELS)}')
             try:
                 left, right = wheel_speed_references(pos[_I_SPEED], pos[_I_STEER], self.params)
+                a_left, a_right = wheel_speed_references(pos[_I_RATE], pos[_I_STEER],
+                                                         self.params)
             except ValueError as exc:
                 raise NodeFault(f'differential: {exc} at t = {t_ns * 1e-9:.6f} s') from None
-            self._last = (t_ns, self._enc.encode(t_ns, (), (left, right, left, right)))
+            self._last = (t_ns, self._enc.encode(t_ns, (left, right, left, right),
+                                                 (a_left, a_right, a_left, a_right)))
         self._pub.publish(self._last[1])
 
 

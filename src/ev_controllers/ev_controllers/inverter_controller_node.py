@@ -1,8 +1,9 @@
 """Inverter controller node, started twice (``side`` = left or right).
 
 When the plant's wheel speeds for a step (stamp t_k) and the wheel speed reference of its
-vehicle period (stamp t_k - (t_k mod Tv): the differential runs at the vehicle period and the
-reference is held between) are in, it runs the speed loop of its two motors once and publishes
+vehicle period (stamp t_j = t_k - (t_k mod Tv): the differential runs at the vehicle period)
+are in, it runs the speed loop of its two motors once on the reference at t_k (the period's
+reference and rate, ev_common.speed_loop.reference_at) and publishes
 /inverter/<side>/command stamped t_k: the switching law's name (frame_id) and parameters,
 torque references first. In tick mode the plant evaluates that law every Ts. A repeated step
 re-sends the cached command; the loop never runs twice for one step. Parameters: the
@@ -17,9 +18,10 @@ import sys
 
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
 
 from ev_common import messages
-from ev_common.cdr import JointStateDecoder
+from ev_common.cdr import JointStateDecoder, decode_joint_trajectory
 from ev_common.config import CONTROLLER_FILE_NODES, ConfigError
 from ev_common.ros import (
     LOOP_QOS,
@@ -30,6 +32,7 @@ from ev_common.ros import (
     publisher,
     run_node,
 )
+from ev_common.speed_loop import reference_at
 from ev_common.switching import N_MEAS
 from ev_common.topics import (
     DIFFERENTIAL_TOPIC,
@@ -74,7 +77,7 @@ class InverterControllerNode(Node):
         self._i = tuple(WHEEL_NAMES.index(w) for w in SIDE_WHEELS[side])
         self._i_ref = WHEEL_NAMES.index(SIDE_WHEELS[side][0])
         self._pub = publisher(self, JointState, command_topic(side))
-        self.create_subscription(JointState, DIFFERENTIAL_TOPIC, self._on_ref, LOOP_QOS,
+        self.create_subscription(JointTrajectory, DIFFERENTIAL_TOPIC, self._on_ref, LOOP_QOS,
                                  raw=True)
         self.create_subscription(JointState, WHEELS_TOPIC, self._on_wheels, LOOP_QOS, raw=True)
         if exchange == 'switching':
@@ -91,9 +94,9 @@ class InverterControllerNode(Node):
                                      LOOP_QOS, raw=True)
             self._last_sw = (None, b'')
             self._last_law: bytes | None = None
-        self._refs: dict[int, float] = {}      # references run a vehicle period ahead
-        self._dec_ref, self._dec_wheels, self._dec_meas = (JointStateDecoder().decode
-                                                           for _ in range(3))
+        #: (reference, rate) by period start: references run a vehicle period ahead
+        self._refs: dict[int, tuple[float, float]] = {}
+        self._dec_wheels, self._dec_meas = (JointStateDecoder().decode for _ in range(2))
         self._wheels: tuple | None = None
         self._last = (None, b'')
         self._run_end = RunEnd(self, tc_s)
@@ -102,8 +105,9 @@ class InverterControllerNode(Node):
         return self._run_end.unfinished(self._last[0])
 
     def _on_ref(self, data: bytes) -> None:
-        t_ns, _f, _n, _p, vel, _e = self._dec_ref(data)
-        self._refs[t_ns] = float(vel[self._i_ref])
+        t_ns, _f, _n, points = decode_joint_trajectory(data)
+        _p, vel, acc, _e, _d = points[0]
+        self._refs[t_ns] = (float(vel[self._i_ref]), float(acc[self._i_ref]))
         if self._wheels is not None and self._wheels[0] != self._last[0]:
             # a step that waited for this reference (normally it came a period ahead, and a
             # step already answered is not answered again)
@@ -141,7 +145,9 @@ class InverterControllerNode(Node):
         if t_ns != self._last[0]:
             if self._last[0] is not None and t_ns < self._last[0]:
                 return              # an old step: its answer went out already
-            command = self.core.tick(self._refs[t_ref], self._wheels[1], self._wheels[2])
+            ref, rate = self._refs[t_ref]
+            command = self.core.tick(reference_at(ref, rate, t_ns - t_ref), self._wheels[1],
+                                     self._wheels[2])
             self._last = (t_ns, self._enc.encode(t_ns, command))
             for old in [t for t in self._refs if t < t_ref]:
                 del self._refs[old]

@@ -1,15 +1,15 @@
 """Driver node: plays a route or drive cycle on simulated time.
 
 The driver runs at the vehicle period Tv. On every /clock from the plant (stamp t_j, one per
-vehicle period) it publishes /driver/command stamped t_j + Tv: speed reference, steering
-angle, grade and surface (ev_common.topics), one period ahead. The command depends on
-simulated time only, so previewing it takes the driver and the electronic differential off the
-lockstep's critical path: when the plant starts period t_j, the references for t_j are already
-at the controllers, and the plant waits for the controllers alone. The first clock (t_0) is
-also answered with t_0's own command. A repeated stamp (the plant re-sends a step whose inputs
-are missing) re-sends both cached commands. Parameters: ``route``
-(ros2_ws/config/driver.yaml) and ``tv_s``, the vehicle period of plant.yaml's ``sim`` (passed
-by the launcher).
+vehicle period) it publishes /driver/command stamped t_j + Tv: speed reference and its rate
+over the period, steering angle, grade and surface (ev_common.topics), one period ahead. The
+command depends on simulated time only, so previewing it takes the driver and the electronic
+differential off the lockstep's critical path: when the plant starts period t_j, the
+references for t_j are already at the controllers, and the plant waits for the controllers
+alone. The first clock (t_0) is also answered with t_0's own command. A repeated stamp (the
+plant re-sends a step whose inputs are missing) re-sends both cached commands. Parameters:
+``route`` (ros2_ws/config/driver.yaml) and ``tv_s``, the vehicle period of plant.yaml's
+``sim`` (passed by the launcher).
 """
 from __future__ import annotations
 
@@ -33,14 +33,14 @@ class DriverNode(Node):
         super().__init__('driver')
         route = declare(self, 'route', 'paper_route',
                         'shipped route/cycle name or a .yaml route / .csv trace path')
-        try:
-            self.driver = Driver(load_profile(route))
-        except ConfigError as exc:
-            raise ConfigError(f'node driver: parameter route: {exc}') from None
-        tv_s = declare(self, 'tv_s', 0.01, 'vehicle period (s): the rate of the commands and '
-                       'the preview step')
+        tv_s = declare(self, 'tv_s', 0.01, 'vehicle period (s): the rate of the commands, the '
+                       'span of their speed rate and the preview step')
         if not tv_s > 0.0:
             raise ConfigError(f'node driver: parameter tv_s must be > 0, got {tv_s!r}')
+        try:
+            self.driver = Driver(load_profile(route), tv_s)
+        except ConfigError as exc:
+            raise ConfigError(f'node driver: parameter route: {exc}') from None
         self.tv_ns = int(round(tv_s * 1e9))
         self._run_end = RunEnd(self, tv_s)
         self._enc = messages.driver_encoder()

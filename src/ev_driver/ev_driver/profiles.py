@@ -1,11 +1,14 @@
 """What the driver follows: routes (phases with speed, steering, grade, surface) and 1 Hz speed
-traces (drive cycles). Both give a :class:`Setpoint` for any time, in SI units.
+traces (drive cycles). Both give a :class:`Setpoint` for any time, in SI units, and the speed
+reference's rate over a span of time (:func:`speed_rate_m_per_s2`).
 
 A route is a YAML file (``data/paper_route.yaml`` documents the format); a trace is a CSV file
 with a header ``time_s,<speed column>`` where the speed column is ``speed_kmh``,
-``speed_km_per_h`` or ``speed_m_per_s``, one row per sample, time strictly increasing. Between
+``speed_km_per_h`` or ``speed_m_per_s``, one row per sample, time increasing. Between
 samples the speed is interpolated linearly (the regulation's traces are defined as piecewise
-linear between their 1 Hz points); steering and grade are zero and the surface is the default.
+linear between their 1 Hz points); two rows at the same time are a step (the first row ends the
+segment before it, the second starts the one after); steering and grade are zero and the
+surface is the default.
 
 Surfaces are per wheel (fl, fr, rl, rr): a route phase gives one surface for all four wheels or
 one per wheel (a mu-split), and a route's ``patches`` put given wheels on another surface for a
@@ -47,6 +50,38 @@ class Profile(Protocol):
     def duration_s(self) -> float: ...
 
     def setpoint(self, t_s: float) -> Setpoint: ...
+
+    def reference_steps(self) -> list[tuple[float, float, float]]: ...
+
+
+#: Steps closer than this to either end of a span are at its end, not inside it (s): below the
+#: rig's 1 ns time resolution, above the rounding of a time in ns converted to seconds.
+STEP_EDGE_S = 1e-9
+
+
+def speed_rate_m_per_s2(profile: Profile, t_s: float, span_s: float) -> float:
+    """The speed reference's rate over [t, t + span) (m/s2): the secant
+
+        a = (v(t + span-) - v(t)) / span
+
+    with v(t + span-) the speed just before t + span (a step there belongs to the next span),
+    exact where the profile is linear over the span (a trace's segment, a route's ramp), so
+    that v(t) + a (t' - t) follows the profile over the span. A span that holds a step of the
+    speed (inside it, not at its start) has rate 0: it holds v(t), and the step lands at the
+    next span's start, a step as it is. The driver sends it with each vehicle period's
+    command; the electronic differential turns it into the wheels' reference rates."""
+    if not span_s > 0.0:
+        raise ValueError(f'speed rate: the span must be > 0 s, got {span_s!r}')
+    t_end = t_s + span_s
+    v_end = None
+    for t_step, before, _after in profile.reference_steps():
+        if t_s + STEP_EDGE_S < t_step < t_end - STEP_EDGE_S:
+            return 0.0
+        if abs(t_step - t_end) <= STEP_EDGE_S:
+            v_end = before
+    if v_end is None:
+        v_end = profile.setpoint(t_end).speed_m_per_s
+    return (v_end - profile.setpoint(t_s).speed_m_per_s) / span_s
 
 
 @dataclasses.dataclass(frozen=True)
@@ -116,6 +151,7 @@ class Route:
         # derived once from the frozen phases (they cannot change, so these cannot go stale)
         object.__setattr__(self, '_ends', tuple(ph.t_end_s for ph in self.phases))
         object.__setattr__(self, '_starts', (0.0,) + self._ends[:-1])
+        object.__setattr__(self, '_steps', self._find_steps())
         t_prev = 0.0
         for i, ph in enumerate(self.phases):
             require(ph.t_end_s > t_prev, f'phases[{i}].t_end_s',
@@ -167,13 +203,16 @@ class Route:
 
     def reference_steps(self) -> list[tuple[float, float, float]]:
         """(time, speed before, speed after) in s and m/s of every step change of the speed."""
+        return list(self._steps)
+
+    def _find_steps(self) -> tuple[tuple[float, float, float], ...]:
         steps = []
         for i, ph in enumerate(self.phases):
             v_prev = self.phases[i - 1].speed_km_per_h if i > 0 else 0.0
             if ph.speed_ramp_s == 0.0 and ph.speed_km_per_h != v_prev:
-                steps.append((self.phase_starts_s[i], v_prev * M_PER_S_PER_KM_PER_H,
+                steps.append((self._starts[i], v_prev * M_PER_S_PER_KM_PER_H,
                               ph.speed_km_per_h * M_PER_S_PER_KM_PER_H))
-        return steps
+        return tuple(steps)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -204,8 +243,15 @@ class SpeedTrace:
             v = vs[j] + (vs[j + 1] - vs[j]) * (t_s - ts[j]) / (ts[j + 1] - ts[j])
         return Setpoint(v, 0.0, 0.0, (0, 0, 0, 0))
 
+    def __post_init__(self) -> None:
+        ts, vs = self.time_s, self.speed_m_per_s
+        # derived once from the frozen samples (they cannot change, so this cannot go stale)
+        object.__setattr__(self, '_steps', tuple(
+            (ts[j], vs[j], vs[j + 1]) for j in range(len(ts) - 1) if ts[j + 1] == ts[j]))
+
     def reference_steps(self) -> list[tuple[float, float, float]]:
-        return []
+        """(time, speed before, speed after) of each step (two samples at one time)."""
+        return list(self._steps)
 
 
 class ProfileError(ConfigError):
@@ -280,8 +326,11 @@ def load_trace(path: str | Path) -> SpeedTrace:
             raise ProfileError(f'{path}:{n}: expected two numbers, got {row}') from None
         if not (math.isfinite(ti) and math.isfinite(vi)) or vi < 0.0:
             raise ProfileError(f'{path}:{n}: time and speed must be finite, speed >= 0: {row}')
-        if t and ti <= t[-1]:
+        if t and ti < t[-1]:
             raise ProfileError(f'{path}:{n}: time must increase, {ti} s follows {t[-1]} s')
+        if len(t) >= 2 and ti == t[-1] == t[-2]:
+            raise ProfileError(f'{path}:{n}: a third sample at {ti} s (two samples at one '
+                               'time are a step; three are not defined)')
         t.append(ti)
         v.append(vi)
     if len(t) < 2:

@@ -40,8 +40,10 @@ from ev_common.cdr import (
     decode_float64_multi_array,
     decode_float64_multi_arrays,
     decode_joint_states,
+    decode_joint_trajectories,
 )
 from ev_common.config import safe_load
+from ev_common.speed_loop import reference_at
 from ev_common.topics import (
     BRAKE_CHANNELS,
     CONTRACT_VERSION,
@@ -173,8 +175,10 @@ class RunData:
 
     metadata: dict
     t_cmd: np.ndarray
+    #: the driver's channels at each tick: its vehicle period's, held, but the speed reference,
+    #: which is the period's ramp at the tick (ev_common.speed_loop.reference_at)
     driver: dict[str, np.ndarray]
-    wheel_ref: np.ndarray            # (ticks, 4) rad/s, fl fr rl rr
+    wheel_ref: np.ndarray            # (ticks, 4) rad/s, fl fr rl rr: the ramp at each tick
     t_plant: np.ndarray
     wheel_speed: np.ndarray          # (ticks + 1, 4)
     wheel_torque: np.ndarray
@@ -220,6 +224,13 @@ def _joint_states(keep: tuple[str, ...] | None = None, fields: str = 'position')
         arrays = {'position': pos, 'velocity': vel, 'effort': eff}
         return t, frame, names, tuple(arrays[f] for f in fields.split('+'))
     return decode
+
+
+def _trajectories(block):
+    """A chunk decoder of one-point JointTrajectory messages: (t_ns, '', joint names,
+    (velocities, accelerations))."""
+    t, names, vel, acc = decode_joint_trajectories(block)
+    return t, '', names, (vel, acc)
 
 
 def _concat(parts: list, topic: str, path) -> tuple:
@@ -318,7 +329,7 @@ def load_run(path: str | Path, accept_incomplete: bool = False) -> RunData:
         c for side in SIDES for c in law_state_channels(side, LAW_STATE_KEPT)))
     decoders = {
         DRIVER_TOPIC: _joint_states(),
-        DIFFERENTIAL_TOPIC: _joint_states(fields='velocity'),
+        DIFFERENTIAL_TOPIC: _trajectories,
         WHEELS_TOPIC: _joint_states(fields='velocity+effort'),
         PLANT_STATE_TOPIC: _state_blocks(state_keep),
         SAMPLES_TOPIC: decode_float64_multi_arrays,
@@ -326,7 +337,8 @@ def load_run(path: str | Path, accept_incomplete: bool = False) -> RunData:
     }
     raw = read_topics(path, decoders)
     t_d, _f, names_d, pos_d = _concat(raw[DRIVER_TOPIC], DRIVER_TOPIC, path)
-    t_r, _f, names_r, (vel_r,) = _concat(raw[DIFFERENTIAL_TOPIC], DIFFERENTIAL_TOPIC, path)
+    t_r, _f, names_r, (vel_r, acc_r) = _concat(raw[DIFFERENTIAL_TOPIC], DIFFERENTIAL_TOPIC,
+                                               path)
     t_w, _f, names_w, (vel_w, eff_w) = _concat(raw[WHEELS_TOPIC], WHEELS_TOPIC, path)
     names_s, pos_s = _state_rows(raw.pop(PLANT_STATE_TOPIC), state_keep, path)
     order_r = [names_r.index(w) for w in WHEEL_NAMES]
@@ -368,15 +380,21 @@ def load_run(path: str | Path, accept_incomplete: bool = False) -> RunData:
     tc = float(meta['rig.plant']['sim']['tc_s'])
     t_col = samples[:, fields.index('t_s')] if samples.size else np.zeros(0)
     sample_tick = np.floor(t_col / tc + 1e-6).astype(np.int64)
-    # the driver's and the differential's vehicle-rate values, held over each period's ticks
-    # (as the plant and the controllers hold them)
+    # the driver's and the differential's vehicle-rate values at each period's ticks: held, as
+    # the plant holds them, but the speed references, which are ramps over the period as the
+    # controllers follow them
     t_cmd = t_c[:n_cmd]
     i_d = np.searchsorted(t_d, t_cmd, side='right') - 1
     i_r = np.searchsorted(t_r, t_cmd, side='right') - 1
     if n_cmd and (i_d[0] < 0 or i_r[0] < 0):
         raise BagError(f'{path}: no {DRIVER_TOPIC} or {DIFFERENTIAL_TOPIC} at the first tick')
-    return RunData(meta, t_cmd / NS_PER_S, _channels(names_d, pos_d[i_d]),
-                   vel_r[i_r][:, order_r], t_w / NS_PER_S, vel_w[:, order_w],
+    ramp = reference_at.py_func
+    driver = _channels(names_d, pos_d[i_d])
+    driver['speed_reference_m_per_s'] = ramp(driver['speed_reference_m_per_s'],
+                                             driver['speed_reference_rate_m_per_s2'],
+                                             t_cmd - t_d[i_d])
+    wheel_ref = ramp(vel_r[i_r], acc_r[i_r], (t_cmd - t_r[i_r])[:, None])[:, order_r]
+    return RunData(meta, t_cmd / NS_PER_S, driver, wheel_ref, t_w / NS_PER_S, vel_w[:, order_w],
                    eff_w[:, order_w], _channels(names_s, pos_s), torque_ref, flux_ref, brake,
                    law_state,
                    samples, fields, sample_tick)

@@ -130,8 +130,8 @@ def layout(law_state_names: tuple[str, ...]) -> dict:
         'Plot!speeds': plot('wheel speeds and references (rad/s)', [
             *((f'{w} speed', f'{WHEELS_TOPIC}.velocity[{i}]') for i, w in
               enumerate(('fl', 'fr', 'rl', 'rr'))),
-            ('left reference', f'{DIFFERENTIAL_TOPIC}.velocity[0]'),
-            ('right reference', f'{DIFFERENTIAL_TOPIC}.velocity[1]')]),
+            ('left reference', f'{DIFFERENTIAL_TOPIC}.points[0].velocities[0]'),
+            ('right reference', f'{DIFFERENTIAL_TOPIC}.points[0].velocities[1]')]),
         'Plot!torque': plot('torque and its reference, left inverter (N m)', [
             ('fl torque', f'{WHEELS_TOPIC}.effort[0]'),
             ('rl torque', f'{WHEELS_TOPIC}.effort[2]'),

@@ -25,9 +25,6 @@ from pathlib import Path
 
 import yaml
 from rclpy.node import Node
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
 
 from ev_common.bag import BagWriter, ends_early, mark_recording
 from ev_common.cdr import decode_float64_multi_array
@@ -38,12 +35,11 @@ from ev_common.ros import (
     StopFlag,
     WaitLoop,
     declare,
+    message_class,
     run_node,
     stamp_ns,
 )
 from ev_common.topics import (
-    CLOCK,
-    MULTI_ARRAY,
     PLANT_STATE_TOPIC,
     SAMPLES_TOPIC,
     SWITCHING_MODE_TOPICS,
@@ -51,8 +47,6 @@ from ev_common.topics import (
     WHEELS_TOPIC,
 )
 from ev_rig.scenario import Scenario, resolve, sample_blocks
-
-_TYPES = {CLOCK: Clock, MULTI_ARRAY: Float64MultiArray}
 
 
 def samples_stamp_ns(data: bytes, ts_s: float) -> int:
@@ -267,9 +261,8 @@ class RecorderNode(Node):
         self.last_state: bytes | None = None
         self.resent = 0
         for topic in TOPICS:
-            msg_type = _TYPES.get(topic.type, JointState)
-            self.create_subscription(msg_type, topic.name, self._writer(topic.name),
-                                     RECORD_QOS, raw=True)
+            self.create_subscription(message_class(topic.type), topic.name,
+                                     self._writer(topic.name), RECORD_QOS, raw=True)
 
     def _writer(self, topic: str):
         samples = topic == SAMPLES_TOPIC

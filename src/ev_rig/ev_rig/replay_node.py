@@ -22,16 +22,19 @@ from collections import defaultdict
 
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
 
 from ev_common.bag import BagError, read_bag, recording_problems
 from ev_common.config import ConfigError
-from ev_common.ros import LOOP_QOS, NodeFault, declare, publisher, run_node, stamp_ns
-from ev_common.topics import CLOCK, MULTI_ARRAY
-
-_TYPES = {CLOCK: Clock, MULTI_ARRAY: Float64MultiArray}
+from ev_common.ros import (
+    LOOP_QOS,
+    NodeFault,
+    declare,
+    message_class,
+    publisher,
+    run_node,
+    stamp_ns,
+)
+from ev_common.topics import TOPIC_BY_NAME
 
 
 class ReplayNode(Node):
@@ -66,14 +69,18 @@ class ReplayNode(Node):
         by_time: dict[int, list] = defaultdict(list)
         self._pubs = {}
         for topic in topics:
-            msg_type = _TYPES.get(bag.types[topic], JointState)
-            self._pubs[topic] = publisher(self, msg_type, topic)
+            self._pubs[topic] = publisher(self, message_class(bag.types[topic]), topic)
             for t_ns, data in bag.messages[topic]:
                 by_time[t_ns].append((topic, data))
         self.steps = sorted(by_time.items())
         self._seen: set[int] = set()
         if self.await_topic:
-            self.create_subscription(JointState, self.await_topic,
+            if self.await_topic not in TOPIC_BY_NAME:
+                raise ConfigError(f'node replay: parameter await_topic: {self.await_topic!r} is '
+                                  f'not a topic of the rig; its topics: '
+                                  f'{", ".join(TOPIC_BY_NAME)}')
+            self.create_subscription(message_class(TOPIC_BY_NAME[self.await_topic].type),
+                                     self.await_topic,
                                      lambda d: self._seen.add(stamp_ns(d)), LOOP_QOS, raw=True)
 
 

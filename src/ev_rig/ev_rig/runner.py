@@ -3,11 +3,13 @@
 Per control tick k (time t_k = k Tc, integer nanoseconds, no accumulated rounding), with m =
 Tv / Tc ticks per vehicle period:
 
-1. at the start of a vehicle period (k a multiple of m): driver: /driver/command at t_k from the
-   profile; electronic differential: /differential/wheel_speed_reference at t_k (both held for
-   the period's ticks);
+1. at the start of a vehicle period t_j (k a multiple of m): driver: /driver/command at t_j from
+   the profile (held for the period's ticks); electronic differential:
+   /differential/wheel_speed_reference at t_j, the wheel speed references and their rates over
+   the period;
 2. inverter controllers (left, right): speed loops on the wheel speeds the plant published at
-   t_k, law parameters -> /inverter/<side>/command at t_k;
+   t_k against the reference at t_k (ev_common.speed_loop.reference_at), law parameters ->
+   /inverter/<side>/command at t_k;
 3. plant (tick mode, hosting both laws): advances [t_k, t_k+1) in one batched call and publishes
    /plant/wheels at t_k+1; at the end of a vehicle period also /clock and the period's
    /plant/state (one row per tick, with the laws' states) and /plant/samples.
@@ -34,9 +36,11 @@ import yaml
 from ev_common import messages
 from ev_common.bag import BagWriter, TickFrame, ends_early, mark_recording
 from ev_common.cdr import NS_PER_S, encode_clock
+from ev_common.speed_loop import reference_at
 from ev_common.topics import (
     CLOCK_TOPIC,
     DIFFERENTIAL_TOPIC,
+    DRIVER_CHANNELS,
     DRIVER_TOPIC,
     PLANT_STATE_TOPIC,
     SAMPLES_TOPIC,
@@ -71,6 +75,22 @@ from ev_rig.tick import (
 
 _WHEEL_INDEX = {w: i for i, w in enumerate(WHEEL_NAMES)}
 SAMPLE_NAMES = tuple(n for n, _u in SAMPLE_FIELDS)
+_I_SPEED, _I_RATE, _I_STEER = (DRIVER_CHANNELS.index(c) for c in (
+    'speed_reference_m_per_s', 'speed_reference_rate_m_per_s2', 'steering_angle_rad'))
+
+
+def _vehicle_period(driver: Driver, r: ResolvedScenario, t_ns: int, write, enc_driver,
+                    enc_ref) -> tuple[list[float], dict[str, tuple[float, float]]]:
+    """The vehicle-rate nodes at the start of a vehicle period t_j: the driver's command and
+    the differential's references, written as they publish them; returns the command and
+    each side's (reference at t_j, rate over the period)."""
+    cmd = driver.command(t_ns * 1e-9)
+    w_left, w_right = wheel_speed_references(cmd[_I_SPEED], cmd[_I_STEER], r.differential)
+    a_left, a_right = wheel_speed_references(cmd[_I_RATE], cmd[_I_STEER], r.differential)
+    write(DRIVER_TOPIC, t_ns, enc_driver.encode(t_ns, cmd))
+    write(DIFFERENTIAL_TOPIC, t_ns, enc_ref.encode(t_ns, (w_left, w_right, w_left, w_right),
+                                                   (a_left, a_right, a_left, a_right)))
+    return cmd, {'left': (w_left, a_left), 'right': (w_right, a_right)}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -145,12 +165,8 @@ def _compiled_periods(fast: CompiledTick, r: ResolvedScenario, driver: Driver,
     k = 0
     for j in range(r.n_ticks // m):
         t_0 = k * tc_ns
-        cmd = driver.command(t_0 * 1e-9)
-        w_left, w_right = wheel_speed_references(cmd[0], cmd[1], r.differential)
-        write(DRIVER_TOPIC, t_0, enc_driver.encode(t_0, cmd))
-        write(DIFFERENTIAL_TOPIC, t_0, enc_ref.encode(t_0, (), (w_left, w_right, w_left,
-                                                                 w_right)))
-        status, done = fast.advance(m, cmd, w_left, w_right, t_0, tc_ns)
+        cmd, refs = _vehicle_period(driver, r, t_0, write, enc_driver, enc_ref)
+        status, done = fast.advance(m, cmd, refs['left'], refs['right'], t_0, tc_ns)
         data, times = frames.fill(k, tc_ns, fast.commands['left'], fast.commands['right'],
                                   fast.wheels, done)
         if per_tick:
@@ -171,13 +187,14 @@ def _compiled_periods(fast: CompiledTick, r: ResolvedScenario, driver: Driver,
         if stop_asked:
             return k
         if status != DONE:
-            _raise_stop(fast, controllers, status, w_left, w_right)
+            _raise_stop(fast, controllers, status, refs, done * tc_ns)
     return k
 
 
 def _raise_stop(fast: CompiledTick, controllers: dict[str, InverterController], status: int,
-                w_left: float, w_right: float) -> None:
-    """The error the tick-by-tick loop raises at the tick the compiled call stopped before."""
+                refs: dict[str, tuple[float, float]], elapsed_ns: int) -> None:
+    """The error the tick-by-tick loop raises at the tick the compiled call stopped before
+    (``elapsed_ns`` after the start of its vehicle period, whose references are ``refs``)."""
     plant = fast.host.plant
     if status == PLANT_NOT_FINITE:
         plant.period_index += plant.params.sim.periods_per_tick   # the tick it integrated
@@ -185,9 +202,10 @@ def _raise_stop(fast: CompiledTick, controllers: dict[str, InverterController], 
     side = fast.stopped_side()
     if status == SPEED_ERROR:       # the Python loop names it (its error check comes first)
         x = plant.state
-        for s, ref in (('left', w_left), ('right', w_right)):
+        for s, (ref, rate) in refs.items():
             i_f, i_r = (_WHEEL_INDEX[w] for w in SIDE_WHEELS[s])
-            controllers[s].speed_loop.step(ref, 0.5 * (x[OMEGA_W + i_f] + x[OMEGA_W + i_r]))
+            controllers[s].speed_loop.step(reference_at(ref, rate, elapsed_ns),
+                                           0.5 * (x[OMEGA_W + i_f] + x[OMEGA_W + i_r]))
     law = controllers[side].p.torque_controller
     raise PlantError(f'inverter {side}: command for law {law!r} has non-finite parameters at '
                      f'[0, 1] (from the {controllers[side].p.speed_controller} speed loop); '
@@ -240,7 +258,7 @@ def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
     sim = r.plant.sim
     tc_ns = int(round(sim.tc_s * 1e9))
     host = PlantHost(r.plant, lambda name: make_law_by_name(name, r.controller, sim.ts_s))
-    driver = Driver(r.profile)
+    driver = Driver(r.profile, sim.tv_s)
     controllers = {s: InverterController(r.controller, s, sim.tc_s, sim.ts_s) for s in SIDES}
     law_name = r.controller.torque_controller
     state_names = law_names(law_name)[1]
@@ -302,14 +320,14 @@ def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
                     t_b = t_a + tc_ns
                     j, i = divmod(k, m)
                     if i == 0:          # a vehicle period starts: the driver and the differential
-                        cmd = driver.command(t_a * 1e-9)
-                        w_left, w_right = wheel_speed_references(cmd[0], cmd[1], r.differential)
-                        write(DRIVER_TOPIC, t_a, enc_driver.encode(t_a, cmd))
-                        write(DIFFERENTIAL_TOPIC, t_a, enc_ref.encode(
-                            t_a, (), (w_left, w_right, w_left, w_right)))
-                    p_left = controllers['left'].tick(w_left, speeds[i_lf], speeds[i_lr])
+                        cmd, refs = _vehicle_period(driver, r, t_a, write, enc_driver, enc_ref)
+                        (w_left, a_left), (w_right, a_right) = refs['left'], refs['right']
+                        t_j = t_a
+                    p_left = controllers['left'].tick(reference_at(w_left, a_left, t_a - t_j),
+                                                      speeds[i_lf], speeds[i_lr])
                     host.set_law_command('left', law_name, p_left)
-                    p_right = controllers['right'].tick(w_right, speeds[i_rf], speeds[i_rr])
+                    p_right = controllers['right'].tick(
+                        reference_at(w_right, a_right, t_a - t_j), speeds[i_rf], speeds[i_rr])
                     host.set_law_command('right', law_name, p_right)
                     samples = host.step(cmd)
                     wheel_speeds, torques = host.wheel_outputs()

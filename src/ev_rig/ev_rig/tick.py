@@ -4,7 +4,9 @@ tick, in one compiled call per vehicle period.
 Per control tick k of the call (the schedule of ev_rig.runner, which the ROS graph runs too):
 
 1. each side's speed loop on the mean of its front and rear wheel speeds (the plant's state at
-   t_k), through its compiled form (ev_common.speed_loop), then the split of its output into
+   t_k) against the side's reference at t_k (ev_common.speed_loop.reference_at: the vehicle
+   period's reference and rate), through its compiled form (ev_common.speed_loop), then the
+   split of its output into
    the motors' torque reference and the friction brakes' torque,
 
        T* = u, B = 0                            if u >= -T_max
@@ -36,7 +38,7 @@ import numba
 import numpy as np
 
 from ev_common.jit import jit_law_host, jit_nrt
-from ev_common.speed_loop import py_min
+from ev_common.speed_loop import py_min, reference_at
 from ev_common.topics import SIDE_WHEELS, SIDES, WHEEL_NAMES
 from ev_controllers.dtc import P_T_REF
 from ev_controllers.inverter_controller import InverterController
@@ -54,14 +56,17 @@ def advance_ticks(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, period0, n_s
                   periods_per_tick, law_l, state_l, params_l, table_l, law_r, state_r,
                   params_r, table_r, loop_l, loop_state_l, loop_params_l, loop_table_l,
                   loop_r, loop_state_r, loop_params_r, loop_table_r, command_l, command_r,
-                  side_consts, wheels_of_side, brakes, omega_ref_l, omega_ref_r, state_slots,
+                  side_consts, wheels_of_side, brakes, omega_ref_l, omega_ref_r, rate_l, rate_r,
+                  state_slots,
                   computed, last_vdc, overruns, n_ticks, t0_ns, tc_ns, samples,
                   commands_out_l, commands_out_r, wheels_out, states_out, tick_out, status):
     """``n_ticks`` ticks from period ``period0`` (module docstring), in place on the plant's
     arrays (x, sw, brakes, road) and the loops' and laws' states. ``command_l/_r``: each
     controller's law parameters (the command's first part, kept as the controller keeps
     them); ``side_consts``: per side (T_max, G), then B_max; ``wheels_of_side``: the wheel
-    index of the left front, left rear, right front, right rear; ``state_slots`` and
+    index of the left front, left rear, right front, right rear; ``omega_ref_*``, ``rate_*``:
+    each side's wheel speed reference at ``t0_ns`` (a vehicle period's start) and its rate over
+    the period; ``state_slots`` and
     ``computed``: ev_plant.host.STATE_SLOTS and COMPUTED_CHANNELS. Per tick k the outputs get
     row k: ``commands_out_*`` (law parameters, then the front and rear brake torque),
     ``wheels_out`` (4 wheel speeds, 4 motor torques), ``states_out`` (t_s, then the
@@ -73,14 +78,16 @@ def advance_ticks(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, period0, n_s
     n_sl = state_l.size
     for k in range(n_ticks):
         # 1. the controllers, on the wheel speeds of the state at the tick's start
+        ref_l = reference_at(omega_ref_l, rate_l, k * tc_ns)
+        ref_r = reference_at(omega_ref_r, rate_r, k * tc_ns)
         for side in range(2):
             i_f = wheels_of_side[2 * side]
             i_r = wheels_of_side[2 * side + 1]
             omega = 0.5 * (x[OMEGA_W + i_f] + x[OMEGA_W + i_r])
             if side == 0:
-                e = omega_ref_l - omega
+                e = ref_l - omega
             else:
-                e = omega_ref_r - omega
+                e = ref_r - omega
             if not np.isfinite(e):
                 status[0] = SPEED_ERROR
                 status[1] = k
@@ -91,10 +98,10 @@ def advance_ticks(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, period0, n_s
             i_r = wheels_of_side[2 * side + 1]
             omega = 0.5 * (x[OMEGA_W + i_f] + x[OMEGA_W + i_r])
             if side == 0:
-                u = loop_l(loop_state_l, loop_params_l, loop_table_l, omega_ref_l, omega)
+                u = loop_l(loop_state_l, loop_params_l, loop_table_l, ref_l, omega)
                 command, hosted, out = command_l, params_l, commands_out_l
             else:
-                u = loop_r(loop_state_r, loop_params_r, loop_table_r, omega_ref_r, omega)
+                u = loop_r(loop_state_r, loop_params_r, loop_table_r, ref_r, omega)
                 command, hosted, out = command_r, params_r, commands_out_r
             limit = side_consts[2 * side]
             if u >= -limit:
@@ -316,13 +323,14 @@ class CompiledTick:
     def compile(self, driver: list[float]) -> None:
         """Compile :func:`advance_ticks` for this run's laws and loops now (no tick is run),
         so that the first vehicle period runs at full speed."""
-        self.advance(0, driver, 0.0, 0.0, 0, 0)
+        self.advance(0, driver, (0.0, 0.0), (0.0, 0.0), 0, 0)
 
-    def advance(self, n_ticks: int, driver: list[float], omega_ref_left: float,
-                omega_ref_right: float, t0_ns: int, tc_ns: int) -> tuple[int, int]:
+    def advance(self, n_ticks: int, driver: list[float], ref_left: tuple[float, float],
+                ref_right: tuple[float, float], t0_ns: int, tc_ns: int) -> tuple[int, int]:
         """Up to ``n_ticks`` (<= ticks_per_call) ticks with the road of ``driver`` and the
-        sides' wheel speed references, the first starting at ``t0_ns``; returns (status,
-        ticks done): the outputs' first rows hold those ticks."""
+        sides' (wheel speed reference, rate) of the vehicle period that starts at ``t0_ns``
+        with the first; returns (status, ticks done): the outputs' first rows hold those
+        ticks."""
         host, plant = self.host, self.host.plant
         sim = plant.params.sim
         road = plant._road_array(host.road(driver))
@@ -330,8 +338,8 @@ class CompiledTick:
         if self._entry is None:
             left, right = host.laws['left'], host.laws['right']
             ll, lr = self._loops['left'], self._loops['right']
-            # the call's arguments; only those at _A_PERIOD, _A_OMEGA_REF (+1) and _A_LAST_VDC
-            # (+0 .. +4) change from call to call
+            # the call's arguments; only those at _A_PERIOD, _A_OMEGA_REF (+0 .. +3) and
+            # _A_LAST_VDC (+0 .. +4) change from call to call
             self._args = [
                 plant.state, plant.switch_state, plant._mp, plant._vp, plant._soc_bp,
                 plant._ocv, road, plant._vehicle_mode, plant.period_index,
@@ -340,18 +348,21 @@ class CompiledTick:
                 ll.fn, ll.state, ll.params, ll.table, lr.fn, lr.state, lr.params, lr.table,
                 self.controllers['left'].law.params, self.controllers['right'].law.params,
                 self._side_consts, self._wheels_of_side, plant.brake_torque_n_m,
-                omega_ref_left, omega_ref_right, self._slots, self._computed, host._last_vdc,
+                ref_left[0], ref_right[0], ref_left[1], ref_right[1], self._slots,
+                self._computed, host._last_vdc,
                 float(host.pacing_overruns), n, t0_ns, tc_ns, self.samples,
                 self.commands['left'], self.commands['right'], self.wheels, self.states,
                 self._tick_out, self.status]
-            # the dispatcher's typing of 49 arguments costs ~50 us a call: once per run
+            # the dispatcher's typing of 51 arguments costs ~50 us a call: once per run
             sig = tuple(numba.typeof(a) for a in self._args)
             advance_ticks.compile(sig)
             self._entry = advance_ticks.overloads[sig].entry_point
         args = self._args
         args[_A_PERIOD] = plant.period_index
-        args[_A_OMEGA_REF] = omega_ref_left
-        args[_A_OMEGA_REF + 1] = omega_ref_right
+        args[_A_OMEGA_REF] = ref_left[0]
+        args[_A_OMEGA_REF + 1] = ref_right[0]
+        args[_A_OMEGA_REF + 2] = ref_left[1]
+        args[_A_OMEGA_REF + 3] = ref_right[1]
         args[_A_LAST_VDC] = host._last_vdc
         args[_A_LAST_VDC + 1] = float(host.pacing_overruns)
         args[_A_LAST_VDC + 2] = n
