@@ -45,12 +45,22 @@ differential:
       flux_band_wb: 0.01
       # The paper's hysteresis band, +/-0.5 N m.
       torque_band_n_m: 0.5
+      # The controller's model of the machine: the nameplate machine's T circuit (plant.yaml's
+      # values). The voltage model uses r_s_ohm; the blended estimator's current model and the
+      # loss-minimising flux the rest.
       r_s_ohm: 0.2147
+      r_r_ohm: 0.2205
+      l_s_h: 0.065181
+      l_r_h: 0.065181
+      l_m_h: 0.06419
       pole_pairs: 2
       # Pure integrator: the measured volt-seconds are exact and the sensors have no offset; a
       # 2 rad/s leak made the estimate 10 % wrong at the low frequencies of the start
       # (docs/controllers.md).
       estimator_leak_rad_per_s: 0.0
+      # The voltage model alone (the paper's estimator); controllers_blended_estimator.yaml
+      # blends in the current model below a crossover (docs/controllers.md).
+      estimator_crossover_rad_per_s: 0.0
       master_guard_n_m: 1.0
       master_dwell_s: 0.001
       # Which motor's flux the vector regulates: vmsc (the paper's: the motor with the lower
@@ -62,6 +72,8 @@ differential:
       # overlay of the plant (inverter_losses.plant.yaml).
       estimator_device_threshold_v: 0.0
       estimator_device_slope_ohm: 0.0
+      # 0: the drop jumps with the current's sign (the threshold model as a datasheet gives it)
+      estimator_device_knee_a: 0.0
     # Fuzzy DTC: Table 1 as printed (rules: paper); dtfc_surface_symmetric.npz is the
     # symmetric form that conventional DTC uses (python -m ev_controllers.fuzzy rebuilds both).
     dtfc:
@@ -74,12 +86,8 @@ differential:
     # the limits below; controllers_loss_min_flux.yaml switches it on).
     flux:
       strategy: rated
-      # The controller's machine model for the optimum: the nameplate machine's circuit
-      # (plant.yaml's values) and the iron loss of ros2_ws/config/iron_loss.plant.yaml.
-      r_r_ohm: 0.2205
-      l_s_h: 0.065181
-      l_r_h: 0.065181
-      l_m_h: 0.06419
+      # The controller's iron-loss model for the optimum (that of
+      # ros2_ws/config/iron_loss.plant.yaml); the circuit is the dtc section's.
       iron_hysteresis_w_per_hz_wb2: 3.6
       iron_eddy_w_per_hz2_wb2: 0.048
       # Breakdown torque at imposed stator flux 739 psi^2 N m: 150 N m at 0.45 Wb.

@@ -101,6 +101,38 @@ def test_torque_comparator_hysteresis():
         assert c == expected, (e, c)
 
 
+#: A constructed sequence of (front, rear) torque errors (N m, band 0.5) and, worked out by
+#: hand from the comparator rule above, the two states after each and whether they conflict.
+CONFLICT_SEQUENCE = [
+    ((1.0, 1.0), (1, 1), False),
+    ((0.2, -0.6), (1, -1), True),       # front held inside the band, rear down
+    ((-0.1, -0.1), (0, -1), True),      # front crosses zero; rear held: 0 against -1
+    ((0.0, 0.0), (0, 0), False),        # rear's zero crossing
+    ((0.6, 0.3), (1, 0), True),         # one asks for more, the other to hold
+    ((0.3, 0.6), (1, 1), False),
+    ((-0.7, 0.4), (-1, 1), True),       # opposite actions
+    ((-0.7, -0.7), (-1, -1), False),
+]
+
+
+def test_conflicts_are_counted_period_by_period(law):
+    """torque_conflicts counts exactly the periods whose two torque states differ, one at 0
+    and the other at +/-1 included, on the constructed sequence; in mean mode (one error for
+    both) there is none."""
+    for mode, expected in ((0.0, sum(c for _e, _s, c in CONFLICT_SEQUENCE)), (2.0, 0)):
+        state, params = law.state.copy(), law.params.copy()
+        params[D.P_MASTER_MODE] = mode
+        for k, ((e1, e2), states, conflict) in enumerate(CONFLICT_SEQUENCE):
+            before = state[D.S_CONFLICTS]
+            state[D.S_T_EST:D.S_T_EST + 2] = 0.0
+            params[D.P_T_REF:D.P_T_REF + 2] = e1, e2
+            D.torque_comparators(state, params)
+            if mode == 0.0:
+                assert tuple(state[D.S_C_T:D.S_C_T + 2]) == states, k
+                assert state[D.S_CONFLICTS] - before == conflict, k
+        assert state[D.S_CONFLICTS] == expected == (4 if mode == 0.0 else 0)
+
+
 def test_voltage_model_closed_form(law):
     """Zero currents, V1 held at V_dc: psi_alpha after n periods is n Ts (2/3) V_dc exactly
     without leak; with leak w_c the discrete recursion psi[n] = (1 - Ts w_c) psi[n-1] + Ts v
@@ -172,9 +204,76 @@ def test_estimator_drop_model_equals_the_plants_inverter(vector, i_alpha, i_beta
     v0, r = 0.9, 0.005
     la, lb, _p = lossy_alpha_beta_voltage(sa, sb, sc, 600.0, i_alpha, i_beta, v0, r, v0, r)
     ia, ib = alpha_beta_voltage(sa, sb, sc, 600.0)
-    da, db = device_drop_voltage(i_alpha, i_beta, v0, r)
+    da, db = device_drop_voltage(i_alpha, i_beta, v0, r, 0.0)
     assert da == pytest.approx(la - ia, abs=1e-12)
     assert db == pytest.approx(lb - ib, abs=1e-12)
+
+
+def test_the_knee_drop_model_is_continuous_through_zero_and_the_sign_model_beyond():
+    """With a knee current i_0 the pole drop is V0 i / i_0 + r i inside +/- i_0 (continuous,
+    0 at 0, odd) and the sign model V0 + r |i| beyond it; without (0) it jumps by 2 V0."""
+    v0, r, knee = 0.825, 0.005, 5.0
+    for i in (-40.0, -5.0, 5.0, 12.0, 300.0):
+        assert D.pole_drop(i, v0, r, knee) == pytest.approx(math.copysign(v0 + r * abs(i), i),
+                                                            rel=1e-15)
+    for i in (-4.0, -1e-6, 0.0, 2.5):
+        assert D.pole_drop(i, v0, r, knee) == pytest.approx(v0 * i / knee + r * i, abs=1e-15)
+    eps = 1e-9
+    assert abs(D.pole_drop(eps, v0, r, knee) - D.pole_drop(-eps, v0, r, knee)) < 1e-9
+    assert D.pole_drop(eps, v0, r, 0.0) - D.pole_drop(-eps, v0, r, 0.0) == pytest.approx(2 * v0)
+
+
+@pytest.mark.parametrize('omega_m', [0.0, 3.0, 150.0])
+def test_the_current_model_step_is_the_odes_solution(law, omega_m):
+    """The blended estimator's current model over one period against RK4 on its ODE with a
+    thousand substeps (a second method): d psi_r/dt = (L_m i - psi_r) / tau_r + J p w_m psi_r
+    for a held current, from a rotor flux off its steady state (1e-12 Wb)."""
+    params = law.params.copy()
+    m = load_inverter_controller_params().dtc
+    state = np.zeros(D.N_STATE)
+    state[D.S_PSI_R:D.S_PSI_R + 2] = 0.3, -0.7
+    i = np.array([40.0, 25.0])
+    D.current_model_step(state, params, 0, i[0], i[1], omega_m, TS)
+    w, inv_tau = m.pole_pairs * omega_m, m.r_r_ohm / m.l_r_h
+
+    def f(psi):
+        return (m.l_m_h * i - psi) * inv_tau + w * np.array([-psi[1], psi[0]])
+    psi, n = np.array([0.3, -0.7]), 1000
+    h = TS / n
+    for _ in range(n):
+        k1 = f(psi)
+        k2 = f(psi + 0.5 * h * k1)
+        k3 = f(psi + 0.5 * h * k2)
+        k4 = f(psi + h * k3)
+        psi = psi + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    np.testing.assert_allclose(state[D.S_PSI_R:D.S_PSI_R + 2], psi, atol=1e-12, rtol=0)
+
+
+def test_the_blended_estimator_holds_the_plants_flux_where_the_voltage_model_drifts(tmp_path):
+    """The paper route's first second (a start from rest, where the back-EMF is small) with
+    the controller's stator resistance 30 % high: the voltage model's integrand is wrong by
+    0.3 R_s i, and the pure integrator drifts off the plant's flux (observed 0.44 Wb rms: the
+    drive loses its flux); blended with the current model below 15 rad/s the estimate stays
+    within 0.05 Wb (observed 0.032). The plant's flux is the reference: an independent model of
+    the machine."""
+    import os
+
+    from ev_common.config import config_dir
+    from ev_rig.analysis import analyze
+    from ev_rig.runner import run
+    from ev_rig.scenario import Scenario, resolve
+    r_s = load_inverter_controller_params().dtc.r_s_ohm
+    err = {}
+    for name, cross in (('voltage', 0.0), ('blended', 15.0)):
+        overlay = tmp_path / f'{name}.yaml'
+        overlay.write_text('/**/inverter_controller:\n  ros__parameters:\n    dtc:\n'
+                           f'      r_s_ohm: {1.3 * r_s}\n'
+                           f'      estimator_crossover_rad_per_s: {cross}\n')
+        ctl = os.pathsep.join([str(config_dir() / 'controllers.yaml'), str(overlay)])
+        sc = resolve(Scenario(mechanics='motor_only', duration_s=1.0, controllers_file=ctl))
+        m, _d = analyze(run(sc, tmp_path / f'{name}.mcap', progress=False).bag_path)
+        err[name] = max(mm.estimator_flux_error_rms_wb for mm in m.motors)
+    assert err['voltage'] > 0.1 and err['blended'] < 0.05, err
 
 
 def test_drop_compensation_keeps_the_estimate_on_the_plants_flux(tmp_path):

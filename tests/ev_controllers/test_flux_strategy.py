@@ -22,17 +22,19 @@ def params():
     return load_inverter_controller_params(files)
 
 
-def phasor_losses(fp, r_s, pp, torque, omega_m, psi_m_mag):
+def phasor_losses(fp, m, torque, omega_m, psi_m_mag):
     """Copper + iron loss (W) of the T-circuit at torque ``torque`` with the air-gap flux
     ``psi_m_mag`` (peak Wb), solved with complex phasors at the slip that gives the torque:
-    an independent route to the losses (no rotor-flux frame, no closed form)."""
-    lls, llr, lm = fp.l_s_h - fp.l_m_h, fp.l_r_h - fp.l_m_h, fp.l_m_h
+    an independent route to the losses (no rotor-flux frame, no closed form); ``m`` is the
+    controller's machine (the dtc section), ``fp`` its iron-loss model."""
+    lls, llr, lm = m.l_s_h - m.l_m_h, m.l_r_h - m.l_m_h, m.l_m_h
+    r_s, pp = m.r_s_ohm, m.pole_pairs
     w_r = pp * omega_m
 
     def torque_at(w_sl):
         # rotor branch of the circuit in the synchronous frame: E = j w_e psi_m drives
         # I_r = -j w_sl psi_m / (R_r + j w_sl L_lr) (per unit of slip: E s / w_e)
-        i_r = -1j * w_sl * psi_m_mag / (fp.r_r_ohm + 1j * w_sl * llr)
+        i_r = -1j * w_sl * psi_m_mag / (m.r_r_ohm + 1j * w_sl * llr)
         # T = 1.5 p (psi_m x i_s) = 1.5 p Im(conj(psi_m) i_s) with i_s = i_m - i_r
         i_s = psi_m_mag / lm - i_r
         return 1.5 * pp * (psi_m_mag * i_s).imag, i_s, i_r
@@ -50,7 +52,7 @@ def phasor_losses(fp, r_s, pp, torque, omega_m, psi_m_mag):
         return math.inf, math.nan
     psi_s = lls * i_s + psi_m_mag
     f = (w_r + w_sl) / (2 * math.pi)
-    p_cu = 1.5 * (r_s * abs(i_s) ** 2 + fp.r_r_ohm * abs(i_r) ** 2)
+    p_cu = 1.5 * (r_s * abs(i_s) ** 2 + m.r_r_ohm * abs(i_r) ** 2)
     p_fe = (fp.iron_hysteresis_w_per_hz_wb2 * f + fp.iron_eddy_w_per_hz2_wb2 * f * f) \
         * abs(psi_s) ** 2
     return p_cu + p_fe, abs(psi_s)
@@ -63,12 +65,12 @@ def test_optimum_equals_a_brute_force_minimum_of_the_phasor_circuit(params, torq
     grid's minimum and its flux within 0.5 % (observed 0.08 %: the closed form neglects the
     slip in the iron loss's frequency, a few per cent of f, on a loss that is flat near its
     minimum; the grid's step is 0.05 %)."""
-    fp, r_s, pp = params.flux, params.dtc.r_s_ohm, params.dtc.pole_pairs
+    fp, m = params.flux, params.dtc
     wide = dataclasses.replace(fp, minimum_flux_wb=1e-3)
-    psi_s = loss_minimising_flux_wb(wide, r_s, pp, 5.0, torque, omega_m)
+    psi_s = loss_minimising_flux_wb(wide, m, 5.0, torque, omega_m)
     assert psi_s < 5.0 * 0.99                           # inside the limits
     grid = np.linspace(0.05, 1.5, 2000)
-    losses = [lp for lp in (phasor_losses(fp, r_s, pp, torque, omega_m, g) for g in grid)
+    losses = [lp for lp in (phasor_losses(fp, m, torque, omega_m, g) for g in grid)
               if math.isfinite(lp[0])]
     best = min(losses)
     # the loss at the strategy's stator flux: find the air-gap flux that gives it
@@ -79,11 +81,11 @@ def test_optimum_equals_a_brute_force_minimum_of_the_phasor_circuit(params, torq
 
 def test_limits(params):
     """Zero torque gives the floor, a large torque the rated ceiling."""
-    fp, r_s, pp = params.flux, params.dtc.r_s_ohm, params.dtc.pole_pairs
+    fp, m = params.flux, params.dtc
     rated = params.dtc.flux_reference_wb
-    assert loss_minimising_flux_wb(fp, r_s, pp, rated, 0.0, 50.0) == fp.minimum_flux_wb
-    assert loss_minimising_flux_wb(fp, r_s, pp, rated, 150.0, 50.0) == rated
-    assert loss_minimising_flux_wb(fp, r_s, pp, rated, -150.0, 50.0) == rated
+    assert loss_minimising_flux_wb(fp, m, rated, 0.0, 50.0) == fp.minimum_flux_wb
+    assert loss_minimising_flux_wb(fp, m, rated, 150.0, 50.0) == rated
+    assert loss_minimising_flux_wb(fp, m, rated, -150.0, 50.0) == rated
 
 
 def test_parking_premagnetisation_and_rate_limit(params):
@@ -92,8 +94,7 @@ def test_parking_premagnetisation_and_rate_limit(params):
     reference moves by at most rate_limit * Tc per tick; parked again after standstill_hold_s
     at rest with no torque, and magnetised again (toward the speed asked) when it leaves."""
     fp = params.flux
-    s = FluxStrategy(fp, params.dtc.r_s_ohm, params.dtc.pole_pairs,
-                     params.dtc.flux_reference_wb, 1.0, TC_S)
+    s = FluxStrategy(fp, params.dtc, params.dtc.flux_reference_wb, 1.0, TC_S)
     assert [s.held_torque(0.0, 0.0, 0.0) for _ in range(5)] == [0.0] * 5
     assert s.flux_reference_wb == 0.0
     n_pre = round(fp.premagnetisation_s / TC_S)

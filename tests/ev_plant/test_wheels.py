@@ -55,7 +55,7 @@ def test_bad_per_wheel_keys_are_named(tmp_path, text, message):
 def test_a_per_wheel_surface_reaches_only_its_wheel(params):
     host = PlantHost(params, lambda name: None)
     ice = SURFACE_NAMES.index('ice')
-    road = host.road([10.0, 0.0, 0.0, 0.0, 0.0, float(ice), 0.0]).packed   # rl on ice
+    road = host.road([10.0, 0.0, 0.0, 0.0, 0.0, 0.0, float(ice), 0.0]).packed   # rl on ice
     tyres = road[RD_TYRE:RD_TYRE + 16].reshape(4, 4)
     default = (params.tyre.b, params.tyre.c, params.tyre.d, params.tyre.e)
     np.testing.assert_array_equal(tyres, [default, default, SURFACES['ice'], default])
@@ -64,7 +64,7 @@ def test_a_per_wheel_surface_reaches_only_its_wheel(params):
 def test_a_bad_surface_index_names_the_wheel(params):
     host = PlantHost(params, lambda name: None)
     with pytest.raises(Exception, match='surface_index_fr 9.0 is not one of'):
-        host.road([10.0, 0.0, 0.0, 0.0, 9.0, 0.0, 0.0])
+        host.road([10.0, 0.0, 0.0, 0.0, 0.0, 9.0, 0.0, 0.0])
 
 
 def test_a_smaller_tyre_carries_a_smaller_load_in_motor_only(tmp_path, params):

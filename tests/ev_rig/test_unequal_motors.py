@@ -202,22 +202,25 @@ def test_run_takes_a_scenario_file(tmp_path, capsys):
 
 
 def test_torque_conflicts_arise_only_with_different_motors(tmp_path):
-    """The comparison's conflict share (periods in which one inverter's two motors ask for
-    opposite torque changes beyond the band): nil with four equal motors (one speed loop per
-    inverter gives both motors the same reference, and equal motors on one vector make
-    bit-identical torques), and present with the hot rl motor, on the left inverter only."""
+    """The comparison's conflict share (periods in which one inverter's two motors' torque
+    states differ): nil with four equal motors (one speed loop per inverter gives both motors
+    the same reference, and equal motors on one vector make bit-identical torques), and
+    present with the hot rl motor, on the left inverter only; the share is the laws' own count
+    over the periods run."""
     from ev_rig.compare import conflict_share
     runs = {}
     for name, plant in (('equal', None), ('hot', HOT_RL)):
         r = resolve(Scenario(mechanics='motor_only', duration_s=1.0, plant_params_file=plant))
         runs[name] = load_run(run(r, tmp_path / f'{name}.mcap', progress=False).bag_path)
-    band = 0.5
-    assert conflict_share(runs['equal'], band) == 0.0
-    hot = conflict_share(runs['hot'], band)
+    assert conflict_share(runs['equal']) == 0.0
+    hot = conflict_share(runs['hot'])
     d = runs['hot']
     t_f, t_r = d.sample('torque_n_m_fr'), d.sample('torque_n_m_rr')
     np.testing.assert_array_equal(t_f, t_r)         # the right inverter's motors are equal
-    assert hot > 0.001, hot
+    assert d.law_state['right']['torque_conflicts'][-1] == 0.0
+    left = d.law_state['left']['torque_conflicts']
+    assert np.all(np.diff(left) >= 0) and np.all(np.diff(left) <= 20)   # <= 20 periods a tick
+    assert hot == left[-1] / 2 / (1000 * 20) > 0.001, hot    # 1 s: 1000 ticks of 20 periods
 
 
 def test_breakdown_slip_is_the_torque_maximum_of_constant_stator_flux(params):

@@ -13,13 +13,32 @@ One call per switching period Ts (the contract of :mod:`ev_common.switching`):
    Device drops: with ``estimator_device_threshold_v`` / ``_slope_ohm`` (V0, r) the estimator
    takes each leg's drop off v[n-1], sign(i_k) (V0 + r |i_k|) with the leg's current (both
    motors') at the middle of the period, the usual on-state compensation of a drive's voltage
-   model; 0 and 0 (the default): an ideal inverter, as the paper's.
+   model; 0 and 0 (the default): an ideal inverter, as the paper's. With a knee current
+   ``estimator_device_knee_a`` (i_0 > 0) the threshold part ramps through zero,
+   V0 clip(i / i_0, -1, 1) + r i: a leg whose current ripple crosses zero within the period
+   conducts through the upper and the lower device in turn, and its mean drop goes through
+   zero with the mean current, where the sign model flips by 2 V0 on the current's noise.
    Drift handling: with the period-mean bus voltage the integrand is the applied volt-seconds
    exactly, and the rig's current sensors have no offset, so the default is a pure integrator
    (measured: the estimate stays within 1e-4 Wb of the plant over the 20 s route). For studies
    with sensor offsets, ``w_c`` (``estimator_leak_rad_per_s``) turns it into 1/(s + w_c),
    bounding the drift at a magnitude error 1 - w_e / sqrt(w_e^2 + w_c^2) and a phase error
    atan(w_c / w_e), large at the low stator frequencies of a start (docs/controllers.md).
+   **Blended estimator** (``estimator_crossover_rad_per_s`` w_x > 0; the closed-loop flux
+   observer of Jansen and Lorenz, IEEE Trans. IA 30(1), 1994, in the stator-flux form of
+   Lascu, Boldea and Blaabjerg, IEEE Trans. IA 36(1), 2000): a current model of the rotor
+   flux with the measured speed w_r = p w_m and the controller's circuit (tau_r = L_r / R_r),
+
+       d psi_r / dt = (L_m i_s - psi_r) / tau_r + J w_r psi_r,
+       psi_s^i = (L_m / L_r) psi_r + sigma L_s i_s,
+
+   integrated exactly over the period for the period's mean current, and the voltage model's
+   integrand corrected toward it by a PI, u = 2 w_x (psi_s^i - psi_s) + w_x^2 int(psi_s^i -
+   psi_s) dt (both on the previous sample). The estimate is then s^2 / (s + w_x)^2 of the
+   voltage model plus (2 w_x s + w_x^2) / (s + w_x)^2 of the current model: the voltage model
+   at stator frequencies well above w_x (where the resistance and drop errors are small
+   against the back-EMF), the current model near standstill (where the pure integrator drifts
+   on those errors), with no free integrator left at zero frequency.
    Torque: T_k = 3/2 p (psi_alpha i_beta - psi_beta i_alpha).
 2. **Master strategy** (``master_strategy``, parameter ``P_MASTER_MODE``):
 
@@ -36,6 +55,10 @@ One call per switching period Ts (the contract of :mod:`ev_common.switching`):
 3. **Comparators**: flux, two-level on e_phi = phi* - |psi_master| with half band b_phi
    (1: increase); torque, three-level per motor on e_T = T* - T with half band b_T: +1 when
    e_T >= b_T, -1 when e_T <= -b_T, back to 0 when e_T crosses zero, else held.
+   A period in which the two motors' comparators ask for different actions (c_1 != c_2,
+   one at 0 and the other at +/-1 included) is a *conflict*: the state counts them
+   (``torque_conflicts``), so the share of periods in which the torque rule below decides
+   something is exact, from any recording (ev_rig.compare).
 4. **Torque rule** (how the two torque states make one): c = sign(c_1 + c_2),
 
        c_1 \\ c_2 |  +1   0  -1
@@ -84,11 +107,19 @@ P_DWELL = 10           # dwell in periods
 P_MASTER_MODE = 11     # -1: VMSC; 0 or 1: that motor is always master; 2: mean
 P_V_DROP = 12          # the estimator's model of a device's drop: threshold (V) ...
 P_R_DROP = 13          # ... and slope (ohm); both 0: an ideal inverter (the paper's)
-N_PARAMS = 14
+P_KNEE = 14            # ... and the knee current below which the threshold ramps (A; 0: sign)
+P_CROSSOVER = 15       # the blended estimator's crossover (rad/s; 0: the voltage model alone)
+P_RR = 16              # the current model's circuit: R_r (ohm), L_s, L_r, L_m (H)
+P_LS = 17
+P_LR = 18
+P_LM = 19
+N_PARAMS = 20
 PARAM_NAMES = ('torque_reference_n_m_front', 'torque_reference_n_m_rear', 'flux_reference_wb',
                'flux_band_wb', 'torque_band_n_m', 'r_s_ohm', 'pole_pairs', 'ts_s',
                'estimator_leak_rad_per_s', 'master_guard_n_m', 'master_dwell_periods',
-               'master_mode', 'estimator_device_threshold_v', 'estimator_device_slope_ohm')
+               'master_mode', 'estimator_device_threshold_v', 'estimator_device_slope_ohm',
+               'estimator_device_knee_a', 'estimator_crossover_rad_per_s', 'r_r_ohm', 'l_s_h',
+               'l_r_h', 'l_m_h')
 
 # --- state layout ----------------------------------------------------------------------------
 S_PSI = 0              # 4: estimated psi_s alpha, beta of front, then rear (Wb)
@@ -105,13 +136,19 @@ S_C_T_COMBINED = 20    # combined torque state (-1, 0, 1)
 S_STARTED = 21         # 0 before the first call
 S_VECTOR = 22          # vector chosen (0..7)
 S_MASTER_CHANGES = 23  # number of master changes so far
-N_STATE = 24
+S_CONFLICTS = 24       # periods so far whose two torque states differed
+S_PSI_R = 25           # 4: the current model's rotor flux alpha, beta of front, then rear (Wb)
+S_OBS_U = 29           # 4: the blend's integral term alpha, beta of front, then rear (V)
+N_STATE = 33
 STATE_NAMES = ('psi_alpha_wb_front', 'psi_beta_wb_front', 'psi_alpha_wb_rear',
                'psi_beta_wb_rear', 'i_alpha_a_front', 'i_beta_a_front', 'i_alpha_a_rear',
                'i_beta_a_rear', 'v_alpha_v', 'v_beta_v', 'flux_state', 'torque_state_front',
                'torque_state_rear', 'master', 'master_dwell_periods', 'torque_n_m_front',
                'torque_n_m_rear', 'psi_wb_front', 'psi_wb_rear', 'sector',
-               'torque_state_combined', 'started', 'vector', 'master_changes')
+               'torque_state_combined', 'started', 'vector', 'master_changes',
+               'torque_conflicts', 'psi_r_alpha_wb_front', 'psi_r_beta_wb_front',
+               'psi_r_alpha_wb_rear', 'psi_r_beta_wb_rear', 'observer_u_alpha_v_front',
+               'observer_u_beta_v_front', 'observer_u_alpha_v_rear', 'observer_u_beta_v_rear')
 
 #: SWITCHING_TABLE[flux state (0: decrease, 1: increase), torque state + 1, sector - 1]
 SWITCHING_TABLE = np.zeros((2, 3, 6), dtype=np.int64)
@@ -151,18 +188,59 @@ def sector_of(psi_alpha, psi_beta):
 
 
 @jit
-def device_drop_voltage(i_alpha, i_beta, v0, r):
+def pole_drop(i, v0, r, knee):
+    """The drop a pole with current ``i`` (A) loses (V, the sign of i): sign(i) (v0 + r |i|),
+    whichever device (IGBT or diode) carries it; with ``knee`` > 0 the threshold part ramps
+    through zero, v0 clip(i / knee, -1, 1) + r i (step 1)."""
+    if knee > 0.0:
+        return v0 * min(max(i / knee, -1.0), 1.0) + r * i
+    return math.copysign(v0 + r * abs(i), i) if i != 0.0 else 0.0
+
+
+@jit
+def device_drop_voltage(i_alpha, i_beta, v0, r, knee):
     """The alpha-beta voltage the devices of one inverter take off its vector with leg
-    currents (i_alpha, i_beta) (A): each pole loses sign(i_k) (v0 + r |i_k|), whichever device
-    (IGBT or diode) carries the current. Returns (d_alpha, d_beta) (V, to add)."""
+    currents (i_alpha, i_beta) (A): each pole loses :func:`pole_drop`. Returns (d_alpha,
+    d_beta) (V, to add)."""
     s3 = math.sqrt(3.0)
     i_a = i_alpha
     i_b = -0.5 * i_alpha + 0.5 * s3 * i_beta
     i_c = -0.5 * i_alpha - 0.5 * s3 * i_beta
-    d_a = -math.copysign(v0 + r * abs(i_a), i_a) if i_a != 0.0 else 0.0
-    d_b = -math.copysign(v0 + r * abs(i_b), i_b) if i_b != 0.0 else 0.0
-    d_c = -math.copysign(v0 + r * abs(i_c), i_c) if i_c != 0.0 else 0.0
+    d_a = -pole_drop(i_a, v0, r, knee)
+    d_b = -pole_drop(i_b, v0, r, knee)
+    d_c = -pole_drop(i_c, v0, r, knee)
     return (2.0 * d_a - d_b - d_c) / 3.0, (d_b - d_c) / s3
+
+
+@jit
+def current_model_step(state, params, k, i_al, i_be, omega_m, ts):
+    """The blended estimator's current model of motor ``k`` over one period (step 1): the
+    rotor flux psi_r <- e^(a Ts) psi_r + (e^(a Ts) - 1) / a (L_m / tau_r) i, exact for the
+    period's mean current i and speed, with a = -1 / tau_r + j p w_m."""
+    lm = params[P_LM]
+    inv_tau = params[P_RR] / params[P_LR]
+    w = params[P_POLE_PAIRS] * omega_m
+    decay = math.exp(-inv_tau * ts)
+    c, s = decay * math.cos(w * ts), decay * math.sin(w * ts)
+    # (e^(a Ts) - 1) / a with a = -inv_tau + j w: (c - 1 + j s) (-inv_tau - j w) / |a|^2
+    den = inv_tau * inv_tau + w * w
+    g_re = (-(c - 1.0) * inv_tau + s * w) / den
+    g_im = (-s * inv_tau - (c - 1.0) * w) / den
+    u_re, u_im = lm * inv_tau * i_al, lm * inv_tau * i_be
+    pr = S_PSI_R + 2 * k
+    p_re, p_im = state[pr], state[pr + 1]
+    state[pr] = c * p_re - s * p_im + g_re * u_re - g_im * u_im
+    state[pr + 1] = s * p_re + c * p_im + g_re * u_im + g_im * u_re
+
+
+@jit
+def current_model_stator_flux(state, params, k, i_al, i_be):
+    """psi_s^i = (L_m / L_r) psi_r + sigma L_s i_s of motor ``k`` (Wb): the current model's
+    stator flux at current (i_al, i_be)."""
+    lm, lr, ls = params[P_LM], params[P_LR], params[P_LS]
+    sigma_ls = ls - lm * lm / lr
+    pr = S_PSI_R + 2 * k
+    return lm / lr * state[pr] + sigma_ls * i_al, lm / lr * state[pr + 1] + sigma_ls * i_be
 
 
 @jit
@@ -183,11 +261,13 @@ def dtc_estimate(state, params, meas):
         # motors') at the middle of the period
         leg_al = 0.5 * (state[S_I_PREV] + state[S_I_PREV + 2] + i_f_al + i_r_al)
         leg_be = 0.5 * (state[S_I_PREV + 1] + state[S_I_PREV + 3] + i_f_be + i_r_be)
-        d_a, d_b = device_drop_voltage(leg_al, leg_be, params[P_V_DROP], params[P_R_DROP])
+        d_a, d_b = device_drop_voltage(leg_al, leg_be, params[P_V_DROP], params[P_R_DROP],
+                                       params[P_KNEE])
         v_a += d_a
         v_b += d_b
     state[S_V_PREV] = v_a
     state[S_V_PREV + 1] = v_b
+    cross = params[P_CROSSOVER]
     for k in range(2):
         if k == 0:
             i_al, i_be = i_f_al, i_f_be
@@ -197,8 +277,21 @@ def dtc_estimate(state, params, meas):
         if started:
             ia_prev, ib_prev = state[S_I_PREV + 2 * k], state[S_I_PREV + 2 * k + 1]
             psi_a, psi_b = state[pa], state[pa + 1]
-            state[pa] = psi_a + ts * (v_a - rs * 0.5 * (ia_prev + i_al) - leak * psi_a)
-            state[pa + 1] = psi_b + ts * (v_b - rs * 0.5 * (ib_prev + i_be) - leak * psi_b)
+            d_a = v_a - rs * 0.5 * (ia_prev + i_al) - leak * psi_a
+            d_b = v_b - rs * 0.5 * (ib_prev + i_be) - leak * psi_b
+            if cross > 0.0:
+                # the blend: toward the current model's flux at the previous sample
+                cm_a, cm_b = current_model_stator_flux(state, params, k, ia_prev, ib_prev)
+                e_a, e_b = cm_a - psi_a, cm_b - psi_b
+                pu = S_OBS_U + 2 * k
+                d_a += 2.0 * cross * e_a + state[pu]
+                d_b += 2.0 * cross * e_b + state[pu + 1]
+                state[pu] += ts * cross * cross * e_a
+                state[pu + 1] += ts * cross * cross * e_b
+                current_model_step(state, params, k, 0.5 * (ia_prev + i_al),
+                                   0.5 * (ib_prev + i_be), meas[MS_MOTOR + 4 * k + 3], ts)
+            state[pa] = psi_a + ts * d_a
+            state[pa + 1] = psi_b + ts * d_b
         state[S_I_PREV + 2 * k] = i_al
         state[S_I_PREV + 2 * k + 1] = i_be
         psi_a, psi_b = state[pa], state[pa + 1]
@@ -256,6 +349,27 @@ def torque_errors(state, params):
 
 
 @jit
+def count_conflict(state):
+    """Step 3's conflict count: one more if this period's two torque states differ."""
+    if state[S_C_T] != state[S_C_T + 1]:
+        state[S_CONFLICTS] += 1.0
+
+
+@jit
+def torque_comparators(state, params):
+    """Step 3's torque comparators on both motors' errors, and the conflict count; returns
+    c_1 + c_2."""
+    c_sum = 0.0
+    errors = torque_errors(state, params)
+    for k in range(2):
+        c = _torque_comparator(state[S_C_T + k], errors[k], params[P_T_BAND])
+        state[S_C_T + k] = c
+        c_sum += c
+    count_conflict(state)
+    return c_sum
+
+
+@jit
 def dtc_comparators(state, params, psi_mag):
     """Step 3 and 4: flux state of the regulated flux of magnitude ``psi_mag``, torque states,
     the combined torque state."""
@@ -264,12 +378,7 @@ def dtc_comparators(state, params, psi_mag):
         state[S_C_PHI] = 1.0
     elif e_phi <= -params[P_PSI_BAND]:
         state[S_C_PHI] = 0.0
-    c_sum = 0.0
-    errors = torque_errors(state, params)
-    for k in range(2):
-        c = _torque_comparator(state[S_C_T + k], errors[k], params[P_T_BAND])
-        state[S_C_T + k] = c
-        c_sum += c
+    c_sum = torque_comparators(state, params)
     combined = 1.0 if c_sum > 0.0 else (-1.0 if c_sum < 0.0 else 0.0)
     state[S_C_T_COMBINED] = combined
     return int(state[S_C_PHI]), int(combined)
@@ -316,6 +425,12 @@ def pack_dtc_params(p: DtcParams, ts_s: float, master_mode: int | None = None) -
     params[P_MASTER_MODE] = master_mode
     params[P_V_DROP] = p.estimator_device_threshold_v
     params[P_R_DROP] = p.estimator_device_slope_ohm
+    params[P_KNEE] = p.estimator_device_knee_a
+    params[P_CROSSOVER] = p.estimator_crossover_rad_per_s
+    params[P_RR] = p.r_r_ohm
+    params[P_LS] = p.l_s_h
+    params[P_LR] = p.l_r_h
+    params[P_LM] = p.l_m_h
     return params
 
 

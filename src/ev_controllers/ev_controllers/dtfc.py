@@ -12,7 +12,8 @@ and the flux is the mean flux):
 
 Unlike the comparators of conventional DTC the fuzzy stages have no memory (no hysteresis): the
 decision is a function of the present errors only. State layout: that of conventional DTC
-(``torque_state_front/rear`` hold the argmax set of each motor's error, -1 N, 0 Z, 1 P).
+(``torque_state_front/rear`` hold the argmax set of each motor's error, -1 N, 0 Z, 1 P: what
+each motor asks for, and ``torque_conflicts`` counts the periods in which they differ).
 Table layout: [n, lo, hi, t_lo, t_hi, phi_0, surface (n x n, row-major over eTem1)]; the last
 parameter is the table's CRC-32 (ev_common.switching).
 """
@@ -32,6 +33,7 @@ from ev_controllers.dtc import (
     SWITCHING_TABLE,
     apply_vector,
     controlled_flux,
+    count_conflict,
     dtc_estimate,
     sector_of,
     torque_errors,
@@ -67,6 +69,7 @@ def dtfc_law(state, params, table, meas, out):
     z = 0.5 * table[T_HI]
     state[S_C_T] = _set_index(e1, z)
     state[S_C_T + 1] = _set_index(e2, z)
+    count_conflict(state)
     e_t = bilinear_flat(table, T_SURFACE, n, table[T_LO], table[T_HI], e1, e2)
     c_t = 1 if e_t > table[T_THI] else (-1 if e_t <= table[T_TLO] else 0)
     c_phi = 1 if params[P_PSI_REF] - psi_mag > table[T_PHI0] else 0

@@ -16,8 +16,11 @@ memory: it learns, from
 conventional-DTC data, the vector that DTC's hysteresis comparators chose, as a function of the
 present errors (training: ev_rig.train; weights ship as data/dtnc_weights.npz).
 
-State layout: that of conventional DTC (``vector`` and ``sector`` as chosen; the comparator
-slots stay 0). The last parameter is the weight table's CRC-32 (ev_common.switching).
+State layout: that of conventional DTC (``vector`` and ``sector`` as chosen; the flux and
+combined torque states stay 0). The two torque states are DTC's three-level comparators on the
+net's own torque errors, which the net does not use: what the motors ask for in the terms of
+the law it learnt, so that ``torque_conflicts`` counts the periods in which they differ as for
+DTC. The last parameter is the weight table's CRC-32 (ev_common.switching).
 """
 from __future__ import annotations
 
@@ -35,6 +38,7 @@ from ev_controllers.dtc import (
     controlled_flux,
     dtc_estimate,
     sector_of,
+    torque_comparators,
     torque_errors,
     vmsc_master,
 )
@@ -77,6 +81,7 @@ def dtnc_law(state, params, table, meas, out):
     """DTNC with VMSC (module docstring); the kernel's law contract."""
     dtc_estimate(state, params, meas)
     master = vmsc_master(state, params)
+    torque_comparators(state, params)
     work = np.empty(WORK_SIZE + 7)       # one allocation per period: scratch, inputs, outputs
     x = work[WORK_SIZE:WORK_SIZE + 4]
     y = work[WORK_SIZE + 4:]

@@ -3,7 +3,8 @@
 ``rated`` (the paper's, the default): the DTC section's ``flux_reference_wb`` at every load.
 
 ``loss_minimising``: the flux that minimises copper + iron loss at the torque asked, from the
-controller's model of the machine (steady state, rotor-flux frame, amplitude-invariant
+controller's model of the machine (the DTC section's circuit, ev_controllers.params.DtcParams,
+and this section's iron loss; steady state, rotor-flux frame, amplitude-invariant
 quantities, i_d = psi_r / L_m, i_q = T L_r / (1.5 p L_m psi_r), rotor current -(L_m / L_r) i_q):
 
     P_cu = 1.5 (R_s i_d^2 + (R_s + R_r L_m^2 / L_r^2) i_q^2)
@@ -45,8 +46,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import TYPE_CHECKING
 
 from ev_common.config import require
+
+if TYPE_CHECKING:
+    from ev_controllers.params import DtcParams
 
 #: ``rated``: the DTC section's flux at every load (paper); ``loss_minimising``: see module.
 FLUX_STRATEGIES = ('rated', 'loss_minimising')
@@ -54,16 +59,11 @@ FLUX_STRATEGIES = ('rated', 'loss_minimising')
 
 @dataclasses.dataclass(frozen=True)
 class FluxParams:
-    """The flux strategy and the machine model it needs (nameplate and identified values:
-    like the DTC section's r_s_ohm and pole_pairs, the controller's knowledge, not the plant's
-    truth)."""
+    """The flux strategy, the iron-loss model and the limits it needs (the machine's circuit is
+    the DTC section's: the controller's knowledge, not the plant's truth)."""
 
     #: One of FLUX_STRATEGIES.
     strategy: str
-    r_r_ohm: float
-    l_s_h: float
-    l_r_h: float
-    l_m_h: float
     #: The iron-loss model P_fe = (k_h f + k_e f^2) psi_s^2 (0 and 0: copper loss only).
     iron_hysteresis_w_per_hz_wb2: float
     iron_eddy_w_per_hz2_wb2: float
@@ -80,8 +80,7 @@ class FluxParams:
     def __post_init__(self) -> None:
         require(self.strategy in FLUX_STRATEGIES, 'strategy',
                 f'unknown flux strategy {self.strategy!r}; known: {", ".join(FLUX_STRATEGIES)}')
-        for name in ('r_r_ohm', 'l_s_h', 'l_r_h', 'l_m_h', 'minimum_flux_wb',
-                     'rate_limit_wb_per_s'):
+        for name in ('minimum_flux_wb', 'rate_limit_wb_per_s'):
             value = getattr(self, name)
             require(value > 0.0 and math.isfinite(value), name, f'must be > 0, got {value!r}')
         for name in ('iron_hysteresis_w_per_hz_wb2', 'iron_eddy_w_per_hz2_wb2',
@@ -89,12 +88,6 @@ class FluxParams:
                      'premagnetisation_s', 'premagnetisation_torque_n_m'):
             value = getattr(self, name)
             require(value >= 0.0 and math.isfinite(value), name, f'must be >= 0, got {value!r}')
-        require(self.l_m_h < min(self.l_s_h, self.l_r_h), 'l_m_h',
-                f'must be < l_s_h and l_r_h (leakage must be positive), got {self.l_m_h}')
-
-    @property
-    def sigma(self) -> float:
-        return 1.0 - self.l_m_h ** 2 / (self.l_s_h * self.l_r_h)
 
 
 def iron_coefficient_w_per_wb2(p: FluxParams, f_hz: float) -> float:
@@ -102,31 +95,30 @@ def iron_coefficient_w_per_wb2(p: FluxParams, f_hz: float) -> float:
     return p.iron_hysteresis_w_per_hz_wb2 * abs(f_hz) + p.iron_eddy_w_per_hz2_wb2 * f_hz * f_hz
 
 
-def optimal_rotor_flux_wb(p: FluxParams, r_s_ohm: float, pole_pairs: int, torque_n_m: float,
+def optimal_rotor_flux_wb(p: FluxParams, m: DtcParams, torque_n_m: float,
                           f_hz: float) -> float:
-    """psi_r* = (B / A)^(1/4) sqrt(|T|) (module docstring), Wb."""
+    """psi_r* = (B / A)^(1/4) sqrt(|T|) (module docstring), Wb, for machine ``m``."""
     c = iron_coefficient_w_per_wb2(p, f_hz)
-    a = 1.5 * r_s_ohm / p.l_m_h ** 2 + c * (p.l_s_h / p.l_m_h) ** 2
-    b = ((1.5 * (r_s_ohm + p.r_r_ohm * (p.l_m_h / p.l_r_h) ** 2)
-          + c * (p.sigma * p.l_s_h) ** 2) * (p.l_r_h / (1.5 * pole_pairs * p.l_m_h)) ** 2)
+    a = 1.5 * m.r_s_ohm / m.l_m_h ** 2 + c * (m.l_s_h / m.l_m_h) ** 2
+    b = ((1.5 * (m.r_s_ohm + m.r_r_ohm * (m.l_m_h / m.l_r_h) ** 2)
+          + c * (m.sigma * m.l_s_h) ** 2) * (m.l_r_h / (1.5 * m.pole_pairs * m.l_m_h)) ** 2)
     return (b / a) ** 0.25 * math.sqrt(abs(torque_n_m))
 
 
-def stator_flux_wb(p: FluxParams, pole_pairs: int, rotor_flux_wb: float,
-                   torque_n_m: float) -> float:
+def stator_flux_wb(m: DtcParams, rotor_flux_wb: float, torque_n_m: float) -> float:
     """|psi_s| = sqrt((L_s / L_m psi_r)^2 + (sigma L_s i_q)^2) in steady state, Wb."""
     if rotor_flux_wb <= 0.0:
         return 0.0
-    i_q = torque_n_m * p.l_r_h / (1.5 * pole_pairs * p.l_m_h * rotor_flux_wb)
-    return math.hypot(p.l_s_h / p.l_m_h * rotor_flux_wb, p.sigma * p.l_s_h * i_q)
+    i_q = torque_n_m * m.l_r_h / (1.5 * m.pole_pairs * m.l_m_h * rotor_flux_wb)
+    return math.hypot(m.l_s_h / m.l_m_h * rotor_flux_wb, m.sigma * m.l_s_h * i_q)
 
 
-def loss_minimising_flux_wb(p: FluxParams, r_s_ohm: float, pole_pairs: int, rated_flux_wb: float,
+def loss_minimising_flux_wb(p: FluxParams, m: DtcParams, rated_flux_wb: float,
                             torque_n_m: float, omega_m_rad_per_s: float) -> float:
     """The stator-flux reference of the loss-minimising strategy, in [minimum, rated] (Wb)."""
-    f_hz = pole_pairs * omega_m_rad_per_s / (2.0 * math.pi)
-    psi_r = optimal_rotor_flux_wb(p, r_s_ohm, pole_pairs, torque_n_m, f_hz)
-    psi_s = stator_flux_wb(p, pole_pairs, psi_r, torque_n_m)
+    f_hz = m.pole_pairs * omega_m_rad_per_s / (2.0 * math.pi)
+    psi_r = optimal_rotor_flux_wb(p, m, torque_n_m, f_hz)
+    psi_s = stator_flux_wb(m, psi_r, torque_n_m)
     return min(max(psi_s, p.minimum_flux_wb), rated_flux_wb)
 
 
@@ -137,12 +129,12 @@ class FluxStrategy:
     the side's torque reference and mean wheel speed.
     """
 
-    def __init__(self, p: FluxParams, r_s_ohm: float, pole_pairs: int, rated_flux_wb: float,
-                 gear_ratio: float, tc_s: float) -> None:
+    def __init__(self, p: FluxParams, m: DtcParams, rated_flux_wb: float, gear_ratio: float,
+                 tc_s: float) -> None:
         if p.strategy != 'loss_minimising':
             raise ValueError(f'FluxStrategy runs the loss_minimising strategy, not {p.strategy!r}')
         self.p = p
-        self._r_s, self._pp, self._rated = r_s_ohm, pole_pairs, rated_flux_wb
+        self._m, self._rated = m, rated_flux_wb
         self._gear = gear_ratio
         self._step_wb = p.rate_limit_wb_per_s * tc_s
         self._hold_ticks = round(p.standstill_hold_s / tc_s)
@@ -182,8 +174,8 @@ class FluxStrategy:
     def reference(self, torque_reference_n_m: float, omega_rad_per_s: float) -> float:
         """The tick's flux reference (Wb) for the torque reference the speed loop gave, the
         optimum moved toward by at most the rate limit."""
-        target = loss_minimising_flux_wb(self.p, self._r_s, self._pp, self._rated,
-                                         torque_reference_n_m, self._gear * omega_rad_per_s)
+        target = loss_minimising_flux_wb(self.p, self._m, self._rated, torque_reference_n_m,
+                                         self._gear * omega_rad_per_s)
         step = min(max(target - self.flux_reference_wb, -self._step_wb), self._step_wb)
         self.flux_reference_wb += step
         return self.flux_reference_wb

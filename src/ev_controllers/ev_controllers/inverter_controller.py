@@ -81,7 +81,7 @@ class InverterController:
         self._gear = p.friction_brake.gear_ratio
         #: None with the rated flux (the paper's): the law keeps dtc.flux_reference_wb
         self.flux = None if p.flux.strategy == 'rated' else FluxStrategy(
-            p.flux, p.dtc.r_s_ohm, p.dtc.pole_pairs, p.dtc.flux_reference_wb, self._gear, tc_s)
+            p.flux, p.dtc, p.dtc.flux_reference_wb, self._gear, tc_s)
 
     def tick(self, omega_ref_rad_per_s: float, omega_front_rad_per_s: float,
              omega_rear_rad_per_s: float) -> list[float]:

@@ -113,11 +113,22 @@ class DtcParams:
     flux_band_wb: float
     #: Half width of the three-level torque comparators (N m); the paper's is 0.5.
     torque_band_n_m: float
-    #: The controller's stator-resistance model for the voltage-model estimator (ohm).
+    #: The controller's model of the machine (nameplate and identified values, not the plant's
+    #: truth): the T circuit's resistances (ohm) and inductances (H), the pole pairs. The
+    #: voltage-model estimator uses r_s_ohm; the blended estimator's current model and the
+    #: loss-minimising flux strategy the rest.
     r_s_ohm: float
+    r_r_ohm: float
+    l_s_h: float
+    l_r_h: float
+    l_m_h: float
     pole_pairs: int
     #: Corner of the estimator's leaky integrator 1/(s + w_c) (rad/s); 0: pure integrator.
     estimator_leak_rad_per_s: float
+    #: Crossover of the blended estimator (rad/s): the voltage model corrected toward the
+    #: current model by a PI of gains 2 w_c and w_c^2 (ev_controllers.dtc, step 1), the voltage
+    #: model above w_c and the current model below; 0: the voltage model alone (the paper's).
+    estimator_crossover_rad_per_s: float
     #: VMSC: the master changes only when the other motor's |torque| is lower by this (N m).
     master_guard_n_m: float
     #: VMSC: and only after the master has held for this long (s).
@@ -128,17 +139,30 @@ class DtcParams:
     #: what it takes off the applied vector's volt-seconds; 0 and 0: an ideal inverter.
     estimator_device_threshold_v: float
     estimator_device_slope_ohm: float
+    #: Below this leg current (A) the modelled threshold drop ramps linearly through zero,
+    #: V0 i / i_knee, instead of jumping by 2 V0 at the sign change: the mean drop over a
+    #: period whose current ripple crosses zero (ev_controllers.dtc, step 1); 0: the sign model.
+    estimator_device_knee_a: float
 
     def __post_init__(self) -> None:
         require(self.master_strategy in MASTER_STRATEGIES, 'master_strategy',
                 f'unknown master strategy {self.master_strategy!r}; '
                 f'known: {", ".join(MASTER_STRATEGIES)}')
-        _positive(self, 'flux_reference_wb', 'flux_band_wb', 'torque_band_n_m', 'r_s_ohm')
+        _positive(self, 'flux_reference_wb', 'flux_band_wb', 'torque_band_n_m', 'r_s_ohm',
+                  'r_r_ohm', 'l_s_h', 'l_r_h', 'l_m_h')
         require(self.pole_pairs >= 1, 'pole_pairs', f'must be >= 1, got {self.pole_pairs}')
-        for name in ('estimator_leak_rad_per_s', 'master_guard_n_m', 'master_dwell_s',
-                     'estimator_device_threshold_v', 'estimator_device_slope_ohm'):
+        require(self.l_m_h < min(self.l_s_h, self.l_r_h), 'l_m_h',
+                f'must be < l_s_h and l_r_h (leakage must be positive), got {self.l_m_h}')
+        for name in ('estimator_leak_rad_per_s', 'estimator_crossover_rad_per_s',
+                     'master_guard_n_m', 'master_dwell_s', 'estimator_device_threshold_v',
+                     'estimator_device_slope_ohm', 'estimator_device_knee_a'):
             value = getattr(self, name)
             require(value >= 0.0 and math.isfinite(value), name, f'must be >= 0, got {value!r}')
+
+    @property
+    def sigma(self) -> float:
+        """The machine model's leakage factor 1 - L_m^2 / (L_s L_r)."""
+        return 1.0 - self.l_m_h ** 2 / (self.l_s_h * self.l_r_h)
 
 
 @dataclasses.dataclass(frozen=True)

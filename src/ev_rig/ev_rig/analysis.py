@@ -208,7 +208,7 @@ def _channels(names: list[str], values: np.ndarray) -> dict[str, np.ndarray]:
 LAW_STATE_KEPT = ('master', 'psi_wb_front', 'psi_wb_rear', 'psi_alpha_wb_front',
                   'psi_beta_wb_front', 'psi_alpha_wb_rear', 'psi_beta_wb_rear',
                   'torque_n_m_front', 'torque_n_m_rear', 'vector', 'master_changes',
-                  'master_dwell_periods')
+                  'master_dwell_periods', 'torque_conflicts')
 
 
 def _joint_states(keep: tuple[str, ...] | None = None, fields: str = 'position'):

@@ -16,9 +16,11 @@ controller files (e.g. controllers.yaml and dtfc_symmetric.yaml, DTFC with the s
 table); ``--plant-params`` layers plant files (e.g. plant.yaml, iron_loss.plant.yaml and
 inverter_losses.plant.yaml: the motors' iron loss and the inverters' losses, whose energies
 then fill the loss table). Besides Table 3's figures each cell reports the *conflict share*:
-the share of the switching periods in which the two motors of one inverter ask for opposite
-torque changes (T* - T beyond the band with opposite signs), where the torque-error combination
-(the DTC rule table, DTFC's Table 1) decides. With four equal motors it is nil.
+the share of the switching periods in which the two motors of one inverter ask for different
+torque actions (their torque states differ, one at 0 and the other at +/-1 included), the
+periods in which the torque-error combination (the DTC rule table, DTFC's Table 1) decides;
+the laws count them in their state (``torque_conflicts``, ev_controllers.dtc), so the share is
+exact. With four equal motors it is nil.
 
 Each combination runs in the composed runner (the ROS graph gives the same bags: tests) and is
 recorded (``OUT/runs/<key>/run.mcap``); every figure below is computed from those bags by
@@ -78,20 +80,17 @@ def _mean(xs) -> float:
     return float(np.mean(v)) if v else float('nan')
 
 
-def conflict_share(d: RunData, band_n_m: float) -> float:
-    """Share of the recorded switching periods, over both inverters, in which the two motors'
-    torque errors T* - T lie beyond the band with opposite signs."""
-    from ev_common.topics import SIDE_WHEELS, SIDES, WHEEL_NAMES
-    if d.samples.size == 0:
+def conflict_share(d: RunData) -> float:
+    """Share of the run's switching periods, over both inverters, in which the two motors'
+    torque states differed: each law's ``torque_conflicts`` count at the last tick's end over
+    the periods run. NaN for a law that does not count them, or a run of no tick."""
+    from ev_common.topics import SIDES
+    n = len(d.t_cmd)
+    plant = d.metadata.get('rig.plant', {}).get('sim', {})
+    periods = n * int(round(float(plant.get('tc_s', 0.0)) / float(plant.get('ts_s', 1.0))))
+    if periods == 0 or any('torque_conflicts' not in d.law_state[s] for s in SIDES):
         return float('nan')
-    tick = np.minimum(d.sample_tick, len(d.t_cmd) - 1)
-    shares = []
-    for side in SIDES:
-        e = [d.torque_ref[tick, WHEEL_NAMES.index(w)] - d.sample(f'torque_n_m_{w}')
-             for w in SIDE_WHEELS[side]]
-        shares.append(np.mean(((e[0] > band_n_m) & (e[1] < -band_n_m))
-                              | ((e[0] < -band_n_m) & (e[1] > band_n_m))))
-    return float(np.mean(shares))
+    return float(np.mean([d.law_state[s]['torque_conflicts'][n - 1] for s in SIDES]) / periods)
 
 
 def cell_of(m: RunMetrics, d: RunData) -> Cell:
@@ -106,7 +105,7 @@ def cell_of(m: RunMetrics, d: RunData) -> Cell:
                 _mean(mm.torque_outside_band_fraction for mm in m.motors),
                 _mean(mm.flux_ripple_rms_wb for mm in m.motors),
                 m.energy_net_j / 3600.0, m.energy_drawn_j / 3600.0,
-                conflict_share(d, m.torque_band_n_m),
+                conflict_share(d),
                 float(np.mean([m.switching_frequency_hz(s) for s in ('left', 'right')])),
                 *(x / 3600.0 for x in (m.energy.copper_loss_j, m.energy.iron_loss_j,
                                        m.energy.inverter_conduction_loss_j,
