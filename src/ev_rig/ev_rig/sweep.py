@@ -14,7 +14,7 @@ A sweep file (strictly validated; every error names the file and the key)::
       torque_controller: [dtc, dtfc]
       strategy:                      # a group axis: each value sets several at once
         - {speed_controller: pi, master_strategy: vmsc}
-        - {speed_controller: fl, master_strategy: mean}
+        - {speed_controller: fl, master_strategy: mean, label: fl mean}   # named in tables
       controller.dtc.torque_band_n_m: [0.5, 2.0]   # any controller parameter, dotted
       plant.sim.ts_s: [2.5e-5, 5.0e-5]             # any plant parameter, dotted
       plant.wheels.rl.motor.r_r_ohm: [0.2205, 0.28665]   # a per-motor override
@@ -26,6 +26,8 @@ A sweep file (strictly validated; every error names the file and the key)::
                                      #   (scenario) or the profile ticks, windows or full
     plots:                           # metrics against an axis, one line per value of `by`
       - {x: controller.dtc.torque_band_n_m, y: energy_drawn_j, by: torque_controller}
+    columns:                         # the metrics results.md shows (default: a summary)
+      - motors.fl.estimator_flux_error_rms_wb
     report: compare                  # a study's own tables and plots besides the sweep's
                                      #   (REPORTS: compare, wltp)
 
@@ -74,7 +76,9 @@ import yaml
 from ev_common.config import ConfigError, config_dir, read_yaml_mapping, safe_load
 
 #: The keys of a sweep file.
-SWEEP_KEYS = ('name', 'base', 'axes', 'runs', 'record', 'plots', 'report')
+SWEEP_KEYS = ('name', 'base', 'axes', 'runs', 'record', 'plots', 'report', 'columns')
+#: The key of a group axis's value that names it in tables (not a setting).
+GROUP_LABEL = 'label'
 #: ``record``: what of each run's bag is kept (none; the scenario's own profile; a profile).
 RECORDS = ('none', 'scenario', 'ticks', 'windows', 'full')
 #: The prefixes of parameter keys (anything else is a scenario field).
@@ -124,7 +128,7 @@ class RunSpec:
         out = {}
         for k, v in self.values.items():
             if _is_group(k, v):
-                out.update(v)
+                out.update({gk: gv for gk, gv in v.items() if gk != GROUP_LABEL})
             else:
                 out[k] = v
         return out
@@ -158,6 +162,8 @@ class Sweep:
     report: str | None = None
     #: the (torque, speed) controller pairs its runs use: what a worker compiles at start-up
     controllers: tuple[tuple[str, str], ...] = ()
+    #: the metrics results.md shows (all are in results.parquet)
+    columns: tuple[str, ...] = ()
 
 
 def _nested(dotted: dict) -> dict:
@@ -230,6 +236,11 @@ def load_sweep(path: str | Path, doc: dict | None = None) -> Sweep:
         if all(_is_group(name, v) for v in values):
             for group in values:        # a group axis: each value is a set of settings
                 for key in group:       # (a whole configuration: its files may be in it)
+                    if key == GROUP_LABEL:
+                        if not isinstance(group[key], str) or not group[key]:
+                            raise ConfigError(f'{path}: {name}: {GROUP_LABEL}: expected a '
+                                              f'name, got {group[key]!r}')
+                        continue
                     _check_key(path, key, fields, files_allowed=True)
         else:
             _check_key(path, name, fields)
@@ -260,8 +271,14 @@ def load_sweep(path: str | Path, doc: dict | None = None) -> Sweep:
                 raise ConfigError(f'{path}: plots[{i}].{k}: {spec[k]!r} is not an axis of the '
                                   f'sweep ({", ".join(axes_names)})')
         plots.append((spec['x'], str(spec['y']), spec.get('by')))
+    columns = doc.get('columns', list(_SUMMARY))
+    if not isinstance(columns, list) or not all(isinstance(c, str) and c for c in columns):
+        raise ConfigError(f'{path}: columns: expected a list of metric names (the analysis\' '
+                          f'JSON, flattened: energy_drawn_j, motors.fl.torque_ripple_rms_n_m, '
+                          f'...), got {columns!r}')
     return Sweep(str(doc.get('name') or path.stem), path, dict(base), runs, axes_names,
-                 record, tuple(plots), tuple(keys), report, tuple(dict.fromkeys(pairs)))
+                 record, tuple(plots), tuple(keys), report, tuple(dict.fromkeys(pairs)),
+                 tuple(columns))
 
 
 def _check_key(path: Path, name: str, fields: set[str], files_allowed: bool = False) -> None:
@@ -279,8 +296,10 @@ def _label(values: dict) -> str:
 
 
 def _value_label(v) -> str:
-    """A value as a table shows it: a group's values joined (``dtc+pi``)."""
-    return '+'.join(str(x) for x in v.values()) if isinstance(v, dict) else str(v)
+    """A value as a table shows it: a group's label, or its values joined (``dtc+pi``)."""
+    if isinstance(v, dict):
+        return str(v[GROUP_LABEL]) if GROUP_LABEL in v else '+'.join(str(x) for x in v.values())
+    return str(v)
 
 
 def resolve_run(spec: RunSpec, folder: Path | None):
@@ -451,7 +470,7 @@ def write_table(sweep: Sweep, results: list[dict], out_dir: Path, plots: bool = 
     pq.write_table(pa.table({c: _column(v) for c, v in table.items()}),
                    out_dir / 'results.parquet')
     md = out_dir / 'results.md'
-    shown = list(sweep.axes) + ['status'] + [m for m in _SUMMARY if m in metric_names] + [
+    shown = list(sweep.axes) + ['status'] + [m for m in sweep.columns if m in metric_names] + [
         'wall_s_per_sim_s']
     lines = [f'# {sweep.name}', '', f'{len(rows)} runs: '
              f'{sum(r["status"] == "ok" for r in rows)} ok, '

@@ -2,27 +2,34 @@
 and write their shipped weights: ``python -m ev_rig.train {dtnc,speed_ann} [options]``.
 
 DTNC (paper 3.1), dataset recipe:
-1. two conventional DTC + PI (VMSC) runs of the paper route in motor_only mechanics, recorded
-   by the rig (made with the composed runner unless ``--bag`` is given; the graph gives the
-   same bags): the four equal motors, and scenario ``hot_rl_motor`` (rotor resistance +30 % on
-   rl), where the two motors of the left inverter disagree (eTem1 != eTem2);
+1. conventional DTC + PI (VMSC) runs, recorded by the rig on this topic contract (made with the
+   composed runner unless ``--bag`` is given; the graph gives the same messages), of three
+   kinds (:data:`DTNC_RUNS`): ``motor_only`` (the paper route, four equal motors),
+   ``vehicle`` (the paper route in vehicle mechanics: tyres, load transfer, front and rear
+   wheels slipping apart) and ``unequal`` (scenario hot_rl_motor, rotor resistance +30 % on
+   rl; scenario ice_patch_fl, the fl wheel on ice for 1 s; the first 60 s of scenario
+   worn_tyre_rr, the rr tyre 2 % smaller), where the two motors of an inverter disagree;
 2. from each bag, one sample per control tick and inverter (the tick's last switching period):
    inputs eTem1, eTem2 (the command's torque references less the law state's torque
    estimates), e_phi (flux reference less the master's estimated flux magnitude) and theta_s
-   (angle of the master's estimated flux), clipped as the law clips them (dtnc.clip_inputs);
-   target the switching state (S_a, S_b, S_c) of the vector DTC chose there; both inverters,
-   every tick: 2 x 2 x 20 000 samples;
+   (angle of the master's estimated flux); target the switching state (S_a, S_b, S_c) of the
+   vector DTC chose there; both inverters, every tick;
 3. shuffled by numpy's default_rng(seed); the first ``--train`` samples train, the next
-   ``--test`` are held out; the flux build-up samples (|e_phi| > 3 flux bands, ~40 of the
-   80 000: the first ticks of the start) are added to the training set ``START_REPEAT`` times,
-   because a wrong vector there stalls the machine (seen: a net trained without them
-   never magnetised it) while they are 0.05 % of the data;
+   ``--test`` are held out. The input scaling comes from the training samples' error
+   distribution (:func:`input_clips`): each error's clip is the 99th percentile of its
+   magnitude (the torque errors pooled), its scale a third of that; the inputs are clipped as
+   the law clips them (dtnc.clip_inputs). The flux build-up samples (|e_phi| > 3 flux bands
+   with an active vector: the first ticks of each start, magnetising the machine) are added
+   to the training set ``START_REPEAT`` times, because a wrong vector there stalls the
+   machine (seen: a net trained without them never magnetised it) while they are a tenth of a
+   per cent of the data;
 4. 4-10-10-3 logsig net, Levenberg-Marquardt, ``--iterations`` accepted steps, seed ``--seed``.
-   The command prints the vector agreement with DTC on both sets, on the held-out samples of
-   unequal motors, the share of samples whose two torque errors differ, and the *lookup
-   bound*: the held-out agreement of the best binned majority-vote table on the same inputs
-   (:func:`lookup_bound`), what a memoryless map of these inputs reaches without a net. All of
-   it is stored in the weights file.
+   The command prints, on all held-out samples and on those of each kind, the vector
+   agreement with DTC and the *lookup bound*: the held-out agreement of the best binned
+   majority-vote table on the same inputs (:func:`lookup_bound`), what a memoryless map of
+   these inputs reaches without a net; and the share of samples whose two torque inputs
+   differ (what distinguishes the two motors). All of it is stored in the weights file, with
+   the topic contract the data was recorded on.
 
 Neural speed controller: data are the fuzzy PI's compiled surface at its 81 x 81 grid points
 (normalised error, error change -> torque increment). Why: a neural speed controller in this
@@ -35,14 +42,13 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import sys
 from pathlib import Path
 
 import numpy as np
 
 from ev_common.switching import VECTOR_SWITCHES
-from ev_common.topics import SIDE_WHEELS, SIDES, WHEEL_NAMES
+from ev_common.topics import CONTRACT_VERSION, SIDE_WHEELS, SIDES, WHEEL_NAMES
 from ev_controllers import dtnc
 from ev_controllers.fuzzy import DATA_DIR, data_file, load_surface
 from ev_controllers.neural import Mlp, train_lm
@@ -50,14 +56,22 @@ from ev_controllers.params import load_inverter_controller_params
 from ev_controllers.speed import ANN_SIZES
 from ev_rig.analysis import load_run
 
-START_REPEAT = 50
+START_REPEAT = 10
 DTNC_DEFAULTS = {'seed': 7, 'train': 8000, 'test': 16000, 'iterations': 100}
-#: The training runs (recipe 1): scenario name ('' for the equal-motor paper route).
-DTNC_RUNS = ('', 'hot_rl_motor')
-#: Bin widths of the lookup tables tried by lookup_bound: (torque errors N m, flux error Wb,
-#: flux angle rad); the inputs are clipped as the law clips them (+/- 5 bands).
-LOOKUP_BINS = ((0.25, 0.0025, math.pi / 36), (0.5, 0.005, math.pi / 18),
-               (1.0, 0.005, math.pi / 18), (1.0, 0.01, math.pi / 30), (2.0, 0.01, math.pi / 12))
+#: The training runs (recipe 1): (kind, scenario name or '' for the paper route, mechanics
+#: for the paper route, duration in s or None for the whole route).
+DTNC_RUNS = (('motor_only', '', 'motor_only', None), ('vehicle', '', 'vehicle', None),
+             ('unequal', 'hot_rl_motor', None, None), ('unequal', 'ice_patch_fl', None, None),
+             ('unequal', 'worn_tyre_rr', None, 60.0))
+DTNC_KINDS = ('motor_only', 'vehicle', 'unequal')
+#: The input scaling (recipe 3): clip at this quantile of each error's magnitude, scale a
+#: third of the clip.
+CLIP_QUANTILE = 0.99
+CLIP_SCALES = 3.0
+#: Bin widths of the lookup tables tried by lookup_bound, as fractions of each input's clip
+#: (torque errors, flux error) and the flux angle's bin (rad).
+LOOKUP_BINS = ((0.02, 0.05, math.pi / 36), (0.05, 0.05, math.pi / 18),
+               (0.05, 0.1, math.pi / 18), (0.1, 0.1, math.pi / 30), (0.2, 0.2, math.pi / 12))
 ANN_DEFAULTS = {'seed': 3, 'iterations': 200}
 
 
@@ -68,15 +82,41 @@ def dtnc_datasets(bag_paths) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nda
     return (*(np.concatenate([p[k] for p in parts]) for k in range(3)), group)
 
 
+def _flux_reference_wb(bag: Path) -> float:
+    from ev_common.bag import read_metadata
+    from ev_common.config import safe_load
+    ctl = safe_load(read_metadata(bag)['rig.inverter_controller']['yaml'])
+    return float(ctl['dtc']['flux_reference_wb'])
+
+
+def input_clips(x: np.ndarray, flux_reference_wb: float) -> np.ndarray:
+    """Recipe 3: the clips of eTem1, eTem2 (the same: the torque errors pooled) and e_phi,
+    the CLIP_QUANTILE of their magnitudes in the (unclipped) samples ``x`` of a magnetised
+    machine (the regulated flux above half its reference, as the analysis counts ripple: a
+    machine at rest or being magnetised has a flux error of the order of the reference, which
+    the clip leaves to the flux build-up samples)."""
+    magnetised = flux_reference_wb - x[:, 2] > 0.5 * flux_reference_wb
+    torque = float(np.quantile(np.abs(x[magnetised, :2]), CLIP_QUANTILE))
+    flux = float(np.quantile(np.abs(x[magnetised, 2]), CLIP_QUANTILE))
+    return np.array([torque, torque, flux])
+
+
+def input_scale(clip: np.ndarray) -> np.ndarray:
+    """The net's input scales for clips ``clip``: a third of each, and pi for the angle."""
+    return np.append(np.asarray(clip, dtype=float) / CLIP_SCALES, math.pi)
+
+
 def lookup_bound(x_train: np.ndarray, v_train: np.ndarray, x_test: np.ndarray,
-                 v_test: np.ndarray, bins=LOOKUP_BINS) -> tuple[float, tuple]:
+                 v_test: np.ndarray, clip: np.ndarray, bins=LOOKUP_BINS) -> tuple[float, tuple]:
     """(held-out agreement, bin widths) of the best binned majority-vote table: each cell of
-    a grid over (eTem1, eTem2, e_phi, theta_s) predicts the vector DTC chose most often in it
-    in the training samples (cells never seen: the overall most frequent vector). The widths
-    are chosen on a validation split of the training samples (its last quarter), then the
-    table is rebuilt on all of them and scored on the held-out samples."""
+    a grid over (eTem1, eTem2, e_phi, theta_s), bins as fractions of the clips ``clip``,
+    predicts the vector DTC chose most often in it in the training samples (cells never seen:
+    the overall most frequent vector). The widths are chosen on a validation split of the
+    training samples (its last quarter), then the table is rebuilt on all of them and scored
+    on the held-out samples."""
     def score(xa, va, xb, vb, widths):
-        w = np.array([widths[0], widths[0], widths[1], widths[2]])
+        w = np.array([widths[0] * clip[0], widths[0] * clip[1], widths[1] * clip[2],
+                      widths[2]])
         ka = [tuple(r) for r in np.floor(xa / w).astype(np.int64)]
         kb = [tuple(r) for r in np.floor(xb / w).astype(np.int64)]
         counts: dict = {}
@@ -84,7 +124,7 @@ def lookup_bound(x_train: np.ndarray, v_train: np.ndarray, x_test: np.ndarray,
             counts.setdefault(k, np.zeros(8, dtype=np.int64))[v] += 1
         fallback = int(np.bincount(va, minlength=8).argmax())
         pred = np.array([int(counts[k].argmax()) if k in counts else fallback for k in kb])
-        return float(np.mean(pred == vb))
+        return float(np.mean(pred == vb)) if len(vb) else float('nan')
     n_fit = len(x_train) * 3 // 4
     best = max(bins, key=lambda b: score(x_train[:n_fit], v_train[:n_fit], x_train[n_fit:],
                                          v_train[n_fit:], b))
@@ -92,7 +132,8 @@ def lookup_bound(x_train: np.ndarray, v_train: np.ndarray, x_test: np.ndarray,
 
 
 def dtnc_dataset(bag_path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(inputs N x 4, targets N x 3, DTC's vector N) from a conventional-DTC bag (recipe 2)."""
+    """(inputs N x 4, unclipped; targets N x 3, DTC's vector N) from a conventional-DTC bag
+    (recipe 2)."""
     d = load_run(bag_path)
     law = d.metadata.get('rig.inverter_controller', {})
     if law.get('torque_controller') != 'dtc':
@@ -114,11 +155,14 @@ def dtnc_dataset(bag_path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarr
                                    psi_ref - psi_mag, np.arctan2(psi_b, psi_a)]))
         vectors.append(s['vector'][:n].astype(int))
     v = np.concatenate(vectors)
-    return dtnc.clip_inputs(np.concatenate(xs)), VECTOR_SWITCHES[v].astype(float), v
+    return np.concatenate(xs), VECTOR_SWITCHES[v].astype(float), v
 
 
 def vector_agreement(net: Mlp, x: np.ndarray, vectors: np.ndarray) -> float:
-    """Fraction of samples where the net's thresholded switching state is DTC's vector's."""
+    """Fraction of samples (inputs clipped as the law clips them) where the net's thresholded
+    switching state is DTC's vector's; NaN for no sample."""
+    if len(x) == 0:
+        return float('nan')
     s = (net.forward(x) > 0.5).astype(int)
     return float(np.mean(np.all(s == VECTOR_SWITCHES[vectors], axis=1)))
 
@@ -130,35 +174,75 @@ def split(n: int, seed: int, n_train: int, n_test: int) -> tuple[np.ndarray, np.
     return order[:n_train], order[n_train:n_train + n_test]
 
 
-def train_dtnc(bag_paths, seed: int, n_train: int, n_test: int,
+def train_dtnc(bags, seed: int, n_train: int, n_test: int,
                iterations: int) -> tuple[Mlp, float, float]:
-    """Recipe 3-4: the trained net and its (train, held-out) agreement with DTC; the net's
-    ``info`` holds the figures of recipe 4."""
-    bag_paths = [bag_paths] if isinstance(bag_paths, (str, Path)) else list(bag_paths)
-    x, targets, vectors, group = dtnc_datasets(bag_paths)
-    tr, te = split(len(x), seed, n_train, n_test)
-    start = np.flatnonzero(np.abs(x[:, 2]) > 3 * dtnc.INPUT_SCALE[2])   # 3 flux bands
+    """Recipe 3-4 on ``bags``, a mapping kind -> bag paths (:func:`make_dtc_bags`; a path or a
+    list of paths is one kind, ``given``): the trained net and its (train, held-out)
+    agreement with DTC; the net's ``info`` holds the figures of recipe 4."""
+    if isinstance(bags, (str, Path)):
+        bags = [bags]
+    if not isinstance(bags, dict):
+        bags = {'given': list(bags)}
+    paths = [Path(b) for kind_bags in bags.values() for b in kind_bags]
+    kinds = [kind for kind, kind_bags in bags.items() for _b in kind_bags]
+    x_raw, targets, vectors, group = dtnc_datasets(paths)
+    kind_of = np.array(kinds)[group]
+    tr, te = split(len(x_raw), seed, n_train, n_test)
+    clip = input_clips(x_raw[tr], _flux_reference_wb(paths[0]))
+    x = dtnc.clip_inputs(x_raw, clip)
+    building = (np.abs(x_raw[:, 2]) > 3 * 0.01) & (vectors != 0) & (vectors != 7)
+    start = np.flatnonzero(building)
     tr = np.concatenate([tr, np.repeat(start, START_REPEAT)])
     band = 0.5
-    unequal = x[:, 0] != x[:, 1]
     info = {'start_samples': int(start.size), 'start_repeat': START_REPEAT,
-            'dataset': ' + '.join(Path(b).name for b in bag_paths)
-            + ': ticks x inverters, shuffled with seed',
-            'inputs': list(dtnc.INPUT_NAMES), 'n_train': n_train, 'n_test': n_test,
-            'share_etem1_ne_etem2': float(np.mean(unequal)),
-            'share_etem_differ_beyond_band': float(np.mean(np.abs(x[:, 0] - x[:, 1]) > band))}
-    result = train_lm(x[tr], targets[tr], dtnc.SIZES, dtnc.INPUT_SCALE, seed, iterations, info)
+            'contract_version': CONTRACT_VERSION, 'input_clip': clip.tolist(),
+            'clip_quantile': CLIP_QUANTILE,
+            'dataset': ' + '.join(f'{k}: {p.name}' for k, p in zip(kinds, paths))
+            + '; ticks x inverters, shuffled with seed',
+            'inputs': list(dtnc.INPUT_NAMES), 'n_train': n_train, 'n_test': n_test}
+    result = train_lm(x[tr], targets[tr], dtnc.SIZES, input_scale(clip), seed, iterations,
+                      info)
     acc_train = vector_agreement(result.net, x[tr[:n_train]], vectors[tr[:n_train]])
     acc_test = vector_agreement(result.net, x[te], vectors[te])
-    te_unequal = te[unequal[te]]
-    acc_unequal = (vector_agreement(result.net, x[te_unequal], vectors[te_unequal])
-                   if te_unequal.size else float('nan'))
-    bound, widths = lookup_bound(x[tr[:n_train]], vectors[tr[:n_train]], x[te], vectors[te])
+    fit = tr[:n_train]
+    bound, widths = lookup_bound(x[fit], vectors[fit], x[te], vectors[te], clip)
+    figures = {'agreement_train': acc_train, 'agreement_test': acc_test,
+               'lookup_bound_test': bound, 'lookup_bin_widths': list(widths)}
+    for kind in dict.fromkeys(kinds):
+        held = te[kind_of[te] == kind]
+        figures[f'agreement_test_{kind}'] = vector_agreement(result.net, x[held], vectors[held])
+        figures[f'lookup_bound_test_{kind}'] = lookup_bound(x[fit], vectors[fit], x[held],
+                                                            vectors[held], clip, (widths,))[0]
+        figures[f'n_test_{kind}'] = int(held.size)
+        mine = kind_of == kind
+        # what distinguishes the two motors: clipped inputs that differ (beyond the band)
+        figures[f'share_etem1_ne_etem2_{kind}'] = float(np.mean(x[mine, 0] != x[mine, 1]))
+        figures[f'share_etem_differ_beyond_band_{kind}'] = float(
+            np.mean(np.abs(x[mine, 0] - x[mine, 1]) > band))
+    figures['share_etem1_ne_etem2'] = float(np.mean(x[:, 0] != x[:, 1]))
+    figures['share_etem_differ_beyond_band'] = float(np.mean(np.abs(x[:, 0] - x[:, 1]) > band))
     net = Mlp(result.net.sizes, result.net.input_scale, result.net.weights, result.net.biases,
-              {**result.net.info, 'agreement_train': acc_train, 'agreement_test': acc_test,
-               'agreement_test_unequal_motors': acc_unequal, 'lookup_bound_test': bound,
-               'lookup_bin_widths': list(widths)})
+              {**result.net.info, **figures})
     return net, acc_train, acc_test
+
+
+def dtnc_report(i: dict) -> str:
+    """The figures of recipe 4 (a weights file's ``info``) as a table."""
+    kinds = [k[len('n_test_'):] for k in i if k.startswith('n_test_')]
+    lines = [f'DTNC: input clips {i["input_clip"][0]:.3g} N m (torque errors), '
+             f'{i["input_clip"][2]:.3g} Wb (flux error); mse {i["mse"]:.4g}; agreement with '
+             f'DTC {100 * i["agreement_train"]:.2f} % on the training samples',
+             '| held out | samples | agreement with DTC | lookup bound | net / bound '
+             '| eTem1 != eTem2 (beyond the band) |', '|---|---:|---:|---:|---:|---:|']
+    rows = [('all', i['n_test'], i['agreement_test'], i['lookup_bound_test'],
+             i['share_etem1_ne_etem2'], i['share_etem_differ_beyond_band'])]
+    rows += [(k, i[f'n_test_{k}'], i[f'agreement_test_{k}'], i[f'lookup_bound_test_{k}'],
+              i[f'share_etem1_ne_etem2_{k}'], i[f'share_etem_differ_beyond_band_{k}'])
+             for k in kinds]
+    for name, n, acc, bound, ne, beyond in rows:
+        lines.append(f'| {name} | {n} | {100 * acc:.1f} % | {100 * bound:.1f} % | '
+                     f'{acc / bound:.2f} | {100 * ne:.1f} % ({100 * beyond:.1f} %) |')
+    return '\n'.join(lines)
 
 
 def speed_ann_dataset() -> tuple[np.ndarray, np.ndarray]:
@@ -192,32 +276,27 @@ def _made_of(bag: Path, r) -> bool:
             and all(meta.get(k) == v for k, v in r.metadata().items()))
 
 
-def make_dtc_bags(folder: Path) -> list[Path]:
-    """Recipe 1: the conventional DTC + PI runs of the paper route in motor_only mechanics,
-    with equal motors and with scenario hot_rl_motor (VMSC, the default master strategy), the
-    driver's reference every tick (overlay reference_per_tick.plant.yaml)."""
+def make_dtc_bags(folder: Path) -> dict[str, list[Path]]:
+    """Recipe 1: the conventional DTC + PI runs of :data:`DTNC_RUNS` (VMSC, the default
+    master strategy), by kind."""
     from ev_rig.runner import run
     from ev_rig.scenario import Scenario, default_bag_path, load_scenario, resolve
     folder.mkdir(parents=True, exist_ok=True)
-    bags = []
-    from ev_plant.params import default_plant_params_file
-    per_tick = str(default_plant_params_file().with_name('reference_per_tick.plant.yaml'))
-    for name in DTNC_RUNS:
+    bags: dict[str, list[Path]] = {kind: [] for kind in DTNC_KINDS}
+    for kind, name, mechanics, duration in DTNC_RUNS:
         base = load_scenario(name) if name else Scenario(route='paper_route',
-                                                         mechanics='motor_only')
-        # the references every tick (the overlay reference_per_tick.plant.yaml): the data the
-        # shipped weights were trained on
-        files = base.plant_params_file or str(default_plant_params_file())
-        base = base.replace(plant_params_file=os.pathsep.join([files, per_tick]))
+                                                         mechanics=mechanics)
+        if duration is not None:
+            base = base.replace(duration_s=duration)
         r = resolve(base.replace(torque_controller='dtc', speed_controller='pi',
-                                 master_strategy='vmsc'))
+                                 master_strategy='vmsc', recording='ticks'))
         bag = default_bag_path(r, folder)
         # a bag left by an earlier run is reused only if it was made of this very scenario
         # (same parameters, same contract), never a stale one
         if not bag.exists() or not _made_of(bag, r):
             print(f'making the training bag {bag}', flush=True)
             run(r, bag, progress=False)
-        bags.append(bag)
+        bags[kind].append(bag)
     return bags
 
 
@@ -227,7 +306,8 @@ def main(argv: list[str] | None = None) -> int:
     sub = ap.add_subparsers(dest='net', required=True)
     a = sub.add_parser('dtnc', help='the 4-10-10-3 DTNC net from a conventional-DTC bag')
     a.add_argument('--bag', type=Path, action='append',
-                   help='a DTC bag, repeatable (default: recipe 1, made in out/train/)')
+                   help='a DTC bag, repeatable (default: recipe 1, made in out/train/ or '
+                        'taken from there when made of the same scenarios)')
     for k, v in DTNC_DEFAULTS.items():
         a.add_argument(f'--{k}', type=int, default=v)
     a.add_argument('--out', type=Path, default=DATA_DIR / 'dtnc_weights.npz')
@@ -240,15 +320,7 @@ def main(argv: list[str] | None = None) -> int:
         bags = args.bag or make_dtc_bags(Path('out/train'))
         net, acc_tr, acc_te = train_dtnc(bags, args.seed, args.train, args.test,
                                          args.iterations)
-        i = net.info
-        print(f'DTNC: agreement with DTC {100 * acc_tr:.2f} % (train), '
-              f'{100 * acc_te:.2f} % (held out), '
-              f'{100 * i["agreement_test_unequal_motors"]:.2f} % (held out, unequal motors); '
-              f'lookup bound {100 * i["lookup_bound_test"]:.2f} % (bins '
-              f'{i["lookup_bin_widths"]}); samples with eTem1 != eTem2 '
-              f'{100 * i["share_etem1_ne_etem2"]:.1f} % ('
-              f'{100 * i["share_etem_differ_beyond_band"]:.1f} % beyond the band); '
-              f'mse {i["mse"]:.4g}')
+        print(dtnc_report(net.info))
     else:
         net, err = train_speed_ann(args.seed, args.iterations)
         print(f'ANN speed: largest error on the FL map {err:.4f}; mse {net.info["mse"]:.3g}')
