@@ -88,3 +88,45 @@ def test_energy_between_closes_a_constructed_balance():
     assert e.delta_stored_j == pytest.approx(5.0 + 0.0 + 1.0)
     assert e.net_kwh_per_100km == pytest.approx(180.0 / 3.6e6 / (20.0 / 1e5))
 
+
+
+def test_copper_loss_split_is_the_steady_state_circuits():
+    """A machine in sinusoidal steady state, solved as phasors of the T circuit in the
+    rotor-flux frame (rotor flux Psi real: I_r = -j w_sl Psi / R_r, I_s = (Psi - L_r I_r) /
+    L_m), sampled in the stationary frame every Ts: the split's magnetising part is
+    1.5 R_s (Psi / L_m)^2 and its torque part 1.5 (R_s i_q^2 + R_r i_rq^2) with
+    i_q = w_sl L_r Psi / (R_r L_m) and i_rq = -w_sl Psi / R_r, over the periods sampled
+    (1e-9 relative: only the frame's rotation rounds)."""
+    from ev_plant.params import load_plant_params
+    from ev_rig.energy import copper_loss_split_j
+    m = load_plant_params().motor
+    motor = {k: getattr(m, k) for k in ('r_s_ohm', 'r_r_ohm', 'l_s_h', 'l_r_h', 'l_m_h')}
+    psi, w_sl, w_e, ts = 0.9, 4.0, 150.0, 5e-5
+    i_r = -1j * w_sl * psi / m.r_r_ohm
+    i_s = (psi - m.l_r_h * i_r) / m.l_m_h
+    psi_s = m.l_s_h * i_s + m.l_m_h * i_r
+    t = np.arange(2001) * ts
+    rot = np.exp(1j * (w_e * t + 0.3))
+    mag, torque = copper_loss_split_j(t, (i_s * rot).real, (i_s * rot).imag,
+                                      (psi_s * rot).real, (psi_s * rot).imag, motor, ts)
+    span = 2000 * ts
+    assert mag == pytest.approx(1.5 * m.r_s_ohm * (psi / m.l_m_h) ** 2 * span, rel=1e-9)
+    i_q = w_sl * m.l_r_h * psi / (m.r_r_ohm * m.l_m_h)
+    assert torque == pytest.approx(1.5 * (m.r_s_ohm * i_q ** 2 + m.r_r_ohm * abs(i_r) ** 2)
+                                   * span, rel=1e-9)
+
+
+def test_copper_loss_split_sums_to_the_plants_metered_copper_loss(tmp_path):
+    """On a recorded run (the paper route's first second, every switching period kept), the
+    two parts over the four motors sum to the copper loss the plant integrates (its RK4 state)
+    within 0.2 %: the currents are linear within a period, so the period mean squares from the
+    sampled ends are exact but for the last period and the frame's turn within a period."""
+    from ev_rig.analysis import analyze
+    from ev_rig.runner import run
+    from ev_rig.scenario import Scenario, resolve
+    r = resolve(Scenario(duration_s=1.0, recording='full'))
+    m, d = analyze(run(r, tmp_path / 'run.mcap', progress=False).bag_path)
+    split = sum(mm.copper_loss_magnetising_j + mm.copper_loss_torque_j for mm in m.motors)
+    assert split == pytest.approx(d.state['copper_loss_j'][-1], rel=2e-3)
+    assert all(mm.copper_loss_torque_j > 0 and mm.copper_loss_magnetising_j > 0
+               for mm in m.motors)

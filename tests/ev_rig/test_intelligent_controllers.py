@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from ev_common.config import ConfigError
+from ev_common.topics import CONTRACT_VERSION
 from ev_controllers import dtnc
 from ev_controllers.fuzzy import data_file
 from ev_controllers.inverter_controller import make_law
@@ -31,8 +32,8 @@ from ev_rig.train import (
 
 @pytest.fixture(scope='module')
 def dtc_bags(tmp_path_factory):
-    """The DTNC training recipe's step 1: conventional DTC + PI on the paper route, with four
-    equal motors and with the hot rl motor (scenario hot_rl_motor)."""
+    """The DTNC training recipe's step 1: conventional DTC + PI runs of three kinds (motor_only,
+    vehicle, unequal motors), by kind."""
     return make_dtc_bags(tmp_path_factory.mktemp('dtc'))
 
 
@@ -68,39 +69,82 @@ def test_closed_loop_tracks_torque_and_speed(tmp_path, torque, speed):
         assert np.max(speed_err / d.wheel_ref[:n, i][hold]) < 5e-3
 
 
-def test_dtnc_agrees_with_dtc_on_held_out_samples(dtc_bags):
-    """The shipped net against DTC's own choices on samples it was not trained on. A memoryless
-    map cannot reproduce DTC's hysteresis (inside a band the choice depends on the comparator's
-    memory); the bound is measured by a second method: the best binned majority-vote table on
-    the same inputs and training samples (ev_rig.train.lookup_bound, ~72 % here). The net must
-    reach 85 % of that bound and 55 % (measured: 64 %, 88 % of the bound). On the held-out
-    samples where the two torque errors differ (the hot motor's inverter) it must beat the
-    fixed best guess of those samples, DTC's most frequent vector there (measured 50 %)."""
-    x, _targets, vectors, _group = dtnc_datasets(dtc_bags)
+def _held_out(bags):
+    """The recipe's held-out samples, clipped as the shipped net's law clips them, and each
+    sample's kind."""
+    paths = [b for kind_bags in bags.values() for b in kind_bags]
+    kinds = np.array([k for k, kind_bags in bags.items() for _b in kind_bags])
+    x, _t, vectors, group = dtnc_datasets(paths)
     tr, te = split(len(x), DTNC_DEFAULTS['seed'], DTNC_DEFAULTS['train'],
                    DTNC_DEFAULTS['test'])
-    net = load_mlp(data_file('dtnc_weights.npz'), dtnc.SIZES)
-    rate = vector_agreement(net, x[te], vectors[te])
-    bound, _bins = lookup_bound(x[tr], vectors[tr], x[te], vectors[te])
-    assert 0.6 < bound < 0.9, bound
-    assert rate >= 0.55 and rate >= 0.85 * bound, (rate, bound)
-    unequal = te[x[te, 0] != x[te, 1]]
-    assert unequal.size > 500
-    guess = np.bincount(vectors[unequal], minlength=8).max() / unequal.size
-    assert vector_agreement(net, x[unequal], vectors[unequal]) > guess + 0.1
+    net = dtnc.load_dtnc_net(data_file('dtnc_weights.npz'))
+    clip = np.array(net.info['input_clip'])
+    return net, dtnc.clip_inputs(x, clip), vectors, kinds[group], tr, te, clip
 
 
-def test_dtnc_training_reproduces_the_shipped_accuracy(dtc_bags):
-    """The documented recipe and seed reproduce the shipped weights' held-out agreement
-    (within 1 %: the bags are bit-identical, a different BLAS may round the LM solves apart),
-    and the shipped file records what it was trained on."""
-    shipped = load_mlp(data_file('dtnc_weights.npz'), dtnc.SIZES).info
+def test_dtnc_agrees_with_dtc_on_held_out_samples_of_each_kind(dtc_bags):
+    """The shipped net against DTC's own choices on samples it was not trained on, of each kind
+    of run. A memoryless map cannot reproduce DTC's hysteresis (inside a band the choice
+    depends on the comparator's memory); what one reaches is measured by a second method, the
+    best binned majority-vote table on the same inputs and training samples
+    (ev_rig.train.lookup_bound, 56-68 % here). On each kind the net must reach 90 % of that
+    bound (measured 94-107 %), and 55 % over all (measured 63 %). Where the two torque inputs
+    differ beyond the band (motors that disagree) it must beat the fixed best guess of those
+    samples, DTC's most frequent vector there, by 10 points."""
+    net, x, vectors, kind, tr, te, clip = _held_out(dtc_bags)
+    assert vector_agreement(net, x[te], vectors[te]) >= 0.55
+    for k in ('motor_only', 'vehicle', 'unequal'):
+        held = te[kind[te] == k]
+        assert held.size > 1000, k
+        bound, _bins = lookup_bound(x[tr], vectors[tr], x[held], vectors[held], clip)
+        assert 0.5 < bound < 0.9, (k, bound)
+        rate = vector_agreement(net, x[held], vectors[held])
+        assert rate >= 0.9 * bound, (k, rate, bound)
+    differ = te[np.abs(x[te, 0] - x[te, 1]) > 0.5]
+    assert differ.size > 3000
+    guess = np.bincount(vectors[differ], minlength=8).max() / differ.size
+    assert vector_agreement(net, x[differ], vectors[differ]) > guess + 0.1
+
+
+def test_the_recipe_reproduces_the_shipped_weights(dtc_bags):
+    """Retrained by the documented recipe and seed, the net chooses the shipped net's vector on
+    99 % of the held-out samples and agrees with DTC as it does within half a point (the bags
+    are the same messages; another BLAS may round the LM solves apart, and a rounding apart can
+    move an accepted step). The shipped file records what it was trained on: this topic
+    contract, its clips from the data, and a third of the samples telling the motors apart."""
+    shipped = dtnc.load_dtnc_net(data_file('dtnc_weights.npz'))
     net, _acc_train, acc_test = train_dtnc(dtc_bags, DTNC_DEFAULTS['seed'],
                                            DTNC_DEFAULTS['train'], DTNC_DEFAULTS['test'],
                                            DTNC_DEFAULTS['iterations'])
-    assert acc_test == pytest.approx(shipped['agreement_test'], abs=0.01)
-    assert shipped['dataset'] == net.info['dataset']
-    assert 'hot_rl_motor' in shipped['dataset'] and shipped['share_etem1_ne_etem2'] > 0.03
+    _net, x, _v, _k, _tr, te, _clip = _held_out(dtc_bags)
+    same = np.all((net.forward(x[te]) > 0.5) == (shipped.forward(x[te]) > 0.5), axis=1)
+    assert np.mean(same) >= 0.99
+    assert acc_test == pytest.approx(shipped.info['agreement_test'], abs=0.005)
+    assert net.info['input_clip'] == pytest.approx(shipped.info['input_clip'], rel=1e-9)
+    assert shipped.info['dataset'] == net.info['dataset']
+    assert shipped.info['contract_version'] == CONTRACT_VERSION
+    assert shipped.info['share_etem_differ_beyond_band'] > 0.3
+
+
+def test_a_weights_file_of_another_contract_or_scaling_is_refused(tmp_path):
+    """A DTNC weights file recorded on another topic contract's data, one without the clips of
+    its scaling, or one whose scales are not the recipe's are refused, each by name."""
+    net = dtnc.load_dtnc_net(data_file('dtnc_weights.npz'))
+    cases = {
+        'old.npz': ({**net.info, 'contract_version': 2}, net.input_scale,
+                    'trained on topic contract v2 data'),
+        'v1.npz': ({k: v for k, v in net.info.items() if k != 'contract_version'},
+                   net.input_scale, 'contract v1 or v2 data'),
+        'noclip.npz': ({k: v for k, v in net.info.items() if k != 'input_clip'},
+                       net.input_scale, 'no input_clip'),
+        'scale.npz': (net.info, np.array([1.0, 1.0, 0.01, np.pi]), 'are not a third of'),
+    }
+    p = load_inverter_controller_params(torque_controller='dtnc')
+    for name, (info, scale, message) in cases.items():
+        path = tmp_path / name
+        dataclasses.replace(net, info=info, input_scale=scale).save(path)
+        with pytest.raises(NetworkError, match=f'{name}: .*{message}'):
+            make_law(dataclasses.replace(p, dtnc=DtncParams(str(path))), 5e-5)
 
 
 def test_ann_speed_net_approximates_the_fuzzy_map():

@@ -65,6 +65,7 @@ from ev_plant.layout import SAMPLE_FIELDS
 from ev_rig.energy import (
     GTR15_SPEED_KM_PER_H,
     EnergyBreakdown,
+    copper_loss_split_j,
     energy_between,
     excursions,
     gtr15_band,
@@ -114,6 +115,10 @@ class MotorMetrics:
     estimator_flux_error_rms_wb: float
     torque_saturated_s: float
     saturation_intervals_s: tuple[tuple[float, float], ...]
+    #: copper loss over the recorded switching periods (J), split by current component in the
+    #: rotor-flux frame (ev_rig.energy.copper_loss_split_j): magnetising, torque-producing
+    copper_loss_magnetising_j: float = math.nan
+    copper_loss_torque_j: float = math.nan
 
 
 @dataclasses.dataclass(frozen=True)
@@ -526,6 +531,10 @@ def analyze(path: str | Path, accept_incomplete: bool = False) -> tuple[RunMetri
         est_ok = steady_tick[est_tick] & (psi[last] > MAGNETISED_FRACTION
                                           * d.flux_ref[est_tick, i])
         empty = e_t.size == 0
+        cu_mag, cu_torque = copper_loss_split_j(
+            d.sample('t_s')[rows], *(d.sample(f'{c}_{w}')[rows] for c in (
+                'i_s_alpha_a', 'i_s_beta_a', 'psi_s_alpha_wb', 'psi_s_beta_wb')),
+            motor_params(plant, w), float(plant['sim']['ts_s']))
         motors.append(MotorMetrics(
             w, tuple(steps), float(np.mean(errors)) if errors else float('nan'),
             float('nan') if empty else float(np.sqrt(np.mean(e_t ** 2))),
@@ -537,7 +546,7 @@ def analyze(path: str | Path, accept_incomplete: bool = False) -> tuple[RunMetri
             float('nan') if empty else float(np.mean(psi[mask])),
             float(np.mean(master_by_wheel[w])) if n else float('nan'),
             float(np.sqrt(np.mean(est_err[est_ok] ** 2))) if est_ok.any() else float('nan'),
-            float(np.sum(sat) * tc), tuple(_intervals(t[:n], sat, tc))))
+            float(np.sum(sat) * tc), tuple(_intervals(t[:n], sat, tc)), cu_mag, cu_torque))
     st = d.state
     end = min(n, len(d.t_plant) - 1)
     vehicle = plant.get('sim', {}).get('mechanics') == 'vehicle'
@@ -608,6 +617,13 @@ def _vehicle_speed(d: RunData, plant: dict, vehicle: bool) -> np.ndarray:
     if vehicle:
         return d.state['vx_m_per_s']
     return (d.wheel_speed * np.array(wheel_radii_m(plant))).mean(axis=1)
+
+
+def motor_params(plant: dict, wheel: str) -> dict:
+    """The motor parameters of ``wheel`` from a bag's plant metadata: the shared motor's, with
+    the wheel's overrides (``wheels.<wheel>.motor``, the values that are set)."""
+    own = ((plant.get('wheels') or {}).get(wheel) or {}).get('motor') or {}
+    return {**plant['motor'], **{k: v for k, v in own.items() if v is not None}}
 
 
 def wheel_radii_m(plant: dict) -> tuple[float, float, float, float]:
@@ -722,6 +738,13 @@ def report(m: RunMetrics) -> str:
     if not math.isnan(trace_w):
         lines.append(f'  tractive work vs closed-form road load of the trace: {sim_w / 1e3:.1f} '
                      f'vs {trace_w / 1e3:.1f} kJ ({100 * (sim_w / trace_w - 1):+.2f} %)')
+    mag = sum(mm.copper_loss_magnetising_j for mm in m.motors)
+    torque = sum(mm.copper_loss_torque_j for mm in m.motors)
+    if mag + torque > 0.0:
+        lines.append(f'  copper loss of the recorded switching periods by current component '
+                     f'(rotor-flux frame): magnetising {100 * mag / (mag + torque):.1f} %, '
+                     f'torque-producing {100 * torque / (mag + torque):.1f} % of '
+                     f'{(mag + torque) / 1e3:.2f} kJ')
     lines.append(f'  battery terminals: drawn {m.energy_drawn_j / 3.6e3:.2f} Wh, returned '
                  f'{m.energy_returned_j / 3.6e3:.2f} Wh, net {m.energy_net_j / 3.6e3:.2f} Wh '
                  f'({_fmt(m.energy_net_kwh_per_100km, ".1f")} kWh/100 km); friction brakes '

@@ -24,6 +24,23 @@ with v(t) piecewise linear between its samples (as the driver follows it):
 against the simulated W_road + W_grade + dKE_body: they differ by what the car did not follow
 of the trace (within the speed tolerance) and by the smooth start of the rolling resistance.
 
+**Copper loss by current component** (:func:`copper_loss_split`): from the plant's stator
+flux and current of each recorded switching period, in the rotor-flux frame (amplitude-invariant
+quantities, as the plant's):
+
+    psi_r = (L_r / L_m) (psi_s - sigma L_s i_s),   i_r = (psi_r - L_m i_s) / L_r,
+    i_d, i_q = the components of i_s along and across psi_r (i_rd, i_rq those of i_r),
+    P_cu = 1.5 (R_s i_d^2 + R_r i_rd^2)  +  1.5 (R_s i_q^2 + R_r i_rq^2)
+           magnetising                      torque-producing
+
+(the two terms sum to the plant's 1.5 (R_s |i_s|^2 + R_r |i_r|^2) exactly: the frame is
+orthogonal). In steady state i_rd = 0 and i_d = |psi_r| / L_m, the magnetising current; the
+torque, 1.5 p (L_m / L_r) |psi_r| i_q, takes i_q and the rotor current with it. Over a
+switching period the currents are linear in time (one vector held, the frame turning by
+w_e Ts, ~0.02 rad at 70 km/h), so a component a's mean square over the period from its values
+a0, a1 at the period's ends is (a0^2 + a0 a1 + a1^2) / 3 (:func:`copper_loss_split_j`); a
+period sampled at its start only would count the ripple's extremes.
+
 **GTR 15 speed tolerance** (UN GTR No. 15, 8.2.4 / Annex 6 2.6.8.3.1.2): the upper limit is
 2 km/h above the highest point of the trace within +/-1 s of the instant, the lower limit 2 km/h
 below the lowest point within +/-1 s.
@@ -119,6 +136,47 @@ def energy_between(state: dict[str, np.ndarray], t_plant: np.ndarray, name: str,
         d('kinetic_energy_j') - body + d('magnetic_energy_j') + d('dc_link_energy_j'),
         float(state['soc'][i0]), float(state['soc'][i1]),
         d('inverter_conduction_loss_j'), d('inverter_switching_loss_j'), d('iron_loss_j'))
+
+
+def current_components(i_alpha, i_beta, psi_alpha, psi_beta, motor: dict
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(i_d, i_q, i_rd, i_rq) in A: one motor's stator and rotor current along and across its
+    rotor flux at each sample of its stator current (A) and stator flux (Wb), for the motor's
+    circuit ``motor`` (a plant parameter mapping: r_s_ohm, r_r_ohm, l_s_h, l_r_h, l_m_h);
+    module docstring. A sample with no rotor flux (an unmagnetised machine) has no
+    frame: its currents count as d-axis (magnetising)."""
+    l_s, l_r, l_m = float(motor['l_s_h']), float(motor['l_r_h']), float(motor['l_m_h'])
+    sigma_ls = l_s - l_m * l_m / l_r
+    ia, ib = np.asarray(i_alpha, float), np.asarray(i_beta, float)
+    pr_a = l_r / l_m * (np.asarray(psi_alpha, float) - sigma_ls * ia)
+    pr_b = l_r / l_m * (np.asarray(psi_beta, float) - sigma_ls * ib)
+    mag = np.hypot(pr_a, pr_b)
+    ok = mag > 0.0
+    ca = np.where(ok, pr_a / np.where(ok, mag, 1.0), 1.0)
+    cb = np.where(ok, pr_b / np.where(ok, mag, 1.0), 0.0)
+    i_d, i_q = ia * ca + ib * cb, ib * ca - ia * cb
+    ira, irb = (pr_a - l_m * ia) / l_r, (pr_b - l_m * ib) / l_r
+    return i_d, i_q, ira * ca + irb * cb, irb * ca - ira * cb
+
+
+def copper_loss_split_j(t_s, i_alpha, i_beta, psi_alpha, psi_beta, motor: dict,
+                        ts_s: float) -> tuple[float, float]:
+    """(magnetising, torque-producing) copper loss (J) of one motor over the switching periods
+    whose start and end are both among the samples (times ``t_s``, one motor's stator current
+    and flux at each period's start; module docstring): each component's period mean square
+    from its values at the period's ends."""
+    comps = current_components(i_alpha, i_beta, psi_alpha, psi_beta, motor)
+    t = np.asarray(t_s, float)
+    pair = np.flatnonzero(np.abs(np.diff(t) - ts_s) < 1e-3 * ts_s)   # consecutive periods
+
+    def mean_square(a):
+        a0, a1 = a[pair], a[pair + 1]
+        return (a0 * a0 + a0 * a1 + a1 * a1) / 3.0
+    r_s, r_r = float(motor['r_s_ohm']), float(motor['r_r_ohm'])
+    i_d, i_q, ir_d, ir_q = comps
+    mag = 1.5 * (r_s * mean_square(i_d) + r_r * mean_square(ir_d))
+    torque = 1.5 * (r_s * mean_square(i_q) + r_r * mean_square(ir_q))
+    return float(np.sum(mag) * ts_s), float(np.sum(torque) * ts_s)
 
 
 def road_load_work(time_s, speed_m_per_s, vehicle: dict, t_start_s: float = -math.inf,

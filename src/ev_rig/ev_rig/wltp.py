@@ -117,6 +117,7 @@ def summary_row(m: dict, paper: dict | None) -> dict:
         'net_kwh_per_100km': total.net_kwh_per_100km, 'net_kwh': total.net_j / 3.6e6,
         'distance_km': total.distance_m / 1e3, 'soc_end': total.soc_end,
         'copper_percent': 100 * total.copper_loss_j / chem,
+        'copper_magnetising_percent': copper_magnetising_percent(m),
         'inverter_percent': 100 * total.inverter_loss_j / chem,
         'inverter_conduction_percent': 100 * total.inverter_conduction_loss_j / chem,
         'inverter_switching_percent': 100 * total.inverter_switching_loss_j / chem,
@@ -139,6 +140,14 @@ def summary_row(m: dict, paper: dict | None) -> dict:
     return row
 
 
+def copper_magnetising_percent(m: dict) -> float:
+    """The magnetising current's share of the copper loss over the recorded switching periods
+    (ev_rig.energy.copper_loss_split_j) of a metrics record; NaN without samples."""
+    mag = sum(mm.get('copper_loss_magnetising_j', math.nan) for mm in m['motors'])
+    torque = sum(mm.get('copper_loss_torque_j', math.nan) for mm in m['motors'])
+    return 100 * mag / (mag + torque) if mag + torque > 0 else math.nan
+
+
 def switching_frequency_hz(m: dict) -> float:
     """The mean switching frequency of both inverters' legs (commutations per second / 2) of
     a metrics record (RunMetrics as JSON)."""
@@ -150,10 +159,13 @@ def table(rows: list[dict], route: str) -> str:
     phases = list(rows[0]['phase_kwh_per_100km']) if rows else []
     head = ' | '.join(phases)
     lines = [f'{route} in vehicle mode: GTR 15 tolerance and net battery energy '
-             '(kWh/100 km per phase and over the cycle); share of the cells\' energy; the '
-             'paper\'s 20 s route (motor_only) energy alongside', '',
+             '(kWh/100 km per phase and over the cycle); share of the cells\' energy (of the '
+             'copper loss, the magnetising current\'s part over the recorded switching '
+             'periods, in the rotor-flux frame); the paper\'s 20 s route (motor_only) energy '
+             'alongside', '',
              f'| torque + speed | excursions (worst km/h) | max abs v err (km/h) | {head} | '
-             'cycle kWh/100 km | copper | iron | inverter cond. / sw. | battery | '
+             'cycle kWh/100 km | copper (magnetising part) | iron | inverter cond. / sw. | '
+             'battery | '
              'friction + tyre | brakes | '
              'tractive | '
              'balance residual | road load vs closed form | T ripple rms (N m) | '
@@ -168,7 +180,8 @@ def table(rows: list[dict], route: str) -> str:
             + ('' if r['flux_strategy'] == 'rated' else f' ({r["flux_strategy"]} flux)') + ' | '
             f'{r["excursions"]} ({r["worst_excursion_km_per_h"]:.2f}) | '
             f'{r["max_speed_error_km_per_h"]:.2f} | {ph} | {r["net_kwh_per_100km"]:.2f} | '
-            f'{r["copper_percent"]:.1f} % | {r["iron_percent"]:.1f} % | '
+            f'{r["copper_percent"]:.1f} % ({r["copper_magnetising_percent"]:.0f} %) | '
+            f'{r["iron_percent"]:.1f} % | '
             f'{r["inverter_conduction_percent"]:.2f} / {r["inverter_switching_percent"]:.2f} % | '
             f'{r["battery_percent"]:.1f} % | '
             f'{r["friction_tyre_percent"]:.1f} % | {r["brakes_percent"]:.2f} % | '
