@@ -489,15 +489,11 @@ def test_replay_of_a_rig_bag_runs_to_its_end(tmp_path, marked_incomplete):
                                  capture_output=True, text=True, timeout=120)
         assert refused.returncode == 3 and 'the recording is incomplete' in refused.stderr
         assert 'accept_incomplete' in refused.stderr and 'Traceback' not in refused.stderr
-    from rosgraph_msgs.msg import Clock
-    from sensor_msgs.msg import JointState
-    from std_msgs.msg import Float64MultiArray
-    types = {'rosgraph_msgs/msg/Clock': Clock, 'std_msgs/msg/Float64MultiArray':
-             Float64MultiArray}
+    from ev_common.ros import message_class
     got: dict[str, list[bytes]] = {t: [] for t in recorded.messages}
     with spinning_node('replay_capture') as node:
         for topic in recorded.messages:
-            node.create_subscription(types.get(recorded.types[topic], JointState), topic,
+            node.create_subscription(message_class(recorded.types[topic]), topic,
                                      lambda d, topic=topic: got[topic].append(d), RECORD_QOS,
                                      raw=True)
         args = ['-p', 'accept_incomplete:=true'] if marked_incomplete else []
