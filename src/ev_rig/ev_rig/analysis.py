@@ -757,6 +757,66 @@ def report(m: RunMetrics) -> str:
     return '\n'.join(lines)
 
 
+def render(figures: dict) -> str:
+    """A run's headline figures as a table (a published block, ev_rig.results), from its
+    metrics (RunMetrics as JSON: ``<bag>.metrics.json``): per motor the first rising step's
+    rise time and overshoot, the steady-state error, the torque and flux ripple, the
+    estimator's flux error; then distance, energy and switching."""
+    motors = figures['motors']
+
+    def step(mm, key):
+        rising = [x for x in mm['steps'] if x['to_rad_per_s'] > x['from_rad_per_s']]
+        chosen = rising[0] if rising else (mm['steps'][0] if mm['steps'] else None)
+        return math.nan if chosen is None else chosen[key]
+    rows = [('first rising step (s)', lambda mm: step(mm, 't_step_s'), '.2f'),
+            ('rise time 10-90 % (s)', lambda mm: step(mm, 'rise_time_s'), '.4f'),
+            ('overshoot (%)', lambda mm: step(mm, 'overshoot_percent'), '.2f'),
+            ('steady-state speed error (%)', lambda mm: mm['steady_state_error_percent'],
+             '.3f'),
+            ('torque ripple rms (N m)', lambda mm: mm['torque_ripple_rms_n_m'], '.2f'),
+            ('periods outside the torque band (%)',
+             lambda mm: 100 * mm['torque_outside_band_fraction'], '.1f'),
+            ('flux ripple rms (Wb)', lambda mm: mm['flux_ripple_rms_wb'], '.4f'),
+            ('estimator flux error rms (Wb)', lambda mm: mm['estimator_flux_error_rms_wb'],
+             '.4f'),
+            ('torque at its limit (s)', lambda mm: mm['torque_saturated_s'], '.3f')]
+    lines = [f'{figures["route"]}, {figures["mechanics"]}, '
+             f'{figures["torque_controller"].upper()} + {figures["speed_controller"].upper()}, '
+             f'{figures["duration_s"]:.3f} s', '',
+             '| quantity | ' + ' | '.join(mm['wheel'] for mm in motors) + ' |',
+             '|---|' + '---:|' * len(motors)]
+    for label, get, spec in rows:
+        lines.append(f'| {label} | ' + ' | '.join(_fmt(get(mm), spec) for mm in motors) + ' |')
+    legs = [c for side in figures['commutations_per_s'] for c in side]
+    mag = sum(mm.get('copper_loss_magnetising_j', math.nan) for mm in motors)
+    torque = sum(mm.get('copper_loss_torque_j', math.nan) for mm in motors)
+    e = figures['energy']
+    chem = max(e['chemical_j'], 1e-9)
+    km = figures['distance_m'] / 1e3
+    per_100km = figures['energy_net_j'] / 3.6e6 / (km / 100) if km > 0 else math.nan
+    lines += ['', '| run | value |', '|---|---:|',
+              f'| distance (m) | {figures["distance_m"]:.1f} |',
+              f'| drawn / returned / net at the battery (Wh) | '
+              f'{figures["energy_drawn_j"] / 3.6e3:.2f} / '
+              f'{figures["energy_returned_j"] / 3.6e3:.2f} / '
+              f'{figures["energy_net_j"] / 3.6e3:.2f} |',
+              f'| net (kWh/100 km) | {_fmt(per_100km, ".2f")} |',
+              f'| copper loss, share of the cells\' energy (%) | '
+              f'{100 * e["copper_loss_j"] / chem:.1f} |',
+              f'| of the copper loss, the magnetising current\'s (%) | '
+              f'{_fmt(100 * mag / (mag + torque) if mag + torque > 0 else math.nan, ".1f")} |',
+              f'| energy balance residual (%) | {100 * _residual_j(e) / chem:+.4f} |',
+              f'| switching frequency, mean of the legs (kHz) | '
+              f'{_fmt(0.5 * float(np.mean(legs)) / 1e3 if legs else math.nan, ".2f")} |',
+              f'| largest vehicle speed error (km/h) | '
+              f'{_fmt(figures["vehicle_speed_error_max_km_per_h"], ".2f")} |']
+    return '\n'.join(lines)
+
+
+def _residual_j(energy: dict) -> float:
+    return EnergyBreakdown(**energy).residual_j
+
+
 def analyze_and_report(path: str | Path, plots: bool = True,
                        accept_incomplete: bool = False) -> RunMetrics:
     metrics, data = analyze(path, accept_incomplete)

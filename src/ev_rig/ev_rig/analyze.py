@@ -25,7 +25,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--salvage', action='store_true',
                     help='recover what a crash or a cut copy left (a truncated or .partial '
                          'bag) into <stem>.salvaged.mcap and analyse it')
+    ap.add_argument('--publish', metavar='DOC[/BLOCK]',
+                    help='also write the run\'s headline table into docs/results/DOC.md '
+                         '(ev_rig.results)')
     args = ap.parse_args(argv)
+    try:
+        if args.publish:
+            from ev_rig.results import check_name
+            check_name(args.publish)
+    except ValueError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
     try:
         bag, accept = args.bag, args.accept_incomplete
         if args.salvage:
@@ -35,7 +45,14 @@ def main(argv: list[str] | None = None) -> int:
             for topic, (n, last_s) in report.topics.items():
                 print(f'  {topic}: {n} messages, the last at {last_s:.6f} s')
             bag, accept = report.output, True
-        analyze_and_report(bag, plots=not args.no_plots, accept_incomplete=accept)
+        metrics = analyze_and_report(bag, plots=not args.no_plots, accept_incomplete=accept)
+        if args.publish:
+            import dataclasses
+
+            from ev_rig.results import command_line, publish
+            page = publish(args.publish, 'run', dataclasses.asdict(metrics),
+                           command_line('python -m ev_rig.analyze', argv))
+            print(f'published {args.publish} in {page}')
     except BagError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2

@@ -136,21 +136,29 @@ class CompareReport(Report):
     def row(self, metrics: RunMetrics, data: RunData, _metrics_json: dict) -> dict:
         return dataclasses.asdict(cell_of(metrics, data))
 
+    def figures(self, sweep, results: list[dict]) -> list[dict] | None:
+        return [r['report'] for r in results] or None
+
+    def render(self, figures: list[dict]) -> str:
+        return table([Cell(**c) for c in figures])
+
     def write(self, sweep, results: list[dict], out_dir: Path, plots: bool = True
               ) -> tuple[str, list[Path]]:
-        cells = [Cell(**r['report']) for r in results]
-        if not cells:
+        figures = self.figures(sweep, results)
+        if not figures:
             return 'comparison: no run finished', []
-        text = table(cells)
+        cells = [Cell(**c) for c in figures]
+        text = self.render(figures)
         files = [out_dir / 'table.md', out_dir / 'compare.json']
         files[0].write_text(text + '\n')
-        files[1].write_text(json.dumps([dataclasses.asdict(c) for c in cells], indent=1))
+        files[1].write_text(json.dumps(figures, indent=1))
         if plots and all(Path(c.bag).exists() for c in cells):
             files += write_plots(cells, out_dir)
         return text, files
 
 
 REPORT = CompareReport()
+render = REPORT.render
 
 
 def _f(x: float, spec: str) -> str:
@@ -307,7 +315,8 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, ValueError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
-    return run_study(doc, args.out, args)
+    from ev_rig.results import command_line
+    return run_study(doc, args.out, args, command_line('python -m ev_rig.compare', argv))
 
 
 if __name__ == '__main__':

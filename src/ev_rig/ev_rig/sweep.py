@@ -93,12 +93,21 @@ REPORTS = {'compare': 'ev_rig.compare', 'wltp': 'ev_rig.wltp'}
 
 class Report:
     """A study's tables and plots from a sweep's runs. ``row`` runs on the worker, after the
-    run's analysis, and returns what the study needs of the run (JSON); ``write`` runs where
+    run's analysis, and returns what the study needs of the run (JSON); the rest runs where
     the sweep was started, with the finished runs' results (the sweep's order; each has its
-    ``values`` and that ``report``), writes the study's files into ``out_dir`` (its plots
-    only if ``plots``) and returns (the text to print, the files written)."""
+    ``values`` and that ``report``): ``figures`` gathers the figures of the study's table
+    (JSON, or None when no run finished), ``render`` draws the table from them (also from a
+    published page's figures, ev_rig.results), and ``write`` writes the study's files into
+    ``out_dir`` (its plots only if ``plots``) and returns (the text to print, the files
+    written)."""
 
     def row(self, metrics, data, metrics_json: dict) -> dict:
+        raise NotImplementedError
+
+    def figures(self, sweep: 'Sweep', results: list[dict]):
+        raise NotImplementedError
+
+    def render(self, figures) -> str:
         raise NotImplementedError
 
     def write(self, sweep: 'Sweep', results: list[dict], out_dir: Path, plots: bool = True
@@ -447,6 +456,22 @@ def write_table(sweep: Sweep, results: list[dict], out_dir: Path, plots: bool = 
     import pyarrow as pa
     import pyarrow.parquet as pq
     out_dir.mkdir(parents=True, exist_ok=True)
+    rows, metric_names = _table_rows(sweep, results)
+    columns = list(sweep.axes) + ['key', 'status', 'error', 'wall_s', 'wall_s_per_sim_s'] \
+        + metric_names
+    table = {c: [_cell(row.get(c)) for row in rows] for c in columns}
+    pq.write_table(pa.table({c: _column(v) for c, v in table.items()}),
+                   out_dir / 'results.parquet')
+    md = out_dir / 'results.md'
+    md.write_text(f'# {sweep.name}\n\n' + render(summary_figures(sweep, rows, metric_names)))
+    if plots:
+        write_plots(sweep, rows, out_dir)
+    return out_dir / 'results.parquet', md
+
+
+def _table_rows(sweep: Sweep, results: list[dict]) -> tuple[list[dict], list[str]]:
+    """The table's rows (one per run, the sweep's order: axes, key, status, error, timing,
+    every metric) and the metrics' names."""
     by_key = {r['key']: r for r in results}
     rows = []
     metric_names: list[str] = []
@@ -464,16 +489,22 @@ def write_table(sweep: Sweep, results: list[dict], out_dir: Path, plots: bool = 
                 metric_names.append(name)
             row[name] = value
         rows.append(row)
-    columns = list(sweep.axes) + ['key', 'status', 'error', 'wall_s', 'wall_s_per_sim_s'] \
-        + metric_names
-    table = {c: [_cell(row.get(c)) for row in rows] for c in columns}
-    pq.write_table(pa.table({c: _column(v) for c, v in table.items()}),
-                   out_dir / 'results.parquet')
-    md = out_dir / 'results.md'
+    return rows, metric_names
+
+
+def summary_figures(sweep: Sweep, rows: list[dict], metric_names: list[str]) -> dict:
+    """What results.md shows of the table ``rows`` (JSON): the axes, the columns shown, each
+    run's values of them, status and error."""
     shown = list(sweep.axes) + ['status'] + [m for m in sweep.columns if m in metric_names] + [
         'wall_s_per_sim_s']
-    lines = [f'# {sweep.name}', '', f'{len(rows)} runs: '
-             f'{sum(r["status"] == "ok" for r in rows)} ok, '
+    return {'axes': list(sweep.axes), 'columns': shown,
+            'rows': [{c: row.get(c) for c in [*shown, 'error']} for row in rows]}
+
+
+def render(figures: dict) -> str:
+    """A sweep's summary table (results.md, a published block) from :func:`summary_figures`."""
+    rows, shown = figures['rows'], figures['columns']
+    lines = [f'{len(rows)} runs: {sum(r["status"] == "ok" for r in rows)} ok, '
              f'{sum(r["status"] == "failed" for r in rows)} failed, '
              f'{sum(r["status"] == "not run" for r in rows)} not run. Every column is in '
              f'results.parquet.', '', '| ' + ' | '.join(shown) + ' |',
@@ -482,12 +513,9 @@ def write_table(sweep: Sweep, results: list[dict], out_dir: Path, plots: bool = 
         lines.append('| ' + ' | '.join(_fmt(row.get(c)) for c in shown) + ' |')
     failed = [r for r in rows if r['status'] == 'failed']
     if failed:
-        lines += ['', 'Failed runs:', ''] + [f'- {_label({a: r[a] for a in sweep.axes})}: '
-                                             f'{r["error"]}' for r in failed]
-    md.write_text('\n'.join(lines) + '\n')
-    if plots:
-        write_plots(sweep, rows, out_dir)
-    return out_dir / 'results.parquet', md
+        lines += ['', 'Failed runs:', ''] + [
+            f'- {_label({a: r[a] for a in figures["axes"]})}: {r["error"]}' for r in failed]
+    return '\n'.join(lines) + '\n'
 
 
 def write_plots(sweep: Sweep, rows: list[dict], out_dir: Path) -> list[Path]:
@@ -649,12 +677,16 @@ def run_sweep(sweep: Sweep, out_dir: Path, workers: int | None = None,
     return results
 
 
+def _finished(sweep: Sweep, results: list[dict]) -> list[dict]:
+    """The finished runs' results with a report, in the sweep's order."""
+    by_key = {r['key']: r for r in results if r.get('error') is None and 'report' in r}
+    return [by_key[k] for k in dict.fromkeys(sweep.keys) if k in by_key]
+
+
 def write_report(sweep: Sweep, results: list[dict], out_dir: Path, plots: bool = True
                  ) -> tuple[str, list[Path]]:
     """The sweep's study report (``report:``) over its finished runs, in the sweep's order."""
-    by_key = {r['key']: r for r in results if r.get('error') is None and 'report' in r}
-    done = [by_key[k] for k in dict.fromkeys(sweep.keys) if k in by_key]
-    return report_of(sweep.report).write(sweep, done, out_dir, plots)
+    return report_of(sweep.report).write(sweep, _finished(sweep, results), out_dir, plots)
 
 
 def _report(progress, i: int, n: int, r: dict, t0: float) -> None:
@@ -670,11 +702,24 @@ def add_sweep_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument('--serial', action='store_true', help='run in this process, no Dask')
     ap.add_argument('--fresh', action='store_true', help='forget earlier results first')
     ap.add_argument('--no-plots', action='store_true', help="write no plot of the study's")
+    ap.add_argument('--publish', metavar='DOC[/BLOCK]', type=_publish_name,
+                    help='also write the table into docs/results/DOC.md (block BLOCK), with '
+                         'the figures, the command and the machine in DOC.json '
+                         '(ev_rig.results)')
 
 
-def execute(sweep: Sweep, out: Path, args: argparse.Namespace) -> int:
+def _publish_name(value: str) -> str:
+    from ev_rig.results import check_name
+    try:
+        return check_name(value)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def execute(sweep: Sweep, out: Path, args: argparse.Namespace, command: str = '') -> int:
     """Run ``sweep`` into ``out`` with the engine's options, write its table (and its study's
-    report), print them; exit status 0, or 1 where a run failed or did not run."""
+    report), print them, publish the study's table (or the sweep's) with ``--publish``; exit
+    status 0, or 1 where a run failed or did not run (nothing is published then)."""
     if args.fresh and (out / 'runs').exists():
         shutil.rmtree(out / 'runs')
     results = run_sweep(sweep, out, args.workers, args.scheduler, args.serial,
@@ -685,7 +730,19 @@ def execute(sweep: Sweep, out: Path, args: argparse.Namespace) -> int:
         text, files = write_report(sweep, results, out, plots=not args.no_plots)
         print(f'\n{text}\n\n{sweep.report}: ' + ', '.join(str(f) for f in files))
     failed = [r for r in results if r['error']]
-    return 1 if failed or len(results) < len(sweep.runs) else 0
+    status = 1 if failed or len(results) < len(sweep.runs) else 0
+    if getattr(args, 'publish', None) and status == 0:
+        from ev_rig.results import publish
+        if sweep.report is not None:
+            kind, figures = sweep.report, report_of(sweep.report).figures(
+                sweep, _finished(sweep, results))
+        else:
+            kind = 'sweep'
+            figures = summary_figures(sweep, *_table_rows(sweep, results))
+        page = publish(args.publish, kind, figures, command or f'python -m ev_rig.sweep '
+                       f'{sweep.path}', title=sweep.name)
+        print(f'published {args.publish} in {page}')
+    return status
 
 
 def _check_workers(args: argparse.Namespace) -> None:
@@ -693,11 +750,12 @@ def _check_workers(args: argparse.Namespace) -> None:
         raise ConfigError(f'--workers must be >= 1, got {args.workers}')
 
 
-def run_study(doc: dict, out: Path, args: argparse.Namespace) -> int:
+def run_study(doc: dict, out: Path, args: argparse.Namespace, command: str = '') -> int:
     """A study of the rig (ev_rig.compare, ev_rig.wltp) as the sweep ``doc``: checked as a
     sweep file is (every run resolves, before any runs; a bad file is named in one line, as
     by ev_rig.run), written to ``out/sweep.yaml`` (rerun it with ``python -m ev_rig.sweep``),
-    and run with the engine's options."""
+    and run with the engine's options; ``command``: the study's command line (what a
+    published table names)."""
     path = out / 'sweep.yaml'
     try:
         _check_workers(args)
@@ -715,7 +773,7 @@ def run_study(doc: dict, out: Path, args: argparse.Namespace) -> int:
         return 2
     path.write_text(f'# written by the study; rerun: python -m ev_rig.sweep {path}\n'
                     + yaml.safe_dump(doc, sort_keys=False))
-    return execute(sweep, out, args)
+    return execute(sweep, out, args, command)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -731,7 +789,9 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, ValueError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
-    return execute(sweep, args.out or Path('out') / 'sweeps' / sweep.name, args)
+    from ev_rig.results import command_line
+    return execute(sweep, args.out or Path('out') / 'sweeps' / sweep.name, args,
+                   command_line('python -m ev_rig.sweep', argv))
 
 
 if __name__ == '__main__':

@@ -225,6 +225,12 @@ def _f(x: float, spec: str) -> str:
     return 'n/a' if x is None or (isinstance(x, float) and math.isnan(x)) else format(x, spec)
 
 
+def render(figures: list[dict]) -> str:
+    """The study's table from its figures (vmsc.json's records; a published block)."""
+    return table([VmscRun(**{**r, 'wheels': tuple(WheelFigures(**w) for w in r['wheels'])})
+                  for r in figures])
+
+
 def table(runs: list[VmscRun]) -> str:
     lines = ['Per scenario and master strategy. Speed error: rms of (reference - wheel speed) '
              'at each wheel, fl / fr / rl / rr. The motors of the side whose motors differ '
@@ -319,6 +325,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--workers', type=int, default=os.cpu_count() or 1,
                     help='runs at once (default: one per core)')
     ap.add_argument('--no-plots', action='store_true')
+    ap.add_argument('--publish', metavar='DOC[/BLOCK]',
+                    help='also write the table into docs/results/DOC.md (ev_rig.results)')
     args = ap.parse_args(argv)
     known = {**SCENARIOS, **LONG_SCENARIOS}
     try:
@@ -332,6 +340,13 @@ def main(argv: list[str] | None = None) -> int:
     if args.workers < 1:
         print('error: --workers must be >= 1', file=sys.stderr)
         return 2
+    if args.publish:
+        from ev_rig.results import check_name
+        try:
+            check_name(args.publish)
+        except ValueError as exc:
+            print(f'error: {exc}', file=sys.stderr)
+            return 2
     args.out.mkdir(parents=True, exist_ok=True)
     jobs = [(known[x][0], known[x][1], s) for x in letters for s in strategies]
     print(f'master-strategy study: {len(jobs)} runs on {args.workers} worker(s) -> {args.out}',
@@ -351,12 +366,18 @@ def main(argv: list[str] | None = None) -> int:
     print()
     print(text)
     (args.out / 'table.md').write_text(text + '\n')
-    (args.out / 'vmsc.json').write_text(json.dumps([dataclasses.asdict(r) for r in runs],
-                                                   indent=1))
+    figures = [dataclasses.asdict(r) for r in runs]
+    (args.out / 'vmsc.json').write_text(json.dumps(figures, indent=1))
     if not args.no_plots:
         files = write_plots(runs, args.out)
         print('\nplots: ' + ', '.join(str(f) for f in files))
-    return 1 if any(r.error for r in runs) else 0
+    failed = any(r.error for r in runs)
+    if args.publish and not failed:
+        from ev_rig.results import command_line, publish
+        page = publish(args.publish, 'vmsc', figures,
+                       command_line('python -m ev_rig.vmsc', argv), title='master strategies')
+        print(f'published {args.publish} in {page}')
+    return 1 if failed else 0
 
 
 if __name__ == '__main__':

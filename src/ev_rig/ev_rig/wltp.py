@@ -75,8 +75,8 @@ class WltpReport(Report):
     def row(self, _metrics, _data, metrics_json: dict) -> dict:
         return metrics_json
 
-    def write(self, sweep, results: list[dict], out_dir: Path, plots: bool = True
-              ) -> tuple[str, list[Path]]:
+    def figures(self, sweep, results: list[dict]) -> dict | None:
+        """The cycle's route and its rows (summary_row), or None without a run of it."""
         by_leg: dict[tuple, dict] = {}
         for r in results:
             leg, strategy = r['values']['leg'], r['values']['strategy']
@@ -87,9 +87,18 @@ class WltpReport(Report):
                       if r['values']['leg']['mechanics'] == 'vehicle'), '')
         rows = [summary_row(m, by_leg.get(('motor_only', t, sc)))
                 for (mech, t, sc), m in by_leg.items() if mech == 'vehicle']
-        if not rows:
+        return {'route': route, 'rows': rows} if rows else None
+
+    def render(self, figures: dict) -> str:
+        return table(figures['rows'], figures['route'])
+
+    def write(self, sweep, results: list[dict], out_dir: Path, plots: bool = True
+              ) -> tuple[str, list[Path]]:
+        figures = self.figures(sweep, results)
+        if figures is None:
             return 'wltp: no run of the cycle finished', []
-        text = table(rows, route)
+        rows = figures['rows']
+        text = self.render(figures)
         files = [out_dir / 'wltp.md', out_dir / 'wltp.json']
         files[0].write_text(text + '\n')
         files[1].write_text(json.dumps(rows, indent=1))
@@ -99,6 +108,7 @@ class WltpReport(Report):
 
 
 REPORT = WltpReport()
+render = REPORT.render
 
 
 def summary_row(m: dict, paper: dict | None) -> dict:
@@ -251,7 +261,8 @@ def main(argv: list[str] | None = None) -> int:
         else args.combos
     doc = sweep_document(args.route, combos, args.duration, args.plant_params,
                          args.controller_overlay)
-    return run_study(doc, args.out, args)
+    from ev_rig.results import command_line
+    return run_study(doc, args.out, args, command_line('python -m ev_rig.wltp', argv))
 
 
 if __name__ == '__main__':
