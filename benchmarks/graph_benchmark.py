@@ -49,6 +49,8 @@ def main() -> None:
     ap.add_argument('--switching-seconds', type=float, default=0.5,
                     help='window for the switching exchange mode (0: skip)')
     ap.add_argument('--no-paced', action='store_true', help='skip the paced (--real-time) run')
+    ap.add_argument('--publish', metavar='DOC/BLOCK',
+                    help='also write the figures into docs/results (ev_rig.results)')
     args = ap.parse_args()
     from ev_rig.runner import run
     from ev_rig.scenario import Scenario, resolve
@@ -84,6 +86,7 @@ def main() -> None:
           f'{args.short_seconds:g} s: {d_ticks} ticks)')
     print(f'  {"node":28s} {"CPU us":>8s} {"published":>10s} {"taken":>8s} {"peak MB":>8s}')
     totals = [0.0, 0.0, 0.0]
+    node_rows = []
     from ev_rig.graph import NODE_LOGS
     for name in NODE_LOGS:
         longs = [r[2][name] for r in long_runs if name in r[2]]
@@ -96,19 +99,43 @@ def main() -> None:
         rss = max(x[1] for x in longs)
         totals = [totals[0] + cpu, totals[1] + pub, totals[2] + take]
         print(f'  {name:28s} {cpu:8.0f} {pub:10.2f} {take:8.2f} {rss:8.0f}')
+        node_rows.append([name, f'{cpu:.0f}', f'{pub:.2f}', f'{take:.2f}', f'{rss:.0f}'])
     print(f'  {"all nodes":28s} {totals[0]:8.0f} {totals[1]:10.2f} {totals[2]:8.2f}')
+    node_rows.append(['all nodes', f'{totals[0]:.0f}', f'{totals[1]:.2f}', f'{totals[2]:.2f}',
+                      ''])
+    lines = [['tick mode, stepping loop', f'{args.seconds / loop_s:.2f}x real time (runs '
+              f'{", ".join(f"{args.seconds / x:.2f}x" for x in loops)}), '
+              f'{loop_s / ticks * 1e3:.3f} ms per tick'],
+             ['composed runner, same window', f'{args.seconds / c:.2f}x real time']]
     if paced is not None:
         m = re.search(r'paced at real time: (\d+) of (\d+) ticks overran', paced_log)
         overruns = f'{m.group(1)} of {m.group(2)} ticks overran' if m else 'no pacing summary'
         print(f'\npaced mode (--real-time), {args.seconds:g} s: stepping loop {paced[1]:.2f} s '
               f'({args.seconds / paced[1]:.3f}x real time), {overruns}')
+        lines.append(['paced mode (--real-time)', f'{args.seconds / paced[1]:.3f}x real time, '
+                      f'{overruns}'])
     if sw is not None:
         n_periods = sw[0] * 20
         print(f'\nswitching exchange mode, {args.switching_seconds:g} s window ({n_periods} '
               f'exchanges of 50 us periods): stepping loop {sw[1]:.2f} s, '
               f'{sw[1] / n_periods * 1e3:.3f} ms per exchange (target: a 0.5 s window in '
               '<= 15 s)')
+        lines.append([f'switching exchange mode, {args.switching_seconds:g} s window',
+                      f'{sw[1]:.2f} s, {sw[1] / n_periods * 1e3:.3f} ms per exchange'])
     print('\ntargets (tick mode): >= 1.5x real time; paced mode holds 1.0x with 0 overruns')
+    if args.publish:
+        from ev_rig.results import command_line, publish
+        command = command_line('python benchmarks/graph_benchmark.py', None)
+        caption = (f'The ROS graph on the paper route ({args.seconds:g} s, six node processes, '
+                   f'median of {args.repeats})')
+        publish(args.publish, 'table', {'caption': caption, 'columns': ['what', 'figure'],
+                                        'rows': lines}, command, title='benchmarks')
+        page = publish(args.publish + '_nodes', 'table', {
+            'caption': f'Per node and tick (runs of {args.seconds:g} s less one of '
+                       f'{args.short_seconds:g} s, so start-up is taken off)',
+            'columns': ['node', 'CPU (us)', 'published', 'taken', 'peak memory (MB)'],
+            'rows': node_rows}, command, title='benchmarks')
+        print(f'published {args.publish} in {page}')
 
 
 if __name__ == '__main__':

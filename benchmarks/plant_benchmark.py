@@ -72,7 +72,7 @@ def main() -> None:
         print(f'{r["mode"]:<11} {r["ts_us"]:6.1f} {r["h_us"]:6.1f} {r["substeps_per_s"]:12.3e} '
               f'{r["us_per_period"]:10.3f} {r["rtf"]:12.1f} '
               f'{r["rtf_min"]:5.1f}..{r["rtf_max"]:<5.1f} {r["peak_rss_mib"]:9.0f}')
-    print('target: >= 20x real time on one core (issue 2)')
+    print('target: >= 20x real time on one core')
 
 
 if __name__ == '__main__':

@@ -1,4 +1,4 @@
-"""What one rclpy ``publish_raw`` costs here, by QoS and number of matched readers (issue 4).
+"""What one rclpy ``publish_raw`` costs here, by QoS and number of matched readers.
 
 A publisher process sends ``--count`` 600-byte JointState-sized messages as fast as it can to
 ``--readers`` subscriber processes (each takes them raw in a wait loop), for each publisher QoS:

@@ -1,7 +1,7 @@
 """Composed-runner benchmark: real-time factor on the paper route with switching-level DTC at
 the configured Ts (ros2_ws/config/plant.yaml), both mechanics modes, recording included; then
 each torque controller (DTC, DTFC, DTNC with the PI speed loop) in motor_only, with its cost
-against conventional DTC (issue 5's budget: the fuzzy and neural laws within 2x).
+against conventional DTC (the fuzzy and neural laws should stay within 2x).
 
 Each mode runs in a fresh process: the kernel is compiled first (timed separately), then the
 route runs 3 times with the compiled tick (ev_rig.tick, the default) and 3 times tick by tick
@@ -10,7 +10,9 @@ factor of each (this shared 2-core machine varies by ~20 % run to run), the cost
 for comparison the kernel alone (the same two DTC laws, no driver, controllers or recording).
 Prints; no assertion.
 
-    .venv/bin/python benchmarks/runner_benchmark.py [--seconds 20]
+    .venv/bin/python benchmarks/runner_benchmark.py [--seconds 20] [--publish DOC/BLOCK]
+
+``--publish`` also writes the table into docs/results/DOC.md (ev_rig.results).
 """
 from __future__ import annotations
 
@@ -67,6 +69,8 @@ def main() -> None:
     ap.add_argument('--seconds', type=float, default=20.0)
     ap.add_argument('--child', help=argparse.SUPPRESS)
     ap.add_argument('--torque', default='dtc', help=argparse.SUPPRESS)
+    ap.add_argument('--publish', metavar='DOC/BLOCK',
+                    help='also write the table into docs/results (ev_rig.results)')
     args = ap.parse_args()
     if args.child:
         print(json.dumps(child(args.child, args.seconds, args.torque)))
@@ -90,12 +94,31 @@ def main() -> None:
               f'[{r["python_rtf_min"]:5.1f} - {r["python_rtf_max"]:5.1f}]x '
               f'{r["kernel_rtf"]:11.1f}x {r["kernel_us_per_tick"]:15.1f} '
               f'{r["compile_s"]:9.1f} {r["bag_mb"]:7.1f}')
-    print('issue 16: >= 25x real time motor_only, >= 20x vehicle (the compiled tick)')
+    print('targets: >= 25x real time motor_only, >= 20x vehicle (the compiled tick)')
     base = rows[0]
     for r in rows[2:]:
         print(f'{r["torque"].upper()} costs {base["rtf"] / r["rtf"]:.2f}x the time of DTC in the '
               f'whole runner, {base["kernel_rtf"] / r["kernel_rtf"]:.2f}x in the kernel alone '
               f'(budget 2x)')
+    if args.publish:
+        from ev_rig.results import command_line, publish
+        table = {'caption': f'The composed runner on the paper route ({args.seconds:g} s, Ts '
+                            'from plant.yaml, every component, recorded to MCAP with zstd); '
+                            'real-time factor, median of 3 [min - max]; the kernel alone runs '
+                            'the same two laws without driver, controllers or recording.',
+                 'columns': ['mode', 'law', 'compiled tick', 'us per tick', 'tick by tick',
+                             'kernel alone', 'kernel us per tick', 'compile (s)', 'bag (MB)'],
+                 'rows': [[r['mode'], r['torque'].upper(),
+                           f'{r["rtf"]:.1f}x [{r["rtf_min"]:.1f} - {r["rtf_max"]:.1f}]',
+                           f'{r["us_per_tick"]:.0f}',
+                           f'{r["python_rtf"]:.1f}x [{r["python_rtf_min"]:.1f} - '
+                           f'{r["python_rtf_max"]:.1f}]', f'{r["kernel_rtf"]:.1f}x',
+                           f'{r["kernel_us_per_tick"]:.0f}', f'{r["compile_s"]:.1f}',
+                           f'{r["bag_mb"]:.0f}'] for r in rows]}
+        page = publish(args.publish, 'table', table,
+                       command_line('python benchmarks/runner_benchmark.py', None),
+                       title='benchmarks')
+        print(f'published {args.publish} in {page}')
 
 
 if __name__ == '__main__':

@@ -1,4 +1,4 @@
-"""The rig's WaitLoop (private rclpy wait set) against rclpy's public executors (issue 14).
+"""The rig's WaitLoop (private rclpy wait set) against rclpy's public executors.
 
 A lockstep exchange in miniature: this process publishes a 600-byte message on /bench/ping and
 waits for the echo process's answer on /bench/pong, ``--count`` round trips, waiting with

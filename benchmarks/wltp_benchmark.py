@@ -1,4 +1,4 @@
-"""WLTP benchmark (issue 6): WLTC class 3b in vehicle mode with switching-level DTC at Ts 50 us.
+"""WLTP benchmark: WLTC class 3b in vehicle mode with switching-level DTC at Ts 50 us.
 
 1. The composed runner on the whole cycle (1800 s) in a fresh process, recording profile
    ``windows`` (the default for long runs): wall time, real-time factor, compile time, bag size
@@ -11,6 +11,7 @@
 Targets: composed runner <= 3 min for the cycle (goal 90 s). Prints; no assertion.
 
     .venv/bin/python benchmarks/wltp_benchmark.py [--graph-seconds 60] [--skip-graph]
+                                                  [--publish DOC/BLOCK]
 """
 from __future__ import annotations
 
@@ -55,6 +56,8 @@ def main() -> None:
     ap.add_argument('--profile-seconds', type=float, default=120.0)
     ap.add_argument('--graph-seconds', type=float, default=60.0)
     ap.add_argument('--skip-graph', action='store_true')
+    ap.add_argument('--publish', metavar='DOC/BLOCK',
+                    help='also write the figures into docs/results (ev_rig.results)')
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
@@ -94,12 +97,30 @@ def main() -> None:
     for profile, mb_per_s in sizes.items():
         print(f'  {profile:8s} {mb_per_s:6.2f} MB per simulated second  ~{mb_per_s * CYCLE_S:7.0f}'
               f' MB for the cycle')
+    rows = [['composed runner, tick loop', f'{loop_s:.1f} s, {rtf:.1f}x real time'],
+            ['composed runner, whole process', f'{wall:.1f} s (compile {compile_s:.1f} s)'],
+            ['composed runner, peak memory', f'{rss_run:.0f} MB'],
+            ['bag (profile windows)', f'{size_mb:.0f} MB'],
+            ['analysis of the bag', f'{a_wall:.1f} s, peak memory {rss_an:.0f} MB'],
+            *([f'bag size, profile {p}', f'{mb:.2f} MB per simulated second'] for p, mb in
+              sizes.items())]
     if graph is not None:
         ticks, g_loop = graph
         print(f'ROS graph, tick mode, first {args.graph_seconds:g} s of {CYCLE} in vehicle mode '
               f'({ticks} ticks): {args.graph_seconds / g_loop:.2f}x real time '
               f'({g_loop / ticks * 1e3:.3f} ms per tick); the whole cycle would take '
               f'~{CYCLE_S / (args.graph_seconds / g_loop) / 60:.0f} min')
+        rows.append([f'ROS graph, first {args.graph_seconds:g} s',
+                     f'{args.graph_seconds / g_loop:.2f}x real time '
+                     f'({g_loop / ticks * 1e3:.3f} ms per tick)'])
+    if args.publish:
+        from ev_rig.results import command_line, publish
+        page = publish(args.publish, 'table', {
+            'caption': f'{CYCLE} ({CYCLE_S:.0f} s) in vehicle mode, DTC + PI, Ts 50 us, the '
+                       'composed runner with recording profile windows (1 s of samples every '
+                       '60 s)', 'columns': ['what', 'figure'], 'rows': rows},
+            command_line('python benchmarks/wltp_benchmark.py', None), title='benchmarks')
+        print(f'published {args.publish} in {page}')
 
 
 if __name__ == '__main__':

@@ -3,12 +3,12 @@
 # process (driver, electronic differential, two inverter controllers with conventional DTC and
 # VMSC, the batched switching-level plant, the recorder), recorded to MCAP and analysed from the
 # bag (metrics summary, JSON, PNG plots under out/). Then the same route in vehicle mechanics
-# through the composed runner (the same components in one process, ~10x faster), analysed the
-# same way, the 3 x 3 controller comparison of the paper (python -m ev_rig.compare), and WLTC
-# class 3b in vehicle mechanics with the three control strategies side by side, energy per
-# phase and the GTR 15 tolerance check (python -m ev_rig.wltp, the longest part),
-# and the master-strategy study with two different motors on one inverter (python -m
-# ev_rig.vmsc, about 30 s).
+# through the composed runner (the same components in one process, some twenty times faster
+# than the graph), analysed the same way, the 3 x 3 controller comparison of the paper (python
+# -m ev_rig.compare), the master-strategy study with two different motors on one inverter
+# (python -m ev_rig.vmsc, under a minute), and WLTC class 3b in vehicle mechanics with the
+# three control strategies side by side, energy per phase and the GTR 15 tolerance check
+# (python -m ev_rig.wltp, the longest part). The README lists every output.
 # Bootstraps the environment first if it is missing or stale. Extra arguments go to
 # the graph run (e.g. --duration 2).
 set -euo pipefail
@@ -20,7 +20,7 @@ out="${RIG_OUT:-$RIG_ROOT/out}"
 "$RIG_VENV/bin/python" -m ev_rig.warmup
 echo
 echo "=== SIL: paper route through the ROS graph (motor_only, the paper's mechanics) ==="
-echo "    (about half a minute: the graph runs at ~1.5x real time on this machine, docs/graph.md)"
+echo "    (under a minute: the graph runs at about real time on a 2-core machine)"
 bash "$RIG_ROOT/ros2_ws/run_graph.sh" --route paper_route \
   --out "$out/paper_route_graph_motor_only_dtc_pi.mcap" "$@"
 echo

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Create (or refresh) the rig's virtual environment: pinned dependencies, the three ament_python
+# Create (or refresh) the rig's virtual environment: pinned dependencies, the five ament_python
 # packages installed editable, and their ament index markers. Idempotent: it does nothing when the
 # stamp matches the requirement files and package manifests.
 set -euo pipefail

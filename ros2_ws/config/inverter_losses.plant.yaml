@@ -7,7 +7,7 @@
 # PROVENANCE - READ BEFORE USING THE LOSS FIGURES:
 # - V_CE,sat = 2.05 V at I_C = 200 A, 125 C ("Collector-emitter saturation voltage", the IGBT
 #   characteristic-values table of the datasheet; 1.75 V at 25 C, 2.10 V at 150 C): checked
-#   against the datasheet's text in this session.
+#   against the datasheet's text.
 # - The split of V_CE,sat into V_CE0 + r_CE I (the output characteristic, figure "I_C =
 #   f(V_CE)"), the diode's V_F0 + r_F I, and E_on, E_off, E_rec at 200 A / 600 V (the switching
 #   tables) could NOT be checked here (the figures and those tables were not readable): the

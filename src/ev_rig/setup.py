@@ -1,4 +1,4 @@
-"""ament_python package ev_plant; installs with colcon and with pip (scripts/setup.sh)."""
+"""ament_python package ev_rig; installs with colcon and with pip (scripts/setup.sh)."""
 from setuptools import find_packages, setup
 
 package_name = 'ev_rig'

@@ -1,5 +1,5 @@
 """Battery metering as a battery management system meters it, the commutation counts and the
-initial bus voltage, from recorded bags (issue: losses that let controllers differ)."""
+initial bus voltage, from recorded bags."""
 import numpy as np
 import pytest
 

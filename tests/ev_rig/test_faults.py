@@ -59,7 +59,7 @@ def assert_report_is_the_bags(bag: Path, n_ticks: int) -> list[str]:
 #: fault (ev_plant.plant_node: it logs the fault after that), plus 2 s for the scheduling delays
 #: of a loaded 2-core CI machine (the other test worker compiling kernels: a 1 s stall of every
 #: node at once was seen; 3.01 s once, with the bound at 3.0 s before the acknowledgement wait
-#: was counted). Unloaded it stops about 1 s after the kill, within the README's 2 s.
+#: was counted). Unloaded it stops about 1 s after the kill (docs/faults.md).
 STOP_BOUND_S = 3.5
 
 

@@ -126,6 +126,18 @@ def test_the_recipe_reproduces_the_shipped_weights(dtc_bags):
     assert shipped.info['share_etem_differ_beyond_band'] > 0.3
 
 
+def test_the_docs_show_the_shipped_nets_figures():
+    """docs/controllers.md's DTNC table is the one the training command prints from the
+    shipped file's figures (a retrained net whose page was not updated fails)."""
+    from pathlib import Path
+
+    from ev_rig.train import dtnc_report
+    page = (Path(__file__).resolve().parents[2] / 'docs' / 'controllers.md').read_text()
+    table = [line for line in dtnc_report(dtnc.load_dtnc_net(
+        data_file('dtnc_weights.npz')).info).splitlines() if line.startswith('|')]
+    assert len(table) == 6 and '\n'.join(table) in page
+
+
 def test_a_weights_file_of_another_contract_or_scaling_is_refused(tmp_path):
     """A DTNC weights file recorded on another topic contract's data, one without the clips of
     its scaling, or one whose scales are not the recipe's are refused, each by name."""

@@ -84,8 +84,10 @@ def _check_complete(path: Path) -> int:
     return n
 
 
-def test_ctrl_c_leaves_a_readable_bag(tmp_path):
-    """SIGINT while running: exit code 130, a complete bag of everything up to then."""
+@pytest.mark.parametrize('signum', [signal.SIGINT, signal.SIGTERM])
+def test_ctrl_c_or_sigterm_leaves_a_readable_bag(tmp_path, signum):
+    """SIGINT (Ctrl-C) or SIGTERM while running: exit code 130, a complete bag of everything up
+    to then."""
     bag = tmp_path / 'run.mcap'
     # a 1800 s cycle: it cannot end on its own before the signal (the 20 s route at ~11x real
     # time could, on a fast moment, between the progress line and the signal)
@@ -99,7 +101,7 @@ def test_ctrl_c_leaves_a_readable_bag(tmp_path):
         while 'sim' not in line and time.monotonic() < deadline:
             line = proc.stderr.readline()
         assert 'sim' in line, 'the run did not start'
-        proc.send_signal(signal.SIGINT)
+        proc.send_signal(signum)
         out, err = proc.communicate(timeout=120)      # a hang guard, generous for a loaded CI
     finally:
         if proc.poll() is None:

@@ -1,4 +1,4 @@
-"""Two different motors on one inverter (issue: unequal motors and master strategies): the
+"""Two different motors on one inverter (unequal motors and master strategies): the
 equivalent circuit of each motor at its own slip, VMSC's master rule tick by tick, what each
 master strategy pins, and the shipped scenarios and study."""
 import os

@@ -1,4 +1,5 @@
-"""ev_common: what the rig's packages share (ROS-free).
+"""ev_common: what the rig's packages share (ROS-free but for :mod:`ev_common.ros`, the
+helpers of the node modules, which imports rclpy).
 
 - :mod:`ev_common.jit`: the one compilation setting of every compiled kernel and law.
 - :mod:`ev_common.config`: strict loading of frozen dataclasses from ROS 2 parameter files.

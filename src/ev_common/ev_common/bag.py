@@ -157,8 +157,8 @@ class BagWriter:
     describes the run that made it.
 
     ``writer``: ``lean`` (ev_common.mcap_writer: ~4.5x cheaper per message, with tick frames;
-    the composed runner needs it, ~3 messages per 1 ms tick at ~10x real time, where the
-    reference writer would take ~45 % of the time) or ``mcap`` (the ``mcap`` package's
+    the composed runner needs it, three messages per 1 ms tick at tens of times real time,
+    where the reference writer would take most of the time) or ``mcap`` (the ``mcap`` package's
     Writer: the recorder node uses it, whose ~4 300 messages per wall second leave its cost
     at a few per cent of a core). Both write the same records; readers see the same bag.
     ``scratch``: a bag read back once and deleted (ev_common.mcap_writer.McapWriter).

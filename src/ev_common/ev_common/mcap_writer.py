@@ -1,8 +1,9 @@
 """A lean MCAP writer for the rig's hot path (format: https://mcap.dev/spec, version 0).
 
 The ``mcap`` package's writer costs ~4.5x as much per message in Python (benchmarks/
-mcap_writer.py); the composed runner writes three messages per 1 ms tick at ~10x real time,
-where it would take ~45 % of the run's time, so the runner keeps this writer (the recorder node,
+mcap_writer.py); the composed runner writes three messages per 1 ms tick (and three per
+vehicle period) at tens of times real time, where it would take most of the run's time, so the
+runner keeps this writer (the recorder node,
 with a far larger budget per message, uses the package's). This writer does one
 ``struct.pack`` and three list appends per message, or (:meth:`McapWriter.add_frames`) a few
 operations per block of frames, and the rest per chunk: message records go into

@@ -1,7 +1,8 @@
-"""ev_controllers: controllers of the EV drive SIL rig (ROS-free core plus thin nodes).
+"""ev_controllers: controllers of the EV drive SIL rig (ROS-free cores plus thin nodes).
 
-Planned content (issues 3-5): electronic differential, speed controllers, flux and torque
-estimator, DTC / DTFC / DTNC switching laws with variable master-slave control. The switching
-laws follow the kernel law contract of :mod:`ev_plant.kernel`.
+The electronic differential, the speed controllers (PI, fuzzy, neural), the flux estimators,
+the DTC / DTFC / DTNC switching laws with variable master-slave control and the flux strategy;
+the laws follow the switching-law contract of :mod:`ev_common.switching`. The node modules
+(``*_node.py``) import rclpy; the rest does not.
 """
 __version__ = '0.1.0'

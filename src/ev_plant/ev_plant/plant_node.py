@@ -398,6 +398,12 @@ def spin(node: PlantNode) -> None:
         # acknowledges; the per-tick topics have the killed node among their readers
         _flush(node, 0.5, (PLANT_STATE_TOPIC, SAMPLES_TOPIC))
         raise
+    except KeyboardInterrupt:
+        # stopped (the launcher stops the plant first, so the stepping ends at once): what
+        # was published still belongs in the bag, and every reader is alive; bounded, as a
+        # stop must land within about a second
+        _flush(node, 0.5)
+        raise
     wall = time.perf_counter() - t0
     # the last state must reach the recorder before this process exits
     _flush(node, 5.0)

@@ -83,7 +83,7 @@ STEADY_WINDOW_S = 0.5
 SETTLED_FRACTION = 0.05
 #: Periods this soon after a reference step are transients, not ripple.
 TRANSIENT_S = 0.3
-#: The paper's Table 3 (PI speed controller with conventional DTC; FL and ANN for issue 5).
+#: The paper's Table 3 (rise time s, overshoot %, steady-state error %) per speed controller.
 PAPER_TABLE3 = {'PI': (0.044, 7.27, 0.07), 'FL': (0.0209, 1.56, 0.02),
                 'ANN': (0.0356, 6.89, 0.07)}
 

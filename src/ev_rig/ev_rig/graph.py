@@ -43,10 +43,13 @@ def _start(script: str, args: list[str], env: dict, log_dir: Path, log_name: str
 
 
 def _stop(procs: dict[str, subprocess.Popen], grace_s: float = 10.0) -> None:
-    """Stop the recorder first and let it drain while the publishers are still alive (a
-    publisher that exits takes its unacknowledged messages with it), then the others."""
-    order = [n for n in ('recorder',) if n in procs] + [n for n in procs if n != 'recorder']
-    for group in (order[:1], order[1:]):
+    """Stop the plant first, so that the stepping ends at once (it waits, at most 0.5 s, for
+    its readers to acknowledge what it published: a publisher that exits takes its
+    unacknowledged messages with it); then the recorder, which drains what the others, still
+    alive, published; then the rest. Each group gets ``grace_s`` before SIGKILL."""
+    groups = [[n for n in ('plant',) if n in procs], [n for n in ('recorder',) if n in procs],
+              [n for n in procs if n not in ('plant', 'recorder')]]
+    for group in groups:
         for name in group:
             if procs[name].poll() is None:
                 os.killpg(procs[name].pid, signal.SIGINT)

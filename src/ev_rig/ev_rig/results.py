@@ -30,7 +30,7 @@ from typing import Callable
 #: Where the published pages live (the repository's docs/results/).
 RESULTS_DIR = Path(__file__).resolve().parents[3] / 'docs' / 'results'
 #: The kinds of table a block can hold: what draws it from its figures.
-KINDS = ('run', 'compare', 'wltp', 'vmsc', 'sweep')
+KINDS = ('run', 'compare', 'wltp', 'vmsc', 'sweep', 'table')
 _NAME = re.compile(r'[a-z0-9_]+(/[a-z0-9_]+)?')
 
 
@@ -46,9 +46,20 @@ def renderer(kind: str) -> Callable[[object], str]:
         from ev_rig.vmsc import render
     elif kind == 'sweep':
         from ev_rig.sweep import render
+    elif kind == 'table':
+        render = render_table
     else:
         raise ValueError(f'no kind of published table {kind!r}; kinds: {", ".join(KINDS)}')
     return render
+
+
+def render_table(figures: dict) -> str:
+    """A benchmark's table (kind ``table``): ``{'caption', 'columns', 'rows'}``, the cells as
+    the benchmark formatted them."""
+    lines = [figures['caption'], '', '| ' + ' | '.join(figures['columns']) + ' |',
+             '|' + '---|' * len(figures['columns'])]
+    lines += ['| ' + ' | '.join(str(c) for c in row) + ' |' for row in figures['rows']]
+    return '\n'.join(lines)
 
 
 def check_name(name: str) -> str:
@@ -138,8 +149,10 @@ def problems(results_dir: Path = RESULTS_DIR) -> list[str]:
             if name not in blocks:
                 out.append(f'{page.name}: no block {name} (its figures are in {store.name})')
             elif blocks[name] != block_text(entry):
+                again = entry['command'] if '--publish' in entry['command'] else \
+                    f'{entry["command"]} --publish {name}'
                 out.append(f'{page.name}: block {name} is not what its figures draw: '
-                           f'publish it again ({entry["command"]} --publish {name})')
+                           f'publish it again ({again})')
         out += [f'{page.name}: block {name} has no figures in {store.name}'
                 for name in blocks if name not in entries]
     for page in sorted(results_dir.glob('*.md')):

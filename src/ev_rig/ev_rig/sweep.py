@@ -497,8 +497,11 @@ def summary_figures(sweep: Sweep, rows: list[dict], metric_names: list[str]) -> 
     run's values of them, status and error."""
     shown = list(sweep.axes) + ['status'] + [m for m in sweep.columns if m in metric_names] + [
         'wall_s_per_sim_s']
+
+    def cell(v):        # a mapping or list as the table shows it (JSON would reorder a mapping)
+        return str(v) if isinstance(v, (dict, list, tuple)) else v
     return {'axes': list(sweep.axes), 'columns': shown,
-            'rows': [{c: row.get(c) for c in [*shown, 'error']} for row in rows]}
+            'rows': [{c: cell(row.get(c)) for c in [*shown, 'error']} for row in rows]}
 
 
 def render(figures: dict) -> str:
