@@ -1,8 +1,8 @@
 # Overlay of plant.yaml (a further --params-file): the driver and the electronic differential
-# run every control tick (tv_s = tc_s) instead of every 10 ms, as in the rig's first topic
-# contract. With it the graph and the composed runner give the data of that contract, bit for
-# bit; the DTNC training recipe (python -m ev_rig.train dtnc) makes its DTC bags with it, so
-# the shipped weights are reproducible from the data they were trained on.
+# run every control tick (tv_s = tc_s) instead of every 10 ms: a reference and its rate every
+# tick, ten times the vehicle-rate messages. On a drive cycle, linear between its samples, the
+# speed loops see the same references as with the 10 ms period and its ramp (to rounding);
+# the overlay is there to check that, and to study a driver model that acts every tick.
 plant:
   ros__parameters:
     sim:

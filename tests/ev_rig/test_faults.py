@@ -412,8 +412,12 @@ def test_nodes_stop_when_the_launcher_is_killed(tmp_path):
 def test_a_signalled_launcher_cleans_up_and_says_what_is_left(tmp_path, sig):
     """SIGINT, SIGTERM or SIGHUP to the launcher mid-run: exit 130, no traceback, every node
     it started has stopped, and its summary says where the bag is and that the recording is
-    incomplete (the bag's rig.recording says the same). (The wait is generous: the launcher
-    gives each node 10 s to stop, and a loaded CI machine is slow.)"""
+    incomplete (the bag's rig.recording says the same). The launcher stops the plant first: it
+    stops stepping (exit 4, saying how far it got, not a fault), and the recorder, stopped
+    after it, holds every tick the plant stepped (the bag ends where the plant's log says it
+    stopped). (The wait is generous: the launcher gives each node 10 s to stop, and a loaded CI
+    machine is slow.)"""
+    import re
     bag = tmp_path / 'g.mcap'
     with stepping_launcher(tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                            text=True) as launcher:
@@ -424,9 +428,15 @@ def test_a_signalled_launcher_cleans_up_and_says_what_is_left(tmp_path, sig):
         assert launcher.returncode == 130, err
         assert 'Traceback' not in err and 'interrupted after' in err
         assert f'{bag}: the recording is incomplete' in err
+        assert "'plant': 4" in err, err
         assert_nothing_of_the_run_is_left(launcher.pid, files, launcher.shm_before)
         problems = recording_problems(read_bag(bag).metadata)
         assert problems and problems[0] in err
+        stopped = re.search(r'stopped before the run\'s end: (\d+) of \d+ ticks done',
+                            (tmp_path / 'g.logs' / 'plant.log').read_text())
+        assert stopped, 'the plant was not stopped by the signal'
+        ticks = int(stopped.group(1))
+        assert f'the recording ends at t = {ticks * 1e-3:.6f} s' in problems[0], problems
 
 
 # --- two runs at once ------------------------------------------------------------------------

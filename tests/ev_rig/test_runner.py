@@ -332,3 +332,31 @@ def test_a_run_of_part_of_a_vehicle_period_is_named():
                                          r'periods \(sim.tv_s = 0.01 s\)'):
         resolve(Scenario(duration_s=0.005))
     assert resolve(Scenario(duration_s=0.03)).n_vehicle_periods == 3
+
+
+def test_a_cycles_ramp_gives_the_loops_its_per_tick_references(tmp_path):
+    """WLTC class 3b's first 30 s (standstill, then its first acceleration and braking): with
+    the references every 10 ms and their rate, the reference each tick's speed loops follow is
+    the one the driver gives every tick (overlay reference_per_tick.plant.yaml), to rounding
+    (1e-9 rad/s: the ramp and the trace's interpolation round differently), and the trace's
+    own value at the tick (a second method: the profile's interpolation)."""
+    import os
+
+    from ev_driver.profiles import load_profile
+    from ev_plant.params import default_plant_params_file
+    from ev_rig.analysis import load_run
+    per_tick = os.pathsep.join([str(default_plant_params_file()), str(
+        default_plant_params_file().with_name('reference_per_tick.plant.yaml'))])
+    refs = {}
+    for name, plant in (('ramp', None), ('per_tick', per_tick)):
+        r = resolve(Scenario(route='wltc_class3b', duration_s=30.0, plant_params_file=plant,
+                             recording='ticks'))
+        d = load_run(run(r, tmp_path / f'{name}.mcap', progress=False).bag_path)
+        refs[name] = (d.t_cmd, d.wheel_ref, d.driver['speed_reference_m_per_s'])
+    t, ramp, v_ramp = refs['ramp']
+    np.testing.assert_array_equal(t, refs['per_tick'][0])
+    np.testing.assert_allclose(ramp, refs['per_tick'][1], atol=1e-9, rtol=0)
+    trace = load_profile('wltc_class3b')
+    v = np.array([trace.setpoint(x).speed_m_per_s for x in t])
+    np.testing.assert_allclose(v_ramp, v, atol=1e-12, rtol=0)
+    assert np.ptp(v) > 5.0           # the slice accelerates: a staircase would be off by ~0.01

@@ -409,25 +409,39 @@ def decode_joint_trajectories(block: np.ndarray) -> tuple[np.ndarray, list[str],
     _t, _frame, names, points = decode_joint_trajectory(first)
     if len(points) != 1:
         raise ValueError(f'expected one-point JointTrajectory messages, got {len(points)} points')
-    r = _Reader(first)
+    offsets = _sequence_offsets(first, 4, point=True)
+    head_end = offsets[0][0]
+    if not np.all(block[:, 12:head_end] == block[0, 12:head_end]):
+        raise ValueError('JointTrajectory messages of one topic have different joint names')
+    vel, acc = (block[:, off:off + 8 * cnt].copy().view('<f8') for off, cnt in offsets[1:3])
+    return _block_stamps_ns(block), names, vel, acc
+
+
+def _sequence_offsets(data: bytes, n: int, point: bool = False) -> list[tuple[int, int]]:
+    """(offset in the message, count) of the ``n`` float64 sequences after the header
+    (stamp, frame_id) and the names of a JointState, or (``point``) of the first point of a
+    JointTrajectory."""
+    r = _Reader(data)
     r.i32(), r.u32(), r.string()
     for _ in range(r.u32()):
         r.string()
-    r.u32()
+    if point:
+        r.u32()
     offsets = []
-    for _ in range(4):
+    for _ in range(n):
         cnt = r.u32()
         if cnt:
             r.align(8)
         offsets.append((4 + r.pos, cnt))
         r.pos += 8 * cnt
-    head_end = offsets[0][0]
-    if not np.all(block[:, 12:head_end] == block[0, 12:head_end]):
-        raise ValueError('JointTrajectory messages of one topic have different joint names')
-    sec = block[:, 4:8].copy().view('<i4').ravel().astype(np.int64)
-    nsec = block[:, 8:12].copy().view('<u4').ravel().astype(np.int64)
-    vel, acc = (block[:, off:off + 8 * cnt].copy().view('<f8') for off, cnt in offsets[1:3])
-    return sec * NS_PER_S + nsec, names, vel, acc
+    return offsets
+
+
+def _block_stamps_ns(raw: np.ndarray) -> np.ndarray:
+    """The header stamps (ns) of a (messages, bytes) block of messages that start with one."""
+    sec = raw[:, 4:8].copy().view('<i4').ravel().astype(np.int64)
+    nsec = raw[:, 8:12].copy().view('<u4').ravel().astype(np.int64)
+    return sec * NS_PER_S + nsec
 
 
 class JointStateDecoder:
@@ -512,26 +526,14 @@ def decode_joint_states(datas: Sequence[bytes] | np.ndarray
     length = len(first)
     if block or all(len(d) == length for d in datas):
         # same length and same names: every field sits at the same offset in every message
-        r = _Reader(first)
-        r.i32(), r.u32(), r.string()
-        for _ in range(r.u32()):
-            r.string()
-        offsets = []
-        for _ in range(3):
-            cnt = r.u32()
-            if cnt:
-                r.align(8)
-            offsets.append((4 + r.pos, cnt))
-            r.pos += 8 * cnt
+        offsets = _sequence_offsets(first, 3)
         raw = datas if block else np.frombuffer(b''.join(datas), dtype=np.uint8).reshape(
             n, length)
         head = raw[0, 12:offsets[0][0]]
         if not np.all(raw[:, 12:offsets[0][0]] == head):
             raise ValueError('JointState messages of one topic have different names')
-        sec = raw[:, 4:8].copy().view('<i4').ravel().astype(np.int64)
-        nsec = raw[:, 8:12].copy().view('<u4').ravel().astype(np.int64)
         arrays = [raw[:, off:off + 8 * cnt].copy().view('<f8') for off, cnt in offsets]
-        return sec * NS_PER_S + nsec, frame, names, arrays[0], arrays[1], arrays[2]
+        return _block_stamps_ns(raw), frame, names, arrays[0], arrays[1], arrays[2]
     rows = [decode_joint_state(d) for d in datas]
     if any(r[2] != names for r in rows):
         raise ValueError('JointState messages of one topic have different names')

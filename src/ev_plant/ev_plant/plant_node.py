@@ -38,6 +38,7 @@ from ev_common.plugins import torque_controller
 from ev_common.ros import (
     LOOP_QOS,
     NodeFault,
+    StopFlag,
     WaitLoop,
     declare,
     load_node_params,
@@ -358,10 +359,17 @@ def _flush(node: PlantNode, timeout_s: float, topics=None) -> None:
             pub.wait_for_all_acked(Duration(seconds=timeout_s))
 
 
+#: Set by SIGINT / SIGTERM (ev_common.ros.run_node's own signals): the plant stops stepping at
+#: the next wait with its context alive, so that it can flush what it published.
+_STOP = StopFlag()
+
+
 def spin(node: PlantNode) -> None:
     loop = WaitLoop(node)
 
     def spin_once(timeout: float) -> None:
+        if _STOP.set:
+            raise KeyboardInterrupt
         loop.spin_once(timeout)
 
     node.wait_for_graph(spin_once)
@@ -379,6 +387,8 @@ def spin(node: PlantNode) -> None:
     tenth = n_ticks // 10 if node.duration_s > 60.0 else n_ticks + 1
     try:
         for k in range(n_ticks):
+            if _STOP.set:
+                raise KeyboardInterrupt
             t_ns = k * node.tc_ns
             node.step(t_ns, node.wait_inputs(t_ns, spin_once, node.republish_state,
                                              node.tick_inputs(t_ns)), spin_once)
@@ -414,7 +424,7 @@ def spin(node: PlantNode) -> None:
 
 
 def main() -> None:
-    sys.exit(run_node(PlantNode, spin, params_for=PLANT_FILE_NODES))
+    sys.exit(run_node(PlantNode, spin, own_signals=_STOP, params_for=PLANT_FILE_NODES))
 
 
 if __name__ == '__main__':

@@ -131,7 +131,8 @@ def publish(name: str, kind: str, data, command: str, results_dir: Path = RESULT
                       lambda _m: f'{begin}\n{body}{end}', text, count=1, flags=re.S)
     else:
         text = text.rstrip('\n') + f'\n\n{begin}\n{body}{end}\n'
-    store.write_text(json.dumps(entries, indent=1, sort_keys=True) + '\n')
+    # keys in their order: a table may lay its columns out by a mapping's order
+    store.write_text(json.dumps(entries, indent=1) + '\n')
     page.write_text(text)
     return page
 
