@@ -168,8 +168,8 @@ def test_the_comparison_as_a_sweep_gives_the_table_of_its_runs(tmp_path, capsys)
     scenario.write_text(yaml.safe_dump({'route': 'paper_route', 'mechanics': 'motor_only',
                                         'duration_s': 0.05, 'recording': 'full'}))
     out = tmp_path / 'compare'
-    args = ['--scenario', str(scenario), '--torque', 'dtc,dtfc', '--speed', 'pi', '--out',
-            str(out), '--workers', '2', '--no-plots']
+    args = ['--scenario', str(scenario), '--torque-controller', 'dtc,dtfc',
+            '--speed-controller', 'pi', '--out', str(out), '--workers', '2', '--no-plots']
     assert compare_main(args) == 0
     cells = []
     for tc in ('dtc', 'dtfc'):
@@ -199,8 +199,8 @@ def test_the_wltp_study_pairs_each_cycle_run_with_its_paper_route_run(tmp_path, 
     from ev_rig.wltp import main as wltp_main
     from ev_rig.wltp import summary_row
     out = tmp_path / 'wltp'
-    assert wltp_main(['--combos', 'dtc:pi,dtfc:fl', '--duration', '0.5', '--out', str(out),
-                      '--serial', '--no-plots']) == 0
+    assert wltp_main(['--controller-pairs', 'dtc:pi,dtfc:fl', '--duration', '0.5', '--out',
+                      str(out), '--serial', '--no-plots']) == 0
     rows = json.loads((out / 'wltp.json').read_text())
     assert [(r['torque_controller'], r['speed_controller']) for r in rows] == [
         ('dtc', 'pi'), ('dtfc', 'fl')]

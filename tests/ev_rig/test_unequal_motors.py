@@ -253,7 +253,7 @@ def test_the_study_writes_one_record_per_run(tmp_path, capsys):
     import json
 
     from ev_rig.vmsc import main
-    assert main(['--scenarios', 'a', '--strategies', 'vmsc,mean', '--out', str(tmp_path),
+    assert main(['--scenarios', 'a', '--master-strategy', 'vmsc,mean', '--out', str(tmp_path),
                  '--no-plots', '--workers', '1']) == 0
     records = json.loads((tmp_path / 'vmsc.json').read_text())
     assert [(r['scenario'], r['strategy']) for r in records] == [

@@ -1,8 +1,9 @@
 """The paper's comparison (Table 3, Figs 11-14): the paper route in motor_only mechanics for the
 3 x 3 grid of torque controllers (DTC, DTFC, DTNC) x speed controllers (PI, FL, ANN).
 
-    python -m ev_rig.compare [--out out/compare] [--torque dtc,dtfc] [--speed pi]
-                             [--scenario hot_rl_motor] [--controller-params FILES]
+    python -m ev_rig.compare [--out out/compare] [--torque-controller dtc,dtfc]
+                             [--speed-controller pi] [--scenario hot_rl_motor]
+                             [--controller-params FILES] [--controller-overlay FILES]
                              [--plant-params FILES] [--workers N | --scheduler ADDR | --serial]
 
 The study is a sweep (ev_rig.sweep, ``report: compare``; with the defaults it is the shipped
@@ -114,7 +115,8 @@ def cell_of(m: RunMetrics, d: RunData) -> Cell:
 
 def sweep_document(torques, speeds, scenario: str | None = None,
                    controller_params: str | None = None,
-                   plant_params: str | None = None) -> dict:
+                   plant_params: str | None = None,
+                   controller_overlays: str | None = None) -> dict:
     """The comparison as a sweep file (ev_rig.sweep): the grid of torque x speed controllers
     on the paper route in motor_only mechanics (or on ``scenario``), each bag kept with the
     scenario's recording profile (the plots read them), reported as this study."""
@@ -124,6 +126,8 @@ def sweep_document(torques, speeds, scenario: str | None = None,
         base['controllers_file'] = controller_params
     if plant_params:
         base['plant_params_file'] = plant_params
+    if controller_overlays:
+        base['controller_overlays'] = controller_overlays
     return {'name': 'compare', 'base': base,
             'axes': {'torque_controller': list(torques), 'speed_controller': list(speeds)},
             'record': 'scenario', 'report': 'compare'}
@@ -293,25 +297,23 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog='python -m ev_rig.compare', description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument('--out', type=Path, default=Path('out/compare'))
-    ap.add_argument('--torque', default=','.join(TORQUE_CONTROLLERS),
-                    help='comma-separated torque controllers (default: all)')
-    ap.add_argument('--speed', default=','.join(SPEED_CONTROLLERS),
-                    help='comma-separated speed controllers (default: all)')
-    ap.add_argument('--scenario', help='a scenario file or shipped name (default: the paper '
-                                       'route in motor_only mechanics)')
-    ap.add_argument('--controller-params',
-                    help='controller parameter file(s), ":"-separated and layered (e.g. '
-                         'controllers.yaml and controllers_loss_min_flux.yaml)')
-    ap.add_argument('--plant-params',
-                    help='plant parameter file(s), ":"-separated and layered (e.g. plant.yaml, '
-                         'iron_loss.plant.yaml and inverter_losses.plant.yaml)')
+    from ev_rig.cli import add
+    add(ap, 'torque-controller', 'speed-controller', 'scenario', 'controller-params',
+        'controller-overlay', 'plant-params', lists=True,
+        defaults={'torque-controller': ','.join(TORQUE_CONTROLLERS),
+                  'speed-controller': ','.join(SPEED_CONTROLLERS)},
+        helps={'scenario': 'a scenario file or shipped name (default: the paper route in '
+                           'motor_only mechanics)'})
     add_sweep_arguments(ap)
     args = ap.parse_args(argv)
     from ev_common.config import ConfigError, name_list
     try:
-        doc = sweep_document(name_list(args.torque, TORQUE_CONTROLLERS, 'torque controller(s)'),
-                             name_list(args.speed, SPEED_CONTROLLERS, 'speed controller(s)'),
-                             args.scenario, args.controller_params, args.plant_params)
+        doc = sweep_document(name_list(args.torque_controller, TORQUE_CONTROLLERS,
+                                       'torque controller(s)'),
+                             name_list(args.speed_controller, SPEED_CONTROLLERS,
+                                       'speed controller(s)'),
+                             args.scenario, args.controller_params, args.plant_params,
+                             args.controller_overlay)
     except (ConfigError, ValueError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2

@@ -26,9 +26,7 @@ from typing import Callable
 
 from ev_common import shm
 from ev_common.domain import reserve_domain
-from ev_common.plugins import speed_controllers, torque_controllers
 from ev_common.ros import EXIT_STATUS_MARK, EXIT_STOPPED, RUN_END_PARAM
-from ev_controllers.params import MASTER_STRATEGIES
 from ev_rig.scenario import RECORDING, parse_window
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -77,7 +75,8 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
               speed_controller: str | None = None, recording: str = 'auto',
               sample_windows_s: tuple[tuple[float, float], ...] = (),
               master_strategy: str | None = None, name: str = '',
-              description: str = '', real_time: bool = False, live: str = '') -> dict[str, int]:
+              description: str = '', real_time: bool = False, live: str = '',
+              controller_overlays: str | None = None) -> dict[str, int]:
     """Run the graph; returns every process's exit code (plant, recorder, ...).
 
     ``step_timeout_s``: how long the plant waits for a step's commands before it stops the run
@@ -87,7 +86,9 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
     inverter controllers (each node also takes them as its own parameters, so one inverter can
     run another controller than the other: the plant hosts whichever law a command names).
     ``plant_params``: the plant's parameter files, ``os.pathsep``-separated and layered (a
-    scenario's overlays). ``master_strategy``: override of the controllers' (dtc section).
+    scenario's overlays); ``controller_overlays``: controller files layered over
+    ``controller_params`` or the defaults. ``master_strategy``: override of the controllers'
+    (dtc section).
     ``name``, ``description``: the scenario's, for the bag's metadata. ``real_time``: the plant
     paces the run at real time (ev_common.pacing) and counts the ticks that start late.
     ``live``: ``[HOST:]PORT`` on which the recorder streams what it records to Foxglove
@@ -97,6 +98,7 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
                          torque_controller=torque_controller, speed_controller=speed_controller,
                          master_strategy=master_strategy,
                          plant_params_file=plant_params, controllers_file=controller_params,
+                         controller_overlays=controller_overlays,
                          recording=recording, sample_windows_s=sample_windows_s, name=name,
                          description=description))
     sim = r.plant.sim
@@ -135,6 +137,7 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
                                **{'dtc.master_strategy': master_strategy})
         rec += _overrides(mechanics=mechanics, plant_params_file=plant_params,
                           controllers_file=controller_params,
+                          controller_overlays=controller_overlays,
                           torque_controller=torque_controller,
                           speed_controller=speed_controller, master_strategy=master_strategy,
                           scenario_name=name, scenario_description=description)
@@ -325,23 +328,14 @@ def _bag_state(bag: Path) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog='python -m ev_rig.graph', description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument('--scenario', help='a scenario file or the name of a shipped one (as '
-                                       'python -m ev_rig.run); the options below override it')
-    ap.add_argument('--route', help='route or cycle (default: paper_route)')
-    ap.add_argument('--mechanics', choices=('motor_only', 'vehicle'))
-    ap.add_argument('--duration', type=float)
-    ap.add_argument('--plant-params')
-    ap.add_argument('--controller-params')
+    from ev_rig.cli import add
+    add(ap, 'scenario', 'route', 'mechanics', 'duration', 'plant-params', 'controller-params',
+        'controller-overlay')
     ap.add_argument('--out', type=Path, default=ROOT / 'out' / 'graph.mcap')
     ap.add_argument('--exchange', choices=('tick', 'switching'), default='tick',
                     help='tick: the plant hosts the laws (default); switching: one exchange '
                          'per switching period, the controllers run the laws')
-    ap.add_argument('--torque-controller', choices=tuple(torque_controllers()),
-                    help='both inverters (default: as in the controllers file)')
-    ap.add_argument('--speed-controller', choices=tuple(speed_controllers()),
-                    help='both inverters (default: as in the controllers file)')
-    ap.add_argument('--master-strategy', choices=MASTER_STRATEGIES,
-                    help='both inverters (default: as in the controllers file)')
+    add(ap, 'torque-controller', 'speed-controller', 'master-strategy')
     ap.add_argument('--record', choices=tuple(RECORDING),
                     help='recording profile of /plant/samples (as python -m ev_rig.run)')
     ap.add_argument('--sample-window', action='append', default=[], type=parse_window,
@@ -350,9 +344,9 @@ def main(argv: list[str] | None = None) -> int:
                     help='pace the run so that simulated time follows the wall clock, and '
                          'count the ticks that start late (default: as fast as the lockstep '
                          'goes)')
-    ap.add_argument('--live', nargs='?', const='', metavar='[HOST:]PORT',
-                    help='the recorder streams the run to Foxglove while it goes (ev_rig.live; '
-                         'default 127.0.0.1:8765): with --real-time a live SIL view')
+    add(ap, 'live', helps={'live': 'the recorder streams the run to Foxglove while it goes '
+                                   '(ev_rig.live; default 127.0.0.1:8765): with --real-time a '
+                                   'live SIL view'})
     ap.add_argument('--no-analyze', action='store_true')
     args = ap.parse_args(argv)
     from ev_common.config import ConfigError
@@ -362,6 +356,7 @@ def main(argv: list[str] | None = None) -> int:
         s = (load_scenario(args.scenario) if args.scenario else Scenario()).replace(
             route=args.route, mechanics=args.mechanics, duration_s=args.duration,
             plant_params_file=args.plant_params, controllers_file=args.controller_params,
+            controller_overlays=args.controller_overlay,
             torque_controller=args.torque_controller, speed_controller=args.speed_controller,
             master_strategy=args.master_strategy, recording=args.record,
             sample_windows_s=tuple(args.sample_window) or None)
@@ -395,6 +390,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         codes = run_graph(s.route, s.mechanics, s.duration_s, args.out, log_dir,
                           s.plant_params_file, s.controllers_file, exchange=args.exchange,
+                          controller_overlays=s.controller_overlays,
                           torque_controller=s.torque_controller,
                           speed_controller=s.speed_controller, recording=s.recording,
                           sample_windows_s=s.sample_windows_s,

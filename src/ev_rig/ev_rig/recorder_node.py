@@ -12,9 +12,9 @@ vehicle period), consecutive, up to the last /plant/wheels. A gap or a short top
 a good one.
 
 Parameters: ``bag`` (path), ``compression``, ``route``, ``plant_params_file``,
-``controllers_file`` (the metadata), ``recording`` and ``sample_windows_s`` (the recording
-profile: which vehicle periods' /plant/samples are written; all are still received and
-checked),
+``controllers_file``, ``controller_overlays`` (the metadata), ``recording`` and
+``sample_windows_s`` (the recording profile: which vehicle periods' /plant/samples are
+written; all are still received and checked),
 ``delay_per_message_s`` (a test hook that makes the recorder deliberately slow).
 """
 from __future__ import annotations
@@ -206,6 +206,8 @@ class RecorderNode(Node):
         route = declare(self, 'route', 'paper_route', 'the route, for the bag metadata')
         plant_file = declare(self, 'plant_params_file', '', 'plant.yaml of the run (metadata)')
         ctl_file = declare(self, 'controllers_file', '', 'controllers.yaml of the run')
+        ctl_overlays = declare(self, 'controller_overlays', '',
+                               'controller files layered over those of the run (metadata)')
         duration = declare(self, 'duration_s', 20.0, 'the run duration (metadata)')
         self.real_time = declare(self, 'real_time', False,
                                  'the run is paced at real time (metadata rig.pacing)')
@@ -231,7 +233,8 @@ class RecorderNode(Node):
                                     master_strategy=master or None, name=name,
                                     description=description,
                                     duration_s=duration, plant_params_file=plant_file or None,
-                                    controllers_file=ctl_file or None, recording=recording,
+                                    controllers_file=ctl_file or None,
+                                    controller_overlays=ctl_overlays or None, recording=recording,
                                     sample_windows_s=pairs))
         # samples outside the profile's vehicle periods are received (and checked for
         # completeness) but not written

@@ -13,12 +13,11 @@ from pathlib import Path
 
 from ev_common.config import ConfigError
 from ev_common.topics import TOPICS
-from ev_controllers.params import MASTER_STRATEGIES
+from ev_rig.cli import add
 from ev_rig.runner import run
 from ev_rig.scenario import (
     RECORDING,
     Scenario,
-    available_scenarios,
     default_bag_path,
     load_scenario,
     parse_window,
@@ -29,26 +28,9 @@ from ev_rig.scenario import (
 def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog='python -m ev_rig.run', description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument('--scenario',
-                    help='a scenario file or the name of a shipped one (ros2_ws/config/'
-                         'scenarios: ' + ', '.join(available_scenarios()) + '); the options '
-                         'below override its fields')
-    ap.add_argument('--route',
-                    help='shipped route/cycle name (paper_route, wltc_class3b, ...) or a .yaml '
-                         'route / .csv trace file (default: paper_route)')
-    ap.add_argument('--mechanics', choices=('motor_only', 'vehicle'),
-                    help='mechanics mode (default: as in the plant parameter file)')
-    ap.add_argument('--torque-controller', help='switching law: dtc (default: as configured)')
-    ap.add_argument('--speed-controller', help='speed controller: pi (default: as configured)')
-    ap.add_argument('--master-strategy', choices=MASTER_STRATEGIES,
-                    help='how each inverter serves its two motors (default: as configured)')
-    ap.add_argument('--duration', type=float, help='simulated seconds (default: whole route)')
-    ap.add_argument('--plant-params', help='plant parameter file (default: '
-                                           'ros2_ws/config/plant.yaml)')
-    ap.add_argument('--controller-params',
-                    help='controller parameter file(s), ":"-separated and layered, later ones '
-                         'overriding (default: ros2_ws/config/controllers.yaml, plus '
-                         'controllers_vehicle.yaml in vehicle mode)')
+    add(ap, 'scenario', 'route', 'mechanics', 'torque-controller', 'speed-controller',
+        'master-strategy', 'duration', 'plant-params', 'controller-params',
+        'controller-overlay')
     ap.add_argument('--out', type=Path, help='bag path (.mcap) or directory (default: out/)')
     ap.add_argument('--compression', default='zstd', choices=('zstd', 'lz4', 'none'))
     ap.add_argument('--record', choices=tuple(RECORDING),
@@ -61,9 +43,7 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument('--analyze', action='store_true',
                     help='print the metrics summary and write plots next to the bag')
     ap.add_argument('--quiet', action='store_true', help='no progress display')
-    ap.add_argument('--live', nargs='?', const='', metavar='[HOST:]PORT',
-                    help='stream the run to Foxglove while it goes (ev_rig.live; default '
-                         '127.0.0.1:8765); open ws://HOST:PORT in Foxglove')
+    add(ap, 'live')
     ap.add_argument('--real-time', action='store_true',
                     help='pace the run at real time (a live SIL view; default: as fast as it '
                          'goes)')
@@ -95,7 +75,9 @@ def main(argv: list[str] | None = None) -> int:
                                 speed_controller=args.speed_controller,
                                 master_strategy=args.master_strategy, duration_s=args.duration,
                                 plant_params_file=args.plant_params,
-                                controllers_file=args.controller_params, recording=args.record,
+                                controllers_file=args.controller_params,
+                                controller_overlays=args.controller_overlay,
+                                recording=args.record,
                                 sample_windows_s=tuple(args.sample_window) or None)
         resolved = resolve(scenario)
     except (ConfigError, ValueError) as exc:

@@ -53,7 +53,8 @@ class Scenario:
     ``duration_s`` None: the whole profile. ``plant_params_file`` None: the rig's
     ros2_ws/config/plant.yaml. ``controllers_file`` None: the rig's controllers.yaml with its
     overlay for the mechanics mode (controllers_vehicle.yaml in vehicle mode); several files
-    separated by ``os.pathsep`` are layered, later ones overriding. ``mechanics``,
+    separated by ``os.pathsep`` are layered, later ones overriding; ``controller_overlays``:
+    files layered over those (the given ones or the defaults). ``mechanics``,
     ``torque_controller``, ``speed_controller``, ``master_strategy`` None: as in those
     files. ``name``: the scenario's name (its bag's default name starts with it)."""
 
@@ -65,6 +66,7 @@ class Scenario:
     duration_s: float | None = None
     plant_params_file: str | None = None
     controllers_file: str | None = None
+    controller_overlays: str | None = None
     #: What of /plant/samples (the per-switching-period samples) the bag keeps: RECORDING.
     recording: str = 'auto'
     #: [start, end) windows (s) of the ``windows`` profile; empty: DEFAULT_WINDOWS.
@@ -191,6 +193,8 @@ def resolve(s: Scenario) -> ResolvedScenario:
     overrides = {k: v for k, v in (('torque_controller', s.torque_controller),
                                    ('speed_controller', s.speed_controller)) if v is not None}
     files = s.controllers_file or default_controllers_files(plant.sim.mechanics)
+    if s.controller_overlays:
+        files = os.pathsep.join([files, s.controller_overlays])
     check_sections(files, CONTROLLER_FILE_NODES, 'controller parameters')
     controller = load_inverter_controller_params(files, **overrides)
     if s.master_strategy is not None:

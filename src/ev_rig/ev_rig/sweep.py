@@ -86,7 +86,7 @@ PLANT_PREFIX, CONTROLLER_PREFIX = 'plant.', 'controller.'
 #: Scenario fields only the base or a group axis may set: the run's files, which the overlays
 #: layer over (an axis of bare files would hide which parameter the runs differ in; a group
 #: sets a whole configuration, e.g. a mechanics mode with its controller files).
-_NOT_SWEPT = ('plant_params_file', 'controllers_file')
+_NOT_SWEPT = ('plant_params_file', 'controllers_file', 'controller_overlays')
 #: The studies a sweep can report as: name -> module whose ``REPORT`` is a :class:`Report`.
 REPORTS = {'compare': 'ev_rig.compare', 'wltp': 'ev_rig.wltp'}
 
@@ -354,7 +354,8 @@ def run_key(r) -> str:
     from ev_rig import __version__
     meta = {k: v for k, v in r.metadata().items()}
     scen = safe_load(meta['rig.scenario']['yaml'])
-    for k in ('plant_params_files', 'controllers_files', 'plant_params_file', 'controllers_file'):
+    for k in ('plant_params_files', 'controllers_files', 'plant_params_file', 'controllers_file',
+              'controller_overlays'):
         scen.pop(k, None)
     meta['rig.scenario'] = yaml.safe_dump(scen, sort_keys=True)
     text = json.dumps({'rig': __version__, 'run': meta}, sort_keys=True, default=str)

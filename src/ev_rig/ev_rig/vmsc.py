@@ -1,7 +1,8 @@
 """The master-strategy study: what each way of serving two motors from one inverter does when
 the two motors differ.
 
-    python -m ev_rig.vmsc [--out out/vmsc] [--long] [--scenarios a,b] [--strategies vmsc,mean]
+    python -m ev_rig.vmsc [--out out/vmsc] [--long] [--scenarios a,b]
+                          [--master-strategy vmsc,mean]
                           [--torque-controller dtc] [--speed-controller pi] [--workers 2]
 
 Runs the shipped scenarios (ros2_ws/config/scenarios) a. ``hot_rl_motor`` (rotor resistance
@@ -317,11 +318,13 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog='python -m ev_rig.vmsc', description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument('--out', type=Path, default=Path('out/vmsc'))
-    ap.add_argument('--long', action='store_true', help='add scenario d (WLTC 3b, ~10 min)')
+    ap.add_argument('--long', action='store_true',
+                    help='add scenario d (WLTC 3b; the study then takes ~5 min on 2 cores)')
     ap.add_argument('--scenarios', help='comma-separated letters (default: a,b,c; d with --long)')
-    ap.add_argument('--strategies', default=','.join(MASTER_STRATEGIES))
-    ap.add_argument('--torque-controller', choices=tuple(torque_controllers()))
-    ap.add_argument('--speed-controller', choices=tuple(speed_controllers()))
+    from ev_rig.cli import add
+    add(ap, 'master-strategy', lists=True,
+        defaults={'master-strategy': ','.join(MASTER_STRATEGIES)})
+    add(ap, 'torque-controller', 'speed-controller')
     ap.add_argument('--workers', type=int, default=os.cpu_count() or 1,
                     help='runs at once (default: one per core)')
     ap.add_argument('--no-plots', action='store_true')
@@ -333,7 +336,13 @@ def main(argv: list[str] | None = None) -> int:
         letters = name_list(args.scenarios or ','.join([*SCENARIOS, *(LONG_SCENARIOS
                                                                     if args.long else ())]),
                          known, 'scenario(s)')
-        strategies = name_list(args.strategies, MASTER_STRATEGIES, 'master strategy(ies)')
+        strategies = name_list(args.master_strategy, MASTER_STRATEGIES,
+                               'master strategy(ies)')
+        for kind, value, known in (('torque', args.torque_controller, torque_controllers()),
+                                   ('speed', args.speed_controller, speed_controllers())):
+            if value is not None and value not in known:
+                raise ConfigError(f'unknown {kind} controller {value!r}; known: '
+                                  f'{", ".join(known)}')
     except ConfigError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2

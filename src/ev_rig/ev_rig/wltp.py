@@ -1,6 +1,8 @@
 """WLTP comparison of the control strategies (paper Figs 13-15, in vehicle mechanics):
 
-    python -m ev_rig.wltp [--route wltc_class3b] [--combos dtc:pi,dtfc:fl,dtnc:ann | --grid]
+    python -m ev_rig.wltp [--route wltc_class3b]
+                          [--controller-pairs dtc:pi,dtfc:fl,dtnc:ann | --grid]
+                          [--plant-params FILES] [--controller-overlay FILES]
                           [--out out/wltp] [--workers 2] [--scheduler tcp://HOST:PORT]
 
 The study is a sweep (ev_rig.sweep; it writes ``sweep.yaml`` into ``--out``, the shipped
@@ -13,7 +15,7 @@ the paper's own mechanics) for its energy. Prints one side-by-side table, writes
 ``wltp.json`` and ``wltp_energy.png`` (energy per phase) into ``--out``.
 
 The default combinations are the paper's pairings (each torque controller with the speed
-controller of its own family); ``--grid`` runs all nine (about 9 x 2.5 min of CPU). A rerun
+controller of its own family); ``--grid`` runs all nine (about 9 x 2 min of CPU). A rerun
 skips the runs already finished (``--fresh`` forgets them); the sweep's own table
 (``results.parquet``, ``results.md``) is written beside the study's.
 """
@@ -22,25 +24,18 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import sys
 from pathlib import Path
 
 from ev_controllers.params import (
     SPEED_CONTROLLERS,
     TORQUE_CONTROLLERS,
-    default_controllers_files,
 )
 from ev_rig.energy import EnergyBreakdown
 from ev_rig.sweep import Report, add_sweep_arguments, run_study
 
 DEFAULT_COMBOS = (('dtc', 'pi'), ('dtfc', 'fl'), ('dtnc', 'ann'))
 PAPER_ROUTE = 'paper_route'
-
-
-def _controller_files(mechanics: str, overlay: str | None) -> str | None:
-    """The rig's controller files for ``mechanics`` with ``overlay`` layered over them."""
-    return overlay and os.pathsep.join([default_controllers_files(mechanics), overlay])
 
 
 def sweep_document(route: str, combos, duration_s: float | None = None,
@@ -56,15 +51,14 @@ def sweep_document(route: str, combos, duration_s: float | None = None,
         leg: dict = {'route': leg_route, 'mechanics': mechanics}
         if duration is not None:
             leg['duration_s'] = float(duration)
-        files = _controller_files(mechanics, controller_overlay)
-        if files:
-            leg['controllers_file'] = files
         legs.append(leg)
     doc: dict = {'name': 'wltp', 'base': {}, 'axes': {
         'strategy': [{'torque_controller': t, 'speed_controller': sc} for t, sc in combos],
         'leg': legs}, 'record': 'none', 'report': 'wltp'}
     if plant_params:
         doc['base']['plant_params_file'] = plant_params
+    if controller_overlay:      # over the controller files of each leg's mechanics
+        doc['base']['controller_overlays'] = controller_overlay
     return doc
 
 
@@ -226,39 +220,23 @@ def write_plot(rows: list[dict], out: Path) -> Path:
     return path
 
 
-def _combos(text: str) -> list[tuple[str, str]]:
-    out = []
-    for part in text.split(','):
-        t, _sep, s = part.partition(':')
-        if t not in TORQUE_CONTROLLERS or s not in SPEED_CONTROLLERS:
-            raise argparse.ArgumentTypeError(
-                f'{part!r}: expected torque:speed with torque in {TORQUE_CONTROLLERS} and '
-                f'speed in {SPEED_CONTROLLERS}')
-        out.append((t, s))
-    return out
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog='python -m ev_rig.wltp', description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument('--route', default='wltc_class3b', help='cycle (default: wltc_class3b)')
-    ap.add_argument('--combos', type=_combos, default=list(DEFAULT_COMBOS),
-                    help='torque:speed pairs, comma-separated (default: dtc:pi,dtfc:fl,dtnc:ann)')
+    from ev_rig.cli import add
+    add(ap, 'route', 'controller-pairs', 'duration', 'plant-params', 'controller-overlay',
+        defaults={'route': 'wltc_class3b', 'controller-pairs': list(DEFAULT_COMBOS)},
+        helps={'route': 'the cycle (default: wltc_class3b)',
+               'controller-pairs': 'torque:speed controller pairs, comma-separated (default: '
+                                   'dtc:pi,dtfc:fl,dtnc:ann)',
+               'duration': 'simulate only the first seconds of the cycle (a quick look)'})
     ap.add_argument('--grid', action='store_true', help='all nine combinations')
     ap.add_argument('--out', type=Path, default=Path('out/wltp'))
-    ap.add_argument('--duration', type=float,
-                    help='simulate only the first seconds of the cycle (a quick look)')
-    ap.add_argument('--plant-params',
-                    help='plant parameter file(s), ":"-separated and layered (e.g. plant.yaml '
-                         'and inverter_losses.plant.yaml)')
-    ap.add_argument('--controller-overlay',
-                    help='controller file(s), ":"-separated, layered over the files the rig '
-                         'uses for each run\'s mechanics (e.g. controllers_loss_min_flux.yaml)')
     add_sweep_arguments(ap)
     ap.add_argument('--jobs', type=int, dest='workers', help=argparse.SUPPRESS)  # the old name
     args = ap.parse_args(argv)
     combos = [(t, s) for t in TORQUE_CONTROLLERS for s in SPEED_CONTROLLERS] if args.grid \
-        else args.combos
+        else args.controller_pairs
     doc = sweep_document(args.route, combos, args.duration, args.plant_params,
                          args.controller_overlay)
     from ev_rig.results import command_line
