@@ -338,11 +338,11 @@ def main(argv: list[str] | None = None) -> int:
                          known, 'scenario(s)')
         strategies = name_list(args.master_strategy, MASTER_STRATEGIES,
                                'master strategy(ies)')
-        for kind, value, known in (('torque', args.torque_controller, torque_controllers()),
+        for kind, value, names in (('torque', args.torque_controller, torque_controllers()),
                                    ('speed', args.speed_controller, speed_controllers())):
-            if value is not None and value not in known:
+            if value is not None and value not in names:
                 raise ConfigError(f'unknown {kind} controller {value!r}; known: '
-                                  f'{", ".join(known)}')
+                                  f'{", ".join(names)}')
     except ConfigError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
