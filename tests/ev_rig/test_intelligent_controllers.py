@@ -69,9 +69,11 @@ def test_closed_loop_tracks_torque_and_speed(tmp_path, torque, speed):
         assert np.max(speed_err / d.wheel_ref[:n, i][hold]) < 5e-3
 
 
-def _held_out(bags):
+@pytest.fixture(scope='module')
+def held_out(dtc_bags):
     """The recipe's held-out samples, clipped as the shipped net's law clips them, and each
-    sample's kind."""
+    sample's kind (read once for the module's tests)."""
+    bags = dtc_bags
     paths = [b for kind_bags in bags.values() for b in kind_bags]
     kinds = np.array([k for k, kind_bags in bags.items() for _b in kind_bags])
     x, _t, vectors, group = dtnc_datasets(paths)
@@ -82,7 +84,7 @@ def _held_out(bags):
     return net, dtnc.clip_inputs(x, clip), vectors, kinds[group], tr, te, clip
 
 
-def test_dtnc_agrees_with_dtc_on_held_out_samples_of_each_kind(dtc_bags):
+def test_dtnc_agrees_with_dtc_on_held_out_samples_of_each_kind(held_out):
     """The shipped net against DTC's own choices on samples it was not trained on, of each kind
     of run. A memoryless map cannot reproduce DTC's hysteresis (inside a band the choice
     depends on the comparator's memory); what one reaches is measured by a second method, the
@@ -91,7 +93,7 @@ def test_dtnc_agrees_with_dtc_on_held_out_samples_of_each_kind(dtc_bags):
     bound (measured 94-107 %), and 55 % over all (measured 63 %). Where the two torque inputs
     differ beyond the band (motors that disagree) it must beat the fixed best guess of those
     samples, DTC's most frequent vector there, by 10 points."""
-    net, x, vectors, kind, tr, te, clip = _held_out(dtc_bags)
+    net, x, vectors, kind, tr, te, clip = held_out
     assert vector_agreement(net, x[te], vectors[te]) >= 0.55
     for k in ('motor_only', 'vehicle', 'unequal'):
         held = te[kind[te] == k]
@@ -106,7 +108,7 @@ def test_dtnc_agrees_with_dtc_on_held_out_samples_of_each_kind(dtc_bags):
     assert vector_agreement(net, x[differ], vectors[differ]) > guess + 0.1
 
 
-def test_the_recipe_reproduces_the_shipped_weights(dtc_bags):
+def test_the_recipe_reproduces_the_shipped_weights(dtc_bags, held_out):
     """Retrained by the documented recipe and seed, the net chooses the shipped net's vector on
     99 % of the held-out samples and agrees with DTC as it does within half a point (the bags
     are the same messages; another BLAS may round the LM solves apart, and a rounding apart can
@@ -116,7 +118,7 @@ def test_the_recipe_reproduces_the_shipped_weights(dtc_bags):
     net, _acc_train, acc_test = train_dtnc(dtc_bags, DTNC_DEFAULTS['seed'],
                                            DTNC_DEFAULTS['train'], DTNC_DEFAULTS['test'],
                                            DTNC_DEFAULTS['iterations'])
-    _net, x, _v, _k, _tr, te, _clip = _held_out(dtc_bags)
+    _net, x, _v, _k, _tr, te, _clip = held_out
     same = np.all((net.forward(x[te]) > 0.5) == (shipped.forward(x[te]) > 0.5), axis=1)
     assert np.mean(same) >= 0.99
     assert acc_test == pytest.approx(shipped.info['agreement_test'], abs=0.005)

@@ -82,11 +82,11 @@ def dtnc_datasets(bag_paths) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nda
     return (*(np.concatenate([p[k] for p in parts]) for k in range(3)), group)
 
 
-def _flux_reference_wb(bag: Path) -> float:
+def _dtc_section(bag: Path) -> dict:
+    """The ``dtc`` parameters a bag was recorded with (flux reference, bands)."""
     from ev_common.bag import read_metadata
     from ev_common.config import safe_load
-    ctl = safe_load(read_metadata(bag)['rig.inverter_controller']['yaml'])
-    return float(ctl['dtc']['flux_reference_wb'])
+    return safe_load(read_metadata(bag)['rig.inverter_controller']['yaml'])['dtc']
 
 
 def input_clips(x: np.ndarray, flux_reference_wb: float) -> np.ndarray:
@@ -188,12 +188,14 @@ def train_dtnc(bags, seed: int, n_train: int, n_test: int,
     x_raw, targets, vectors, group = dtnc_datasets(paths)
     kind_of = np.array(kinds)[group]
     tr, te = split(len(x_raw), seed, n_train, n_test)
-    clip = input_clips(x_raw[tr], _flux_reference_wb(paths[0]))
+    dtc = _dtc_section(paths[0])
+    clip = input_clips(x_raw[tr], float(dtc['flux_reference_wb']))
     x = dtnc.clip_inputs(x_raw, clip)
-    building = (np.abs(x_raw[:, 2]) > 3 * 0.01) & (vectors != 0) & (vectors != 7)
+    building = ((np.abs(x_raw[:, 2]) > 3 * float(dtc['flux_band_wb']))
+                & (vectors != 0) & (vectors != 7))
     start = np.flatnonzero(building)
     tr = np.concatenate([tr, np.repeat(start, START_REPEAT)])
-    band = 0.5
+    band = float(dtc['torque_band_n_m'])
     info = {'start_samples': int(start.size), 'start_repeat': START_REPEAT,
             'contract_version': CONTRACT_VERSION, 'input_clip': clip.tolist(),
             'clip_quantile': CLIP_QUANTILE,
