@@ -4,10 +4,11 @@ each torque controller (DTC, DTFC, DTNC with the PI speed loop) in motor_only, w
 against conventional DTC (the fuzzy and neural laws should stay within 2x).
 
 Each mode runs in a fresh process: the kernel is compiled first (timed separately), then the
-route runs 3 times with the compiled tick (ev_rig.tick, the default) and 3 times tick by tick
-in Python (``compiled=False``), interleaved; the table gives the median, min and max real-time
-factor of each (this shared 2-core machine varies by ~20 % run to run), the cost per tick, and
-for comparison the kernel alone (the same two DTC laws, no driver, controllers or recording).
+route runs 3 times with a vehicle period per compiled call (ev_rig.tick, the default) and 3
+times with a tick per call (what a paced run or a live view does), interleaved; the table gives
+the median, min and max real-time factor of each (this shared 2-core machine varies by ~20 %
+run to run), the cost per tick, and for comparison the kernel alone (the same two DTC laws, no
+driver, controllers or recording).
 Prints; no assertion.
 
     .venv/bin/python benchmarks/runner_benchmark.py [--seconds 20] [--publish DOC/BLOCK]
@@ -34,15 +35,18 @@ def child(mode: str, seconds: float, torque: str = 'dtc') -> dict:
     r = resolve(Scenario(mechanics=mode, duration_s=seconds, torque_controller=torque,
                          speed_controller='pi'))
     walls, py_walls, compile_s, size = [], [], 0.0, 0
+
+    def each_tick(k: int) -> None:      # a tick per call, as a paced run is called
+        pass
     with tempfile.TemporaryDirectory() as tmp:
-        run(r, Path(tmp) / 'warm.mcap', progress=False, compiled=False)    # compiles its entry
+        run(r, Path(tmp) / 'warm.mcap', progress=False, on_tick=each_tick)   # warms the writer
         for rep in range(3):
             res = run(r, Path(tmp) / f'{rep}.mcap', progress=False)
             walls.append(res.wall_time_s)
             compile_s = compile_s or res.compile_s
             size = res.bag_path.stat().st_size
             py_walls.append(run(r, Path(tmp) / f'py{rep}.mcap', progress=False,
-                                compiled=False).wall_time_s)
+                                on_tick=each_tick).wall_time_s)
     plant = Plant(r.plant)
     laws = [make_law(r.controller, r.plant.sim.ts_s) for _ in range(2)]
     road = RoadInput.flat(r.plant.tyre)
@@ -85,7 +89,7 @@ def main() -> None:
     print(f'composed runner, paper route ({args.seconds:g} s), DTC at Ts from plant.yaml, '
           'recording to MCAP (zstd); median of 3 [min - max]')
     print(f'{"mode":11s} {"law":5s} {"compiled tick":>24s} {"us/tick":>8s} '
-          f'{"tick by tick (Python)":>24s} {"kernel only":>12s} {"kernel us/tick":>15s} '
+          f'{"a tick per call":>24s} {"kernel only":>12s} {"kernel us/tick":>15s} '
           f'{"compile s":>9s} {"bag MB":>7s}')
     for r in rows:
         print(f'{r["mode"]:11s} {r["torque"]:5s} {r["rtf"]:8.1f}x '
@@ -94,7 +98,7 @@ def main() -> None:
               f'[{r["python_rtf_min"]:5.1f} - {r["python_rtf_max"]:5.1f}]x '
               f'{r["kernel_rtf"]:11.1f}x {r["kernel_us_per_tick"]:15.1f} '
               f'{r["compile_s"]:9.1f} {r["bag_mb"]:7.1f}')
-    print('targets: >= 25x real time motor_only, >= 20x vehicle (the compiled tick)')
+    print('targets: >= 25x real time motor_only, >= 20x vehicle (a period per call)')
     base = rows[0]
     for r in rows[2:]:
         print(f'{r["torque"].upper()} costs {base["rtf"] / r["rtf"]:.2f}x the time of DTC in the '
@@ -106,7 +110,7 @@ def main() -> None:
                             'from plant.yaml, every component, recorded to MCAP with zstd); '
                             'real-time factor, median of 3 [min - max]; the kernel alone runs '
                             'the same two laws without driver, controllers or recording.',
-                 'columns': ['mode', 'law', 'compiled tick', 'us per tick', 'tick by tick',
+                 'columns': ['mode', 'law', 'a period per call', 'us per tick', 'a tick per call',
                              'kernel alone', 'kernel us per tick', 'compile (s)', 'bag (MB)'],
                  'rows': [[r['mode'], r['torque'].upper(),
                            f'{r["rtf"]:.1f}x [{r["rtf_min"]:.1f} - {r["rtf_max"]:.1f}]',

@@ -69,7 +69,7 @@ def test_a_function_that_allocates_needs_nrt():
 def compile_everything_and_check() -> dict:
     """In a process with an empty cache (so that every function compiles here and its
     dispatcher holds its specialisations; one loaded from the cache as a callee's part does
-    not): the warm-up, then runs of every law and speed loop, compiled and tick by tick. Returns
+    not): the warm-up, then runs of every law and speed loop. Returns
     the functions checked, those of them without NRT, and the specialisations that return
     arrays."""
     import tempfile
@@ -84,7 +84,6 @@ def compile_everything_and_check() -> dict:
             r = resolve(Scenario(mechanics=mechanics, duration_s=0.02, torque_controller=torque,
                                  speed_controller=speed))
             run(r, Path(tmp) / f'{torque}.mcap', progress=False)
-            run(r, Path(tmp) / f'{torque}_py.mcap', progress=False, compiled=False)
     checked, without_nrt, bad = set(), set(), []
     for name, disp in _rig_dispatchers().items():
         for sig in disp.nopython_signatures:

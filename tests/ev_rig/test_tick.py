@@ -1,12 +1,16 @@
-"""The composed runner's compiled tick (ev_rig.tick) against the tick-by-tick Python loop it
-replaces: the same bag, byte for byte, for every torque and speed controller in both mechanics
-(friction braking included); the same errors where a run cannot go on; the compiled speed loops
-against their Python twins; and the cases it declines, which run in Python."""
+"""The composed tick (ev_rig.tick), its three ways of being called against each other: a
+vehicle period per call, a tick per call (a paced or watched run) and a tick per call with the
+controllers in Python before it (a plug-in's loop without a compiled form) write the same
+bag, byte for byte, for every torque and speed controller in both mechanics, the friction
+brakes and the loss-minimising flux included; the same errors where a run cannot go on. The
+ROS graph is the independent implementation the composed runner is checked against
+(tests/ev_rig/test_graph.py)."""
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+import ev_controllers.inverter_controller as inverter_controller
 from ev_common import messages
 from ev_common.bag import read_bag
 from ev_common.cdr import (
@@ -32,49 +36,76 @@ from ev_rig.tick import (
 )
 
 CONFIG = Path(__file__).resolve().parents[2] / 'ros2_ws' / 'config'
+LOSS_MIN = ':'.join(str(CONFIG / f) for f in ('controllers.yaml',
+                                             'controllers_loss_min_flux.yaml'))
 
 
-def _both(tmp_path, scenario: Scenario) -> tuple[bytes, bytes]:
-    """The bag of ``scenario`` from the Python loop and from the compiled tick (each in its
-    own folder: the rosbag2 record names the file)."""
+class PythonOnly:
+    """A plug-in's speed loop as the rig sees one: ``step`` alone, no compiled form."""
+
+    def __init__(self, inner) -> None:
+        self.step = inner.step
+
+
+def _python_loops(monkeypatch) -> None:
+    made = inverter_controller.make_speed_controller
+    monkeypatch.setattr(inverter_controller, 'make_speed_controller',
+                        lambda p, tc_s: PythonOnly(made(p, tc_s)))
+
+
+def _three(tmp_path, monkeypatch, scenario: Scenario) -> list[bytes]:
+    """The bag of ``scenario`` with a vehicle period per call, a tick per call, and the
+    controllers in Python (each in its own folder: the rosbag2 record names the file)."""
     r = resolve(scenario)
     out = []
-    for compiled in (False, True):
-        bag = tmp_path / str(compiled) / 'run.mcap'
+    for way in ('period', 'tick', 'python'):
+        bag = tmp_path / way / 'run.mcap'
         bag.parent.mkdir()
-        res = run(r, bag, progress=False, compiled=compiled)
+        with monkeypatch.context() as mp:
+            if way == 'python':
+                _python_loops(mp)
+            res = run(r, bag, progress=False,
+                      on_tick=(lambda k: None) if way == 'tick' else None)
         assert not res.interrupted and res.ticks == r.n_ticks
         out.append(bag.read_bytes())
-    return out[0], out[1]
+    return out
 
 
-@pytest.mark.parametrize('mechanics,torque,speed,duration_s', [
-    ('motor_only', 'dtc', 'pi', 0.3),
-    ('motor_only', 'dtfc', 'ann', 0.3),
-    ('vehicle', 'dtnc', 'fl', 0.3),
+@pytest.mark.parametrize('mechanics,torque,speed,duration_s,files', [
+    ('motor_only', 'dtc', 'pi', 0.3, None),
+    ('motor_only', 'dtfc', 'ann', 0.3, None),
+    ('vehicle', 'dtnc', 'fl', 0.3, None),
+    # the loss-minimising flux: parked, magnetised, then the flux follows the load
+    ('vehicle', 'dtc', 'pi', 1.5, LOSS_MIN),
     # through the 70 -> 50 km/h step at 4 s, with friction brakes (controllers.yaml has none in
     # motor_only): the speed loop asks for more braking than the motors' 150 N m, and the
     # brakes take the rest (asserted below)
-    ('motor_only', 'dtc', 'pi', 4.3),
+    ('motor_only', 'dtc', 'pi', 4.3, 'brakes'),
 ])
-def test_the_compiled_tick_writes_the_python_loops_bag(tmp_path, mechanics, torque, speed,
-                                                       duration_s):
-    files = None
-    if duration_s > 4.0:
+def test_the_three_ways_of_calling_the_tick_write_one_bag(tmp_path, monkeypatch, mechanics,
+                                                          torque, speed, duration_s, files):
+    if files == 'brakes':
         overlay = tmp_path / 'brakes.yaml'
         overlay.write_text('/**/inverter_controller:\n  ros__parameters:\n    friction_brake:\n'
                            '      torque_limit_n_m: 500.0\n')
         files = f'{CONFIG / "controllers.yaml"}:{overlay}'
-    python, compiled = _both(tmp_path, Scenario(
+    period, tick, python = _three(tmp_path, monkeypatch, Scenario(
         mechanics=mechanics, torque_controller=torque, speed_controller=speed,
         duration_s=duration_s, recording='full', controllers_file=files))
-    assert python == compiled
-    if files is not None:
-        bag = read_bag(tmp_path / 'True' / 'run.mcap')
+    assert period == tick
+    assert period == python
+    bag = read_bag(tmp_path / 'period' / 'run.mcap')
+    commands = np.array([decode_joint_state(data)[3] for _t, data in
+                         bag.topic('/inverter/left/command')])
+    if duration_s > 4.0:
         # the command's last channel: the rear wheel's brake torque
-        brakes = [decode_joint_state(data)[3][-1] for _t, data in
-                  bag.topic('/inverter/left/command')]
-        assert max(brakes) > 0.0, 'the friction brakes never engaged'
+        assert commands[:, -1].max() > 0.0, 'the friction brakes never engaged'
+    if files == LOSS_MIN:
+        # the flux reference (channel 2): parked at 0, the floor while magnetising, then the
+        # rate-limited climb to the rated flux that the launch's full torque needs
+        flux = commands[:, 2]
+        assert flux.min() == 0.0 and 0.45 in flux and flux.max() == 0.95
+        assert len(np.unique(flux)) > 20
 
 
 def test_the_compiled_tick_frames_are_the_packers_bytes():
@@ -105,45 +136,21 @@ def test_the_compiled_tick_frames_are_the_packers_bytes():
     assert data == expected
 
 
-def test_every_shipped_speed_controller_and_the_rated_flux_run_compiled():
-    """The rig's own speed loops all have a compiled form; the loss-minimising flux strategy
-    and a loop without one are declined, with the reason (they run tick by tick)."""
+def test_only_a_loop_without_a_compiled_form_runs_in_python(monkeypatch):
+    """The rig's own speed loops and both flux strategies run inside the compiled tick; a
+    loop with ``step`` alone is named, and runs in Python before each compiled tick."""
     for speed in SPEED_CONTROLLERS:
-        r = resolve(Scenario(speed_controller=speed, duration_s=0.01))
-        controllers = {s: InverterController(r.controller, s, r.plant.sim.tc_s,
-                                             r.plant.sim.ts_s) for s in ('left', 'right')}
-        assert unsupported(controllers) is None, speed
-    r = resolve(Scenario(duration_s=0.01, controllers_file=':'.join(
-        str(CONFIG / f) for f in ('controllers.yaml', 'controllers_loss_min_flux.yaml'))))
+        for files in (None, LOSS_MIN):
+            r = resolve(Scenario(speed_controller=speed, duration_s=0.01,
+                                 controllers_file=files))
+            controllers = {s: InverterController(r.controller, s, r.plant.sim.tc_s,
+                                                 r.plant.sim.ts_s) for s in ('left', 'right')}
+            assert unsupported(controllers) is None, (speed, files)
+    _python_loops(monkeypatch)
+    r = resolve(Scenario(duration_s=0.01))
     controllers = {s: InverterController(r.controller, s, r.plant.sim.tc_s, r.plant.sim.ts_s)
                    for s in ('left', 'right')}
-    assert 'loss_minimising flux strategy runs in Python' in unsupported(controllers)
-    controllers['left'].flux = None
-    controllers['right'].flux = None
-
-    class PythonOnly:           # a user's loop with step() alone
-        def step(self, omega_ref, omega):
-            return 0.0
-    controllers['left'].speed_loop = PythonOnly()
     assert 'left inverter has no compiled form' in unsupported(controllers)
-
-
-@pytest.mark.parametrize('speed', SPEED_CONTROLLERS)
-def test_a_compiled_speed_loop_gives_its_python_twins_torques(speed):
-    """From the same state, over a sequence of errors that saturates both ways and crosses
-    zero, the compiled step returns exactly (==) what step() returns."""
-    r = resolve(Scenario(speed_controller=speed, duration_s=0.01))
-    py = InverterController(r.controller, 'left', r.plant.sim.tc_s, r.plant.sim.ts_s).speed_loop
-    fast = py.compiled()
-    rng = np.random.default_rng(7)
-    refs = np.concatenate([np.full(50, 60.0), np.full(50, -60.0), rng.normal(20, 30, 400)])
-    omega = 20.0
-    for ref in refs:
-        a = py.step(float(ref), omega)
-        b = fast.fn(fast.state, fast.params, fast.table, float(ref), omega)
-        assert a == b
-        omega += 0.02 * (a - 5.0)
-    assert np.isnan(fast.fn(fast.state, fast.params, fast.table, float('nan'), omega))
 
 
 def _ready(law='dtc'):
@@ -152,13 +159,14 @@ def _ready(law='dtc'):
     host = PlantHost(r.plant, lambda n: make_law_by_name(n, r.controller, sim.ts_s))
     controllers = {s: InverterController(r.controller, s, sim.tc_s, sim.ts_s)
                    for s in ('left', 'right')}
-    host.prepare(law, [0.0] * 8, compile=False)
+    host.prepare(law, [0.0] * 9, compile=False)
     return r, host, controllers
 
 
 def test_where_the_compiled_tick_stops_the_python_loops_error_is_raised():
     """A state that is not finite, and a speed reference that is not: the compiled call stops
-    before the tick and the runner raises what the Python loop raises there, word for word."""
+    before the tick and the runner raises what the components raise there (the plant's
+    advance, the speed loop's step), word for word."""
     driver = [0.0] * 9
     # a non-finite state: the plant's own error, by the same time
     r, host, controllers = _ready()
@@ -175,7 +183,8 @@ def test_where_the_compiled_tick_stops_the_python_loops_error_is_raised():
     host.plant.state[VX] = np.inf
     fast = CompiledTick(host, controllers, 10)
     refs = {'left': (1.0, 0.0), 'right': (1.0, 0.0)}
-    status, done = fast.advance(10, driver, refs['left'], refs['right'], 0, 1_000_000)
+    fast.start_period(driver, refs['left'], refs['right'], 0, 1_000_000)
+    status, done = fast.advance(0, 10)
     assert (status, done) == (PLANT_NOT_FINITE, 0)
     with pytest.raises(PlantError) as err:
         _raise_stop(fast, controllers, status, refs, 0)
@@ -184,7 +193,8 @@ def test_where_the_compiled_tick_stops_the_python_loops_error_is_raised():
     r, host, controllers = _ready()
     fast = CompiledTick(host, controllers, 10)
     refs = {'left': (1.0, 0.0), 'right': (float('nan'), 0.0)}
-    status, done = fast.advance(10, driver, refs['left'], refs['right'], 0, 1_000_000)
+    fast.start_period(driver, refs['left'], refs['right'], 0, 1_000_000)
+    status, done = fast.advance(0, 10)
     assert (status, done, fast.stopped_side()) == (SPEED_ERROR, 0, 'right')
     with pytest.raises(ValueError, match='speed PI: non-finite speed error from reference nan'):
         _raise_stop(fast, controllers, status, refs, 0)

@@ -9,10 +9,11 @@ the same controller as a compiled (:data:`ev_common.jit.jit`) function
     fn(state: float64[:], params: float64[:], table: float64[:], omega_ref, omega) -> float
 
 with its own state, constant parameters and table (a fuzzy surface, a network's weights). It
-must give, tick by tick, exactly the torque references of ``step`` (the composed runner's bags
-are those of the Python loop, bit for bit: tested for the rig's PI, FL and ANN), and return NaN
-when the speed error is not finite (the runner then lets ``step`` name it). A controller
-without ``compiled()`` (or returning None) runs in Python, tick by tick, as before.
+must give exactly the torque references of ``step`` from the same state (the rig's PI, FL and
+ANN keep one state for both: their ``step`` calls the compiled function), and return NaN when
+the speed error is not finite (the runner then lets ``step`` name it). A controller without
+``compiled()`` (or returning None) has its ``step`` called in Python before each compiled tick,
+which then takes that side's command as given.
 """
 from __future__ import annotations
 

@@ -48,7 +48,11 @@ import dataclasses
 import math
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from ev_common.config import require
+from ev_common.jit import jit_inline
+from ev_common.speed_loop import py_max, py_min
 
 if TYPE_CHECKING:
     from ev_controllers.params import DtcParams
@@ -90,40 +94,119 @@ class FluxParams:
             require(value >= 0.0 and math.isfinite(value), name, f'must be >= 0, got {value!r}')
 
 
-def iron_coefficient_w_per_wb2(p: FluxParams, f_hz: float) -> float:
-    """c(f) = k_h |f| + k_e f^2 (W / Wb^2): P_fe = c |psi_s|^2."""
-    return p.iron_hysteresis_w_per_hz_wb2 * abs(f_hz) + p.iron_eddy_w_per_hz2_wb2 * f_hz * f_hz
+#: The strategy's constants (:func:`flux_parameters`), in one array for its compiled form.
+(FP_KH, FP_KE, FP_POLES, FP_A_CU, FP_A_FE, FP_B_CU, FP_B_FE, FP_B_SCALE, FP_LS_LM, FP_SIGMA_LS,
+ FP_IQ_SCALE, FP_MIN, FP_RATED, FP_GEAR, FP_STEP, FP_EPS, FP_T_STILL, FP_HOLD, FP_PREMAG,
+ FP_PREMAG_T) = range(20)
+N_FLUX_PARAMS = 20
+#: The strategy's state: the reference last given (Wb), the ticks at standstill, parked (1/0),
+#: the magnetising ticks left.
+FS_REF, FS_STILL, FS_PARKED, FS_PREMAG = range(4)
+N_FLUX_STATE = 4
 
 
-def optimal_rotor_flux_wb(p: FluxParams, m: DtcParams, torque_n_m: float,
-                          f_hz: float) -> float:
-    """psi_r* = (B / A)^(1/4) sqrt(|T|) (module docstring), Wb, for machine ``m``."""
-    c = iron_coefficient_w_per_wb2(p, f_hz)
-    a = 1.5 * m.r_s_ohm / m.l_m_h ** 2 + c * (m.l_s_h / m.l_m_h) ** 2
-    b = ((1.5 * (m.r_s_ohm + m.r_r_ohm * (m.l_m_h / m.l_r_h) ** 2)
-          + c * (m.sigma * m.l_s_h) ** 2) * (m.l_r_h / (1.5 * m.pole_pairs * m.l_m_h)) ** 2)
-    return (b / a) ** 0.25 * math.sqrt(abs(torque_n_m))
+def flux_parameters(p: FluxParams, m: DtcParams, rated_flux_wb: float, gear_ratio: float = 1.0,
+                    tc_s: float = 1.0) -> np.ndarray:
+    """The constants of the module docstring's A, B and |psi_s| for machine ``m``, the limits
+    and the standstill logic's counts in ticks of ``tc_s``, as :func:`flux_target_wb` and
+    :func:`flux_held_torque` read them."""
+    fp = np.zeros(N_FLUX_PARAMS)
+    fp[FP_KH] = p.iron_hysteresis_w_per_hz_wb2
+    fp[FP_KE] = p.iron_eddy_w_per_hz2_wb2
+    fp[FP_POLES] = m.pole_pairs
+    fp[FP_A_CU] = 1.5 * m.r_s_ohm / m.l_m_h ** 2
+    fp[FP_A_FE] = (m.l_s_h / m.l_m_h) ** 2
+    fp[FP_B_CU] = 1.5 * (m.r_s_ohm + m.r_r_ohm * (m.l_m_h / m.l_r_h) ** 2)
+    fp[FP_B_FE] = (m.sigma * m.l_s_h) ** 2
+    fp[FP_B_SCALE] = (m.l_r_h / (1.5 * m.pole_pairs * m.l_m_h)) ** 2
+    fp[FP_LS_LM] = m.l_s_h / m.l_m_h
+    fp[FP_SIGMA_LS] = m.sigma * m.l_s_h
+    fp[FP_IQ_SCALE] = m.l_r_h / (1.5 * m.pole_pairs * m.l_m_h)
+    fp[FP_MIN] = p.minimum_flux_wb
+    fp[FP_RATED] = rated_flux_wb
+    fp[FP_GEAR] = gear_ratio
+    fp[FP_STEP] = p.rate_limit_wb_per_s * tc_s
+    fp[FP_EPS] = p.standstill_speed_rad_per_s
+    fp[FP_T_STILL] = p.standstill_torque_n_m
+    fp[FP_HOLD] = round(p.standstill_hold_s / tc_s)
+    fp[FP_PREMAG] = round(p.premagnetisation_s / tc_s)
+    fp[FP_PREMAG_T] = p.premagnetisation_torque_n_m
+    return fp
 
 
-def stator_flux_wb(m: DtcParams, rotor_flux_wb: float, torque_n_m: float) -> float:
-    """|psi_s| = sqrt((L_s / L_m psi_r)^2 + (sigma L_s i_q)^2) in steady state, Wb."""
-    if rotor_flux_wb <= 0.0:
-        return 0.0
-    i_q = torque_n_m * m.l_r_h / (1.5 * m.pole_pairs * m.l_m_h * rotor_flux_wb)
-    return math.hypot(m.l_s_h / m.l_m_h * rotor_flux_wb, m.sigma * m.l_s_h * i_q)
+@jit_inline
+def flux_target_wb(fp, torque_n_m, omega_m_rad_per_s):
+    """The stator-flux reference of the loss-minimising strategy (Wb) at torque T (N m) and
+    shaft speed omega_m (rad/s): f = p omega_m / 2 pi, c(f) = k_h |f| + k_e f^2,
+    psi_r* = (B / A)^(1/4) sqrt(|T|), its |psi_s| in steady state, within [minimum, rated]."""
+    f_hz = fp[FP_POLES] * omega_m_rad_per_s / (2.0 * math.pi)
+    c = fp[FP_KH] * abs(f_hz) + fp[FP_KE] * f_hz * f_hz
+    a = fp[FP_A_CU] + c * fp[FP_A_FE]
+    b = (fp[FP_B_CU] + c * fp[FP_B_FE]) * fp[FP_B_SCALE]
+    psi_r = (b / a) ** 0.25 * math.sqrt(abs(torque_n_m))
+    psi_s = 0.0
+    if psi_r > 0.0:
+        i_q = torque_n_m * fp[FP_IQ_SCALE] / psi_r
+        psi_s = math.hypot(fp[FP_LS_LM] * psi_r, fp[FP_SIGMA_LS] * i_q)
+    return py_min(py_max(psi_s, fp[FP_MIN]), fp[FP_RATED])
 
 
 def loss_minimising_flux_wb(p: FluxParams, m: DtcParams, rated_flux_wb: float,
                             torque_n_m: float, omega_m_rad_per_s: float) -> float:
     """The stator-flux reference of the loss-minimising strategy, in [minimum, rated] (Wb)."""
-    f_hz = m.pole_pairs * omega_m_rad_per_s / (2.0 * math.pi)
-    psi_r = optimal_rotor_flux_wb(p, m, torque_n_m, f_hz)
-    psi_s = stator_flux_wb(m, psi_r, torque_n_m)
-    return min(max(psi_s, p.minimum_flux_wb), rated_flux_wb)
+    return float(flux_target_wb(flux_parameters(p, m, rated_flux_wb), torque_n_m,
+                                omega_m_rad_per_s))
+
+
+@jit_inline
+def flux_held_torque(fs, fp, omega_ref_rad_per_s, omega_rad_per_s, last_torque_reference_n_m):
+    """Start of a tick: the torque reference to hold while the machine is parked (0) or being
+    magnetised (the magnetising torque toward the speed asked), or NaN when the speed loop
+    runs; updates the standstill state ``fs`` (module docstring)."""
+    eps = fp[FP_EPS]
+    still = abs(omega_ref_rad_per_s) < eps and abs(omega_rad_per_s) < eps
+    fs[FS_STILL] = fs[FS_STILL] + 1.0 if still else 0.0
+    if fs[FS_PARKED] != 0.0:
+        if still:
+            fs[FS_REF] = 0.0
+            return 0.0
+        fs[FS_PARKED] = 0.0
+        fs[FS_PREMAG] = fp[FP_PREMAG]
+    elif (fs[FS_PREMAG] == 0.0 and fs[FS_STILL] >= fp[FP_HOLD] and fp[FP_HOLD] > 0.0
+          and abs(last_torque_reference_n_m) < fp[FP_T_STILL]):
+        fs[FS_PARKED] = 1.0
+        fs[FS_REF] = 0.0
+        return 0.0
+    if fs[FS_PREMAG] > 0.0:
+        fs[FS_PREMAG] -= 1.0
+        fs[FS_REF] = fp[FP_MIN]
+        return math.copysign(fp[FP_PREMAG_T], omega_ref_rad_per_s)
+    return np.nan
+
+
+@jit_inline
+def flux_reference(fs, fp, torque_reference_n_m, omega_rad_per_s):
+    """The tick's flux reference (Wb) for the torque reference the speed loop gave at the
+    side's mean wheel speed: the optimum at the shaft, moved toward by at most the rate
+    limit."""
+    target = flux_target_wb(fp, torque_reference_n_m, fp[FP_GEAR] * omega_rad_per_s)
+    step = py_min(py_max(target - fs[FS_REF], -fp[FP_STEP]), fp[FP_STEP])
+    fs[FS_REF] += step
+    return fs[FS_REF]
+
+
+def fresh_flux_state() -> np.ndarray:
+    """A run's start: the plant starts unmagnetised, as a parked machine, magnetised when a
+    speed is asked."""
+    fs = np.zeros(N_FLUX_STATE)
+    fs[FS_PARKED] = 1.0
+    return fs
 
 
 class FluxStrategy:
-    """The loss-minimising flux reference of one inverter, tick by tick (module docstring).
+    """The loss-minimising flux reference of one inverter, tick by tick (module docstring):
+    :func:`flux_held_torque` and :func:`flux_reference` on this object's arrays, which the
+    composed runner's compiled tick works on as well.
 
     Both motors of the side get one flux reference (their law regulates one flux); it follows
     the side's torque reference and mean wheel speed.
@@ -134,48 +217,22 @@ class FluxStrategy:
         if p.strategy != 'loss_minimising':
             raise ValueError(f'FluxStrategy runs the loss_minimising strategy, not {p.strategy!r}')
         self.p = p
-        self._m, self._rated = m, rated_flux_wb
-        self._gear = gear_ratio
-        self._step_wb = p.rate_limit_wb_per_s * tc_s
-        self._hold_ticks = round(p.standstill_hold_s / tc_s)
-        self._premag_ticks = round(p.premagnetisation_s / tc_s)
-        #: the reference last given (Wb)
-        self.flux_reference_wb = 0.0
-        self._still_ticks = 0
-        # the plant starts unmagnetised, as a parked machine: magnetised when a speed is asked
-        self._parked = True
-        self._premag_left = 0
+        self.params = flux_parameters(p, m, rated_flux_wb, gear_ratio, tc_s)
+        self.state = fresh_flux_state()
+
+    @property
+    def flux_reference_wb(self) -> float:
+        """The reference last given (Wb)."""
+        return float(self.state[FS_REF])
 
     def held_torque(self, omega_ref_rad_per_s: float, omega_rad_per_s: float,
                     last_torque_reference_n_m: float) -> float | None:
-        """Start of a tick: the torque reference to hold while the machine is parked (0) or
-        being magnetised (``premagnetisation_torque_n_m`` toward the speed asked), or None
-        when the speed loop runs; updates the standstill state."""
-        eps = self.p.standstill_speed_rad_per_s
-        still = abs(omega_ref_rad_per_s) < eps and abs(omega_rad_per_s) < eps
-        self._still_ticks = self._still_ticks + 1 if still else 0
-        if self._parked:
-            if still:
-                self.flux_reference_wb = 0.0
-                return 0.0
-            self._parked = False
-            self._premag_left = self._premag_ticks
-        elif (self._premag_left == 0 and self._still_ticks >= self._hold_ticks > 0
-              and abs(last_torque_reference_n_m) < self.p.standstill_torque_n_m):
-            self._parked = True
-            self.flux_reference_wb = 0.0
-            return 0.0
-        if self._premag_left > 0:
-            self._premag_left -= 1
-            self.flux_reference_wb = self.p.minimum_flux_wb
-            return math.copysign(self.p.premagnetisation_torque_n_m, omega_ref_rad_per_s)
-        return None
+        """Start of a tick: the torque reference to hold while the machine is parked or being
+        magnetised, or None when the speed loop runs (:func:`flux_held_torque`)."""
+        held = flux_held_torque(self.state, self.params, omega_ref_rad_per_s, omega_rad_per_s,
+                                last_torque_reference_n_m)
+        return None if math.isnan(held) else held
 
     def reference(self, torque_reference_n_m: float, omega_rad_per_s: float) -> float:
-        """The tick's flux reference (Wb) for the torque reference the speed loop gave, the
-        optimum moved toward by at most the rate limit."""
-        target = loss_minimising_flux_wb(self.p, self._m, self._rated, torque_reference_n_m,
-                                         self._gear * omega_rad_per_s)
-        step = min(max(target - self.flux_reference_wb, -self._step_wb), self._step_wb)
-        self.flux_reference_wb += step
-        return self.flux_reference_wb
+        """The tick's flux reference (Wb) (:func:`flux_reference`)."""
+        return flux_reference(self.state, self.params, torque_reference_n_m, omega_rad_per_s)

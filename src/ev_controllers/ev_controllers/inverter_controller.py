@@ -21,11 +21,24 @@ evaluates the law itself and the plant takes only the brake torques from the com
 """
 from __future__ import annotations
 
+import dataclasses
+
+import numpy as np
+
+from ev_common.jit import jit_inline
 from ev_common.plugins import torque_controller
+from ev_common.speed_loop import CompiledSpeedLoop
 from ev_common.switching import SwitchingLaw
 from ev_common.topics import BRAKE_CHANNELS
 from ev_controllers.dtc import P_PSI_REF, P_T_REF
-from ev_controllers.flux import FluxStrategy
+from ev_controllers.flux import (
+    FS_REF,
+    N_FLUX_PARAMS,
+    N_FLUX_STATE,
+    FluxStrategy,
+    flux_held_torque,
+    flux_reference,
+)
 from ev_controllers.params import InverterControllerParams
 from ev_controllers.speed import make_speed_controller
 
@@ -51,13 +64,63 @@ def command_names(name: str) -> tuple[str, ...]:
     return law_names(name)[0] + BRAKE_CHANNELS
 
 
-def split_brake(u_n_m: float, torque_limit_n_m: float, gear_ratio: float) -> tuple[float, float]:
+@jit_inline
+def split_brake(u_n_m, torque_limit_n_m, gear_ratio):
     """(motor torque reference, wheel brake torque) of a speed-loop output ``u`` (N m at the
     motor shaft): the motor takes all of u down to -T_max, the brake
-    G max(0, -T_max - u) beyond it (series regenerative braking)."""
+    G max(0, -T_max - u) beyond it (series regenerative braking):
+
+        T* = u, B = 0                            if u >= -T_max
+        T* = -T_max, B = G (-T_max - u)          otherwise."""
     if u_n_m >= -torque_limit_n_m:
         return u_n_m, 0.0
     return -torque_limit_n_m, gear_ratio * (-torque_limit_n_m - u_n_m)
+
+
+#: Per-side constants of :func:`controller_tick`: T_max (N m), the brake gear G, whether a flux
+#: strategy runs (1/0).
+C_LIMIT, C_GEAR, C_FLUX = range(3)
+N_CONSTS = 3
+
+
+@jit_inline
+def controller_tick(loop_fn, loop_state, loop_params, loop_table, flux_state, flux_params,
+                    consts, params, omega_ref_rad_per_s, omega_rad_per_s):
+    """:meth:`InverterController.tick` on arrays, for a speed loop with a compiled form
+    (ev_common.speed_loop): writes the torque reference of both motors (and the flux
+    strategy's reference) into the law's ``params`` and returns the wheels' brake torque.
+    ``omega``: the mean of the side's two wheel speeds (rad/s)."""
+    held = np.nan
+    if consts[C_FLUX] != 0.0:
+        held = flux_held_torque(flux_state, flux_params, omega_ref_rad_per_s, omega_rad_per_s,
+                                params[P_T_REF])
+    if not np.isnan(held):
+        t_ref = held
+        brake = 0.0
+        params[P_PSI_REF] = flux_state[FS_REF]
+    else:
+        u = loop_fn(loop_state, loop_params, loop_table, omega_ref_rad_per_s, omega_rad_per_s)
+        t_ref, brake = split_brake(u, consts[C_LIMIT], consts[C_GEAR])
+        if consts[C_FLUX] != 0.0:
+            params[P_PSI_REF] = flux_reference(flux_state, flux_params, t_ref, omega_rad_per_s)
+    params[P_T_REF] = t_ref
+    params[P_T_REF + 1] = t_ref
+    return brake
+
+
+@dataclasses.dataclass(frozen=True)
+class CompiledController:
+    """An inverter controller as :func:`controller_tick` works on it: its speed loop's
+    compiled form, the flux strategy's state and constants (empty with the rated flux), the
+    per-side constants and the law's parameters (the command's first part). Every array is
+    the controller's own: the Python :meth:`InverterController.tick` and the compiled one
+    share the state."""
+
+    loop: CompiledSpeedLoop
+    flux_state: np.ndarray
+    flux_params: np.ndarray
+    consts: np.ndarray
+    params: np.ndarray
 
 
 def make_law(p: InverterControllerParams, ts_s: float,
@@ -82,6 +145,21 @@ class InverterController:
         #: None with the rated flux (the paper's): the law keeps dtc.flux_reference_wb
         self.flux = None if p.flux.strategy == 'rated' else FluxStrategy(
             p.flux, p.dtc, p.dtc.flux_reference_wb, self._gear, tc_s)
+
+    def compiled(self) -> CompiledController | None:
+        """This controller on arrays for :func:`controller_tick`, or None if its speed loop
+        has no compiled form (it then runs in Python, :meth:`tick`)."""
+        compiled = getattr(self.speed_loop, 'compiled', None)
+        loop = compiled() if compiled is not None else None
+        if loop is None:
+            return None
+        consts = np.zeros(N_CONSTS)
+        consts[C_LIMIT] = self._limit_n_m
+        consts[C_GEAR] = self._gear
+        consts[C_FLUX] = 0.0 if self.flux is None else 1.0
+        flux_state, flux_params = ((np.zeros(N_FLUX_STATE), np.zeros(N_FLUX_PARAMS))
+                                   if self.flux is None else (self.flux.state, self.flux.params))
+        return CompiledController(loop, flux_state, flux_params, consts, self.law.params)
 
     def tick(self, omega_ref_rad_per_s: float, omega_front_rad_per_s: float,
              omega_rear_rad_per_s: float) -> list[float]:

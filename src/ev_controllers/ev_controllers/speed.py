@@ -40,35 +40,33 @@ class SpeedPi:
     after a long saturation is immediate (no windup), which is what a PI without the rule lacks.
     """
 
-    __slots__ = ('p', 'tc_s', 'lower_n_m', 'integral_n_m')
+    __slots__ = ('p', 'tc_s', 'lower_n_m', '_loop')
 
     def __init__(self, p: SpeedPiParams, tc_s: float, brake_reach_n_m: float = 0.0) -> None:
         self.p = p
         self.tc_s = tc_s
         self.lower_n_m = -p.torque_limit_n_m - brake_reach_n_m
-        self.integral_n_m = 0.0
-
-    def step(self, omega_ref_rad_per_s: float, omega_rad_per_s: float) -> float:
-        """Torque reference (N m) for this tick."""
-        e = omega_ref_rad_per_s - omega_rad_per_s
-        _check_error(e, omega_ref_rad_per_s, omega_rad_per_s, 'PI')
-        p = self.p
-        u = p.kp_n_m_s_per_rad * e + self.integral_n_m
-        limit, lower = p.torque_limit_n_m, self.lower_n_m
-        if not ((u >= limit and e > 0.0) or (u <= lower and e < 0.0)):
-            self.integral_n_m += p.ki_n_m_per_rad * self.tc_s * e
-        return min(max(u, lower), limit)
-
-
-    def compiled(self) -> CompiledSpeedLoop:
-        """This loop, from its present state, as :func:`pi_step` on arrays."""
-        p = self.p
         params = np.zeros(N_PI)
         params[PI_KP] = p.kp_n_m_s_per_rad
-        params[PI_KI_TC] = p.ki_n_m_per_rad * self.tc_s      # the product step() forms first
+        params[PI_KI_TC] = p.ki_n_m_per_rad * tc_s
         params[PI_LIMIT] = p.torque_limit_n_m
         params[PI_LOWER] = self.lower_n_m
-        return CompiledSpeedLoop(pi_step, np.array([self.integral_n_m]), params, np.zeros(0))
+        self._loop = CompiledSpeedLoop(pi_step, np.zeros(1), params, np.zeros(0))
+
+    @property
+    def integral_n_m(self) -> float:
+        return float(self._loop.state[0])
+
+    def step(self, omega_ref_rad_per_s: float, omega_rad_per_s: float) -> float:
+        """Torque reference (N m) for this tick (:func:`pi_step`)."""
+        _check_error(omega_ref_rad_per_s - omega_rad_per_s, omega_ref_rad_per_s,
+                     omega_rad_per_s, 'PI')
+        loop = self._loop
+        return loop.fn(loop.state, loop.params, loop.table, omega_ref_rad_per_s, omega_rad_per_s)
+
+    def compiled(self) -> CompiledSpeedLoop:
+        """This loop as :func:`pi_step` on its arrays (the state is shared with :meth:`step`)."""
+        return self._loop
 
 
 #: Parameters of :func:`pi_step`.
@@ -78,7 +76,8 @@ N_PI = 4
 
 @jit
 def pi_step(state, params, _table, omega_ref, omega):
-    """:meth:`SpeedPi.step` on arrays (state: the integral, N m); NaN for a non-finite error."""
+    """The PI of :class:`SpeedPi` on arrays (state: the integral, N m; params: kp, ki tc, the
+    limit, the lower limit); NaN for a non-finite error."""
     e = omega_ref - omega
     if not np.isfinite(e):
         return np.nan
@@ -103,7 +102,7 @@ class IncrementalSpeed:
     state, so the limit cannot wind anything up. The first tick has de = 0. Explicit state:
     ``torque_n_m``, ``error_prev_rad_per_s``."""
 
-    __slots__ = ('p', 'fn', 'name', 'lower_n_m', 'torque_n_m', 'error_prev_rad_per_s')
+    __slots__ = ('p', 'fn', 'name', 'lower_n_m', '_loop')
 
     def __init__(self, p: IncrementalSpeedParams, fn: Callable[[float, float], float],
                  name: str, brake_reach_n_m: float = 0.0) -> None:
@@ -111,35 +110,43 @@ class IncrementalSpeed:
         self.fn = fn
         self.name = name
         self.lower_n_m = -p.torque_limit_n_m - brake_reach_n_m
-        self.torque_n_m = 0.0
-        self.error_prev_rad_per_s = float('nan')
+        params = np.array([p.error_scale_rad_per_s, p.error_change_scale_rad_per_s,
+                           p.output_scale_n_m, self.lower_n_m, p.torque_limit_n_m,
+                           *getattr(fn, 'extra', ())], dtype=float)
+        state = np.zeros(INC_WORK + WORK_SIZE)
+        state[INC_E_PREV] = np.nan
+        # a map without a compiled step (a plug-in's) runs in Python, on the same state
+        step = getattr(fn, 'step', None)
+        self._loop = CompiledSpeedLoop(step if step is not None else _python_only, state,
+                                       params, getattr(fn, 'table', np.zeros(0)))
+
+    @property
+    def torque_n_m(self) -> float:
+        return float(self._loop.state[INC_TORQUE])
+
+    @property
+    def error_prev_rad_per_s(self) -> float:
+        return float(self._loop.state[INC_E_PREV])
 
     def step(self, omega_ref_rad_per_s: float, omega_rad_per_s: float) -> float:
         e = omega_ref_rad_per_s - omega_rad_per_s
         _check_error(e, omega_ref_rad_per_s, omega_rad_per_s, self.name)
-        p = self.p
-        de = 0.0 if math.isnan(self.error_prev_rad_per_s) else e - self.error_prev_rad_per_s
-        self.error_prev_rad_per_s = e
-        e_n = min(max(e / p.error_scale_rad_per_s, -1.0), 1.0)
-        de_n = min(max(de / p.error_change_scale_rad_per_s, -1.0), 1.0)
-        self.torque_n_m = min(max(self.torque_n_m + p.output_scale_n_m * self.fn(e_n, de_n),
-                                  self.lower_n_m), p.torque_limit_n_m)
-        return self.torque_n_m
+        loop = self._loop
+        if loop.fn is not _python_only:
+            return loop.fn(loop.state, loop.params, loop.table, omega_ref_rad_per_s,
+                           omega_rad_per_s)
+        e_n, de_n = _normalised_errors.py_func(loop.state, loop.params, omega_ref_rad_per_s,
+                                               omega_rad_per_s)
+        return _incremental_update.py_func(loop.state, loop.params, self.fn(e_n, de_n))
 
     def compiled(self) -> CompiledSpeedLoop | None:
-        """This loop, from its present state, on arrays: its map's compiled step
-        (:class:`SpeedMap`), or None for a map without one."""
-        step = getattr(self.fn, 'step', None)
-        if step is None:
-            return None
-        p = self.p
-        params = np.array([p.error_scale_rad_per_s, p.error_change_scale_rad_per_s,
-                           p.output_scale_n_m, self.lower_n_m, p.torque_limit_n_m,
-                           *self.fn.extra], dtype=float)
-        state = np.zeros(INC_WORK + WORK_SIZE)
-        state[INC_TORQUE] = self.torque_n_m
-        state[INC_E_PREV] = self.error_prev_rad_per_s
-        return CompiledSpeedLoop(step, state, params, self.fn.table)
+        """This loop as its map's compiled step (:class:`SpeedMap`) on its arrays (the state is
+        shared with :meth:`step`), or None for a map without one."""
+        return None if self._loop.fn is _python_only else self._loop
+
+
+def _python_only(*_args):
+    raise TypeError('this speed map has no compiled step')
 
 
 #: State of the incremental steps: the torque reference, the previous error, then the map's

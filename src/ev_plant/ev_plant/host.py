@@ -14,6 +14,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from ev_common.jit import jit_inline
 from ev_common.switching import LawError, SwitchingLaw
 from ev_common.topics import (
     BRAKE_CHANNELS,
@@ -73,12 +74,26 @@ _I_VDC, _I_CU, _I_MAG, _I_KIN, _I_KIN_BODY, _I_DC_LINK, _I_OVERRUNS = (
     PLANT_STATE_CHANNELS.index(c) for c in (
         'v_dc_v', 'copper_loss_j', 'magnetic_energy_j', 'kinetic_energy_j',
         'body_kinetic_energy_j', 'dc_link_energy_j', 'pacing_overruns'))
-#: What a compiled host of the plant (ev_rig.tick) needs to build the same /plant/state rows:
-#: the slots, and the indices of the computed channels in the order v_dc_v, copper_loss_j,
-#: magnetic_energy_j, kinetic_energy_j, body_kinetic_energy_j, dc_link_energy_j,
-#: pacing_overruns (:meth:`PlantHost.state_channels` is the reference).
-STATE_SLOTS = _STATE_SLOTS
-COMPUTED_CHANNELS = (_I_VDC, _I_CU, _I_MAG, _I_KIN, _I_KIN_BODY, _I_DC_LINK, _I_OVERRUNS)
+#: The number of PLANT_STATE_CHANNELS (a /plant/state row: t_s, these, the laws' states).
+N_STATE_CHANNELS = len(PLANT_STATE_CHANNELS)
+
+
+@jit_inline
+def state_row(x, last_vdc_v, tick_out, pacing_overruns, row):
+    """The PLANT_STATE_CHANNELS of state ``x`` into ``row``: the state's slots, the computed
+    channels (v_dc_v: the bus at the start of the tick's last switching period; copper loss
+    summed over the motors; the energies of ``tick_out``, ev_plant.kernel.tick_outputs)."""
+    for c in range(_STATE_SLOTS.size):
+        row[c] = x[_STATE_SLOTS[c]]
+    row[_I_VDC] = last_vdc_v
+    row[_I_CU] = x[E_CU] + x[E_CU + 1] + x[E_CU + 2] + x[E_CU + 3]
+    row[_I_MAG] = tick_out[kernel.TO_MAGNETIC]
+    row[_I_KIN] = tick_out[kernel.TO_KINETIC]
+    row[_I_KIN_BODY] = tick_out[kernel.TO_KINETIC_BODY]
+    row[_I_DC_LINK] = tick_out[kernel.TO_DC_LINK]
+    row[_I_OVERRUNS] = pacing_overruns
+
+
 #: Wheel index (fl fr rl rr) of each side's (front, rear) brake channel.
 _BRAKE_WHEELS = {side: tuple(WHEEL_NAMES.index(w) for w in SIDE_WHEELS[side]) for side in SIDES}
 assert len(_STATE_SLOTS) == len(PLANT_STATE_CHANNELS)
@@ -93,9 +108,12 @@ class PlantHost:
         self.laws: dict[str, SwitchingLaw | None] = {side: None for side in SIDES}
         self.law_names: dict[str, str] = {side: '' for side in SIDES}
         self._roads: dict[tuple, RoadInput] = {}
-        self._out = np.zeros(kernel.N_TICK_OUT)
-        # the bus at the start: no switching period has run yet
-        self._last_vdc = float(self.plant.state[V_C])
+        #: the present state's outputs (ev_plant.kernel.tick_outputs), as wheel_outputs left
+        #: them (a compiled host writes them after its last tick)
+        self.tick_out = np.zeros(kernel.N_TICK_OUT)
+        #: the bus voltage at the start of the last tick's last switching period (V); at the
+        #: start, before any period has run, the initial bus
+        self.last_vdc_v = float(self.plant.state[V_C])
         #: ticks of a run paced at real time that started late (the plant node counts them)
         self.pacing_overruns = 0
 
@@ -191,12 +209,13 @@ class PlantHost:
     def tick_done(self, samples: np.ndarray) -> None:
         """Note a finished tick's samples (the bus voltage of /plant/state comes from them);
         switching exchange mode, which advances period by period, calls this itself."""
-        self._last_vdc = float(samples[-1, SM_VDC])
+        self.last_vdc_v = float(samples[-1, SM_VDC])
 
     def wheel_outputs(self) -> tuple[np.ndarray, np.ndarray]:
         """(wheel speeds rad/s, motor torques N m), fl fr rl rr, of the present state."""
-        self.plant.tick_outputs(out=self._out)
-        return self.plant.state[OMEGA_W:OMEGA_W + 4].copy(), self._out[kernel.TO_TORQUE:4].copy()
+        self.plant.tick_outputs(out=self.tick_out)
+        return (self.plant.state[OMEGA_W:OMEGA_W + 4].copy(),
+                self.tick_out[kernel.TO_TORQUE:4].copy())
 
     def state_channels(self, law_states: Sequence[Sequence[float]] | None = None
                        ) -> list[float]:
@@ -205,15 +224,10 @@ class PlantHost:
         ``law_states`` gives them (switching exchange mode: the controllers host the laws).
         v_dc_v is the bus at the start of the tick's last switching period (before the first
         tick: the initial bus voltage)."""
-        x = self.plant.state
-        values = x[_STATE_SLOTS].tolist()
-        values[_I_VDC] = self._last_vdc
-        values[_I_CU] = float(x[E_CU] + x[E_CU + 1] + x[E_CU + 2] + x[E_CU + 3])
-        values[_I_MAG] = float(self._out[kernel.TO_MAGNETIC])
-        values[_I_KIN] = float(self._out[kernel.TO_KINETIC])
-        values[_I_KIN_BODY] = float(self._out[kernel.TO_KINETIC_BODY])
-        values[_I_DC_LINK] = float(self._out[kernel.TO_DC_LINK])
-        values[_I_OVERRUNS] = float(self.pacing_overruns)
+        row = np.empty(N_STATE_CHANNELS)
+        state_row(self.plant.state, self.last_vdc_v, self.tick_out, float(self.pacing_overruns),
+                  row)
+        values = row.tolist()
         if law_states is None:
             law_states = [self.laws[side].state.tolist() for side in SIDES]
         for state in law_states:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-from typing import Callable
+from typing import Callable, NamedTuple
 
 import numba
 import numpy as np
@@ -156,6 +156,22 @@ class EnergyLedger:
                 - self.delta_magnetic_j - self.delta_kinetic_j - self.delta_dc_link_j)
 
 
+class KernelArrays(NamedTuple):
+    """The plant's arrays in the kernel's argument order (:meth:`Plant.arrays`): the state
+    (layout ``ev_plant.layout``), the six switch states, the packed motors (one row per
+    wheel), vehicle and battery, the road (with the brakes) and the brake torque commands of
+    the wheels (N m)."""
+
+    state: np.ndarray
+    switch_state: np.ndarray
+    motors: np.ndarray
+    vehicle: np.ndarray
+    soc_breakpoints: np.ndarray
+    ocv_v: np.ndarray
+    road: np.ndarray
+    brake_torque_n_m: np.ndarray
+
+
 class Plant:
     """Four induction motors on two shared inverters, battery and mechanics, advanced per tick.
     Each wheel has its own motor parameters and tyre radius (PlantParams.motors, wheel_radii_m).
@@ -182,6 +198,11 @@ class Plant:
         #: the kernel's road array of the present tick: the road's, with the brake torques
         self._road = np.zeros(N_ROAD)
         self.brake_torque_n_m = np.zeros(4)
+
+    @property
+    def vehicle_mode(self) -> int:
+        """1 in vehicle mechanics, 0 in motor_only (the kernel's switch)."""
+        return self._vehicle_mode
 
     @property
     def time_s(self) -> float:
@@ -212,6 +233,13 @@ class Plant:
         self._road[:] = road.packed
         self._road[RD_BRAKE:RD_BRAKE + 4] = self.brake_torque_n_m
         return self._road
+
+    def arrays(self, road: RoadInput) -> KernelArrays:
+        """The arrays the kernel works on, the plant's own (not copies), with the road array
+        set for ``road`` and the present brake torques: what a compiled host of the plant
+        (ev_rig.tick) passes to :func:`ev_plant.kernel.advance_tick`."""
+        return KernelArrays(self.state, self.switch_state, self._mp, self._vp, self._soc_bp,
+                            self._ocv, self._road_array(road), self.brake_torque_n_m)
 
     def advance_periods(self, law_left: SwitchingLaw, law_right: SwitchingLaw, road: RoadInput,
                         n_periods: int) -> Samples:

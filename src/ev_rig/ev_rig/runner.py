@@ -35,7 +35,7 @@ import yaml
 
 from ev_common import messages
 from ev_common.bag import BagWriter, TickFrame, ends_early, mark_recording
-from ev_common.cdr import NS_PER_S, encode_clock
+from ev_common.cdr import encode_clock
 from ev_common.speed_loop import reference_at
 from ev_common.topics import (
     CLOCK_TOPIC,
@@ -70,7 +70,6 @@ from ev_rig.tick import (
     TICK_FRAME_SOURCES,
     CompiledTick,
     TickFrames,
-    unsupported,
 )
 
 _WHEEL_INDEX = {w: i for i, w in enumerate(WHEEL_NAMES)}
@@ -146,61 +145,87 @@ class Progress:
             self.stream.flush()
 
 
-def _compiled_periods(fast: CompiledTick, r: ResolvedScenario, driver: Driver,
-                      controllers: dict[str, InverterController], write, frame: TickFrame,
-                      encoders: tuple, keep_samples: list[bool], prog: Progress,
-                      stop_asked: list[int]) -> int:
-    """The run's ticks, a vehicle period per compiled call (ev_rig.tick), with exactly the
-    messages of the tick-by-tick loop in :func:`run`, in its order; the period's tick frames
-    are packed and written as one block. Returns the ticks done: a stop request ends the run
-    after the vehicle period under way (with a live view, which sees each tick as it is
-    written, after the tick under way), so the bag holds whole ticks and whole periods."""
+def _python_commands(fast: CompiledTick, controllers: dict[str, InverterController],
+                     law_name: str, refs: dict[str, tuple[float, float]], tick: int,
+                     tc_ns: int) -> None:
+    """Tick ``tick`` of the vehicle period of controllers that run in Python: each side's
+    command from the wheel speeds at the tick's start, given to the host as the plant node
+    takes it (its checks raise the node's errors)."""
+    host = fast.host
+    x = host.plant.state
+    for side in SIDES:
+        i_f, i_r = (_WHEEL_INDEX[w] for w in SIDE_WHEELS[side])
+        ref, rate = refs[side]
+        command = controllers[side].tick(reference_at(ref, rate, tick * tc_ns),
+                                         x[OMEGA_W + i_f], x[OMEGA_W + i_r])
+        host.set_law_command(side, law_name, command)
+        fast.set_command(side, tick, command)
+
+
+def _periods(fast: CompiledTick, r: ResolvedScenario, driver: Driver,
+             controllers: dict[str, InverterController], write, frame: TickFrame,
+             encoders: tuple, keep_samples: list[bool], prog: Progress, stop_asked: list[int],
+             on_tick: Callable[[int], None] | None) -> int:
+    """The run's ticks through the compiled tick (ev_rig.tick): per vehicle period the
+    driver's and the differential's messages, then the period's ticks in one call, or one
+    call per tick where each tick is held (``on_tick``), watched (a live view sees each tick
+    as it is written) or has a controller in Python; each call's tick frames are written as
+    one block. Returns the ticks done: a stop request ends the run after the call under way
+    (a whole vehicle period, or a tick), so the bag holds whole ticks and whole periods."""
     enc_driver, enc_ref, enc_state, enc_samples = encoders
     sim = r.plant.sim
     tc_ns = int(round(sim.tc_s * 1e9))
     m = sim.ticks_per_vehicle_period
     n_samples = m * sim.periods_per_tick
-    per_tick = frame.tapped
+    per_tick = frame.tapped or on_tick is not None or fast.external
+    law_name = r.controller.torque_controller
     frames = TickFrames(frame.block, TICK_FRAME_SOURCES, m)
+    out = fast.out
+    calls = [(i, 1) for i in range(m)] if per_tick else [(0, m)]
     k = 0
     for j in range(r.n_ticks // m):
         t_0 = k * tc_ns
         cmd, refs = _vehicle_period(driver, r, t_0, write, enc_driver, enc_ref)
-        status, done = fast.advance(m, cmd, refs['left'], refs['right'], t_0, tc_ns)
-        data, times = frames.fill(k, tc_ns, fast.commands['left'], fast.commands['right'],
-                                  fast.wheels, done)
-        if per_tick:
-            for i in range(done):
-                frame.write(data[i * frame.size:(i + 1) * frame.size], tuple(times[i].tolist()))
-                if stop_asked and i < done - 1:    # the last one's period ends first
-                    return k + i + 1
-        else:
-            frame.write_block(data, times)
-        k += done
-        if done == m:       # the vehicle period ends: clock, states and samples
-            t_b = k * tc_ns
-            write(CLOCK_TOPIC, t_b, encode_clock(t_b))
-            write(PLANT_STATE_TOPIC, t_b, enc_state.encode(fast.states[:m]))
-            if keep_samples[j]:
-                write(SAMPLES_TOPIC, t_b, enc_samples.encode(fast.samples[:n_samples]))
-        prog.update(k * tc_ns * 1e-9)
-        if stop_asked:
-            return k
-        if status != DONE:
-            _raise_stop(fast, controllers, status, refs, done * tc_ns)
+        fast.start_period(cmd, refs['left'], refs['right'], t_0, tc_ns)
+        for first, n in calls:
+            if fast.external:
+                _python_commands(fast, controllers, law_name, refs, first, tc_ns)
+            status, done = fast.advance(first, n)
+            if done:
+                rows = slice(first, first + done)
+                data, times = frames.fill(k, tc_ns, out.commands_left[rows],
+                                          out.commands_right[rows], out.wheels[rows], done)
+                frame.write_block(data, times)
+            k += done
+            if first + done == m:     # the vehicle period ends: clock, states and samples
+                t_b = k * tc_ns
+                write(CLOCK_TOPIC, t_b, encode_clock(t_b))
+                write(PLANT_STATE_TOPIC, t_b, enc_state.encode(out.states[:m]))
+                if keep_samples[j]:
+                    write(SAMPLES_TOPIC, t_b, enc_samples.encode(out.samples[:n_samples]))
+            prog.update(k * tc_ns * 1e-9)
+            if status != DONE:
+                _raise_stop(fast, controllers, status, refs, (first + done) * tc_ns)
+            if on_tick is not None:
+                try:
+                    on_tick(k - 1)
+                except KeyboardInterrupt:
+                    stop_asked.append(signal.SIGINT)
+            if stop_asked:
+                return k
     return k
 
 
 def _raise_stop(fast: CompiledTick, controllers: dict[str, InverterController], status: int,
                 refs: dict[str, tuple[float, float]], elapsed_ns: int) -> None:
-    """The error the tick-by-tick loop raises at the tick the compiled call stopped before
-    (``elapsed_ns`` after the start of its vehicle period, whose references are ``refs``)."""
+    """The error of the tick the compiled call stopped before (``elapsed_ns`` after the start
+    of its vehicle period, whose references are ``refs``), as the components name it."""
     plant = fast.host.plant
     if status == PLANT_NOT_FINITE:
         plant.period_index += plant.params.sim.periods_per_tick   # the tick it integrated
         raise plant.non_finite_error()
     side = fast.stopped_side()
-    if status == SPEED_ERROR:       # the Python loop names it (its error check comes first)
+    if status == SPEED_ERROR:       # the speed loop's step names it
         x = plant.state
         for s, (ref, rate) in refs.items():
             i_f, i_r = (_WHEEL_INDEX[w] for w in SIDE_WHEELS[s])
@@ -237,35 +262,26 @@ def _stop_between_ticks():
 
 def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
         compression: str = 'zstd', on_tick: Callable[[int], None] | None = None,
-        live=None, compiled: bool | None = None, scratch: bool = False) -> RunResult:
+        live=None, scratch: bool = False) -> RunResult:
     """Run scenario ``r`` and record it to ``bag_path``. Ctrl-C or SIGTERM ends the run early,
-    after the tick under way (the compiled tick: after the vehicle period under way, unless a
-    live view watches), with a complete, readable bag (``RunResult.interrupted``); any
-    other error closes the bag too and is re-raised. ``on_tick(k)`` is called after each tick
-    (a KeyboardInterrupt it raises stops the run as a signal does).
-    ``live``: an ev_rig.live.LiveView that streams what is recorded while the run goes.
+    after the vehicle period under way (the tick under way where ticks are held, watched by a
+    live view or have a controller in Python), with a complete, readable bag
+    (``RunResult.interrupted``); any other error closes the bag too and is re-raised.
+    ``on_tick(k)`` is called after each tick (a KeyboardInterrupt it raises stops the run as a
+    signal does). ``live``: an ev_rig.live.LiveView that streams what is recorded while the
+    run goes.
 
     A tick's three messages are encoded together by one :class:`ev_common.bag.TickFrame`; the
     bytes are those of encoding each message on its own (as a node publishes it).
-
-    ``compiled``: run each vehicle period's ticks in one compiled call (ev_rig.tick), or tick
-    by tick in Python (False: the reference it is tested against; the same bag, byte for
-    byte). Default (None): compiled where ev_rig.tick covers the controllers and no
-    ``on_tick`` is given (a paced run holds each tick, so it runs tick by tick).
     ``scratch``: the bag is only read back once, by chunk, then deleted (a sweep's run that
     keeps no bag): written without CRCs and message indexes (ev_common.bag.BagWriter).
     """
     sim = r.plant.sim
-    tc_ns = int(round(sim.tc_s * 1e9))
     host = PlantHost(r.plant, lambda name: make_law_by_name(name, r.controller, sim.ts_s))
     driver = Driver(r.profile, sim.tv_s)
     controllers = {s: InverterController(r.controller, s, sim.tc_s, sim.ts_s) for s in SIDES}
     law_name = r.controller.torque_controller
     state_names = law_names(law_name)[1]
-    front_rear = {s: (_WHEEL_INDEX[SIDE_WHEELS[s][0]], _WHEEL_INDEX[SIDE_WHEELS[s][1]])
-                  for s in SIDES}
-    i_lf, i_lr = front_rear['left']
-    i_rf, i_rr = front_rear['right']
 
     enc_wheels = messages.wheels_encoder()
     enc_state = messages.plant_state_encoder(state_names, state_names)
@@ -276,17 +292,11 @@ def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
         (command_topic('left'), lay_cmd, 0), (command_topic('right'), lay_cmd, 0),
         (WHEELS_TOPIC, enc_wheels.layout, 1)]
     m = sim.ticks_per_vehicle_period
-    keep_samples = sample_blocks(r).tolist()
-    period = PeriodRecord(m, sim.periods_per_tick, len(SAMPLE_NAMES))
 
-    if compiled is None:
-        compiled = on_tick is None and unsupported(controllers) is None
     t_compile = time.perf_counter()
-    host.prepare(law_name, driver.command(0.0), compile=not compiled)
-    fast = None
-    if compiled:
-        fast = CompiledTick(host, controllers, m)
-        fast.compile(driver.command(0.0))
+    host.prepare(law_name, driver.command(0.0), compile=False)
+    fast = CompiledTick(host, controllers, m)
+    fast.compile(driver.command(0.0))
     compile_s = time.perf_counter() - t_compile
     n_ticks = r.n_ticks
     prog = Progress(n_ticks * sim.tc_s, progress)
@@ -299,65 +309,18 @@ def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
             _stop_between_ticks() as stop_asked:
         bag.tap = live
         frame = bag.frame(tick_messages)
-        pack, write_frame = frame.pack, frame.write
         write = bag.write
         try:
             # the plant's publication of its initial state, at t_0
-            speeds_a, torques_a = host.wheel_outputs()
-            write(WHEELS_TOPIC, 0, enc_wheels.encode(0, (), speeds_a.tolist(),
-                                                     torques_a.tolist()))
-            period.add_state(0, host.state_channels())
-            write(PLANT_STATE_TOPIC, 0, enc_state.encode(period.take_states()))
+            speeds, torques = host.wheel_outputs()
+            write(WHEELS_TOPIC, 0, enc_wheels.encode(0, (), speeds.tolist(), torques.tolist()))
+            initial = PeriodRecord(1, sim.periods_per_tick, len(SAMPLE_NAMES))
+            initial.add_state(0, host.state_channels())
+            write(PLANT_STATE_TOPIC, 0, enc_state.encode(initial.take_states()))
             write(CLOCK_TOPIC, 0, encode_clock(0))
-            speeds = speeds_a.tolist()
-            if fast is not None:
-                k = _compiled_periods(fast, r, driver, controllers, write, frame,
-                                      (enc_driver, enc_ref, enc_state, enc_samples),
-                                      keep_samples, prog, stop_asked)
-            else:
-                for k in range(n_ticks):
-                    t_a = k * tc_ns
-                    t_b = t_a + tc_ns
-                    j, i = divmod(k, m)
-                    if i == 0:          # a vehicle period starts: the driver and the differential
-                        cmd, refs = _vehicle_period(driver, r, t_a, write, enc_driver, enc_ref)
-                        (w_left, a_left), (w_right, a_right) = refs['left'], refs['right']
-                        t_j = t_a
-                    p_left = controllers['left'].tick(reference_at(w_left, a_left, t_a - t_j),
-                                                      speeds[i_lf], speeds[i_lr])
-                    host.set_law_command('left', law_name, p_left)
-                    p_right = controllers['right'].tick(
-                        reference_at(w_right, a_right, t_a - t_j), speeds[i_rf], speeds[i_rr])
-                    host.set_law_command('right', law_name, p_right)
-                    samples = host.step(cmd)
-                    wheel_speeds, torques = host.wheel_outputs()
-                    speeds = wheel_speeds.tolist()
-                    seq_a, seq_b = k + 1, k + 2
-                    tt_a, tt_b = (t_a, t_a), (t_b, t_b)
-                    st_a, st_b = divmod(t_a, NS_PER_S), divmod(t_b, NS_PER_S)
-                    write_frame(pack(seq_a, tt_a, st_a, p_left,
-                                     seq_a, tt_a, st_a, p_right,
-                                     seq_b, tt_b, st_b, speeds, torques.tolist()), (t_a, t_b))
-                    period.add_state(t_b, host.state_channels())
-                    if keep_samples[j]:     # a profile without them need not copy them
-                        period.add_samples(samples.array)
-                    if i == m - 1:      # the vehicle period ends: clock, states and samples
-                        write(CLOCK_TOPIC, t_b, encode_clock(t_b))
-                        write(PLANT_STATE_TOPIC, t_b, enc_state.encode(period.take_states()))
-                        rows = period.take_samples()
-                        if rows is not None:
-                            write(SAMPLES_TOPIC, t_b, enc_samples.encode(rows))
-                    prog.update(t_b * 1e-9)
-                    if on_tick is not None:
-                        try:
-                            on_tick(k)
-                        except KeyboardInterrupt:
-                            stop_asked.append(signal.SIGINT)
-                    if stop_asked:
-                        k += 1          # ticks 0..k are whole
-                        break
-                else:
-                    k = n_ticks
+            k = _periods(fast, r, driver, controllers, write, frame,
+                         (enc_driver, enc_ref, enc_state, enc_samples),
+                         sample_blocks(r).tolist(), prog, stop_asked, on_tick)
         except KeyboardInterrupt:   # before the first tick, or where no handler could be set
             interrupted = True
         interrupted = interrupted or k < n_ticks

@@ -1,168 +1,174 @@
-"""The composed runner's compiled tick: both inverter controllers and the plant, tick after
-tick, in one compiled call per vehicle period.
+"""The composed tick: both inverter controllers and the plant, tick after tick, in one
+compiled call (a vehicle period's ticks, or one tick where the runner holds each).
 
-Per control tick k of the call (the schedule of ev_rig.runner, which the ROS graph runs too):
+Per control tick k (the schedule of ev_rig.runner, which the ROS graph runs too):
 
-1. each side's speed loop on the mean of its front and rear wheel speeds (the plant's state at
-   t_k) against the side's reference at t_k (ev_common.speed_loop.reference_at: the vehicle
-   period's reference and rate), through its compiled form (ev_common.speed_loop), then the
-   split of its output into
-   the motors' torque reference and the friction brakes' torque,
-
-       T* = u, B = 0                            if u >= -T_max
-       T* = -T_max, B = G (-T_max - u)          otherwise,
-
-   written into the law's parameters (both motors' torque references), which the plant's
-   hosted law takes as its command (ev_plant.host.PlantHost.set_law_command), and the brake
-   torque min(B, B_max) on the side's two wheels;
+1. each side's controller (ev_controllers.inverter_controller.controller_tick): its speed loop
+   on the mean of its front and rear wheel speeds (the plant's state at t_k) against the side's
+   reference at t_k (ev_common.speed_loop.reference_at: the vehicle period's reference and
+   rate), the split of the loop's output into the motors' torque reference and the friction
+   brakes' torque (ev_controllers.inverter_controller.split_brake), and the flux strategy's
+   reference, written into the law's parameters, which the plant's hosted law takes as its
+   command; the brake torque min(B, B_max) on the side's two wheels. A controller whose speed
+   loop has no compiled form (a plug-in's ``step`` alone) runs in Python before the call
+   (:meth:`CompiledTick.set_command`), and the call takes its command as given;
 2. the plant kernel's tick (ev_plant.kernel.advance_tick, the same function the plant node
    calls), then the outputs the topics carry: commands, wheel speeds and motor torques, and
-   the /plant/state row (ev_plant.host.PlantHost.state_channels).
+   the /plant/state row (ev_plant.host.state_row, as the plant node's).
 
-Every value is the one the Python path computes (ev_controllers.inverter_controller
-.InverterController.tick, then PlantHost), operation for operation, so the bags are the same
-bytes (tests/ev_rig/test_tick.py runs both). What it does not cover, it declines
-(:func:`unsupported`): the runner then runs the Python path tick by tick.
-
-The call stops at the first tick it cannot finish as the Python path would (a non-finite speed
-error, a non-finite command, a non-finite plant state) and says which; the runner then raises
-the Python path's error (ev_rig.runner._raise_stop: the speed loops' own ``step`` names a
-non-finite speed error, the plant its non-finite state).
+The call stops at the first tick it cannot finish (a non-finite speed error, a non-finite
+command, a non-finite plant state) and says which; the runner then raises the error the
+components name there (ev_rig.runner._raise_stop: the speed loop's own ``step`` names a
+non-finite speed error, the plant its non-finite state). The ROS graph, which runs the same
+components as separate nodes, is the independent implementation it is tested against, message
+for message (tests/ev_rig/test_graph.py).
 """
 from __future__ import annotations
 
-import inspect
 import struct
+from typing import NamedTuple
 
 import numba
 import numpy as np
 
 from ev_common.jit import jit_law_host, jit_nrt
-from ev_common.speed_loop import py_min, reference_at
+from ev_common.speed_loop import CompiledSpeedLoop, py_min, reference_at
 from ev_common.topics import SIDE_WHEELS, SIDES, WHEEL_NAMES
 from ev_controllers.dtc import P_T_REF
-from ev_controllers.inverter_controller import InverterController
+from ev_controllers.inverter_controller import (
+    N_CONSTS,
+    InverterController,
+    controller_tick,
+)
+from ev_controllers.speed import N_PI, pi_step
 from ev_plant import kernel
-from ev_plant.host import COMPUTED_CHANNELS, STATE_SLOTS, PlantHost
-from ev_plant.layout import E_CU, N_SAMPLE, OMEGA_W, RD_BRAKE, SM_VDC
+from ev_plant.host import N_STATE_CHANNELS, PlantHost, state_row
+from ev_plant.layout import N_SAMPLE, OMEGA_W, RD_BRAKE, SM_VDC
 
-#: How the call ended (``status[0]``): every tick done, or the tick it stopped before.
+#: How the call ended (``ints[CI_STATUS]``): every tick done, or the tick it stopped before.
 DONE, SPEED_ERROR, BAD_COMMAND, PLANT_NOT_FINITE = 0, 1, 2, 3
-_N_CHANNELS = len(STATE_SLOTS)
+#: The call's integers: the plant's period index at the call, the first tick's index in its
+#: vehicle period, the ticks asked, the vehicle period's start and the tick (ns), whether the
+#: commands are given (1: a controller runs in Python); then what the call reports: its status,
+#: the ticks done, the side it stopped at.
+(CI_PERIOD, CI_FIRST, CI_N, CI_T0, CI_TC, CI_EXTERNAL, CI_STATUS, CI_DONE, CI_SIDE) = range(9)
+N_CALL_INTS = 9
+#: The call's floats: each side's wheel speed reference at the vehicle period's start and its
+#: rate (rad/s, rad/s^2), the bus of the last tick's last period (V; in and out), the pacing
+#: overruns of the state rows.
+CF_REF_L, CF_REF_R, CF_RATE_L, CF_RATE_R, CF_LAST_VDC, CF_OVERRUNS = range(6)
+N_CALL_FLOATS = 6
+
+
+class TickOutputs(NamedTuple):
+    """What a call writes, row i for the i-th tick of the vehicle period: the periods'
+    samples (N_SAMPLE columns), each side's command (law parameters, then the front and rear
+    brake torque), the wheels (4 speeds rad/s, 4 motor torques N m), the /plant/state rows
+    (t_s, the PLANT_STATE_CHANNELS, the left and the right law's state), and the present
+    state's kernel outputs (ev_plant.kernel.tick_outputs)."""
+
+    samples: np.ndarray
+    commands_left: np.ndarray
+    commands_right: np.ndarray
+    wheels: np.ndarray
+    states: np.ndarray
+    tick_out: np.ndarray
 
 
 @jit_law_host
-def advance_ticks(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, period0, n_sub, ts,
-                  periods_per_tick, law_l, state_l, params_l, table_l, law_r, state_r,
-                  params_r, table_r, loop_l, loop_state_l, loop_params_l, loop_table_l,
-                  loop_r, loop_state_r, loop_params_r, loop_table_r, command_l, command_r,
-                  side_consts, wheels_of_side, brakes, omega_ref_l, omega_ref_r, rate_l, rate_r,
-                  state_slots,
-                  computed, last_vdc, overruns, n_ticks, t0_ns, tc_ns, samples,
-                  commands_out_l, commands_out_r, wheels_out, states_out, tick_out, status):
-    """``n_ticks`` ticks from period ``period0`` (module docstring), in place on the plant's
-    arrays (x, sw, brakes, road) and the loops' and laws' states. ``command_l/_r``: each
-    controller's law parameters (the command's first part, kept as the controller keeps
-    them); ``side_consts``: per side (T_max, G), then B_max; ``wheels_of_side``: the wheel
-    index of the left front, left rear, right front, right rear; ``omega_ref_*``, ``rate_*``:
-    each side's wheel speed reference at ``t0_ns`` (a vehicle period's start) and its rate over
-    the period; ``state_slots`` and
-    ``computed``: ev_plant.host.STATE_SLOTS and COMPUTED_CHANNELS. Per tick k the outputs get
-    row k: ``commands_out_*`` (law parameters, then the front and rear brake torque),
-    ``wheels_out`` (4 wheel speeds, 4 motor torques), ``states_out`` (t_s, then the
-    PLANT_STATE_CHANNELS, then the left and right law's state); ``samples`` the tick's
-    periods; ``t0_ns``, ``tc_ns``: the first tick's start and the tick (the t_s column).
-    ``status``: (how it ended, ticks done, the side it stopped at). Returns the bus
-    voltage of the last tick's last period (for the next state row)."""
-    n_p = command_l.size
-    n_sl = state_l.size
-    for k in range(n_ticks):
-        # 1. the controllers, on the wheel speeds of the state at the tick's start
-        ref_l = reference_at(omega_ref_l, rate_l, k * tc_ns)
-        ref_r = reference_at(omega_ref_r, rate_r, k * tc_ns)
-        for side in range(2):
-            i_f = wheels_of_side[2 * side]
-            i_r = wheels_of_side[2 * side + 1]
-            omega = 0.5 * (x[OMEGA_W + i_f] + x[OMEGA_W + i_r])
-            if side == 0:
-                e = ref_l - omega
-            else:
-                e = ref_r - omega
-            if not np.isfinite(e):
-                status[0] = SPEED_ERROR
-                status[1] = k
-                status[2] = side
-                return last_vdc
-        for side in range(2):
-            i_f = wheels_of_side[2 * side]
-            i_r = wheels_of_side[2 * side + 1]
-            omega = 0.5 * (x[OMEGA_W + i_f] + x[OMEGA_W + i_r])
-            if side == 0:
-                u = loop_l(loop_state_l, loop_params_l, loop_table_l, ref_l, omega)
-                command, hosted, out = command_l, params_l, commands_out_l
-            else:
-                u = loop_r(loop_state_r, loop_params_r, loop_table_r, ref_r, omega)
-                command, hosted, out = command_r, params_r, commands_out_r
-            limit = side_consts[2 * side]
-            if u >= -limit:
-                t_ref = u
-                brake = 0.0
-            else:
-                t_ref = -limit
-                brake = side_consts[2 * side + 1] * (-limit - u)
-            if not (np.isfinite(t_ref) and np.isfinite(brake)):
-                status[0] = BAD_COMMAND
-                status[1] = k
-                status[2] = side
-                return last_vdc
-            command[P_T_REF] = t_ref
-            command[P_T_REF + 1] = t_ref
-            for i in range(n_p):
-                hosted[i] = command[i]
-                out[k, i] = command[i]
-            out[k, n_p] = brake
-            out[k, n_p + 1] = brake
-            b = py_min(brake, side_consts[4]) if brake != 0.0 else 0.0
-            brakes[i_f] = b
-            brakes[i_r] = b
+def advance_ticks(plant, sim, law_l, hosted_l, law_r, hosted_r, loop_l, ctl_l, loop_r, ctl_r,
+                  wheels_of_side, ints, floats, out):
+    """The ticks ``ints[CI_FIRST]`` .. + ``ints[CI_N]`` - 1 of a vehicle period (module
+    docstring), in place on the plant's arrays (``plant``: ev_plant.plant.KernelArrays) and the
+    controllers' and laws' states. ``sim``: (vehicle mode, substeps per period, Ts, periods per
+    tick, B_max); ``hosted_*``: the hosted law's (state, params, table); ``ctl_*``: a
+    controller's arrays (ev_controllers.inverter_controller.CompiledController: the loop's
+    state, params and table, the flux state and params, the constants, the law parameters);
+    ``wheels_of_side``: the wheel index of the left front, left rear, right front, right rear.
+    ``ints``, ``floats``: the call's values (CI_*, CF_*); ``out``: :class:`TickOutputs`."""
+    x, sw, mp, vp, soc_bp, ocv_v, road, brakes = plant
+    vehicle_mode, n_sub, ts, periods_per_tick, brake_max = sim
+    period0 = ints[CI_PERIOD]
+    first = ints[CI_FIRST]
+    tc_ns = ints[CI_TC]
+    n_p = ctl_l[6].size
+    n_sl = hosted_l[0].size
+    last_vdc = floats[CF_LAST_VDC]
+    for k in range(ints[CI_N]):
+        i = first + k
+        if ints[CI_EXTERNAL] == 0:
+            # 1. the controllers, on the wheel speeds of the state at the tick's start
+            ref_l = reference_at(floats[CF_REF_L], floats[CF_RATE_L], i * tc_ns)
+            ref_r = reference_at(floats[CF_REF_R], floats[CF_RATE_R], i * tc_ns)
+            for side in range(2):
+                omega = 0.5 * (x[OMEGA_W + wheels_of_side[2 * side]]
+                               + x[OMEGA_W + wheels_of_side[2 * side + 1]])
+                e = (ref_l if side == 0 else ref_r) - omega
+                if not np.isfinite(e):
+                    ints[CI_STATUS] = SPEED_ERROR
+                    ints[CI_DONE] = k
+                    ints[CI_SIDE] = side
+                    floats[CF_LAST_VDC] = last_vdc
+                    return
+            for side in range(2):
+                i_f = wheels_of_side[2 * side]
+                i_r = wheels_of_side[2 * side + 1]
+                omega = 0.5 * (x[OMEGA_W + i_f] + x[OMEGA_W + i_r])
+                if side == 0:
+                    brake = controller_tick(loop_l, ctl_l[0], ctl_l[1], ctl_l[2], ctl_l[3],
+                                            ctl_l[4], ctl_l[5], ctl_l[6], ref_l, omega)
+                    command, hosted, commands = ctl_l[6], hosted_l[1], out.commands_left
+                else:
+                    brake = controller_tick(loop_r, ctl_r[0], ctl_r[1], ctl_r[2], ctl_r[3],
+                                            ctl_r[4], ctl_r[5], ctl_r[6], ref_r, omega)
+                    command, hosted, commands = ctl_r[6], hosted_r[1], out.commands_right
+                if not (np.isfinite(command[P_T_REF]) and np.isfinite(brake)):
+                    ints[CI_STATUS] = BAD_COMMAND
+                    ints[CI_DONE] = k
+                    ints[CI_SIDE] = side
+                    floats[CF_LAST_VDC] = last_vdc
+                    return
+                for c in range(n_p):
+                    hosted[c] = command[c]
+                    commands[i, c] = command[c]
+                commands[i, n_p] = brake
+                commands[i, n_p + 1] = brake
+                b = py_min(brake, brake_max) if brake != 0.0 else 0.0
+                brakes[i_f] = b
+                brakes[i_r] = b
         for w in range(4):
             road[RD_BRAKE + w] = brakes[w]
         # 2. the plant's tick
-        rows = samples[k * periods_per_tick:(k + 1) * periods_per_tick]
+        rows = out.samples[i * periods_per_tick:(i + 1) * periods_per_tick]
         finite = kernel.advance_tick(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode,
                                      period0 + k * periods_per_tick, periods_per_tick, n_sub,
-                                     ts, periods_per_tick, law_l, state_l, params_l, table_l,
-                                     law_r, state_r, params_r, table_r, rows)
+                                     ts, periods_per_tick, law_l, hosted_l[0], hosted_l[1],
+                                     hosted_l[2], law_r, hosted_r[0], hosted_r[1], hosted_r[2],
+                                     rows)
         if not finite:
-            status[0] = PLANT_NOT_FINITE
-            status[1] = k
-            return last_vdc
+            ints[CI_STATUS] = PLANT_NOT_FINITE
+            ints[CI_DONE] = k
+            floats[CF_LAST_VDC] = last_vdc
+            return
         last_vdc = rows[periods_per_tick - 1, SM_VDC]
+        tick_out = out.tick_out
         kernel.tick_outputs(x, mp, vp, vehicle_mode, tick_out)
         for w in range(4):
-            wheels_out[k, w] = x[OMEGA_W + w]
-            wheels_out[k, 4 + w] = tick_out[kernel.TO_TORQUE + w]
-        row = states_out[k]
+            out.wheels[i, w] = x[OMEGA_W + w]
+            out.wheels[i, 4 + w] = tick_out[kernel.TO_TORQUE + w]
+        row = out.states[i]
         # t_s, as PeriodRecord.add_state writes it: the tick's end t_ns * 1e-9 (an integer
         # below 2^53 converts exactly, so the product is Python's)
-        row[0] = (t0_ns + tc_ns * (k + 1)) * 1e-9
-        for c in range(state_slots.size):
-            row[1 + c] = x[state_slots[c]]
-        row[1 + computed[0]] = last_vdc
-        row[1 + computed[1]] = x[E_CU] + x[E_CU + 1] + x[E_CU + 2] + x[E_CU + 3]
-        row[1 + computed[2]] = tick_out[kernel.TO_MAGNETIC]
-        row[1 + computed[3]] = tick_out[kernel.TO_KINETIC]
-        row[1 + computed[4]] = tick_out[kernel.TO_KINETIC_BODY]
-        row[1 + computed[5]] = tick_out[kernel.TO_DC_LINK]
-        row[1 + computed[6]] = overruns
-        base = 1 + state_slots.size
-        for i in range(n_sl):
-            row[base + i] = state_l[i]
-        for i in range(state_r.size):
-            row[base + n_sl + i] = state_r[i]
-    status[0] = DONE
-    status[1] = n_ticks
-    return last_vdc
+        row[0] = (ints[CI_T0] + tc_ns * (i + 1)) * 1e-9
+        state_row(x, last_vdc, tick_out, floats[CF_OVERRUNS], row[1:1 + N_STATE_CHANNELS])
+        base = 1 + N_STATE_CHANNELS
+        for c in range(n_sl):
+            row[base + c] = hosted_l[0][c]
+        for c in range(hosted_r[0].size):
+            row[base + n_sl + c] = hosted_r[0][c]
+    ints[CI_STATUS] = DONE
+    ints[CI_DONE] = ints[CI_N]
+    floats[CF_LAST_VDC] = last_vdc
 
 
 #: Where a value of the runner's tick frame comes from (:class:`TickFrames`): per tick k,
@@ -264,117 +270,126 @@ class TickFrames:
 
 
 def unsupported(controllers: dict[str, InverterController]) -> str | None:
-    """Why these controllers cannot run in the compiled tick (None: they can): a flux strategy
-    other than the rated flux (it runs in Python), or a speed loop without a compiled form."""
+    """Why these controllers run in Python before each compiled tick (None: they run inside
+    it): a speed loop without a compiled form."""
     for side, c in controllers.items():
-        if c.flux is not None:
-            return f'the {c.p.flux.strategy} flux strategy runs in Python'
-        if getattr(c.speed_loop, 'compiled', None) is None or c.speed_loop.compiled() is None:
+        if c.compiled() is None:
             return (f'the {c.p.speed_controller} speed controller of the {side} inverter has no '
                     'compiled form')
     return None
 
 
-#: Where the arguments of :func:`advance_ticks` that change between calls are.
-_PARAMETERS = list(inspect.signature(advance_ticks.py_func).parameters)
-_A_PERIOD, _A_OMEGA_REF, _A_LAST_VDC = (_PARAMETERS.index(p) for p in
-                                         ('period0', 'omega_ref_l', 'last_vdc'))
+#: A compiled controller's arrays where a side's controller runs in Python (never called).
+def _placeholder(params: np.ndarray) -> tuple:
+    loop = CompiledSpeedLoop(pi_step, np.zeros(1), np.zeros(N_PI), np.zeros(0))
+    return loop, (loop.state, loop.params, loop.table, np.zeros(0), np.zeros(0),
+                  np.zeros(N_CONSTS), params)
 
 
 class CompiledTick:
-    """The arrays of :func:`advance_ticks` for one run: the plant host's, the controllers'
-    (fresh, as the runner builds them), and outputs for ``ticks_per_call`` ticks."""
+    """:func:`advance_ticks` for one run: the plant host's arrays, the controllers' (fresh, as
+    the runner builds them), and outputs for ``ticks_per_call`` ticks (a vehicle period).
+    ``external``: a controller has no compiled form; each tick's commands then come from
+    Python (:meth:`set_command`) and a call advances one tick."""
 
     def __init__(self, host: PlantHost, controllers: dict[str, InverterController],
                  ticks_per_call: int) -> None:
-        why = unsupported(controllers)
-        if why is not None:
-            raise ValueError(f'the compiled tick cannot run these controllers: {why}')
         self.host = host
         self.controllers = controllers
         plant = host.plant
         sim = plant.params.sim
-        self._loops = {s: controllers[s].speed_loop.compiled() for s in SIDES}
         laws = [host.laws[s] for s in SIDES]
+        if any(law is None for law in laws):
+            raise ValueError('the compiled tick needs the host\'s laws (PlantHost.prepare)')
         for side, law in zip(SIDES, laws):
             law.check_table(controllers[side].law.params)     # once: the table never changes
+        self.external = unsupported(controllers) is not None
+        self._controllers = {}
+        for side in SIDES:
+            c = controllers[side].compiled()
+            if c is None or self.external:
+                self._controllers[side] = _placeholder(controllers[side].law.params)
+            else:
+                self._controllers[side] = (c.loop, (c.loop.state, c.loop.params, c.loop.table,
+                                                    c.flux_state, c.flux_params, c.consts,
+                                                    c.params))
         n_p = laws[0].params.size
         self.n_ticks = ticks_per_call
-        n_cmd = n_p + 2
-        self.commands = {s: np.zeros((ticks_per_call, n_cmd)) for s in SIDES}
-        self.wheels = np.zeros((ticks_per_call, 8))
-        n_state = 1 + _N_CHANNELS + laws[0].state.size + laws[1].state.size
-        self.states = np.zeros((ticks_per_call, n_state))
-        self.samples = np.zeros((ticks_per_call * sim.periods_per_tick, N_SAMPLE))
-        self._tick_out = np.zeros(kernel.N_TICK_OUT)
-        self.status = np.zeros(3, dtype=np.int64)
-        self._side_consts = np.array([controllers['left']._limit_n_m,
-                                      controllers['left']._gear,
-                                      controllers['right']._limit_n_m,
-                                      controllers['right']._gear,
-                                      plant.params.vehicle.brake_torque_max_n_m])
+        n_state = 1 + N_STATE_CHANNELS + laws[0].state.size + laws[1].state.size
+        self.out = TickOutputs(
+            np.zeros((ticks_per_call * sim.periods_per_tick, N_SAMPLE)),
+            np.zeros((ticks_per_call, n_p + 2)), np.zeros((ticks_per_call, n_p + 2)),
+            np.zeros((ticks_per_call, 8)), np.zeros((ticks_per_call, n_state)), host.tick_out)
+        self.commands = {'left': self.out.commands_left, 'right': self.out.commands_right}
+        self.ints = np.zeros(N_CALL_INTS, dtype=np.int64)
+        self.floats = np.zeros(N_CALL_FLOATS)
+        self.ints[CI_EXTERNAL] = int(self.external)
         index = {w: i for i, w in enumerate(WHEEL_NAMES)}
         self._wheels_of_side = np.array([index[w] for s in SIDES for w in SIDE_WHEELS[s]],
                                         dtype=np.int64)
-        self._slots = np.ascontiguousarray(STATE_SLOTS, dtype=np.int64)
-        self._computed = np.array(COMPUTED_CHANNELS, dtype=np.int64)
+        self._sim = (plant.vehicle_mode, sim.substeps_per_period, sim.ts_s,
+                     sim.periods_per_tick, plant.params.vehicle.brake_torque_max_n_m)
+        self._args = None
         self._entry = None
 
     def compile(self, driver: list[float]) -> None:
         """Compile :func:`advance_ticks` for this run's laws and loops now (no tick is run),
         so that the first vehicle period runs at full speed."""
-        self.advance(0, driver, (0.0, 0.0), (0.0, 0.0), 0, 0)
+        self.start_period(driver, (0.0, 0.0), (0.0, 0.0), 0, 0)
+        self.advance(0, 0)
 
-    def advance(self, n_ticks: int, driver: list[float], ref_left: tuple[float, float],
-                ref_right: tuple[float, float], t0_ns: int, tc_ns: int) -> tuple[int, int]:
-        """Up to ``n_ticks`` (<= ticks_per_call) ticks with the road of ``driver`` and the
-        sides' (wheel speed reference, rate) of the vehicle period that starts at ``t0_ns``
-        with the first; returns (status, ticks done): the outputs' first rows hold those
-        ticks."""
+    def start_period(self, driver: list[float], ref_left: tuple[float, float],
+                     ref_right: tuple[float, float], t0_ns: int, tc_ns: int) -> None:
+        """A vehicle period starts at ``t0_ns``: the road of ``driver`` and the sides' (wheel
+        speed reference, rate) of the period."""
         host, plant = self.host, self.host.plant
-        sim = plant.params.sim
-        road = plant._road_array(host.road(driver))
-        n = min(n_ticks, self.n_ticks)
-        if self._entry is None:
+        arrays = plant.arrays(host.road(driver))
+        if self._args is None:
+            (loop_l, ctl_l), (loop_r, ctl_r) = self._controllers['left'], \
+                self._controllers['right']
             left, right = host.laws['left'], host.laws['right']
-            ll, lr = self._loops['left'], self._loops['right']
-            # the call's arguments; only those at _A_PERIOD, _A_OMEGA_REF (+0 .. +3) and
-            # _A_LAST_VDC (+0 .. +4) change from call to call
-            self._args = [
-                plant.state, plant.switch_state, plant._mp, plant._vp, plant._soc_bp,
-                plant._ocv, road, plant._vehicle_mode, plant.period_index,
-                sim.substeps_per_period, sim.ts_s, sim.periods_per_tick, left.fn, left.state,
-                left.params, left.table, right.fn, right.state, right.params, right.table,
-                ll.fn, ll.state, ll.params, ll.table, lr.fn, lr.state, lr.params, lr.table,
-                self.controllers['left'].law.params, self.controllers['right'].law.params,
-                self._side_consts, self._wheels_of_side, plant.brake_torque_n_m,
-                ref_left[0], ref_right[0], ref_left[1], ref_right[1], self._slots,
-                self._computed, host._last_vdc,
-                float(host.pacing_overruns), n, t0_ns, tc_ns, self.samples,
-                self.commands['left'], self.commands['right'], self.wheels, self.states,
-                self._tick_out, self.status]
-            # the dispatcher's typing of 51 arguments costs ~50 us a call: once per run
+            self._args = (arrays, self._sim, left.fn, (left.state, left.params, left.table),
+                          right.fn, (right.state, right.params, right.table), loop_l.fn, ctl_l,
+                          loop_r.fn, ctl_r, self._wheels_of_side, self.ints, self.floats,
+                          self.out)
+        self.ints[CI_T0] = t0_ns
+        self.ints[CI_TC] = tc_ns
+        self.floats[CF_REF_L], self.floats[CF_RATE_L] = ref_left
+        self.floats[CF_REF_R], self.floats[CF_RATE_R] = ref_right
+
+    def set_command(self, side: str, tick: int, command: list[float]) -> None:
+        """The command a controller running in Python gave for tick ``tick`` of the period,
+        already set on the host (PlantHost.set_law_command), for the recorded outputs."""
+        self.commands[side][tick, :] = command
+
+    def advance(self, first: int, n_ticks: int) -> tuple[int, int]:
+        """Ticks ``first`` .. ``first + n_ticks - 1`` of the present vehicle period (at most
+        ``ticks_per_call`` in all; one at a time where :attr:`external`); returns (status,
+        ticks done): the outputs' rows ``first`` .. hold those ticks."""
+        if self.external and n_ticks > 1:
+            raise ValueError('with a controller in Python the compiled tick advances one tick '
+                             'per call')
+        if first + n_ticks > self.n_ticks:
+            raise ValueError(f'ticks {first}..{first + n_ticks - 1} are beyond the '
+                             f'{self.n_ticks} ticks of a call')
+        host, plant = self.host, self.host.plant
+        ints, floats = self.ints, self.floats
+        ints[CI_PERIOD] = plant.period_index
+        ints[CI_FIRST] = first
+        ints[CI_N] = n_ticks
+        floats[CF_LAST_VDC] = host.last_vdc_v
+        floats[CF_OVERRUNS] = float(host.pacing_overruns)
+        if self._entry is None:
+            # the dispatcher's typing of the argument tuples costs more than a tick: once
             sig = tuple(numba.typeof(a) for a in self._args)
             advance_ticks.compile(sig)
             self._entry = advance_ticks.overloads[sig].entry_point
-        args = self._args
-        args[_A_PERIOD] = plant.period_index
-        args[_A_OMEGA_REF] = ref_left[0]
-        args[_A_OMEGA_REF + 1] = ref_right[0]
-        args[_A_OMEGA_REF + 2] = ref_left[1]
-        args[_A_OMEGA_REF + 3] = ref_right[1]
-        args[_A_LAST_VDC] = host._last_vdc
-        args[_A_LAST_VDC + 1] = float(host.pacing_overruns)
-        args[_A_LAST_VDC + 2] = n
-        args[_A_LAST_VDC + 3] = t0_ns
-        args[_A_LAST_VDC + 4] = tc_ns
-        host._last_vdc = self._entry(*args)
-        done = int(self.status[1])
-        plant.period_index += done * sim.periods_per_tick
-        if done:    # the last tick's outputs: those of the plant's state now
-            host._out[:] = self._tick_out
-        return int(self.status[0]), done
+        self._entry(*self._args)
+        host.last_vdc_v = float(floats[CF_LAST_VDC])
+        done = int(ints[CI_DONE])
+        plant.period_index += done * plant.params.sim.periods_per_tick
+        return int(ints[CI_STATUS]), done
 
     def stopped_side(self) -> str:
         """The side the last call stopped at (SPEED_ERROR, BAD_COMMAND)."""
-        return SIDES[int(self.status[2])]
+        return SIDES[int(self.ints[CI_SIDE])]
