@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 
-from ev_common.jit import jit
+from ev_common.jit import jit, jit_inline
 from ev_common.switching import (  # noqa: F401  (re-exported: the plant's inverter model)
     SQRT3,
     VECTOR_SWITCHES,
@@ -24,6 +24,7 @@ from ev_common.switching import (  # noqa: F401  (re-exported: the plant's inver
     vector_index,
     vector_voltage,
 )
+from ev_plant.layout import VP_INV_ON, VP_INV_RCE, VP_INV_RF, VP_INV_VCE0, VP_INV_VF0
 
 
 @jit
@@ -85,3 +86,16 @@ def commutation_energy(s_old, s_new, i, v_dc, e_on, e_off, e_rec, i_ref, v_ref):
     to_igbt = (s_new == 1) == (i > 0.0)
     e_ref = e_on + e_rec if to_igbt else e_off
     return e_ref * abs(i) / i_ref * v_dc / v_ref
+
+
+@jit_inline
+def inverter_voltage(sa, sb, sc, v_dc, i_alpha, i_beta, vp):
+    """(v_alpha, v_beta, conduction loss W) that one inverter applies in state (S_a, S_b, S_c)
+    to the motors whose summed alpha-beta current (A) is (i_alpha, i_beta): ideal switches
+    (:func:`alpha_beta_voltage`, no loss), or the devices' drops of
+    :func:`lossy_alpha_beta_voltage` where the loss model is on (``vp[VP_INV_ON]``)."""
+    if vp[VP_INV_ON] > 0.0:
+        return lossy_alpha_beta_voltage(sa, sb, sc, v_dc, i_alpha, i_beta, vp[VP_INV_VCE0],
+                                        vp[VP_INV_RCE], vp[VP_INV_VF0], vp[VP_INV_RF])
+    v_alpha, v_beta = alpha_beta_voltage(sa, sb, sc, v_dc)
+    return v_alpha, v_beta, 0.0

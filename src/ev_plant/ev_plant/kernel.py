@@ -24,23 +24,17 @@ import math
 import numpy as np
 
 from ev_common.jit import jit, jit_inline, jit_law_host, jit_nrt
-from ev_plant.battery import open_circuit_voltage
+from ev_plant.battery import dc_bus_derivative, open_circuit_voltage
 from ev_plant.inverter import (
-    alpha_beta_voltage,
     commutation_energy,
     dc_current,
-    lossy_alpha_beta_voltage,
+    inverter_voltage,
     phase_currents,
     vector_index,
 )
-from ev_plant.layout import (
-    AX_FILT,
+from ev_plant.layout import (  # noqa: F401  (N_WORK, WK_N re-exported)
     AY_FILT,
-    DISTANCE,
-    E_BATT_LOSS,
     E_BRAKE,
-    E_CHEM,
-    E_CU,
     E_EXT,
     E_FE,
     E_FRICTION,
@@ -53,13 +47,8 @@ from ev_plant.layout import (
     E_TERM_NET,
     E_TERM_OUT,
     E_TYRE,
-    HEADING,
-    MP_F,
     MP_J,
     MP_P,
-    MP_RR,
-    MP_RS,
-    MP_RW,
     MS_MOTOR,
     MS_T,
     MS_VDC,
@@ -67,22 +56,13 @@ from ev_plant.layout import (
     N_COMM,
     N_MEAS,
     N_STATE,
+    N_WORK,
     OMEGA_W,
     P_FE,
     P_SW,
-    POS_X,
-    POS_Y,
     PSI,
     Q_DC,
     Q_VC,
-    RD_BRAKE,
-    RD_COS_GRADE,
-    RD_COS_STEER,
-    RD_EXT_TORQUE,
-    RD_SIN_GRADE,
-    RD_SIN_STEER,
-    RD_TYRE,
-    RD_WIND,
     SM_I_ALPHA,
     SM_I_BETA,
     SM_I_DC,
@@ -99,48 +79,24 @@ from ev_plant.layout import (
     TH_FE,
     V_C,
     V_DC_MEAN,
-    VP_BRAKE_W,
     VP_C_DC,
-    VP_CAP_AS,
-    VP_CF,
-    VP_CR,
     VP_GEAR,
     VP_INV_EOFF,
     VP_INV_EON,
     VP_INV_EREC,
     VP_INV_IREF,
     VP_INV_ON,
-    VP_INV_RCE,
-    VP_INV_RF,
-    VP_INV_VCE0,
-    VP_INV_VF0,
     VP_INV_VREF,
     VP_IZ,
-    VP_L,
-    VP_LF,
     VP_MASS,
-    VP_RB,
-    VP_TAU_LT,
-    VP_TRACK,
-    VP_V_FLOOR,
     VX,
     VY,
+    WK_I,
+    WK_N,
     YAW_RATE,
 )
-from ev_plant.mechanics import (
-    longitudinal_slip,
-    magic_formula,
-    normal_loads,
-    road_load,
-    smooth_sign,
-    wheel_inertia,
-)
-from ev_plant.motor import currents, flux_derivative, iron_loss_power
-
-#: Work array: 16 currents (4 per motor: i_s alpha, beta, i_r alpha, beta), 4 normal loads.
-WK_I = 0
-WK_N = 16
-N_WORK = 20
+from ev_plant.mechanics import shafts_derivative, vehicle_derivative, wheel_inertia
+from ev_plant.motor import currents, iron_loss_power, motors_derivative
 
 
 @jit_inline
@@ -178,177 +134,46 @@ def electrical_outputs(x, sw, mp, vp, soc_bp, ocv_v, wk):
 
 @jit
 def derivative(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, dx, wk):
-    """dx/dt of the whole plant (layout of :mod:`ev_plant.layout`) for switching state ``sw``.
+    """dx/dt of the whole plant (layout of :mod:`ev_plant.layout`) for switching state ``sw``:
+    the parts' own derivatives, each in its module and inlined here by the compiler
+    (ev_plant.inverter.inverter_voltage, ev_plant.motor.motors_derivative,
+    ev_plant.mechanics.shafts_derivative or vehicle_derivative, ev_plant.battery.
+    dc_bus_derivative), joined by the currents they share (``wk``) and the powers they return.
 
     Besides the physical states it integrates the energy counters, so that the energy balance
     battery = losses + work + stored-energy change can be checked on the result.
     """
     i_dc_l, i_dc_r, v_dc, ocv = electrical_outputs(x, sw, mp, vp, soc_bp, ocv_v, wk)
-    i_bat = (ocv - v_dc) / vp[VP_RB]
-    p_cond = 0.0
-    if vp[VP_INV_ON] > 0.0:
-        # each inverter's leg currents are the sums of its two motors' (fl + rl, fr + rr)
-        val, vbl, p_l = lossy_alpha_beta_voltage(
-            sw[0], sw[1], sw[2], v_dc, wk[WK_I] + wk[WK_I + 8], wk[WK_I + 1] + wk[WK_I + 9],
-            vp[VP_INV_VCE0], vp[VP_INV_RCE], vp[VP_INV_VF0], vp[VP_INV_RF])
-        var, vbr, p_r = lossy_alpha_beta_voltage(
-            sw[3], sw[4], sw[5], v_dc, wk[WK_I + 4] + wk[WK_I + 12],
-            wk[WK_I + 5] + wk[WK_I + 13],
-            vp[VP_INV_VCE0], vp[VP_INV_RCE], vp[VP_INV_VF0], vp[VP_INV_RF])
-        p_cond = p_l + p_r
-    else:
-        val, vbl = alpha_beta_voltage(sw[0], sw[1], sw[2], v_dc)
-        var, vbr = alpha_beta_voltage(sw[3], sw[4], sw[5], v_dc)
-    gear = vp[VP_GEAR]
-    te0 = te1 = te2 = te3 = 0.0
-    p_cu = 0.0
-    p_fric = 0.0
-    p_ext = 0.0
-    p_brake = 0.0
-    w_brake = vp[VP_BRAKE_W]
-    for m in range(4):
-        b = PSI + 4 * m
-        isa, isb = wk[WK_I + 4 * m], wk[WK_I + 4 * m + 1]
-        ira, irb = wk[WK_I + 4 * m + 2], wk[WK_I + 4 * m + 3]
-        va, vb = (val, vbl) if m % 2 == 0 else (var, vbr)
-        omega_m = gear * x[OMEGA_W + m]
-        d = flux_derivative(x[b], x[b + 1], x[b + 2], x[b + 3], isa, isb, ira, irb, va, vb,
-                            omega_m, mp[m])
-        dx[b], dx[b + 1], dx[b + 2], dx[b + 3] = d[0], d[1], d[2], d[3]
-        # four scalars, not work-array slots, so that the compiler can keep them in registers
-        if m == 0:
-            te0 = d[4]
-        elif m == 1:
-            te1 = d[4]
-        elif m == 2:
-            te2 = d[4]
-        else:
-            te3 = d[4]
-        p_cu_m = 1.5 * (mp[m, MP_RS] * (isa * isa + isb * isb)
-                        + mp[m, MP_RR] * (ira * ira + irb * irb))
-        dx[E_CU + m] = p_cu_m
-        p_cu += p_cu_m
-
-    torque = (te0, te1, te2, te3)
-
-    cg, sg, wind = road[RD_COS_GRADE], road[RD_SIN_GRADE], road[RD_WIND]
+    # each inverter's leg currents are the sums of its two motors' (fl + rl, fr + rr)
+    val, vbl, p_l = inverter_voltage(sw[0], sw[1], sw[2], v_dc, wk[WK_I] + wk[WK_I + 8],
+                                     wk[WK_I + 1] + wk[WK_I + 9], vp)
+    var, vbr, p_r = inverter_voltage(sw[3], sw[4], sw[5], v_dc,
+                                     wk[WK_I + 4] + wk[WK_I + 12],
+                                     wk[WK_I + 5] + wk[WK_I + 13], vp)
+    torque, _p_cu = motors_derivative(x, mp, vp, (val, vbl), (var, vbr), wk, dx)
     # body states (VX .. AY_FILT) stand still unless the vehicle branch sets them
     for k in range(VX, AY_FILT + 1):
         dx[k] = 0.0
-    p_road = 0.0
-    p_grade = 0.0
-    p_tyre = 0.0
     if vehicle_mode == 0:
-        s_mean = 0.0
-        for i in range(4):
-            w = x[OMEGA_W + i]
-            r_w = mp[i, MP_RW]
-            v_i = r_w * w
-            f_rr, f_wind, f_g = road_load(v_i, cg, sg, wind, vp)
-            t_load = r_w * (f_rr + f_wind + f_g) * 0.25
-            f_visc = gear * gear * mp[i, MP_F]
-            t_ext = road[RD_EXT_TORQUE + i]
-            t_brake = road[RD_BRAKE + i] * smooth_sign(w / w_brake)
-            dx[OMEGA_W + i] = (gear * torque[i] - f_visc * w - t_load + t_ext - t_brake) \
-                / wheel_inertia(vp, mp[i, MP_J])
-            p_fric += f_visc * w * w
-            p_brake += t_brake * w
-            p_road += 0.25 * (f_rr + f_wind) * v_i
-            p_grade += 0.25 * f_g * v_i
-            p_ext += t_ext * w
-            s_mean += 0.25 * v_i
-        dx[DISTANCE] = s_mean
+        p_fric, p_brake, p_road, p_grade, p_tyre, p_ext = shafts_derivative(
+            x, torque, mp, vp, road, dx)
     else:
-        vx, vy, r = x[VX], x[VY], x[YAW_RATE]
-        normal_loads(x[AX_FILT], x[AY_FILT], cg, sg, vp, wk[WK_N:WK_N + 4])
-        cd, sd = road[RD_COS_STEER], road[RD_SIN_STEER]
-        lf = vp[VP_LF]
-        lr = vp[VP_L] - lf
-        half_d = 0.5 * vp[VP_TRACK]
-        v_floor = vp[VP_V_FLOOR]
-        fbx_sum = 0.0
-        fby_sum = 0.0
-        mz = 0.0
-        for i in range(4):
-            front = i < 2
-            xi = lf if front else -lr
-            yi = -half_d if i % 2 == 0 else half_d
-            vxi = vx - r * yi
-            vyi = vy + r * xi
-            if front:
-                u = vxi * cd + vyi * sd
-                wl = -vxi * sd + vyi * cd
-                c_alpha = vp[VP_CF]
-            else:
-                u = vxi
-                wl = vyi
-                c_alpha = vp[VP_CR]
-            w = x[OMEGA_W + i]
-            r_w = mp[i, MP_RW]
-            s = r_w * w
-            n_i = wk[WK_N + i]
-            tb = RD_TYRE + 4 * i
-            lam = longitudinal_slip(s, u, v_floor)
-            fx = n_i * magic_formula(lam, road[tb], road[tb + 1], road[tb + 2], road[tb + 3])
-            alpha = math.atan(wl / max(abs(u), v_floor))
-            dn = road[tb + 2] * n_i
-            fy = -dn * smooth_sign(c_alpha * alpha / dn) if dn > 0.0 else 0.0
-            if front:
-                fbx = fx * cd - fy * sd
-                fby = fx * sd + fy * cd
-            else:
-                fbx = fx
-                fby = fy
-            fbx_sum += fbx
-            fby_sum += fby
-            mz += xi * fby - yi * fbx
-            f_visc = gear * gear * mp[i, MP_F]
-            t_ext = road[RD_EXT_TORQUE + i]
-            t_brake = road[RD_BRAKE + i] * smooth_sign(w / w_brake)
-            dx[OMEGA_W + i] = (gear * torque[i] - f_visc * w - r_w * fx + t_ext - t_brake) \
-                / wheel_inertia(vp, mp[i, MP_J])
-            p_fric += f_visc * w * w
-            p_brake += t_brake * w
-            p_tyre += fx * (s - u) - fy * wl
-            p_ext += t_ext * w
-        f_rr, f_wind, f_g = road_load(vx, cg, sg, wind, vp)
-        mass = vp[VP_MASS]
-        ax = (fbx_sum - f_rr - f_wind - f_g) / mass
-        ay = fby_sum / mass
-        dx[VX] = ax + vy * r
-        dx[VY] = ay - vx * r
-        dx[YAW_RATE] = mz / vp[VP_IZ]
-        psi = x[HEADING]
-        dx[POS_X] = vx * math.cos(psi) - vy * math.sin(psi)
-        dx[POS_Y] = vx * math.sin(psi) + vy * math.cos(psi)
-        dx[HEADING] = r
-        dx[DISTANCE] = vx
-        tau = vp[VP_TAU_LT]
-        dx[AX_FILT] = (ax - x[AX_FILT]) / tau
-        dx[AY_FILT] = (ay - x[AY_FILT]) / tau
-        p_road = (f_rr + f_wind) * vx
-        p_grade = f_g * vx
-
-    p_term = v_dc * i_bat
-    dx[SOC] = -i_bat / vp[VP_CAP_AS]
-    dx[E_CHEM] = ocv * i_bat
-    dx[E_BATT_LOSS] = vp[VP_RB] * i_bat * i_bat
+        p_fric, p_brake, p_road, p_grade, p_tyre, p_ext = vehicle_derivative(
+            x, torque, mp, vp, road, wk, dx)
+    # the period's commutation energy is drawn from the DC link at constant power P_SW
+    # and the motors' iron loss at constant power P_FE over the tick
+    p_sw = x[P_SW] + x[P_SW + 1]
+    dc_bus_derivative(x, ocv, i_dc_l, i_dc_r, p_sw + x[P_FE], vp, dx)
     dx[E_FRICTION] = p_fric
     dx[E_ROAD] = p_road
     dx[E_GRADE] = p_grade
     dx[E_TYRE] = p_tyre
-    dx[E_TERM_NET] = p_term
     dx[Q_DC] = i_dc_l
     dx[Q_DC + 1] = i_dc_r
     dx[E_EXT] = p_ext
     dx[V_DC_MEAN] = 0.0
     dx[E_BRAKE] = p_brake
-    # the period's commutation energy is drawn from the DC link at constant power P_SW
-    # and the motors' iron loss at constant power P_FE over the tick
-    p_sw = x[P_SW] + x[P_SW + 1]
-    dx[V_C] = (i_bat - i_dc_l - i_dc_r - (p_sw + x[P_FE]) / v_dc) / vp[VP_C_DC]
-    dx[Q_VC] = v_dc
-    dx[E_INV_COND] = p_cond
+    dx[E_INV_COND] = p_l + p_r
     dx[E_INV_SW] = p_sw
     dx[P_SW] = 0.0
     dx[P_SW + 1] = 0.0

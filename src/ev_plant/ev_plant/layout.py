@@ -141,3 +141,9 @@ N_SAMPLE = 36
 
 assert len(SAMPLE_FIELDS) == N_SAMPLE
 assert SAMPLE_INDEX['v_dc_v'] == SM_VDC and SAMPLE_INDEX['vector_left'] == SM_VECTOR
+
+#: The kernel's work array, shared by its parts within one derivative: 16 currents (4 per
+#: motor: i_s alpha, beta, i_r alpha, beta), then the 4 normal loads (N) of vehicle mode.
+WK_I = 0
+WK_N = 16
+N_WORK = 20

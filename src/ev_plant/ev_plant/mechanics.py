@@ -45,9 +45,27 @@ import math
 
 import numpy as np
 
-from ev_common.jit import jit
+from ev_common.jit import jit, jit_inline
 from ev_plant.layout import (
+    AX_FILT,
+    AY_FILT,
+    DISTANCE,
+    HEADING,
+    MP_F,
+    MP_J,
+    MP_RW,
     N_VP,
+    OMEGA_W,
+    POS_X,
+    POS_Y,
+    RD_BRAKE,
+    RD_COS_GRADE,
+    RD_COS_STEER,
+    RD_EXT_TORQUE,
+    RD_SIN_GRADE,
+    RD_SIN_STEER,
+    RD_TYRE,
+    RD_WIND,
     VP_AREA,
     VP_BRAKE_W,
     VP_C_DC,
@@ -79,6 +97,10 @@ from ev_plant.layout import (
     VP_TRACK,
     VP_V_FLOOR,
     VP_V_ROLL,
+    VX,
+    VY,
+    WK_N,
+    YAW_RATE,
 )
 from ev_plant.params import GRAVITY_M_PER_S2, BatteryParams, InverterLossParams, VehicleParams
 
@@ -178,3 +200,116 @@ def normal_loads(ax, ay, cos_grade, sin_grade, vp, out):
 def wheel_inertia(vp, j_motor):
     """J_eq = J_wheel + G^2 J_motor (kg m^2), inertia seen at the wheel."""
     return vp[VP_JW] + vp[VP_GEAR] ** 2 * j_motor
+
+
+@jit_inline
+def shafts_derivative(x, torque, mp, vp, road, dx):
+    """dx/dt of the four shafts in ``motor_only`` mode (module docstring): J_eq d omega/dt =
+    G T_e - G^2 f omega - T_load + T_ext - T_brake, a quarter of the road load per wheel at its
+    own surface speed, ``torque`` the motors' (N m). Writes the wheel speeds' and the mean
+    surface speed's derivatives. Returns the powers (W) of viscous friction, friction brakes,
+    rolling and aero drag, grade, tyre slip (none here) and the external torques."""
+    cg, sg, wind = road[RD_COS_GRADE], road[RD_SIN_GRADE], road[RD_WIND]
+    gear = vp[VP_GEAR]
+    w_brake = vp[VP_BRAKE_W]
+    p_fric = p_brake = p_road = p_grade = p_ext = 0.0
+    s_mean = 0.0
+    for i in range(4):
+        w = x[OMEGA_W + i]
+        r_w = mp[i, MP_RW]
+        v_i = r_w * w
+        f_rr, f_wind, f_g = road_load(v_i, cg, sg, wind, vp)
+        t_load = r_w * (f_rr + f_wind + f_g) * 0.25
+        f_visc = gear * gear * mp[i, MP_F]
+        t_ext = road[RD_EXT_TORQUE + i]
+        t_brake = road[RD_BRAKE + i] * smooth_sign(w / w_brake)
+        dx[OMEGA_W + i] = (gear * torque[i] - f_visc * w - t_load + t_ext - t_brake) \
+            / wheel_inertia(vp, mp[i, MP_J])
+        p_fric += f_visc * w * w
+        p_brake += t_brake * w
+        p_road += 0.25 * (f_rr + f_wind) * v_i
+        p_grade += 0.25 * f_g * v_i
+        p_ext += t_ext * w
+        s_mean += 0.25 * v_i
+    dx[DISTANCE] = s_mean
+    return p_fric, p_brake, p_road, p_grade, 0.0, p_ext
+
+
+@jit_inline
+def vehicle_derivative(x, torque, mp, vp, road, wk, dx):
+    """dx/dt of the wheels, the tyres' load transfer and the 3-DOF body in ``vehicle`` mode
+    (module docstring), ``torque`` the motors' (N m); ``wk[WK_N:WK_N + 4]`` takes the normal
+    loads. Returns the powers (W) of viscous friction, friction brakes, rolling and aero drag,
+    grade, tyre slip (longitudinal and lateral) and the external torques."""
+    cg, sg, wind = road[RD_COS_GRADE], road[RD_SIN_GRADE], road[RD_WIND]
+    gear = vp[VP_GEAR]
+    w_brake = vp[VP_BRAKE_W]
+    p_fric = p_brake = p_tyre = p_ext = 0.0
+    vx, vy, r = x[VX], x[VY], x[YAW_RATE]
+    normal_loads(x[AX_FILT], x[AY_FILT], cg, sg, vp, wk[WK_N:WK_N + 4])
+    cd, sd = road[RD_COS_STEER], road[RD_SIN_STEER]
+    lf = vp[VP_LF]
+    lr = vp[VP_L] - lf
+    half_d = 0.5 * vp[VP_TRACK]
+    v_floor = vp[VP_V_FLOOR]
+    fbx_sum = 0.0
+    fby_sum = 0.0
+    mz = 0.0
+    for i in range(4):
+        front = i < 2
+        xi = lf if front else -lr
+        yi = -half_d if i % 2 == 0 else half_d
+        vxi = vx - r * yi
+        vyi = vy + r * xi
+        if front:
+            u = vxi * cd + vyi * sd
+            wl = -vxi * sd + vyi * cd
+            c_alpha = vp[VP_CF]
+        else:
+            u = vxi
+            wl = vyi
+            c_alpha = vp[VP_CR]
+        w = x[OMEGA_W + i]
+        r_w = mp[i, MP_RW]
+        s = r_w * w
+        n_i = wk[WK_N + i]
+        tb = RD_TYRE + 4 * i
+        lam = longitudinal_slip(s, u, v_floor)
+        fx = n_i * magic_formula(lam, road[tb], road[tb + 1], road[tb + 2], road[tb + 3])
+        alpha = math.atan(wl / max(abs(u), v_floor))
+        dn = road[tb + 2] * n_i
+        fy = -dn * smooth_sign(c_alpha * alpha / dn) if dn > 0.0 else 0.0
+        if front:
+            fbx = fx * cd - fy * sd
+            fby = fx * sd + fy * cd
+        else:
+            fbx = fx
+            fby = fy
+        fbx_sum += fbx
+        fby_sum += fby
+        mz += xi * fby - yi * fbx
+        f_visc = gear * gear * mp[i, MP_F]
+        t_ext = road[RD_EXT_TORQUE + i]
+        t_brake = road[RD_BRAKE + i] * smooth_sign(w / w_brake)
+        dx[OMEGA_W + i] = (gear * torque[i] - f_visc * w - r_w * fx + t_ext - t_brake) \
+            / wheel_inertia(vp, mp[i, MP_J])
+        p_fric += f_visc * w * w
+        p_brake += t_brake * w
+        p_tyre += fx * (s - u) - fy * wl
+        p_ext += t_ext * w
+    f_rr, f_wind, f_g = road_load(vx, cg, sg, wind, vp)
+    mass = vp[VP_MASS]
+    ax = (fbx_sum - f_rr - f_wind - f_g) / mass
+    ay = fby_sum / mass
+    dx[VX] = ax + vy * r
+    dx[VY] = ay - vx * r
+    dx[YAW_RATE] = mz / vp[VP_IZ]
+    psi = x[HEADING]
+    dx[POS_X] = vx * math.cos(psi) - vy * math.sin(psi)
+    dx[POS_Y] = vx * math.sin(psi) + vy * math.cos(psi)
+    dx[HEADING] = r
+    dx[DISTANCE] = vx
+    tau = vp[VP_TAU_LT]
+    dx[AX_FILT] = (ax - x[AX_FILT]) / tau
+    dx[AY_FILT] = (ay - x[AY_FILT]) / tau
+    return p_fric, p_brake, (f_rr + f_wind) * vx, f_g * vx, p_tyre, p_ext

@@ -19,8 +19,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ev_common.jit import jit, jit_nrt
+from ev_common.jit import jit, jit_inline, jit_nrt
 from ev_plant.layout import (
+    E_CU,
     MP_DET,
     MP_F,
     MP_J,
@@ -34,6 +35,10 @@ from ev_plant.layout import (
     MP_RS,
     MP_RW,
     N_MP,
+    OMEGA_W,
+    PSI,
+    VP_GEAR,
+    WK_I,
 )
 from ev_plant.params import MotorParams
 
@@ -87,6 +92,40 @@ def iron_loss_power(psa, psb, f_hz, mp):
     """Iron loss (W) of one motor: P_fe = (k_h |f| + k_e f^2) |psi_s|^2 (MotorParams.
     iron_loss_w), f the stator (fundamental) frequency in Hz, psi_s the stator flux (Wb)."""
     return (mp[MP_KH] * abs(f_hz) + mp[MP_KE] * f_hz * f_hz) * (psa * psa + psb * psb)
+
+
+@jit_inline
+def motors_derivative(x, mp, vp, v_l, v_r, wk, dx):
+    """The four motors' share of dx/dt: their flux derivatives (:func:`flux_derivative`) and
+    copper-loss integrals 1.5 (R_s |i_s|^2 + R_r |i_r|^2), with the currents that the kernel
+    left in ``wk[WK_I:]``. Motors fl and rl (0, 2) see the left inverter's alpha-beta voltage
+    ``v_l`` (V), fr and rr (1, 3) the right one's ``v_r``; the shaft speed is G omega_wheel.
+    Returns the four torques (N m) and the copper loss (W)."""
+    gear = vp[VP_GEAR]
+    te0 = te1 = te2 = te3 = 0.0
+    p_cu = 0.0
+    for m in range(4):
+        b = PSI + 4 * m
+        isa, isb = wk[WK_I + 4 * m], wk[WK_I + 4 * m + 1]
+        ira, irb = wk[WK_I + 4 * m + 2], wk[WK_I + 4 * m + 3]
+        va, vb = v_l if m % 2 == 0 else v_r
+        d = flux_derivative(x[b], x[b + 1], x[b + 2], x[b + 3], isa, isb, ira, irb, va, vb,
+                            gear * x[OMEGA_W + m], mp[m])
+        dx[b], dx[b + 1], dx[b + 2], dx[b + 3] = d[0], d[1], d[2], d[3]
+        # four scalars, not work-array slots, so that the compiler can keep them in registers
+        if m == 0:
+            te0 = d[4]
+        elif m == 1:
+            te1 = d[4]
+        elif m == 2:
+            te2 = d[4]
+        else:
+            te3 = d[4]
+        p_cu_m = 1.5 * (mp[m, MP_RS] * (isa * isa + isb * isb)
+                        + mp[m, MP_RR] * (ira * ira + irb * irb))
+        dx[E_CU + m] = p_cu_m
+        p_cu += p_cu_m
+    return (te0, te1, te2, te3), p_cu
 
 
 @jit_nrt
