@@ -74,6 +74,8 @@ differential:
       estimator_device_slope_ohm: 0.0
       # 0: the drop jumps with the current's sign (the threshold model as a datasheet gives it)
       estimator_device_knee_a: 0.0
+      # 0: the estimator does not know the inverter's dead time (ideal switching, the paper's)
+      estimator_dead_time_s: 0.0
     # Fuzzy DTC: Table 1 as printed (rules: paper); dtfc_surface_symmetric.npz is the
     # symmetric form that conventional DTC uses (python -m ev_controllers.fuzzy rebuilds both).
     dtfc:

@@ -68,9 +68,10 @@ plant:
       # battery sees the period-mean current, the capacitor the 20 kHz ripple; 1 / (R_b C)
       # = 4000 /s gives h lambda = 0.2 at h = 50 us, well inside RK4's stability limit.
       dc_link_capacitance_f: 0.001
-    # Conduction and switching losses per device of both inverters (ev_plant.params.
-    # InverterLossParams). All zero: ideal switches, the paper's assumption and the rig's
-    # default; ros2_ws/config/inverter_losses.plant.yaml is an overlay with a 1200 V module's.
+    # Conduction and switching losses per device of both inverters and their dead time
+    # (ev_plant.params.InverterLossParams). All zero: ideal switches, the paper's assumption
+    # and the rig's default; ros2_ws/config/inverter_losses.plant.yaml is an overlay with a
+    # 1200 V module's.
     inverter:
       igbt_threshold_v: 0.0
       igbt_slope_ohm: 0.0
@@ -81,6 +82,7 @@ plant:
       recovery_energy_j: 0.0
       reference_current_a: 200.0
       reference_voltage_v: 600.0
+      dead_time_s: 0.0
     sim:
       # Vehicle-control period: the driver and the electronic differential run at this rate
       # (as a vehicle controller does), the inverter controllers hold its reference between.

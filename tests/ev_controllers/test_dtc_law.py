@@ -299,3 +299,61 @@ def test_drop_compensation_keeps_the_estimate_on_the_plants_flux(tmp_path):
         m, _d = analyze(run(r, tmp_path / f'{name}.mcap', progress=False).bag_path)
         err[name] = max(mm.estimator_flux_error_rms_wb for mm in m.motors)
     assert err['off'] > 0.01 and err['on'] < 0.004, err
+
+
+@pytest.mark.parametrize('old,new,i_front,i_rear,per_commutation', [
+    # leg a rises against i_a > 0: v_a0 loses t_d V_dc, v_alpha 2/3 of it
+    (0, 1, (30.0, -15.0, -15.0), (10.0, -5.0, -5.0), (-2.0 / 3.0, 0.0)),
+    # the same rise with i_a < 0: the upper diode takes the current at once, nothing lost
+    (0, 1, (-30.0, 15.0, 15.0), (-10.0, 5.0, 5.0), (0.0, 0.0)),
+    # leg b falls against i_b < 0: v_b0 gains t_d V_dc, v_alpha -1/3, v_beta +1/sqrt(3)
+    (3, 0, (10.0, -30.0, 20.0), (0.0, -10.0, 10.0), (-1.0 / 3.0, 1.0 / math.sqrt(3.0))),
+    # no commutation, no blanking
+    (1, 1, (30.0, -15.0, -15.0), (10.0, -5.0, -5.0), (0.0, 0.0)),
+])
+def test_dead_time_feedforward_adds_the_blanking_closed_form(old, new, i_front, i_rear,
+                                                             per_commutation):
+    """The estimator's dead-time compensation against the closed form of a blanked leg: the
+    pole held by its diode for t_d loses or gains t_d V_dc, with the sign of the leg's
+    current (both motors' summed), and both motors' flux estimates move by its alpha-beta
+    share (1e-12: the same arithmetic)."""
+    law = D.dtc(load_inverter_controller_params().dtc, TS)
+    t_d = 2e-6
+    law.params[D.P_DEAD] = t_d
+    law.state[D.S_STARTED] = 1.0
+    law.state[D.S_VECTOR] = old
+    law.state[D.S_PSI:D.S_PSI + 4] = (0.9, 0.1, 0.8, -0.2)
+    before = law.state[D.S_PSI:D.S_PSI + 4].copy()
+    meas = np.zeros(N_MEAS)
+    meas[MS_VDC] = 600.0
+    meas[MS_MOTOR:MS_MOTOR + 3] = i_front
+    meas[MS_MOTOR + 4:MS_MOTOR + 7] = i_rear
+    D.dead_time_feedforward(law.state, law.params, meas, new)
+    moved = law.state[D.S_PSI:D.S_PSI + 4] - before
+    expected = t_d * 600.0 * np.array(per_commutation * 2)
+    assert moved == pytest.approx(expected, abs=1e-12)
+
+
+def test_dead_time_compensation_keeps_the_estimate_on_the_plants_flux(tmp_path):
+    """The paper route's first 2 s on a plant with a 2 us dead time (ideal devices otherwise):
+    the pure-integrator estimate, not knowing the blanking, is off the plant's flux by more
+    than 0.1 Wb rms (observed 0.19: at a start the dead-time voltage is large against the
+    back-EMF); with the compensation it stays within 0.005 Wb (observed 0.001: the estimator
+    takes the same current sign the plant's blanking does, at the commutation)."""
+    import os
+
+    from ev_common.config import config_dir
+    from ev_rig.analysis import analyze
+    from ev_rig.runner import run
+    from ev_rig.scenario import Scenario, resolve
+    c = config_dir()
+    plant = os.pathsep.join(str(c / f) for f in ('plant.yaml', 'dead_time.plant.yaml'))
+    err = {}
+    for name, files in (('off', ('controllers.yaml',)),
+                        ('on', ('controllers.yaml', 'controllers_dead_time_compensation.yaml'))):
+        ctl = os.pathsep.join(str(c / f) for f in files)
+        r = resolve(Scenario(mechanics='motor_only', duration_s=2.0, plant_params_file=plant,
+                             controllers_file=ctl))
+        m, _d = analyze(run(r, tmp_path / f'{name}.mcap', progress=False).bag_path)
+        err[name] = max(mm.estimator_flux_error_rms_wb for mm in m.motors)
+    assert err['off'] > 0.1 and err['on'] < 0.005, err

@@ -319,6 +319,20 @@ def test_switching_mode_equals_tick_mode_for_each_master_strategy(tmp_path, stra
     assert d.metadata['rig.inverter_controller']['dtc']['master_strategy'] == strategy
 
 
+DEAD_TIME = os.pathsep.join(str(CONFIG / f) for f in (
+    'plant.yaml', 'inverter_losses.plant.yaml', 'dead_time.plant.yaml'))
+
+
+def test_switching_mode_equals_tick_mode_with_dead_time_and_device_losses(tmp_path):
+    """The lossy inverters with their 2 us dead time: the controllers' laws per switching
+    period (switching exchange mode) give the plant node every tick topic of the composed
+    runner (tick mode), bit for bit; the blanking follows each commutation the same way
+    whichever process chose the vector."""
+    composed = _switching_equals_composed(tmp_path, 'paper_route', 0.02, plant_params=DEAD_TIME)
+    plant = yaml.safe_load(read_bag(composed).metadata['rig.plant']['yaml'])
+    assert plant['inverter']['dead_time_s'] == 2.0e-06
+
+
 def test_paced_mode_follows_the_wall_clock_and_reports_overruns(tmp_path):
     """--real-time: the plant's stepping takes at least the simulated time (each tick's state
     goes out no earlier than its due time; a lower bound, the point of pacing, not a speed

@@ -84,6 +84,7 @@ import numpy as np
 from ev_common.jit import jit
 from ev_common.switching import (
     MS_MOTOR,
+    MS_VDC,
     MS_VDC_MEAN,
     VECTOR_SWITCHES,
     SwitchingLaw,
@@ -113,13 +114,14 @@ P_RR = 16              # the current model's circuit: R_r (ohm), L_s, L_r, L_m (
 P_LS = 17
 P_LR = 18
 P_LM = 19
-N_PARAMS = 20
+P_DEAD = 20            # the estimator's model of the inverter's dead time (s; 0: none)
+N_PARAMS = 21
 PARAM_NAMES = ('torque_reference_n_m_front', 'torque_reference_n_m_rear', 'flux_reference_wb',
                'flux_band_wb', 'torque_band_n_m', 'r_s_ohm', 'pole_pairs', 'ts_s',
                'estimator_leak_rad_per_s', 'master_guard_n_m', 'master_dwell_periods',
                'master_mode', 'estimator_device_threshold_v', 'estimator_device_slope_ohm',
                'estimator_device_knee_a', 'estimator_crossover_rad_per_s', 'r_r_ohm', 'l_s_h',
-               'l_r_h', 'l_m_h')
+               'l_r_h', 'l_m_h', 'estimator_dead_time_s')
 
 # --- state layout ----------------------------------------------------------------------------
 S_PSI = 0              # 4: estimated psi_s alpha, beta of front, then rear (Wb)
@@ -385,8 +387,49 @@ def dtc_comparators(state, params, psi_mag):
 
 
 @jit
-def apply_vector(state, vector, out):
-    """Write vector ``vector``'s switch states into ``out``; remember it for step 1."""
+def dead_time_feedforward(state, params, meas, vector):
+    """Dead-time compensation of the estimator (``estimator_dead_time_s`` t_d > 0; module
+    docstring, step 1): the volt-seconds the inverter's blanking will take from the coming
+    period when vector ``vector`` follows the one applied now, added to both motors' flux
+    estimates at once. A leg that commutates to state s with leg current i (both motors',
+    measured now) is held by its diode for t_d: its pole gains t_d V_dc (d - s), d = 0 for
+    i > 0 and 1 for i < 0 (none when the current follows at once, d = s, or is zero); the
+    alpha-beta share of the three poles' errors is what both motors' fluxes lose or gain
+    (ev_plant.inverter.blanked_leg is the plant's side of the same closed form)."""
+    t_d = params[P_DEAD]
+    old = int(state[S_VECTOR])
+    if t_d <= 0.0 or state[S_STARTED] == 0.0 or old == vector:
+        return
+    i_a = meas[MS_MOTOR] + meas[MS_MOTOR + 4]
+    i_b = meas[MS_MOTOR + 1] + meas[MS_MOTOR + 5]
+    i_c = meas[MS_MOTOR + 2] + meas[MS_MOTOR + 6]
+    v_s = t_d * meas[MS_VDC]
+    e_a = _leg_blanking(VECTOR_SWITCHES[old, 0], VECTOR_SWITCHES[vector, 0], i_a) * v_s
+    e_b = _leg_blanking(VECTOR_SWITCHES[old, 1], VECTOR_SWITCHES[vector, 1], i_b) * v_s
+    e_c = _leg_blanking(VECTOR_SWITCHES[old, 2], VECTOR_SWITCHES[vector, 2], i_c) * v_s
+    d_alpha = (2.0 * e_a - e_b - e_c) / 3.0
+    d_beta = (e_b - e_c) / math.sqrt(3.0)
+    for k in range(2):
+        state[S_PSI + 2 * k] += d_alpha
+        state[S_PSI + 2 * k + 1] += d_beta
+
+
+@jit
+def _leg_blanking(s_old, s_new, i):
+    """d - s of a leg commutating from ``s_old`` to ``s_new`` with current ``i`` (A, > 0 out
+    of the leg): -1 for a rise against a positive current, +1 for a fall against a negative
+    one, 0 otherwise (:func:`dead_time_feedforward`)."""
+    if s_old == s_new or i == 0.0:
+        return 0.0
+    d = 0.0 if i > 0.0 else 1.0
+    return d - s_new
+
+
+@jit
+def apply_vector(state, params, meas, vector, out):
+    """Write vector ``vector``'s switch states into ``out``; remember it for step 1, with the
+    dead time it will cost (:func:`dead_time_feedforward`)."""
+    dead_time_feedforward(state, params, meas, vector)
     out[0] = VECTOR_SWITCHES[vector, 0]
     out[1] = VECTOR_SWITCHES[vector, 1]
     out[2] = VECTOR_SWITCHES[vector, 2]
@@ -402,7 +445,7 @@ def dtc_law(state, params, table, meas, out):
     c_phi, c_t = dtc_comparators(state, params, psi_mag)
     sector = sector_of(psi_a, psi_b)
     state[S_SECTOR] = sector
-    apply_vector(state, SWITCHING_TABLE[c_phi, c_t + 1, sector - 1], out)
+    apply_vector(state, params, meas, SWITCHING_TABLE[c_phi, c_t + 1, sector - 1], out)
 
 
 def pack_dtc_params(p: DtcParams, ts_s: float, master_mode: int | None = None) -> np.ndarray:
@@ -431,6 +474,7 @@ def pack_dtc_params(p: DtcParams, ts_s: float, master_mode: int | None = None) -
     params[P_LS] = p.l_s_h
     params[P_LR] = p.l_r_h
     params[P_LM] = p.l_m_h
+    params[P_DEAD] = p.estimator_dead_time_s
     return params
 
 

@@ -77,7 +77,7 @@ def dtfc_law(state, params, table, meas, out):
     state[S_C_T_COMBINED] = c_t
     sector = sector_of(psi_a, psi_b)
     state[S_SECTOR] = sector
-    apply_vector(state, SWITCHING_TABLE[c_phi, c_t + 1, sector - 1], out)
+    apply_vector(state, params, meas, SWITCHING_TABLE[c_phi, c_t + 1, sector - 1], out)
 
 
 def dtfc_table(p: DtfcParams) -> np.ndarray:

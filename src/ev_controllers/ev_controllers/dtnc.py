@@ -42,6 +42,7 @@ from ev_controllers.dtc import (
     S_SECTOR,
     S_VECTOR,
     controlled_flux,
+    dead_time_feedforward,
     dtc_estimate,
     sector_of,
     torque_comparators,
@@ -120,7 +121,9 @@ def dtnc_law(state, params, table, meas, out):
     for j in range(3):
         out[j] = 1 if y[j] > 0.5 else 0
     state[S_SECTOR] = sector_of(psi_a, psi_b)
-    state[S_VECTOR] = vector_index(out[0], out[1], out[2])
+    vector = vector_index(out[0], out[1], out[2])
+    dead_time_feedforward(state, params, meas, vector)
+    state[S_VECTOR] = vector
 
 
 def dtnc_table(p: DtncParams) -> np.ndarray:

@@ -143,6 +143,10 @@ class DtcParams:
     #: V0 i / i_knee, instead of jumping by 2 V0 at the sign change: the mean drop over a
     #: period whose current ripple crosses zero (ev_controllers.dtc, step 1); 0: the sign model.
     estimator_device_knee_a: float
+    #: The inverter's dead time (s) as the estimator models it: each commutation's blanking
+    #: volt-seconds, t_d V_dc against the leg's current, added to the flux estimates when the
+    #: vector is chosen (ev_controllers.dtc.dead_time_feedforward); 0: none (the paper's).
+    estimator_dead_time_s: float
 
     def __post_init__(self) -> None:
         require(self.master_strategy in MASTER_STRATEGIES, 'master_strategy',
@@ -155,7 +159,8 @@ class DtcParams:
                 f'must be < l_s_h and l_r_h (leakage must be positive), got {self.l_m_h}')
         for name in ('estimator_leak_rad_per_s', 'estimator_crossover_rad_per_s',
                      'master_guard_n_m', 'master_dwell_s', 'estimator_device_threshold_v',
-                     'estimator_device_slope_ohm', 'estimator_device_knee_a'):
+                     'estimator_device_slope_ohm', 'estimator_device_knee_a',
+                     'estimator_dead_time_s'):
             value = getattr(self, name)
             require(value >= 0.0 and math.isfinite(value), name, f'must be >= 0, got {value!r}')
 

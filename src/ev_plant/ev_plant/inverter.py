@@ -99,3 +99,56 @@ def inverter_voltage(sa, sb, sc, v_dc, i_alpha, i_beta, vp):
                                         vp[VP_INV_RCE], vp[VP_INV_VF0], vp[VP_INV_RF])
     v_alpha, v_beta = alpha_beta_voltage(sa, sb, sc, v_dc)
     return v_alpha, v_beta, 0.0
+
+
+@jit_inline
+def blanking_error(s_new, i, b):
+    """The effective-state error e = b (d - s) of a leg that commutates into state ``s_new``
+    with current ``i`` (A, > 0 out of the leg) at the start of a period of which its dead time
+    is the fraction ``b`` = t_d / T_s. While both gates are off the current takes a diode:
+    the lower one (pole at the negative rail, d = 0) for i > 0, the upper one (pole at V_dc,
+    d = 1) for i < 0, so a rise against a positive current (e = -b) or a fall against a
+    negative one (e = +b) shifts the period's mean pole voltage by e V_dc, the classic
+    dead-time error t_d V_dc per commutation; one that the current follows at once costs
+    nothing (e = 0), nor does one without current. The current's sign is the one at the
+    commutation: the blanking lasts t_d << T_s at the period's start."""
+    if i == 0.0:
+        return 0.0
+    d = 0 if i > 0.0 else 1
+    return b * (d - s_new)
+
+
+@jit_inline
+def blanked_leg(s, i, e, v_dc, vce0, rce, vf0, rf):
+    """(pole voltage V, DC current A, conduction loss W) of one leg in state ``s`` with
+    current ``i`` (A, > 0 out of the leg) over a period whose blanking error is ``e``
+    (:func:`blanking_error`): its effective state s_eff = s + e, its mean voltage s_eff V_dc
+    less the mean drop in the current's direction, (1 - |e|) v_dev(s, i) + |e| v_F(i) where the
+    blanking put the current through the diode (:func:`device_drop`), and the DC current
+    s_eff i. The kernel's step is the period, so the blanking enters as its volt-seconds, not
+    its timing within the period."""
+    drop = device_drop(s, i, vce0, rce, vf0, rf)
+    if e != 0.0 and i != 0.0:
+        b = abs(e)
+        drop = (1.0 - b) * drop + b * (vf0 + rf * abs(i))
+    s_eff = s + e
+    return s_eff * v_dc - math.copysign(drop, i), s_eff * i, drop * abs(i)
+
+
+@jit_inline
+def blanked_inverter(sa, sb, sc, ea, eb, ec, v_dc, i_alpha, i_beta, vp):
+    """(v_alpha, v_beta, conduction loss W, DC current A) of one inverter with its legs'
+    blanking errors (ea, eb, ec) in the present period (:func:`blanked_leg`), for the summed
+    alpha-beta current (A) of its motors; the devices' drops where the loss model is on
+    (``vp[VP_INV_ON]``), none otherwise. i_dc = sum s_eff,k i_k: with i_a + i_b + i_c = 0 the
+    DC link delivers the motors' input plus the conduction loss exactly."""
+    if vp[VP_INV_ON] > 0.0:
+        vce0, rce, vf0, rf = vp[VP_INV_VCE0], vp[VP_INV_RCE], vp[VP_INV_VF0], vp[VP_INV_RF]
+    else:
+        vce0 = rce = vf0 = rf = 0.0
+    ia, ib, ic = phase_currents(i_alpha, i_beta)
+    va, ia_dc, la = blanked_leg(sa, ia, ea, v_dc, vce0, rce, vf0, rf)
+    vb, ib_dc, lb = blanked_leg(sb, ib, eb, v_dc, vce0, rce, vf0, rf)
+    vc, ic_dc, lc = blanked_leg(sc, ic, ec, v_dc, vce0, rce, vf0, rf)
+    return ((2.0 * va - vb - vc) / 3.0, (vb - vc) / SQRT3, la + lb + lc,
+            ia_dc + ib_dc + ic_dc)

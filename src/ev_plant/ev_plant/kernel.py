@@ -26,6 +26,8 @@ import numpy as np
 from ev_common.jit import jit, jit_inline, jit_law_host, jit_nrt
 from ev_plant.battery import dc_bus_derivative, open_circuit_voltage
 from ev_plant.inverter import (
+    blanked_inverter,
+    blanking_error,
     commutation_energy,
     dc_current,
     inverter_voltage,
@@ -86,11 +88,13 @@ from ev_plant.layout import (  # noqa: F401  (N_WORK, WK_N re-exported)
     VP_INV_EREC,
     VP_INV_IREF,
     VP_INV_ON,
+    VP_INV_TD,
     VP_INV_VREF,
     VP_IZ,
     VP_MASS,
     VX,
     VY,
+    WK_B,
     WK_I,
     WK_N,
     YAW_RATE,
@@ -145,11 +149,17 @@ def derivative(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, dx, wk):
     """
     i_dc_l, i_dc_r, v_dc, ocv = electrical_outputs(x, sw, mp, vp, soc_bp, ocv_v, wk)
     # each inverter's leg currents are the sums of its two motors' (fl + rl, fr + rr)
-    val, vbl, p_l = inverter_voltage(sw[0], sw[1], sw[2], v_dc, wk[WK_I] + wk[WK_I + 8],
-                                     wk[WK_I + 1] + wk[WK_I + 9], vp)
-    var, vbr, p_r = inverter_voltage(sw[3], sw[4], sw[5], v_dc,
-                                     wk[WK_I + 4] + wk[WK_I + 12],
-                                     wk[WK_I + 5] + wk[WK_I + 13], vp)
+    ial, ibl = wk[WK_I] + wk[WK_I + 8], wk[WK_I + 1] + wk[WK_I + 9]
+    iar, ibr = wk[WK_I + 4] + wk[WK_I + 12], wk[WK_I + 5] + wk[WK_I + 13]
+    if vp[VP_INV_TD] > 0.0:
+        val, vbl, p_l, i_dc_l = blanked_inverter(sw[0], sw[1], sw[2], wk[WK_B], wk[WK_B + 1],
+                                                 wk[WK_B + 2], v_dc, ial, ibl, vp)
+        var, vbr, p_r, i_dc_r = blanked_inverter(sw[3], sw[4], sw[5], wk[WK_B + 3],
+                                                 wk[WK_B + 4], wk[WK_B + 5], v_dc, iar, ibr,
+                                                 vp)
+    else:
+        val, vbl, p_l = inverter_voltage(sw[0], sw[1], sw[2], v_dc, ial, ibl, vp)
+        var, vbr, p_r = inverter_voltage(sw[3], sw[4], sw[5], v_dc, iar, ibr, vp)
     torque, _p_cu = motors_derivative(x, mp, vp, (val, vbl), (var, vbr), wk, dx)
     # body states (VX .. AY_FILT) stand still unless the vehicle branch sets them
     for k in range(VX, AY_FILT + 1):
@@ -248,22 +258,28 @@ def record(x, sw, mp, vp, soc_bp, ocv_v, t, row, wk):
 
 
 @jit
-def _apply_law_output(out, sw, offset, x, vp, wk):
+def _apply_law_output(out, sw, offset, x, vp, wk, ts):
     """The law's switch states into ``sw``; each leg that changes is one commutation, whose
     switching energy (ev_plant.inverter.commutation_energy, with the leg's current from the
-    currents :func:`measure` left in ``wk``) is drawn over the period as the inverter's P_SW."""
+    currents :func:`measure` left in ``wk``) is drawn over the period as the inverter's P_SW,
+    and whose dead time shifts the leg's mean state over the period by its blanking error
+    (ev_plant.inverter.blanking_error, into ``wk[WK_B:]`` for blanked_inverter)."""
     inv = offset // 3
     e_sw = 0.0
     legs = (0.0, 0.0, 0.0)
-    if vp[VP_INV_ON] > 0.0:
+    blank = vp[VP_INV_TD] / ts
+    if vp[VP_INV_ON] > 0.0 or blank > 0.0:
         # the leg currents of this inverter: the sums of its two motors' (layout INVERTER_MOTORS)
         legs = phase_currents(wk[WK_I + 4 * inv] + wk[WK_I + 4 * inv + 8],
                               wk[WK_I + 4 * inv + 1] + wk[WK_I + 4 * inv + 9])
     for j in range(3):
         if out[j] != 0 and out[j] != 1:
             raise ValueError('switching law wrote a switch state other than 0 or 1')
+        wk[WK_B + offset + j] = 0.0
         if sw[offset + j] != out[j]:
             x[N_COMM + offset + j] += 1.0
+            if blank > 0.0:
+                wk[WK_B + offset + j] = blanking_error(out[j], legs[j], blank)
             if vp[VP_INV_ON] > 0.0:
                 e_sw += commutation_energy(sw[offset + j], out[j], legs[j], x[V_C],
                                            vp[VP_INV_EON], vp[VP_INV_EOFF], vp[VP_INV_EREC],
@@ -335,9 +351,9 @@ def advance_tick(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, period0, n_pe
             x[P_FE] = tick_iron_loss(x, mp, periods_per_tick * ts)
         measure(x, sw, mp, vp, soc_bp, ocv_v, t, meas_l, meas_r, wk)
         law_l(state_l, params_l, table_l, meas_l, out)
-        x[P_SW] = _apply_law_output(out, sw, 0, x, vp, wk) / ts
+        x[P_SW] = _apply_law_output(out, sw, 0, x, vp, wk, ts) / ts
         law_r(state_r, params_r, table_r, meas_r, out)
-        x[P_SW + 1] = _apply_law_output(out, sw, 3, x, vp, wk) / ts
+        x[P_SW + 1] = _apply_law_output(out, sw, 3, x, vp, wk, ts) / ts
         row = samples[j]
         record(x, sw, mp, vp, soc_bp, ocv_v, t, row, wk)
         q_l, q_r, q_v = x[Q_DC], x[Q_DC + 1], x[Q_VC]

@@ -80,12 +80,12 @@ N_MP = 12
 
 # --- vehicle parameter vector (veh_p) ------------------------------------------------------
 #: (the wheel radius is per wheel: MP_RW); VP_INV_* the inverter losses (InverterLossParams),
-#: VP_INV_ON 1 when any is non-zero
+#: VP_INV_ON 1 when any is non-zero, VP_INV_TD the dead time (s)
 (VP_MASS, VP_IZ, VP_JW, VP_GEAR, VP_AREA, VP_CD, VP_CRR, VP_RHO, VP_L, VP_TRACK, VP_LF,
  VP_HCG, VP_CF, VP_CR, VP_TAU_LT, VP_V_ROLL, VP_V_FLOOR, VP_RB, VP_CAP_AS,
  VP_BRAKE_W, VP_C_DC, VP_INV_VCE0, VP_INV_RCE, VP_INV_VF0, VP_INV_RF, VP_INV_EON, VP_INV_EOFF,
- VP_INV_EREC, VP_INV_IREF, VP_INV_VREF, VP_INV_ON) = range(31)
-N_VP = 31
+ VP_INV_EREC, VP_INV_IREF, VP_INV_VREF, VP_INV_ON, VP_INV_TD) = range(32)
+N_VP = 32
 
 # --- road input (road) -----------------------------------------------------------------------
 RD_GRADE = 0            # road grade angle alpha (rad), > 0 uphill
@@ -143,7 +143,10 @@ assert len(SAMPLE_FIELDS) == N_SAMPLE
 assert SAMPLE_INDEX['v_dc_v'] == SM_VDC and SAMPLE_INDEX['vector_left'] == SM_VECTOR
 
 #: The kernel's work array, shared by its parts within one derivative: 16 currents (4 per
-#: motor: i_s alpha, beta, i_r alpha, beta), then the 4 normal loads (N) of vehicle mode.
+#: motor: i_s alpha, beta, i_r alpha, beta), the 4 normal loads (N) of vehicle mode, then the
+#: blanking error of each leg in the present period (left a b c, right a b c; the shift of its
+#: mean state, ev_plant.inverter.blanking_error: 0 unless it commutated against its current).
 WK_I = 0
 WK_N = 16
-N_WORK = 20
+WK_B = 20
+N_WORK = 26

@@ -83,6 +83,7 @@ from ev_plant.layout import (
     VP_INV_ON,
     VP_INV_RCE,
     VP_INV_RF,
+    VP_INV_TD,
     VP_INV_VCE0,
     VP_INV_VF0,
     VP_INV_VREF,
@@ -139,6 +140,7 @@ def pack_vehicle(v: VehicleParams, b: BatteryParams, inv: InverterLossParams) ->
     p[VP_INV_EREC] = inv.recovery_energy_j
     p[VP_INV_IREF], p[VP_INV_VREF] = inv.reference_current_a, inv.reference_voltage_v
     p[VP_INV_ON] = 0.0 if inv.lossless else 1.0
+    p[VP_INV_TD] = inv.dead_time_s
     return p
 
 

@@ -179,6 +179,11 @@ class InverterLossParams:
     first-order scaling): E = E_ref (|i| / I_ref) (V_dc / V_ref), with E_ref = E_on + E_rec when
     the commutation moves the current from a diode to an IGBT and E_off when it moves it from
     an IGBT to a diode.
+
+    Dead time (``dead_time_s``, t_d; 0: ideal complementary switching): after a leg's
+    commutation both its gates stay off for t_d, and its pole voltage follows the current's
+    direction, the lower diode's rail for i > 0 (out of the leg) and the upper one's for
+    i < 0 (ev_plant.inverter.blanked_inverter). It is no loss term: ``lossless`` ignores it.
     """
 
     igbt_threshold_v: float
@@ -190,6 +195,7 @@ class InverterLossParams:
     recovery_energy_j: float
     reference_current_a: float
     reference_voltage_v: float
+    dead_time_s: float
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -202,7 +208,7 @@ class InverterLossParams:
     @property
     def lossless(self) -> bool:
         return all(getattr(self, f.name) == 0.0 for f in dataclasses.fields(self)
-                   if not f.name.startswith('reference_'))
+                   if not f.name.startswith('reference_') and f.name != 'dead_time_s')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -317,6 +323,9 @@ class PlantParams:
     wheels: WheelOverrides = WheelOverrides()
 
     def __post_init__(self) -> None:
+        require(self.inverter.dead_time_s < self.sim.ts_s, 'inverter.dead_time_s',
+                f'must be shorter than the switching period sim.ts_s = {self.sim.ts_s!r} s, '
+                f'got {self.inverter.dead_time_s!r}')
         for name in WHEEL_NAMES:
             changes = getattr(self.wheels, name).motor.changes()
             try:

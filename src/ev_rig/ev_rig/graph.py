@@ -385,7 +385,9 @@ def main(argv: list[str] | None = None) -> int:
 
     def _signalled(signum, _frame) -> None:
         raise KeyboardInterrupt(signal.Signals(signum).name)
-    for sig in (signal.SIGTERM, signal.SIGHUP):
+    # SIGINT too: a launcher started with SIGINT ignored (by a parent that ignores it, as a
+    # test runner's worker may) would otherwise inherit the ignore and run on to the end
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
         signal.signal(sig, _signalled)
     try:
         codes = run_graph(s.route, s.mechanics, s.duration_s, args.out, log_dir,
