@@ -83,6 +83,35 @@ plant:
       reference_current_a: 200.0
       reference_voltage_v: 600.0
       dead_time_s: 0.0
+    # Each motor's thermal network (ev_plant.params.MotorThermalParams, ev_plant.motor_thermal):
+    # winding, rotor cage and frame with stator core, to the ambient. Estimates for a 15 kW,
+    # 4-pole TEFC machine of ~110 kg (IEC frame 160), not a datasheet's (none was at hand):
+    # - capacitances from the masses: ~8 kg of copper (385 J/kg K) in the winding; ~4 kg of
+    #   aluminium cage (900 J/kg K) and ~18 kg of rotor iron (460 J/kg K); ~65 kg of stator core
+    #   and frame (460 J/kg K);
+    # - frame to ambient: the rated losses of an IE3 15 kW machine (~1.2 kW at 92 %) raise the
+    #   frame ~50 K, so 0.04 K/W; winding to frame: its ~600 W of copper loss ~30 K above the
+    #   frame, 0.05 K/W; rotor to frame, across the air gap: ~300 W ~40 K above it, 0.13 K/W.
+    #   At the rated point the winding settles ~80 K above the ambient, a class-B rise, and
+    #   the time constants are ~2.5 min (winding) and ~20 min (frame);
+    # - coefficients: annealed copper 0.00393 /K, aluminium 0.00403 /K at 20 C (IEC 60028 and
+    #   the aluminium conductor standards); the motor preset's resistances taken at 25 C;
+    # - limit: insulation class F, 155 C.
+    # resistance_feedback false: the temperatures are computed and recorded, the resistances
+    # stay the preset's (the paper's machine); motor_thermal.plant.yaml couples them back.
+    motor_thermal:
+      winding_capacitance_j_per_k: 3000.0
+      rotor_capacitance_j_per_k: 12000.0
+      frame_capacitance_j_per_k: 30000.0
+      winding_to_frame_k_per_w: 0.05
+      rotor_to_frame_k_per_w: 0.13
+      frame_to_ambient_k_per_w: 0.04
+      ambient_temperature_degc: 25.0
+      reference_temperature_degc: 25.0
+      stator_temperature_coefficient_per_k: 0.00393
+      rotor_temperature_coefficient_per_k: 0.00403
+      winding_limit_degc: 155.0
+      resistance_feedback: false
     sim:
       # Vehicle-control period: the driver and the electronic differential run at this rate
       # (as a vehicle controller does), the inverter controllers hold its reference between.

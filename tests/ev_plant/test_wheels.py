@@ -9,7 +9,7 @@ import pytest
 from ev_common.config import ConfigError
 from ev_common.topics import SURFACE_NAMES
 from ev_plant.host import PlantHost
-from ev_plant.layout import MP_RR, MP_RW, OMEGA_W, RD_TYRE
+from ev_plant.layout import MP_RR, MP_RR_REF, MP_RW, OMEGA_W, RD_TYRE
 from ev_plant.mechanics import SURFACES
 from ev_plant.params import default_plant_params_file, load_plant_params
 from ev_plant.plant import Plant
@@ -32,7 +32,8 @@ wheels:
   rr:
     wheel_radius_m: 0.3136'''))
     changed = Plant(p)._mp != Plant(params)._mp
-    assert sorted(zip(*np.nonzero(changed))) == [(2, MP_RR), (3, MP_RW)]
+    # the rl motor's rotor resistance, and the thermal network's reference copy of it
+    assert sorted(zip(*np.nonzero(changed))) == [(2, MP_RR), (2, MP_RR_REF), (3, MP_RW)]
     assert Plant(p)._mp[2, MP_RR] == 0.28665 and Plant(p)._mp[3, MP_RW] == 0.3136
     assert p.motors[2].r_r_ohm == 0.28665 and p.motors[0] == params.motor
     assert p.wheel_radii_m == (0.32, 0.32, 0.32, 0.3136)

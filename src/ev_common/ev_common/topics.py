@@ -62,7 +62,9 @@ PLANT_STATE_CHANNELS = (
     'body_kinetic_energy_j', 'dc_link_energy_j',
     *(f'commutations_{side}_{leg}' for side in SIDES for leg in 'abc'),
     'inverter_conduction_loss_j', 'inverter_switching_loss_j', 'iron_loss_j',
-    'pacing_overruns')
+    'pacing_overruns',
+    *(f'{node}_temperature_degc_{w}' for node in ('winding', 'rotor', 'frame')
+      for w in WHEEL_NAMES))
 
 
 def law_state_channels(side: str, state_names: tuple[str, ...]) -> tuple[str, ...]:
@@ -187,7 +189,7 @@ TOPICS: tuple[Topic, ...] = (
           'drawn and returned metered per tick (the sign of the tick\'s net terminal energy); '
           'commutations: switch-state changes of each inverter leg since the start (1); '
           'pacing_overruns: ticks of a run paced at real time that started late, since the '
-          'start (1; 0 when not paced)',
+          'start (1; 0 when not paced); temperatures: each motor\'s thermal nodes (degC)',
           'per vehicle period Tv (end), Tv/Tc rows; also t_0, one row', 'plant', 'recorder',
           'vehicle_state'),
     Topic(SAMPLES_TOPIC, MULTI_ARRAY, 'dim[0] period (rows), dim[1] fields (label: comma-'

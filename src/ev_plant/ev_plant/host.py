@@ -49,6 +49,9 @@ from ev_plant.layout import (
     POS_Y,
     SM_VDC,
     SOC,
+    TH_F,
+    TH_R,
+    TH_W,
     V_C,
     VX,
     VY,
@@ -69,7 +72,9 @@ assert DRIVER_CHANNELS[_I_SURFACE:] == tuple(f'surface_index_{w}' for w in WHEEL
 _STATE_SLOTS = np.array([DISTANCE, SOC, SOC, VX, VY, YAW_RATE, POS_X, POS_Y, HEADING, E_CHEM,
                          E_BATT_LOSS, E_TERM_OUT, E_TERM_IN, E_CU, E_FRICTION, E_ROAD, E_GRADE,
                          E_TYRE, E_EXT, SOC, SOC, E_BRAKE, SOC, SOC,
-                         *range(N_COMM, N_COMM + 6), E_INV_COND, E_INV_SW, E_FE, SOC])
+                         *range(N_COMM, N_COMM + 6), E_INV_COND, E_INV_SW, E_FE, SOC,
+                         *range(TH_W, TH_W + 4), *range(TH_R, TH_R + 4),
+                         *range(TH_F, TH_F + 4)])
 _I_VDC, _I_CU, _I_MAG, _I_KIN, _I_KIN_BODY, _I_DC_LINK, _I_OVERRUNS = (
     PLANT_STATE_CHANNELS.index(c) for c in (
         'v_dc_v', 'copper_loss_j', 'magnetic_energy_j', 'kinetic_energy_j',

@@ -56,11 +56,13 @@ from ev_plant.layout import (  # noqa: F401  (N_WORK, WK_N re-exported)
     MS_VDC,
     MS_VDC_MEAN,
     N_COMM,
+    N_INTEGRATED,
     N_MEAS,
     N_STATE,
     N_WORK,
     OMEGA_W,
     P_FE,
+    P_FE_M,
     P_SW,
     PSI,
     Q_DC,
@@ -101,6 +103,7 @@ from ev_plant.layout import (  # noqa: F401  (N_WORK, WK_N re-exported)
 )
 from ev_plant.mechanics import shafts_derivative, vehicle_derivative, wheel_inertia
 from ev_plant.motor import currents, iron_loss_power, motors_derivative
+from ev_plant.motor_thermal import thermal_tick
 
 
 @jit_inline
@@ -195,19 +198,21 @@ def derivative(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, dx, wk):
 
 @jit
 def rk4_step(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, h, k, wk):
-    """One classical RK4 step of length h, in place; ``k`` is a (5, N_STATE) work array."""
+    """One classical RK4 step of length h, in place; ``k`` is a (5, N_STATE) work array. Only
+    the slots below N_INTEGRATED are integrated (those above are set per tick, and the
+    derivative does not read them)."""
     k1, k2, k3, k4, xs = k[0], k[1], k[2], k[3], k[4]
     derivative(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, k1, wk)
-    for i in range(N_STATE):
+    for i in range(N_INTEGRATED):
         xs[i] = x[i] + 0.5 * h * k1[i]
     derivative(xs, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, k2, wk)
-    for i in range(N_STATE):
+    for i in range(N_INTEGRATED):
         xs[i] = x[i] + 0.5 * h * k2[i]
     derivative(xs, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, k3, wk)
-    for i in range(N_STATE):
+    for i in range(N_INTEGRATED):
         xs[i] = x[i] + h * k3[i]
     derivative(xs, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, k4, wk)
-    for i in range(N_STATE):
+    for i in range(N_INTEGRATED):
         x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
 
@@ -297,7 +302,7 @@ def tick_iron_loss(x, mp, tc):
     speed jumps with every vector, and a period-by-period estimate would count its back and
     forth as frequency; the rotor flux's speed, smooth otherwise, is undefined in the leakage
     states of a stalled machine, |psi_r| << |psi_s|). Unambiguous below 1 / (2 tc) = 500 Hz at
-    tc = 1 ms. Updates the angles (TH_FE)."""
+    tc = 1 ms. Updates the angles (TH_FE) and each motor's share (P_FE_M)."""
     p = 0.0
     for m in range(4):
         b = PSI + 4 * m
@@ -308,7 +313,9 @@ def tick_iron_loss(x, mp, tc):
         elif d < -math.pi:
             d += 2.0 * math.pi
         x[TH_FE + m] = theta
-        p += iron_loss_power(x[b], x[b + 1], d / (2.0 * math.pi * tc), mp[m])
+        p_m = iron_loss_power(x[b], x[b + 1], d / (2.0 * math.pi * tc), mp[m])
+        x[P_FE_M + m] = p_m
+        p += p_m
     return p
 
 
@@ -348,6 +355,9 @@ def advance_tick(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, period0, n_pe
     for j in range(n_periods):
         t = (period0 + j) * ts
         if (period0 + j) % periods_per_tick == 0:
+            if period0 + j > 0:
+                # the motors' temperatures after the tick that just ended, with its losses
+                thermal_tick(x, mp, periods_per_tick * ts)
             x[P_FE] = tick_iron_loss(x, mp, periods_per_tick * ts)
         measure(x, sw, mp, vp, soc_bp, ocv_v, t, meas_l, meas_r, wk)
         law_l(state_l, params_l, table_l, meas_l, out)

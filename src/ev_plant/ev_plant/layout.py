@@ -71,12 +71,33 @@ E_FE = 62               # iron loss, four motors (J)
 #: 4 angles (rad) of each motor's stator flux at the start of the present tick: the stator
 #: frequency of the iron loss is their change over a tick; set per tick, not integrated.
 TH_FE = 63
-N_STATE = 67
+#: 4 rotor copper-loss integrals, 1.5 R_r |i_r|^2 (J): the rotor's share of E_CU
+E_CU_R = 67
+#: The slots below N_INTEGRATED are RK4's; those from it on are set per tick, not integrated.
+N_INTEGRATED = 71
+#: 4 temperatures (degC) of each thermal node (ev_plant.motor_thermal): winding, rotor, frame
+TH_W = 71
+TH_R = 75
+TH_F = 79
+#: E_CU and E_CU_R of each motor at the last thermal update (J)
+E_CU_MARK = 83
+E_CU_R_MARK = 87
+#: 4 iron-loss powers (W) of each motor over the present control tick (their sum is P_FE)
+P_FE_M = 91
+N_STATE = 95
 
 # --- per-wheel parameter row (motor_p[m, :]): the wheel's motor and its tyre's radius -------
 #: (MP_KH, MP_KE: the iron-loss coefficients k_h, k_e of MotorParams)
 MP_RS, MP_RR, MP_LS, MP_LR, MP_LM, MP_P, MP_J, MP_F, MP_DET, MP_RW, MP_KH, MP_KE = range(12)
-N_MP = 12
+#: The thermal network's (ev_plant.motor_thermal): the resistances at the reference
+#: temperature (ohm), their coefficients (1/K), the reference and the ambient (degC), 1 when
+#: the resistances follow the temperatures, then the per-tick transition Phi (3 x 3, row-major)
+#: and input matrix Gamma (3 x 4: P_cu,s, P_cu,r, P_fe, T_a) of the nodes (w, r, f).
+(MP_RS_REF, MP_RR_REF, MP_ALPHA_S, MP_ALPHA_R, MP_T_REF, MP_T_AMB,
+ MP_FEEDBACK) = range(12, 19)
+MP_PHI = 19
+MP_GAMMA = 28
+N_MP = 40
 
 # --- vehicle parameter vector (veh_p) ------------------------------------------------------
 #: (the wheel radius is per wheel: MP_RW); VP_INV_* the inverter losses (InverterLossParams),

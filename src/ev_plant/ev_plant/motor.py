@@ -22,6 +22,7 @@ import numpy as np
 from ev_common.jit import jit, jit_inline, jit_nrt
 from ev_plant.layout import (
     E_CU,
+    E_CU_R,
     MP_DET,
     MP_F,
     MP_J,
@@ -97,9 +98,11 @@ def iron_loss_power(psa, psb, f_hz, mp):
 @jit_inline
 def motors_derivative(x, mp, vp, v_l, v_r, wk, dx):
     """The four motors' share of dx/dt: their flux derivatives (:func:`flux_derivative`) and
-    copper-loss integrals 1.5 (R_s |i_s|^2 + R_r |i_r|^2), with the currents that the kernel
-    left in ``wk[WK_I:]``. Motors fl and rl (0, 2) see the left inverter's alpha-beta voltage
-    ``v_l`` (V), fr and rr (1, 3) the right one's ``v_r``; the shaft speed is G omega_wheel.
+    copper-loss integrals 1.5 (R_s |i_s|^2 + R_r |i_r|^2) and the rotor's share of them
+    1.5 R_r |i_r|^2 (for the thermal network, ev_plant.motor_thermal), with the currents that
+    the kernel left in ``wk[WK_I:]``. Motors fl and rl (0, 2) see the left inverter's
+    alpha-beta voltage ``v_l`` (V), fr and rr (1, 3) the right one's ``v_r``; the shaft speed
+    is G omega_wheel.
     Returns the four torques (N m) and the copper loss (W)."""
     gear = vp[VP_GEAR]
     te0 = te1 = te2 = te3 = 0.0
@@ -124,6 +127,7 @@ def motors_derivative(x, mp, vp, v_l, v_r, wk, dx):
         p_cu_m = 1.5 * (mp[m, MP_RS] * (isa * isa + isb * isb)
                         + mp[m, MP_RR] * (ira * ira + irb * irb))
         dx[E_CU + m] = p_cu_m
+        dx[E_CU_R + m] = 1.5 * (mp[m, MP_RR] * (ira * ira + irb * irb))
         p_cu += p_cu_m
     return (te0, te1, te2, te3), p_cu
 

@@ -212,6 +212,56 @@ class InverterLossParams:
 
 
 @dataclasses.dataclass(frozen=True)
+class MotorThermalParams:
+    """Each motor's lumped thermal network (ev_plant.motor_thermal): three nodes, the stator
+    winding (w), the rotor cage (r) and the frame with the stator core (f), to the ambient (a):
+
+        C_w dT_w/dt = P_cu,s - (T_w - T_f) / R_wf
+        C_r dT_r/dt = P_cu,r - (T_r - T_f) / R_rf
+        C_f dT_f/dt = P_fe + (T_w - T_f) / R_wf + (T_r - T_f) / R_rf - (T_f - T_a) / R_fa
+
+    fed per control tick by the tick's stator and rotor copper loss and iron loss, every node
+    at ``ambient_temperature_degc`` at the start. With ``resistance_feedback`` the plant's
+    resistances follow the temperatures every tick, R_s = R_s,ref (1 + alpha_s (T_w - T_ref)),
+    R_r = R_r,ref (1 + alpha_r (T_r - T_ref)), R_ref the motor's ``r_s_ohm`` / ``r_r_ohm`` at
+    ``reference_temperature_degc``; without it the temperatures are computed and recorded and
+    the resistances stay (the paper's machine).
+    """
+
+    winding_capacitance_j_per_k: float
+    rotor_capacitance_j_per_k: float
+    frame_capacitance_j_per_k: float
+    winding_to_frame_k_per_w: float
+    rotor_to_frame_k_per_w: float
+    frame_to_ambient_k_per_w: float
+    ambient_temperature_degc: float
+    reference_temperature_degc: float
+    stator_temperature_coefficient_per_k: float
+    rotor_temperature_coefficient_per_k: float
+    #: The winding's insulation limit (degC): the analysis reports the time above it.
+    winding_limit_degc: float
+    resistance_feedback: bool
+
+    def __post_init__(self) -> None:
+        for name in ('winding_capacitance_j_per_k', 'rotor_capacitance_j_per_k',
+                     'frame_capacitance_j_per_k', 'winding_to_frame_k_per_w',
+                     'rotor_to_frame_k_per_w', 'frame_to_ambient_k_per_w'):
+            _positive(getattr(self, name), name)
+        for name in ('ambient_temperature_degc', 'reference_temperature_degc',
+                     'winding_limit_degc'):
+            value = getattr(self, name)
+            require(math.isfinite(value) and value > -273.15, name,
+                    f'must be a temperature above absolute zero (degC), got {value!r}')
+        for name in ('stator_temperature_coefficient_per_k',
+                     'rotor_temperature_coefficient_per_k'):
+            value = getattr(self, name)
+            require(math.isfinite(value) and 0.0 <= value < 0.1, name,
+                    f'must be in [0, 0.1) per K, got {value!r}')
+        require(isinstance(self.resistance_feedback, bool), 'resistance_feedback',
+                f'must be true or false, got {self.resistance_feedback!r}')
+
+
+@dataclasses.dataclass(frozen=True)
 class SimParams:
     """Time steps and mechanics mode.
 
@@ -320,6 +370,7 @@ class PlantParams:
     battery: BatteryParams
     sim: SimParams
     inverter: InverterLossParams
+    motor_thermal: MotorThermalParams
     wheels: WheelOverrides = WheelOverrides()
 
     def __post_init__(self) -> None:

@@ -54,12 +54,16 @@ from ev_plant.layout import (
     RD_WIND,
     SAMPLE_INDEX,
     SOC,
+    TH_F,
+    TH_R,
+    TH_W,
     V_C,
     V_DC_MEAN,
     VX,
 )
 from ev_plant.mechanics import normal_loads, pack_vehicle
 from ev_plant.motor import pack_motor
+from ev_plant.motor_thermal import pack_thermal
 from ev_plant.params import MagicFormulaParams, PlantParams
 
 
@@ -181,6 +185,8 @@ class Plant:
         self.params = params
         self._mp = np.ascontiguousarray(np.stack([
             pack_motor(m, r) for m, r in zip(params.motors, params.wheel_radii_m)]))
+        for row, m in zip(self._mp, params.motors):
+            pack_thermal(row, m, params.motor_thermal, params.sim.tc_s)
         self._radii_m = np.array(params.wheel_radii_m)
         self._vp = pack_vehicle(params.vehicle, params.battery, params.inverter)
         self._soc_bp, self._ocv = pack_battery(params.battery)
@@ -191,6 +197,8 @@ class Plant:
         self.state[V_C] = open_circuit_voltage(params.battery.soc_initial, self._soc_bp,
                                                self._ocv)
         self.state[V_DC_MEAN] = self.state[V_C]
+        for slot in (TH_W, TH_R, TH_F):
+            self.state[slot:slot + 4] = params.motor_thermal.ambient_temperature_degc
         self.switch_state = np.zeros(6, dtype=np.int64)
         self.period_index = 0
         self._initial_state = self.state.copy()

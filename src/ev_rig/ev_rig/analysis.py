@@ -119,6 +119,12 @@ class MotorMetrics:
     #: rotor-flux frame (ev_rig.energy.copper_loss_split_j): magnetising, torque-producing
     copper_loss_magnetising_j: float = math.nan
     copper_loss_torque_j: float = math.nan
+    #: the motor's thermal network (ev_plant.motor_thermal): the peak winding and cage
+    #: temperatures (degC) and the time the winding spent above its insulation limit (s);
+    #: NaN for a bag recorded without them
+    winding_temperature_peak_degc: float = math.nan
+    rotor_temperature_peak_degc: float = math.nan
+    winding_above_limit_s: float = math.nan
 
 
 @dataclasses.dataclass(frozen=True)
@@ -546,7 +552,8 @@ def analyze(path: str | Path, accept_incomplete: bool = False) -> tuple[RunMetri
             float('nan') if empty else float(np.mean(psi[mask])),
             float(np.mean(master_by_wheel[w])) if n else float('nan'),
             float(np.sqrt(np.mean(est_err[est_ok] ** 2))) if est_ok.any() else float('nan'),
-            float(np.sum(sat) * tc), tuple(_intervals(t[:n], sat, tc)), cu_mag, cu_torque))
+            float(np.sum(sat) * tc), tuple(_intervals(t[:n], sat, tc)), cu_mag, cu_torque,
+            **_temperatures(d.state, w, plant, n, tc)))
     st = d.state
     end = min(n, len(d.t_plant) - 1)
     vehicle = plant.get('sim', {}).get('mechanics') == 'vehicle'
@@ -640,6 +647,20 @@ def _mean(values) -> float:
     return float(v.mean()) if v.size else float('nan')
 
 
+def _temperatures(st: dict, wheel: str, plant: dict, n: int, tc: float) -> dict:
+    """MotorMetrics' temperature fields of ``wheel`` over the first ``n`` ticks (empty where
+    the bag has no temperature channels)."""
+    key = f'winding_temperature_degc_{wheel}'
+    if key not in st or n == 0:
+        return {}
+    t_w = st[key][1:n + 1]
+    limit = float(plant.get('motor_thermal', {}).get('winding_limit_degc', math.inf))
+    return {'winding_temperature_peak_degc': float(np.max(t_w)),
+            'rotor_temperature_peak_degc': float(np.max(st[f'rotor_temperature_degc_{wheel}']
+                                                        [1:n + 1])),
+            'winding_above_limit_s': float(np.sum(t_w > limit) * tc)}
+
+
 def _fmt(x: float, spec: str) -> str:
     return 'n/a' if x is None or (isinstance(x, float) and math.isnan(x)) else format(x, spec)
 
@@ -705,6 +726,13 @@ def report(m: RunMetrics) -> str:
         lines.append(f'  {a:8.3f} - {b:8.3f} s  up to {e:.2f} km/h beyond the band')
     if n_exc > 8:
         lines.append(f'  ... {n_exc - 8} more (metrics JSON has all)')
+    if any(math.isfinite(mm.winding_temperature_peak_degc) for mm in m.motors):
+        lines += ['', 'motor temperatures (thermal network; peak over the run)',
+                  '  motor  winding (C)  rotor (C)  winding above its limit (s)']
+        for mm in m.motors:
+            lines.append(f'  {mm.wheel:5s}  {mm.winding_temperature_peak_degc:11.1f}  '
+                         f'{mm.rotor_temperature_peak_degc:9.1f}  '
+                         f'{mm.winding_above_limit_s:10.3f}')
     lines += ['', 'energy per phase (battery terminals; net kWh/100 km = (drawn - returned) / '
                   'distance)',
               '  phase          t (s)         km     drawn kWh  returned kWh  net kWh/100km  '

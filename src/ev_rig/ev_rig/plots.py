@@ -217,6 +217,22 @@ def write_plots(m: RunMetrics, d: RunData, out_stem: Path) -> list[Path]:
     a2.legend(fontsize=8)
     save(fig, 'flux_losses')
 
+    # 5c. the motors' temperatures (winding solid, rotor dashed) against the winding's limit
+    if 'winding_temperature_degc_fl' in st:
+        fig, ax = plt.subplots(figsize=(9, 3.8))
+        for w in WHEEL_NAMES:
+            ax.plot(_thin(d.t_plant), _thin(st[f'winding_temperature_degc_{w}']),
+                    color=_COLORS[w], lw=1, label=f'{w} winding')
+            ax.plot(_thin(d.t_plant), _thin(st[f'rotor_temperature_degc_{w}']),
+                    color=_COLORS[w], lw=0.8, ls='--', label=f'{w} rotor')
+        limit = d.metadata['rig.plant'].get('motor_thermal', {}).get('winding_limit_degc')
+        if limit is not None:
+            ax.axhline(float(limit), color='k', lw=0.8, ls=':', label='winding limit')
+        ax.set_ylabel('temperature (C)')
+        ax.set_xlabel('time (s)')
+        ax.legend(fontsize=7, ncol=4)
+        save(fig, 'temperatures')
+
     if m.mechanics == 'vehicle':
         fig, ax = plt.subplots(figsize=(6, 5))
         ax.plot(_thin(st['x_m']), _thin(st['y_m']))
