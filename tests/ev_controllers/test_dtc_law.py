@@ -188,6 +188,32 @@ def test_vmsc_master_is_lower_torque_with_guard_and_dwell(law):
     assert D.vmsc_master(st, lw.params) == 0
 
 
+def test_max_flux_master_is_the_larger_flux_with_band_and_dwell(law):
+    """max_flux: the master moves to the motor with the larger estimated |psi| only when it is
+    larger by more than the flux half band and the master has held for the dwell; torques do
+    not matter (a braking motor with the larger flux is the master too)."""
+    lw = law.copy()
+    lw.params[D.P_MASTER_MODE] = D.MASTER_MODES['max_flux']
+    band = lw.params[D.P_PSI_BAND]
+    dwell = int(lw.params[D.P_DWELL])
+    st = lw.state
+    st[D.S_MASTER] = 0
+    st[D.S_DWELL] = 0
+    st[D.S_T_EST], st[D.S_T_EST + 1] = 5.0, -150.0
+    st[D.S_PSI_MAG], st[D.S_PSI_MAG + 1] = 0.95, 0.95 + 0.9 * band
+    for _ in range(10 * dwell):
+        assert D.vmsc_master(st, lw.params) == 0
+    st[D.S_DWELL] = 0
+    st[D.S_PSI_MAG + 1] = 0.95 + 1.5 * band
+    masters = [D.vmsc_master(st, lw.params) for _ in range(dwell + 2)]
+    assert masters[:dwell] == [0] * dwell
+    assert masters[dwell] == 1 and st[D.S_MASTER_CHANGES] == 1
+    # the front's flux now larger by more than the band: back to it, after the dwell
+    st[D.S_DWELL] = dwell
+    st[D.S_PSI_MAG] = 1.2
+    assert D.vmsc_master(st, lw.params) == 0
+
+
 @pytest.mark.parametrize('i_alpha,i_beta', [(40.0, -15.0), (-120.0, 60.0), (0.0, 25.0),
                                              (3.0, 0.0)])
 @pytest.mark.parametrize('vector', range(8))
@@ -276,12 +302,10 @@ def test_the_blended_estimator_holds_the_plants_flux_where_the_voltage_model_dri
     assert err['voltage'] > 0.1 and err['blended'] < 0.05, err
 
 
-def test_drop_compensation_keeps_the_estimate_on_the_plants_flux(tmp_path):
-    """The paper route's first 2 s (start from rest, where the back-EMF is small against the
-    drops) on the lossy inverter: without compensation the pure-integrator estimate is off
-    the plant's flux by more than 0.01 Wb rms; with the drop model it stays within 0.004 Wb
-    (observed 0.026 and 0.0013 Wb over the whole route: the remainder is the IGBT/diode
-    difference the controller does not know)."""
+def _estimator_error_without_and_with(tmp_path, plant_files, compensation):
+    """The largest estimator flux error (Wb rms, the plant's flux the reference) over the
+    paper route's first 2 s on the layered ``plant_files``, with the rig's controllers and
+    with the ``compensation`` overlay: {'off': ..., 'on': ...}."""
     import os
 
     from ev_common.config import config_dir
@@ -289,15 +313,27 @@ def test_drop_compensation_keeps_the_estimate_on_the_plants_flux(tmp_path):
     from ev_rig.runner import run
     from ev_rig.scenario import Scenario, resolve
     c = config_dir()
-    plant = os.pathsep.join(str(c / f) for f in ('plant.yaml', 'inverter_losses.plant.yaml'))
+    plant = os.pathsep.join(str(c / f) for f in plant_files)
     err = {}
     for name, files in (('off', ('controllers.yaml',)),
-                        ('on', ('controllers.yaml', 'controllers_drop_compensation.yaml'))):
+                        ('on', ('controllers.yaml', compensation))):
         ctl = os.pathsep.join(str(c / f) for f in files)
         r = resolve(Scenario(mechanics='motor_only', duration_s=2.0, plant_params_file=plant,
                              controllers_file=ctl))
         m, _d = analyze(run(r, tmp_path / f'{name}.mcap', progress=False).bag_path)
         err[name] = max(mm.estimator_flux_error_rms_wb for mm in m.motors)
+    return err
+
+
+def test_drop_compensation_keeps_the_estimate_on_the_plants_flux(tmp_path):
+    """The paper route's first 2 s (start from rest, where the back-EMF is small against the
+    drops) on the lossy inverter: without compensation the pure-integrator estimate is off
+    the plant's flux by more than 0.01 Wb rms; with the drop model it stays within 0.004 Wb
+    (observed 0.026 and 0.0013 Wb over the whole route: the remainder is the IGBT/diode
+    difference the controller does not know)."""
+    err = _estimator_error_without_and_with(
+        tmp_path, ('plant.yaml', 'inverter_losses.plant.yaml'),
+        'controllers_drop_compensation.yaml')
     assert err['off'] > 0.01 and err['on'] < 0.004, err
 
 
@@ -340,20 +376,7 @@ def test_dead_time_compensation_keeps_the_estimate_on_the_plants_flux(tmp_path):
     than 0.1 Wb rms (observed 0.19: at a start the dead-time voltage is large against the
     back-EMF); with the compensation it stays within 0.005 Wb (observed 0.001: the estimator
     takes the same current sign the plant's blanking does, at the commutation)."""
-    import os
-
-    from ev_common.config import config_dir
-    from ev_rig.analysis import analyze
-    from ev_rig.runner import run
-    from ev_rig.scenario import Scenario, resolve
-    c = config_dir()
-    plant = os.pathsep.join(str(c / f) for f in ('plant.yaml', 'dead_time.plant.yaml'))
-    err = {}
-    for name, files in (('off', ('controllers.yaml',)),
-                        ('on', ('controllers.yaml', 'controllers_dead_time_compensation.yaml'))):
-        ctl = os.pathsep.join(str(c / f) for f in files)
-        r = resolve(Scenario(mechanics='motor_only', duration_s=2.0, plant_params_file=plant,
-                             controllers_file=ctl))
-        m, _d = analyze(run(r, tmp_path / f'{name}.mcap', progress=False).bag_path)
-        err[name] = max(mm.estimator_flux_error_rms_wb for mm in m.motors)
+    err = _estimator_error_without_and_with(
+        tmp_path, ('plant.yaml', 'dead_time.plant.yaml'),
+        'controllers_dead_time_compensation.yaml')
     assert err['off'] > 0.1 and err['on'] < 0.005, err

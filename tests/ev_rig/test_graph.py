@@ -304,7 +304,7 @@ def _switching_equals_composed(tmp_path, route, window, plant_params=None,
     return composed
 
 
-@pytest.mark.parametrize('strategy', ['vmsc', 'fixed_front', 'fixed_rear', 'mean'])
+@pytest.mark.parametrize('strategy', ['vmsc', 'fixed_front', 'fixed_rear', 'mean', 'max_flux'])
 def test_switching_mode_equals_tick_mode_for_each_master_strategy(tmp_path, strategy):
     """Each master strategy, with two different motors on the left inverter: the controllers
     run the law per switching period on the plant's measurement (switching exchange mode),

@@ -224,11 +224,13 @@ def test_torque_conflicts_arise_only_with_different_motors(tmp_path):
 
 
 def test_breakdown_slip_is_the_torque_maximum_of_constant_stator_flux(params):
-    """The study's pull-out threshold R_r / (sigma L_r) against a numerical maximisation of the
+    """The study's pull-out threshold R_r / (sigma L_r) and its flux criterion's breakdown
+    torque 3/4 p (1 - sigma) psi_s^2 / (sigma L_s) against a numerical maximisation of the
     constant-stator-flux torque of the T-circuit, T(w_sl) from the steady-state equations with
-    |psi_s| held (solve for the currents at a unit flux): the maxima agree to the grid's
-    resolution (0.01 %)."""
-    from ev_rig.vmsc import breakdown_slip_frequency
+    |psi_s| held (solve for the currents at a unit flux): the slip at the maximum agrees to the
+    grid's resolution (0.01 %), the torque there to 1e-8 (the curve is flat at its top, so
+    the grid's error enters squared)."""
+    from ev_rig.vmsc import breakdown_slip_frequency, breakdown_torque_n_m
     m = params.motor
 
     def torque(w_sl):
@@ -240,9 +242,12 @@ def test_breakdown_slip_is_the_torque_maximum_of_constant_stator_flux(params):
         i_s = (1.0 - m.l_m_h * i_r) / m.l_s_h
         return 1.5 * m.pole_pairs * np.imag(np.conj(1.0) * i_s)
     grid = np.linspace(1.0, 500.0, 200001)
-    best = grid[np.argmax([torque(w) for w in grid])]
+    values = [torque(w) for w in grid]
+    best = grid[np.argmax(values)]
     expected = breakdown_slip_frequency(m.r_r_ohm, m.l_r_h, m.sigma)
     assert best == pytest.approx(expected, rel=1e-4)
+    assert max(values) == pytest.approx(
+        breakdown_torque_n_m(1.0, m.pole_pairs, m.l_s_h, m.sigma), rel=1e-8)
 
 
 def test_the_study_writes_one_record_per_run(tmp_path, capsys):
@@ -262,7 +267,7 @@ def test_the_study_writes_one_record_per_run(tmp_path, capsys):
         assert set(r) >= {'scenario', 'strategy', 'master_changes', 'wheels', 'energy_net_wh'}
         d = load_run(r['bag'])
         assert r['master_changes']['left'] == d.law_state['left']['master_changes'][-1]
-        assert not any(w['pulled_out'] for w in r['wheels'])
+        assert not any(w['pulled_out'] or w['flux_collapsed'] for w in r['wheels'])
     assert records[0]['master_changes']['left'] > 100 and records[1]['master_changes'] == {
         'left': 0, 'right': 0}
     assert '| hot_rl_motor | mean |' in (tmp_path / 'table.md').read_text()

@@ -33,7 +33,7 @@ def two_level_dtc_law(state, params, table, meas, out):
     c_t = 1 if e_front + e_rear >= 0.0 else -1
     sector = dtc.sector_of(psi_a, psi_b)
     state[dtc.S_SECTOR] = sector
-    dtc.apply_vector(state, dtc.SWITCHING_TABLE[c_phi, c_t + 1, sector - 1], out)
+    dtc.apply_vector(state, params, meas, dtc.SWITCHING_TABLE[c_phi, c_t + 1, sector - 1], out)
 
 
 def make(p, ts_s: float, master_mode: int | None) -> SwitchingLaw:

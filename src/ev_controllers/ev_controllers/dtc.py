@@ -47,6 +47,12 @@ One call per switching period Ts (the contract of :mod:`ev_common.switching`):
      in motoring and braking alike). Anti-chatter guard: the master changes only when the
      slave's |T| is lower than the master's by more than ``master_guard_n_m`` *and* the master
      has held for ``master_dwell_s``;
+   - ``max_flux`` (-2): the master is the motor with the larger estimated flux, so that the
+     regulated flux bounds both from above and neither motor over-fluxes, whichever way the
+     torque goes (the paper's rule regulates the lighter-loaded motor, and when regenerating
+     that can leave the slave's flux rising). Anti-chatter guard: the master changes only
+     when the slave's |psi| exceeds the master's by more than the flux half band b_phi *and*
+     the master has held for ``master_dwell_s``;
    - ``fixed_front`` (0), ``fixed_rear`` (1): that motor is always the master;
    - ``mean`` (2): no master (``master`` = 0.5 in the state): the flux comparator and the
      sector see the mean of the two motors' estimated flux vectors, psi = (psi_1 + psi_2) / 2,
@@ -165,8 +171,9 @@ for _s in range(6):
 
 _SECTOR_WIDTH = math.pi / 3.0
 #: P_MASTER_MODE of each master strategy (module docstring, step 2).
-MASTER_MODES = dict(zip(MASTER_STRATEGIES, (-1, 0, 1, 2)))
+MASTER_MODES = dict(zip(MASTER_STRATEGIES, (-1, 0, 1, 2, -2)))
 MEAN_MODE = 2.0
+MAX_FLUX_MODE = -2.0
 #: The ``master`` state slot in mean mode: neither motor.
 NO_MASTER = 0.5
 
@@ -314,8 +321,11 @@ def vmsc_master(state, params):
         return int(mode)
     m = int(state[S_MASTER])
     other = 1 - m
-    if (state[S_DWELL] >= params[P_DWELL]
-            and abs(state[S_T_EST + other]) < abs(state[S_T_EST + m]) - params[P_GUARD]):
+    if mode == MAX_FLUX_MODE:
+        change = state[S_PSI_MAG + other] > state[S_PSI_MAG + m] + params[P_PSI_BAND]
+    else:
+        change = abs(state[S_T_EST + other]) < abs(state[S_T_EST + m]) - params[P_GUARD]
+    if state[S_DWELL] >= params[P_DWELL] and change:
         m = other
         state[S_MASTER] = m
         state[S_DWELL] = 0.0

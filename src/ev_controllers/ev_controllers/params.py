@@ -22,7 +22,7 @@ TORQUE_CONTROLLERS = ('dtc', 'dtfc', 'dtnc')
 SPEED_CONTROLLERS = ('pi', 'fl', 'ann')
 #: How one inverter's vector is chosen for its two motors (ev_controllers.dtc, step 2): the
 #: paper's variable master-slave control, one motor always the master, or the mean of both.
-MASTER_STRATEGIES = ('vmsc', 'fixed_front', 'fixed_rear', 'mean')
+MASTER_STRATEGIES = ('vmsc', 'fixed_front', 'fixed_rear', 'mean', 'max_flux')
 
 
 def _positive(obj, *names: str) -> None:
@@ -133,7 +133,7 @@ class DtcParams:
     master_guard_n_m: float
     #: VMSC: and only after the master has held for this long (s).
     master_dwell_s: float
-    #: One of MASTER_STRATEGIES: vmsc (the paper's), fixed_front, fixed_rear, mean.
+    #: One of MASTER_STRATEGIES: vmsc (the paper's), fixed_front, fixed_rear, mean, max_flux.
     master_strategy: str
     #: The estimator's model of the inverter's on-state drop per device, V0 + r |i| (V, ohm):
     #: what it takes off the applied vector's volt-seconds; 0 and 0: an ideal inverter.

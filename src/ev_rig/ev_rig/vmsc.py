@@ -9,16 +9,16 @@ Runs the shipped scenarios (ros2_ws/config/scenarios) a. ``hot_rl_motor`` (rotor
 +30 % on rl, paper route, motor_only), b. ``ice_patch_fl`` (fl on ice for 1 s at 70 km/h,
 vehicle), c. ``mu_split_start`` (left wheels on ice, right dry, from rest, vehicle, 10 s) and,
 with ``--long``, d. ``worn_tyre_rr`` (rr radius -2 %, WLTC 3b, vehicle) for each master
-strategy (ev_controllers.dtc: vmsc, fixed_front, fixed_rear, mean) in the composed runner, and
-computes from each bag:
+strategy (ev_controllers.dtc: vmsc, fixed_front, fixed_rear, mean, max_flux) in the composed
+runner, and computes from each bag:
 
 - per wheel: speed error (rms and largest, km/h at the wheel's own radius), mean torque and the
   torque error T - T* (rms over the recorded switching periods of a magnetised motor), the
   stator flux magnitude |psi_s| (least and largest once the motor has first reached the lower
   edge of the flux band, psi* - b_phi, so that the build-up at the start is left out; and its
-  rms error
-  against the reference over the periods in which that motor's flux was not the regulated one:
-  the slave's), the largest longitudinal slip (vehicle mode), and whether the motor pulled out;
+  rms error against the reference over the periods in which that motor's flux was not the
+  regulated one: the slave's), the largest longitudinal slip (vehicle mode), the largest stator
+  current amplitude and |torque|, and whether the motor was out of control (below);
 - per inverter: the number of master changes and their first times;
 - the battery energy (net and drawn) and the copper loss.
 
@@ -29,6 +29,14 @@ tau_r' = sigma L_r / R_r), for at least ``PULL_OUT_S``: past it more slip gives 
 the motor cannot follow its reference. omega_e is the mean rate of the motor's stator flux angle
 over each tick. A torque step passes the breakdown slip for a tick or two (DTC turns the stator
 flux faster than the rotor flux can follow, for a few tau_r' = 9 ms), which is not a pull-out.
+
+A motor is also *out of control* when its flux is too low for the torque asked of it: the
+breakdown torque of its tick's mean flux, T_max = 3/4 p (1 - sigma) |psi_s|^2 / (sigma L_s)
+(the maximum of T(omega_sl) above, at omega_sl tau_r' = 1), stays below its reference |T*|
+for at least ``PULL_OUT_S``, once the motor has first been magnetised: then no slip can give
+the torque, whatever the slip criterion says. The table names each such motor with its
+reason (slip, flux).
+
 A run that fails (a diverging plant) is a row with its error.
 
 Writes ``table.md``, ``vmsc.json`` (one record per run: scenario, strategy, master_changes per
@@ -87,6 +95,14 @@ class WheelFigures:
     breakdown_slip_frequency_rad_per_s: float
     #: the longest time the slip frequency stayed past breakdown (s)
     beyond_breakdown_longest_s: float
+    #: the largest stator current amplitude |i_s| (A, a phase current's peak) and |torque|
+    #: (N m) over the recorded switching periods
+    current_peak_a: float = math.nan
+    torque_peak_n_m: float = math.nan
+    #: the longest time its flux was too low for the torque asked of it, the breakdown torque
+    #: of its flux below |T*| (s), and whether that lasted PULL_OUT_S or longer (docstring)
+    flux_short_longest_s: float = math.nan
+    flux_collapsed: bool = False
 
 
 @dataclasses.dataclass(frozen=True)
@@ -110,6 +126,12 @@ class VmscRun:
 def breakdown_slip_frequency(r_r_ohm: float, l_r_h: float, sigma: float) -> float:
     """omega_sl at the torque maximum of constant stator flux: R_r / (sigma L_r) (rad/s)."""
     return r_r_ohm / (sigma * l_r_h)
+
+
+def breakdown_torque_n_m(psi_s_wb, pole_pairs: int, l_s_h: float, sigma: float):
+    """The torque maximum of constant stator flux |psi_s| (N m): T(omega_sl) (module
+    docstring) at omega_sl tau_r' = 1, T_max = 3/4 p (1 - sigma) psi_s^2 / (sigma L_s)."""
+    return 0.75 * pole_pairs * (1.0 - sigma) * np.asarray(psi_s_wb) ** 2 / (sigma * l_s_h)
 
 
 def figures(bag: Path, scenario: str, strategy: str, side: str) -> VmscRun:
@@ -160,6 +182,11 @@ def figures(bag: Path, scenario: str, strategy: str, side: str) -> VmscRun:
         # a tick's mean slip frequency: the per-period rate carries the 20 kHz flux ripple
         ticks, w_sl_tick = _tick_means(w_sl[on], s_tick[1:][same_tick][on])
         beyond_s = _longest_run(ticks[np.abs(w_sl_tick) > w_b]) * plant.sim.tc_s
+        # the torque the motor's flux can give at most, tick by tick, against the one asked
+        f_ticks, psi_tick = _tick_means(psi[magnetised], s_tick[magnetised])
+        short = breakdown_torque_n_m(psi_tick, motor.pole_pairs, motor.l_s_h, motor.sigma) \
+            < np.abs(d.torque_ref[f_ticks, i])
+        short_s = _longest_run(f_ticks[short]) * plant.sim.tc_s
         slip = float('nan')
         if vehicle:
             vx = d.state['vx_m_per_s'][1:n + 1]
@@ -172,7 +199,10 @@ def figures(bag: Path, scenario: str, strategy: str, side: str) -> VmscRun:
             float(np.mean(torque[magnetised])) if magnetised.any() else float('nan'),
             _rms(e_t), _extreme(psi[magnetised], np.min), _extreme(psi[magnetised], np.max),
             _rms(e_psi), slip, beyond_s >= PULL_OUT_S - 1e-9,
-            _extreme(np.abs(w_sl_tick), np.max), w_b, beyond_s))
+            _extreme(np.abs(w_sl_tick), np.max), w_b, beyond_s,
+            _extreme(np.hypot(d.sample(f'i_s_alpha_a_{w}')[rows],
+                              d.sample(f'i_s_beta_a_{w}')[rows]), np.max),
+            _extreme(np.abs(torque), np.max), short_s, short_s >= PULL_OUT_S - 1e-9))
     e = m.energy
     return VmscRun(scenario, strategy, m.torque_controller, m.speed_controller, side, str(bag),
                    '', changes, times, tuple(wheels), m.energy_net_j / 3600.0,
@@ -222,6 +252,12 @@ def run_one(scenario: str, side: str, strategy: str, torque: str | None, speed: 
                        {}, (), math.nan, math.nan, math.nan, math.nan)
 
 
+def _why(w: WheelFigures) -> str:
+    """Why a motor counts as out of control: 'slip', 'flux' or both."""
+    return ', '.join(why for why, yes in (('slip', w.pulled_out), ('flux', w.flux_collapsed))
+                     if yes)
+
+
 def _f(x: float, spec: str) -> str:
     return 'n/a' if x is None or (isinstance(x, float) and math.isnan(x)) else format(x, spec)
 
@@ -238,22 +274,26 @@ def table(runs: list[VmscRun]) -> str:
              '(front / rear): torque error T - T* rms, mean torque, |psi_s| least - largest '
              'once the motor has reached the flux band, the slave\'s flux error rms, largest '
              'rotor slip frequency of the ticks against the breakdown slip R_r / (sigma L_r) '
-             'and the longest time past it. Master changes per side, left / right.', '',
+             'and the longest time past it, the largest stator current amplitude and |T|; out '
+             'of control: a motor past the breakdown slip (slip) or with a flux too low for '
+             'its torque reference (flux) for 50 ms or longer. Master changes per side, left '
+             '/ right.', '',
              '| scenario | strategy | master changes L / R | speed error rms (km/h) | '
              'side | T - T* rms (N m) | mean T (N m) | abs(psi_s) range (Wb) | '
              'slave flux error rms (Wb) | slip freq max of breakdown (rad/s) (longest past, ms) | '
-             'wheel slip max | pulled out | net (Wh) |',
-             '|---|---|---|---|---|---|---|---|---|---|---|---|---|']
+             'wheel slip max | peak abs(i_s) (A) | peak abs(T) (N m) | out of control | '
+             'net (Wh) |',
+             '|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|']
     for r in runs:
         if r.error:
-            lines.append(f'| {r.scenario} | {r.strategy} | failed: {r.error} |' + ' |' * 10)
+            lines.append(f'| {r.scenario} | {r.strategy} | failed: {r.error} |' + ' |' * 12)
             continue
         by = {w.wheel: w for w in r.wheels}
         fr = [by[w] for w in SIDE_WHEELS[r.side]]
 
         def pair(get, spec, fr=fr):
             return ' / '.join(_f(get(w), spec) for w in fr)
-        pulled = [w.wheel for w in r.wheels if w.pulled_out]
+        pulled = [f'{w.wheel} ({_why(w)})' for w in r.wheels if w.pulled_out or w.flux_collapsed]
         lines.append(
             f'| {r.scenario} | {r.strategy} | {r.master_changes["left"]} / '
             f'{r.master_changes["right"]} | '
@@ -267,7 +307,9 @@ def table(runs: list[VmscRun]) -> str:
                          f'{_f(w.breakdown_slip_frequency_rad_per_s, ".0f")} '
                          f'({_f(1e3 * w.beyond_breakdown_longest_s, ".0f")})' for w in fr)
             + ' | '
-            f'{pair(lambda w: w.slip_max, ".3f")} | {", ".join(pulled) or "no"} | '
+            f'{pair(lambda w: w.slip_max, ".3f")} | '
+            f'{pair(lambda w: w.current_peak_a, ".0f")} | '
+            f'{pair(lambda w: w.torque_peak_n_m, ".0f")} | {", ".join(pulled) or "no"} | '
             f'{_f(r.energy_net_wh, ".2f")} |')
     return '\n'.join(lines)
 
