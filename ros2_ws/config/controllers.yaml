@@ -76,6 +76,9 @@ differential:
       estimator_device_knee_a: 0.0
       # 0: the estimator does not know the inverter's dead time (ideal switching, the paper's)
       estimator_dead_time_s: 0.0
+      # 0: each law acts on the samples of the period it switches in (the paper's ideal);
+      # controllers_sample_delay.yaml: 1, a DSP's one-period computation delay
+      sample_delay_periods: 0
     # Fuzzy DTC: Table 1 as printed (rules: paper); dtfc_surface_symmetric.npz is the
     # symmetric form that conventional DTC uses (python -m ev_controllers.fuzzy rebuilds both).
     dtfc:

@@ -380,3 +380,32 @@ def test_dead_time_compensation_keeps_the_estimate_on_the_plants_flux(tmp_path):
         tmp_path, ('plant.yaml', 'dead_time.plant.yaml'),
         'controllers_dead_time_compensation.yaml')
     assert err['off'] > 0.1 and err['on'] < 0.005, err
+
+
+def test_sample_delay_acts_on_the_samples_of_the_call_before(law):
+    """sample_delay_periods = 1: the first call acts on its own samples, every later one on
+    those of the call before (the currents the estimator stores are those one call back), and
+    the volt-seconds it integrates are those of the vector it chose two calls back, the one
+    applied between the samples it now has and the ones before; without the delay, those of
+    the vector of the last call (exact: the same function)."""
+    from ev_common.switching import vector_index, vector_voltage
+    for delay in (0, 1):
+        lw = law.copy()
+        lw.params[D.P_DELAY] = delay
+        lw.params[D.P_T_REF:D.P_T_REF + 2] = (80.0, 80.0)
+        out = np.zeros(3, dtype=np.int64)
+        samples, chosen = [], []
+        for k in range(8):
+            meas = np.zeros(N_MEAS)
+            meas[MS_VDC] = meas[MS_VDC_MEAN] = 600.0 + k
+            meas[MS_MOTOR:MS_MOTOR + 3] = (10.0 + k, -5.0 - 0.5 * k, -5.0 - 0.5 * k)
+            samples.append(meas.copy())
+            lw.fn(lw.state, lw.params, lw.table, meas, out)
+            chosen.append(vector_index(out[0], out[1], out[2]))
+            seen = samples[max(k - delay, 0)]
+            assert lw.state[D.S_I_PREV] == seen[MS_MOTOR], (delay, k)
+            if k >= 2:
+                applied = chosen[k - 1 - delay]
+                v = vector_voltage(applied, seen[MS_VDC_MEAN])
+                assert tuple(lw.state[D.S_V_PREV:D.S_V_PREV + 2]) == v, (delay, k)
+        assert len(set(chosen)) > 1              # the law did switch

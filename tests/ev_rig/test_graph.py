@@ -333,6 +333,18 @@ def test_switching_mode_equals_tick_mode_with_dead_time_and_device_losses(tmp_pa
     assert plant['inverter']['dead_time_s'] == 2.0e-06
 
 
+def test_switching_mode_equals_tick_mode_with_a_sample_delay(tmp_path):
+    """The laws acting on the samples of the period before (controllers_sample_delay.yaml):
+    the controller process and the plant-hosted law keep the delayed samples in the law's own
+    state, so every tick topic of the graph in switching mode equals the composed runner's."""
+    composed = _switching_equals_composed(
+        tmp_path, 'paper_route', 0.02, controller_params=os.pathsep.join(
+            str(CONFIG / f) for f in ('controllers.yaml', 'controllers_sample_delay.yaml')))
+    from ev_rig.analysis import load_run
+    assert load_run(composed).metadata['rig.inverter_controller']['dtc'][
+        'sample_delay_periods'] == 1
+
+
 def test_paced_mode_follows_the_wall_clock_and_reports_overruns(tmp_path):
     """--real-time: the plant's stepping takes at least the simulated time (each tick's state
     goes out no earlier than its due time; a lower bound, the point of pacing, not a speed

@@ -40,6 +40,10 @@ One call per switching period Ts (the contract of :mod:`ev_common.switching`):
    against the back-EMF), the current model near standstill (where the pure integrator drifts
    on those errors), with no free integrator left at zero frequency.
    Torque: T_k = 3/2 p (psi_alpha i_beta - psi_beta i_alpha).
+   **Sample delay** (``sample_delay_periods``): 0, the paper's ideal, acts on the samples of
+   the period the vector is applied in; 1 acts on those of the period before, as a DSP does
+   that samples at a period's start and updates its switches at the next (:func:`delay_samples`):
+   the estimator then integrates the vector applied between those samples and the ones before.
 2. **Master strategy** (``master_strategy``, parameter ``P_MASTER_MODE``):
 
    - ``vmsc`` (-1, paper 2.3): the master is the motor with the lowest torque; its stator flux
@@ -92,12 +96,14 @@ from ev_common.switching import (
     MS_MOTOR,
     MS_VDC,
     MS_VDC_MEAN,
+    N_MEAS,
     VECTOR_SWITCHES,
     SwitchingLaw,
     clarke,
     table_crc32,
     vector_voltage,
 )
+from ev_common.topics import MEASUREMENT_CHANNELS
 from ev_controllers.params import MASTER_STRATEGIES, DtcParams
 
 # --- params layout ---------------------------------------------------------------------------
@@ -121,13 +127,14 @@ P_LS = 17
 P_LR = 18
 P_LM = 19
 P_DEAD = 20            # the estimator's model of the inverter's dead time (s; 0: none)
-N_PARAMS = 21
+P_DELAY = 21           # sample delay (periods: 0, the paper's ideal; 1, a DSP's computation)
+N_PARAMS = 22
 PARAM_NAMES = ('torque_reference_n_m_front', 'torque_reference_n_m_rear', 'flux_reference_wb',
                'flux_band_wb', 'torque_band_n_m', 'r_s_ohm', 'pole_pairs', 'ts_s',
                'estimator_leak_rad_per_s', 'master_guard_n_m', 'master_dwell_periods',
                'master_mode', 'estimator_device_threshold_v', 'estimator_device_slope_ohm',
                'estimator_device_knee_a', 'estimator_crossover_rad_per_s', 'r_r_ohm', 'l_s_h',
-               'l_r_h', 'l_m_h', 'estimator_dead_time_s')
+               'l_r_h', 'l_m_h', 'estimator_dead_time_s', 'sample_delay_periods')
 
 # --- state layout ----------------------------------------------------------------------------
 S_PSI = 0              # 4: estimated psi_s alpha, beta of front, then rear (Wb)
@@ -147,7 +154,9 @@ S_MASTER_CHANGES = 23  # number of master changes so far
 S_CONFLICTS = 24       # periods so far whose two torque states differed
 S_PSI_R = 25           # 4: the current model's rotor flux alpha, beta of front, then rear (Wb)
 S_OBS_U = 29           # 4: the blend's integral term alpha, beta of front, then rear (V)
-N_STATE = 33
+S_VECTOR_PREV = 33     # the vector chosen the call before the last (0..7)
+S_MEAS_PREV = 34       # N_MEAS: the samples the next call acts on, with a sample delay
+N_STATE = 34 + N_MEAS
 STATE_NAMES = ('psi_alpha_wb_front', 'psi_beta_wb_front', 'psi_alpha_wb_rear',
                'psi_beta_wb_rear', 'i_alpha_a_front', 'i_beta_a_front', 'i_alpha_a_rear',
                'i_beta_a_rear', 'v_alpha_v', 'v_beta_v', 'flux_state', 'torque_state_front',
@@ -156,7 +165,8 @@ STATE_NAMES = ('psi_alpha_wb_front', 'psi_beta_wb_front', 'psi_alpha_wb_rear',
                'torque_state_combined', 'started', 'vector', 'master_changes',
                'torque_conflicts', 'psi_r_alpha_wb_front', 'psi_r_beta_wb_front',
                'psi_r_alpha_wb_rear', 'psi_r_beta_wb_rear', 'observer_u_alpha_v_front',
-               'observer_u_beta_v_front', 'observer_u_alpha_v_rear', 'observer_u_beta_v_rear')
+               'observer_u_beta_v_front', 'observer_u_alpha_v_rear', 'observer_u_beta_v_rear',
+               'vector_before', *(f'delayed_{c}' for c in MEASUREMENT_CHANNELS))
 
 #: SWITCHING_TABLE[flux state (0: decrease, 1: increase), torque state + 1, sector - 1]
 SWITCHING_TABLE = np.zeros((2, 3, 6), dtype=np.int64)
@@ -253,15 +263,38 @@ def current_model_stator_flux(state, params, k, i_al, i_be):
 
 
 @jit
+def delay_samples(state, params, meas):
+    """A one-period computation delay, as a DSP has it (``sample_delay_periods`` = 1): the
+    samples taken at this period's start are stored, and ``meas`` is overwritten with those
+    of the call before, which the law then acts on; its vector still applies from this
+    period's start. The first call has no earlier samples and acts on its own. Returns True
+    when the samples were exchanged (not on the first call, nor without a delay)."""
+    if params[P_DELAY] == 0.0:
+        return False
+    started = state[S_STARTED] > 0.0
+    for k in range(N_MEAS):
+        now = meas[k]
+        if started:
+            meas[k] = state[S_MEAS_PREV + k]
+        state[S_MEAS_PREV + k] = now
+    return started
+
+
+@jit
 def dtc_estimate(state, params, meas):
-    """Step 1 of the law: update the flux and torque estimates of both motors in ``state``."""
+    """Step 1 of the law: update the flux and torque estimates of both motors in ``state``.
+
+    With a sample delay (``sample_delay_periods`` = 1, module docstring) it first exchanges
+    ``meas`` for the samples of the call before (:func:`delay_samples`), so the law acts on
+    those, and integrates the vector that was applied between them and the samples before."""
+    delayed = delay_samples(state, params, meas)
     ts = params[P_TS]
     rs = params[P_RS]
     leak = params[P_LEAK]
     started = state[S_STARTED] > 0.0
     # the volt-seconds of the vector applied over the period that just ended, from the bus
     # voltage averaged over that period
-    vector = int(state[S_VECTOR])
+    vector = int(state[S_VECTOR_PREV]) if delayed else int(state[S_VECTOR])
     v_a, v_b = vector_voltage(vector, meas[MS_VDC_MEAN])
     i_f_al, i_f_be = clarke(meas[MS_MOTOR], meas[MS_MOTOR + 1], meas[MS_MOTOR + 2])
     i_r_al, i_r_be = clarke(meas[MS_MOTOR + 4], meas[MS_MOTOR + 5], meas[MS_MOTOR + 6])
@@ -440,6 +473,7 @@ def apply_vector(state, params, meas, vector, out):
     """Write vector ``vector``'s switch states into ``out``; remember it for step 1, with the
     dead time it will cost (:func:`dead_time_feedforward`)."""
     dead_time_feedforward(state, params, meas, vector)
+    state[S_VECTOR_PREV] = state[S_VECTOR]
     out[0] = VECTOR_SWITCHES[vector, 0]
     out[1] = VECTOR_SWITCHES[vector, 1]
     out[2] = VECTOR_SWITCHES[vector, 2]
@@ -485,6 +519,7 @@ def pack_dtc_params(p: DtcParams, ts_s: float, master_mode: int | None = None) -
     params[P_LR] = p.l_r_h
     params[P_LM] = p.l_m_h
     params[P_DEAD] = p.estimator_dead_time_s
+    params[P_DELAY] = p.sample_delay_periods
     return params
 
 

@@ -41,6 +41,7 @@ from ev_controllers.dtc import (
     P_PSI_REF,
     S_SECTOR,
     S_VECTOR,
+    S_VECTOR_PREV,
     controlled_flux,
     dead_time_feedforward,
     dtc_estimate,
@@ -123,6 +124,7 @@ def dtnc_law(state, params, table, meas, out):
     state[S_SECTOR] = sector_of(psi_a, psi_b)
     vector = vector_index(out[0], out[1], out[2])
     dead_time_feedforward(state, params, meas, vector)
+    state[S_VECTOR_PREV] = state[S_VECTOR]
     state[S_VECTOR] = vector
 
 

@@ -147,6 +147,10 @@ class DtcParams:
     #: volt-seconds, t_d V_dc against the leg's current, added to the flux estimates when the
     #: vector is chosen (ev_controllers.dtc.dead_time_feedforward); 0: none (the paper's).
     estimator_dead_time_s: float
+    #: 0: the law acts on the samples of the period it switches in (the paper's ideal); 1: on
+    #: those of the period before, a DSP's one-period computation delay
+    #: (ev_controllers.dtc.delay_samples).
+    sample_delay_periods: int
 
     def __post_init__(self) -> None:
         require(self.master_strategy in MASTER_STRATEGIES, 'master_strategy',
@@ -155,6 +159,8 @@ class DtcParams:
         _positive(self, 'flux_reference_wb', 'flux_band_wb', 'torque_band_n_m', 'r_s_ohm',
                   'r_r_ohm', 'l_s_h', 'l_r_h', 'l_m_h')
         require(self.pole_pairs >= 1, 'pole_pairs', f'must be >= 1, got {self.pole_pairs}')
+        require(self.sample_delay_periods in (0, 1), 'sample_delay_periods',
+                f'must be 0 or 1, got {self.sample_delay_periods!r}')
         require(self.l_m_h < min(self.l_s_h, self.l_r_h), 'l_m_h',
                 f'must be < l_s_h and l_r_h (leakage must be positive), got {self.l_m_h}')
         for name in ('estimator_leak_rad_per_s', 'estimator_crossover_rad_per_s',
