@@ -147,6 +147,34 @@ def _write(tmp_path: Path, name: str, text: str) -> Path:
     return p
 
 
+def test_wltc_class3b_three_times_is_the_cycle_end_to_end():
+    """wltc_class3b_x3 (SOURCE.md): the single cycle's speeds three times over, t + 1800 k, the
+    joins at standstill not doubled; three times its distance, and its twelve phases end
+    where the copies' phases end."""
+    one = load_profile('wltc_class3b')
+    three = load_profile('wltc_class3b_x3')
+    t1, v1 = np.asarray(one.time_s), np.asarray(one.speed_m_per_s)
+    t3, v3 = np.asarray(three.time_s), np.asarray(three.speed_m_per_s)
+    assert three.duration_s == 5400.0 and len(t3) == 3 * 1800 + 1
+    for k in range(3):
+        seg = slice(1800 * k, 1800 * k + 1801)
+        assert np.array_equal(t3[seg], t1 + 1800.0 * k)
+        assert np.array_equal(v3[seg], v1)
+    assert np.trapezoid(v3, t3) == pytest.approx(3 * np.trapezoid(v1, t1), rel=1e-12)
+    ends = [end for _name, _start, end in three.phases]
+    assert ends == [end + 1800.0 * k for k in range(3) for _n, _s, end in one.phases]
+    assert len(ends) == 12
+
+
+def test_the_hill_climb_holds_a_10_percent_grade_for_a_minute():
+    route = load_profile('hill_climb_10pct')
+    assert route.duration_s == 60.0
+    for t in (0.0, 30.0, 59.9):
+        sp = route.setpoint(t)
+        assert sp.grade_rad == pytest.approx(math.atan(0.10)) and sp.speed_m_per_s == \
+            pytest.approx(150.0 / 3.6)
+
+
 def test_route_with_time_going_backwards_is_named(tmp_path):
     text = (DATA_DIR / 'paper_route.yaml').read_text().replace('t_end_s: 9.5', 't_end_s: 3.5')
     with pytest.raises(ProfileError, match=r'phases\[2\].t_end_s: time must increase'):
