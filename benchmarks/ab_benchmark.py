@@ -5,7 +5,8 @@ A git revision (``--base``, default HEAD) is checked out into a temporary worktr
 round after round, one measuring process runs on the base's sources and one on the work's,
 in alternating order (base first in odd rounds, the working tree first in even ones), so that
 the machine's drifts (other load, clock, cache) fall on both alike. Each process has its own
-numba cache and compiles before it measures. It times, on the paper route with DTC and PI:
+numba cache and compiles before it measures. It times, on the paper route with PI and the
+torque controller ``--torque-controller`` (default DTC):
 
 - the plant kernel alone (``Plant.advance``, a control tick per call), in both mechanics
   modes, us per tick;
@@ -17,7 +18,7 @@ the working tree is slower) with their spread; a shared 2-core machine moves sin
 10-20 %, which the spread shows. No assertion.
 
     .venv/bin/python benchmarks/ab_benchmark.py [--base REV] [--work REV] [--rounds 5]
-        [--seconds 2]
+        [--seconds 2] [--torque-controller dtc]
 """
 from __future__ import annotations
 
@@ -35,7 +36,7 @@ ROOT = Path(__file__).resolve().parents[1]
 FIGURES = ('kernel motor_only us/tick', 'kernel vehicle us/tick', 'runner vehicle us/tick')
 
 
-def child(seconds: float) -> dict:
+def child(seconds: float, torque: str) -> dict:
     """The figures of the sources on this process's path (module docstring)."""
     from ev_controllers.inverter_controller import make_law
     from ev_plant.plant import Plant, RoadInput
@@ -44,7 +45,7 @@ def child(seconds: float) -> dict:
 
     out = {}
     for mode in ('motor_only', 'vehicle'):
-        r = resolve(Scenario(mechanics=mode, duration_s=seconds, torque_controller='dtc',
+        r = resolve(Scenario(mechanics=mode, duration_s=seconds, torque_controller=torque,
                              speed_controller='pi'))
         plant = Plant(r.plant)
         laws = [make_law(r.controller, r.plant.sim.ts_s) for _ in range(2)]
@@ -62,13 +63,14 @@ def child(seconds: float) -> dict:
     return out
 
 
-def measure(tree: Path, cache: Path, seconds: float) -> dict:
+def measure(tree: Path, cache: Path, seconds: float, torque: str) -> dict:
     """One measuring process on the sources of ``tree``."""
     env = dict(os.environ)
     env['PYTHONPATH'] = os.pathsep.join(str(p) for p in sorted((tree / 'src').glob('*/')))
     env['NUMBA_CACHE_DIR'] = str(cache)
     env['RIG_ROOT'] = str(tree)
-    out = subprocess.run([sys.executable, __file__, '--child', '--seconds', str(seconds)],
+    out = subprocess.run([sys.executable, __file__, '--child', '--seconds', str(seconds),
+                          '--torque-controller', torque],
                          cwd=tree, env=env, check=True, capture_output=True, text=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
@@ -91,10 +93,12 @@ def main() -> None:
     ap.add_argument('--work', help='a git revision to measure instead of the working tree')
     ap.add_argument('--rounds', type=int, default=5, help='measuring rounds (each: both trees)')
     ap.add_argument('--seconds', type=float, default=2.0, help='simulated seconds per figure')
+    ap.add_argument('--torque-controller', default='dtc',
+                    help='the torque controller of every figure (a registered name)')
     ap.add_argument('--child', action='store_true', help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
-        print(json.dumps(child(args.seconds)))
+        print(json.dumps(child(args.seconds, args.torque_controller)))
         return
     if args.rounds < 1:
         ap.error('--rounds must be at least 1')
@@ -109,7 +113,8 @@ def main() -> None:
                 order = [('base', base), ('work', work)]
                 if k % 2:
                     order.reverse()
-                got = {name: measure(tree, Path(tmp) / f'cache-{name}', args.seconds)
+                got = {name: measure(tree, Path(tmp) / f'cache-{name}', args.seconds,
+                                     args.torque_controller)
                        for name, tree in order}
                 rounds.append(got)
                 print(f'round {k + 1}/{args.rounds}: ' + ', '.join(

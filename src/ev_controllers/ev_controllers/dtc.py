@@ -91,7 +91,7 @@ import math
 
 import numpy as np
 
-from ev_common.jit import jit
+from ev_common.jit import jit, jit_inline
 from ev_common.switching import (
     MS_MOTOR,
     MS_VDC,
@@ -262,7 +262,7 @@ def current_model_stator_flux(state, params, k, i_al, i_be):
     return lm / lr * state[pr] + sigma_ls * i_al, lm / lr * state[pr + 1] + sigma_ls * i_be
 
 
-@jit
+@jit_inline
 def delay_samples(state, params, meas):
     """A one-period computation delay, as a DSP has it (``sample_delay_periods`` = 1): the
     samples taken at this period's start are stored, and ``meas`` is overwritten with those
@@ -429,7 +429,7 @@ def dtc_comparators(state, params, psi_mag):
     return int(state[S_C_PHI]), int(combined)
 
 
-@jit
+@jit_inline
 def dead_time_feedforward(state, params, meas, vector):
     """Dead-time compensation of the estimator (``estimator_dead_time_s`` t_d > 0; module
     docstring, step 1): the volt-seconds the inverter's blanking will take from the coming
