@@ -31,7 +31,7 @@ echo
 echo "=== the paper's comparison: 3 torque x 3 speed controllers, paper route (Table 3) ==="
 "$RIG_VENV/bin/python" -m ev_rig.compare --out "$out/compare"
 echo
-echo "=== master strategies (VMSC, fixed front / rear, mean) where the two motors differ ==="
+echo "=== master strategies (VMSC, fixed front / rear, mean, max flux) where the two motors differ ==="
 "$RIG_VENV/bin/python" -m ev_rig.vmsc --out "$out/vmsc"
 echo
 echo "=== WLTP: WLTC class 3b in vehicle mechanics, DTC + PI, DTFC + FL, DTNC + ANN ==="
