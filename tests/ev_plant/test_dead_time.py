@@ -1,6 +1,6 @@
-"""Dead time (ev_plant.inverter.blanking_error and blanked_inverter, in the kernel): the
-volt-seconds a commutation loses or gains against the closed form t_d V_dc, the conduction
-through the diode by hand, the energy balance with it on, and its validation."""
+"""Dead time (ev_common.switching.blanking_error, ev_plant.inverter.blanked_inverter, in the
+kernel): the volt-seconds a commutation loses or gains against the closed form t_d V_dc, the
+conduction through the diode by hand, the energy balance with it on, and its validation."""
 import os
 
 import numpy as np

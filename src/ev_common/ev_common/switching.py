@@ -32,7 +32,7 @@ from typing import Callable
 
 import numpy as np
 
-from ev_common.jit import jit
+from ev_common.jit import jit, jit_inline
 
 #: (S_a, S_b, S_c) of vectors V0..V7.
 VECTOR_SWITCHES = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0],
@@ -129,3 +129,22 @@ class SwitchingLaw:
 def table_crc32(table: np.ndarray) -> float:
     """CRC-32 of a law table's float64 bytes, as a float (exact: it is < 2**32)."""
     return float(zlib.crc32(np.ascontiguousarray(table, dtype=np.float64).tobytes()))
+
+
+@jit_inline
+def blanking_error(s_new, i, b):
+    """The effective-state error e = b (d - s) of a leg that commutates into state ``s_new``
+    with current ``i`` (A, > 0 out of the leg) at the start of a period of which its dead time
+    is the fraction ``b`` = t_d / T_s. While both gates are off the current takes a diode:
+    the lower one (pole at the negative rail, d = 0) for i > 0, the upper one (pole at V_dc,
+    d = 1) for i < 0, so a rise against a positive current (e = -b) or a fall against a
+    negative one (e = +b) shifts the period's mean pole voltage by e V_dc, the classic
+    dead-time error t_d V_dc per commutation; one that the current follows at once costs
+    nothing (e = 0), nor does one without current. The current's sign is the one at the
+    commutation: the blanking lasts t_d << T_s at the period's start. The plant's inverter
+    (ev_plant.inverter.blanked_leg) and the DTC family's estimator compensation
+    (ev_controllers.dtc.dead_time_feedforward) share it."""
+    if i == 0.0:
+        return 0.0
+    d = 0 if i > 0.0 else 1
+    return b * (d - s_new)

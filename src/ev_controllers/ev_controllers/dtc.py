@@ -99,6 +99,7 @@ from ev_common.switching import (
     N_MEAS,
     VECTOR_SWITCHES,
     SwitchingLaw,
+    blanking_error,
     clarke,
     table_crc32,
     vector_voltage,
@@ -430,6 +431,13 @@ def dtc_comparators(state, params, psi_mag):
 
 
 @jit_inline
+def _leg_error(s_old, s_new, i):
+    """d - s of a leg that commutates from ``s_old`` to ``s_new`` with current ``i``: the
+    plant's blanking error per unit of blanking (ev_common.switching.blanking_error)."""
+    return blanking_error(s_new, i, 1.0) if s_old != s_new else 0.0
+
+
+@jit_inline
 def dead_time_feedforward(state, params, meas, vector):
     """Dead-time compensation of the estimator (``estimator_dead_time_s`` t_d > 0; module
     docstring, step 1): the volt-seconds the inverter's blanking will take from the coming
@@ -447,25 +455,14 @@ def dead_time_feedforward(state, params, meas, vector):
     i_b = meas[MS_MOTOR + 1] + meas[MS_MOTOR + 5]
     i_c = meas[MS_MOTOR + 2] + meas[MS_MOTOR + 6]
     v_s = t_d * meas[MS_VDC]
-    e_a = _leg_blanking(VECTOR_SWITCHES[old, 0], VECTOR_SWITCHES[vector, 0], i_a) * v_s
-    e_b = _leg_blanking(VECTOR_SWITCHES[old, 1], VECTOR_SWITCHES[vector, 1], i_b) * v_s
-    e_c = _leg_blanking(VECTOR_SWITCHES[old, 2], VECTOR_SWITCHES[vector, 2], i_c) * v_s
+    e_a = _leg_error(VECTOR_SWITCHES[old, 0], VECTOR_SWITCHES[vector, 0], i_a) * v_s
+    e_b = _leg_error(VECTOR_SWITCHES[old, 1], VECTOR_SWITCHES[vector, 1], i_b) * v_s
+    e_c = _leg_error(VECTOR_SWITCHES[old, 2], VECTOR_SWITCHES[vector, 2], i_c) * v_s
     d_alpha = (2.0 * e_a - e_b - e_c) / 3.0
     d_beta = (e_b - e_c) / math.sqrt(3.0)
     for k in range(2):
         state[S_PSI + 2 * k] += d_alpha
         state[S_PSI + 2 * k + 1] += d_beta
-
-
-@jit
-def _leg_blanking(s_old, s_new, i):
-    """d - s of a leg commutating from ``s_old`` to ``s_new`` with current ``i`` (A, > 0 out
-    of the leg): -1 for a rise against a positive current, +1 for a fall against a negative
-    one, 0 otherwise (:func:`dead_time_feedforward`)."""
-    if s_old == s_new or i == 0.0:
-        return 0.0
-    d = 0.0 if i > 0.0 else 1.0
-    return d - s_new
 
 
 @jit

@@ -21,6 +21,7 @@ from ev_common.switching import (  # noqa: F401  (re-exported: the plant's inver
     SQRT3,
     VECTOR_SWITCHES,
     alpha_beta_voltage,
+    blanking_error,
     vector_index,
     vector_voltage,
 )
@@ -99,23 +100,6 @@ def inverter_voltage(sa, sb, sc, v_dc, i_alpha, i_beta, vp):
                                         vp[VP_INV_RCE], vp[VP_INV_VF0], vp[VP_INV_RF])
     v_alpha, v_beta = alpha_beta_voltage(sa, sb, sc, v_dc)
     return v_alpha, v_beta, 0.0
-
-
-@jit_inline
-def blanking_error(s_new, i, b):
-    """The effective-state error e = b (d - s) of a leg that commutates into state ``s_new``
-    with current ``i`` (A, > 0 out of the leg) at the start of a period of which its dead time
-    is the fraction ``b`` = t_d / T_s. While both gates are off the current takes a diode:
-    the lower one (pole at the negative rail, d = 0) for i > 0, the upper one (pole at V_dc,
-    d = 1) for i < 0, so a rise against a positive current (e = -b) or a fall against a
-    negative one (e = +b) shifts the period's mean pole voltage by e V_dc, the classic
-    dead-time error t_d V_dc per commutation; one that the current follows at once costs
-    nothing (e = 0), nor does one without current. The current's sign is the one at the
-    commutation: the blanking lasts t_d << T_s at the period's start."""
-    if i == 0.0:
-        return 0.0
-    d = 0 if i > 0.0 else 1
-    return b * (d - s_new)
 
 
 @jit_inline

@@ -163,7 +163,7 @@ def derivative(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, dx, wk):
     else:
         val, vbl, p_l = inverter_voltage(sw[0], sw[1], sw[2], v_dc, ial, ibl, vp)
         var, vbr, p_r = inverter_voltage(sw[3], sw[4], sw[5], v_dc, iar, ibr, vp)
-    torque, _p_cu = motors_derivative(x, mp, vp, (val, vbl), (var, vbr), wk, dx)
+    torque = motors_derivative(x, mp, vp, (val, vbl), (var, vbr), wk, dx)
     # body states (VX .. AY_FILT) stand still unless the vehicle branch sets them
     for k in range(VX, AY_FILT + 1):
         dx[k] = 0.0
@@ -268,7 +268,7 @@ def _apply_law_output(out, sw, offset, x, vp, wk, ts):
     switching energy (ev_plant.inverter.commutation_energy, with the leg's current from the
     currents :func:`measure` left in ``wk``) is drawn over the period as the inverter's P_SW,
     and whose dead time shifts the leg's mean state over the period by its blanking error
-    (ev_plant.inverter.blanking_error, into ``wk[WK_B:]`` for blanked_inverter)."""
+    (ev_common.switching.blanking_error, into ``wk[WK_B:]`` for blanked_inverter)."""
     inv = offset // 3
     e_sw = 0.0
     legs = (0.0, 0.0, 0.0)

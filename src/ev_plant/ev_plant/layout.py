@@ -166,7 +166,7 @@ assert SAMPLE_INDEX['v_dc_v'] == SM_VDC and SAMPLE_INDEX['vector_left'] == SM_VE
 #: The kernel's work array, shared by its parts within one derivative: 16 currents (4 per
 #: motor: i_s alpha, beta, i_r alpha, beta), the 4 normal loads (N) of vehicle mode, then the
 #: blanking error of each leg in the present period (left a b c, right a b c; the shift of its
-#: mean state, ev_plant.inverter.blanking_error: 0 unless it commutated against its current).
+#: mean state, ev_common.switching.blanking_error: 0 unless it commutated against its current).
 WK_I = 0
 WK_N = 16
 WK_B = 20

@@ -103,10 +103,9 @@ def motors_derivative(x, mp, vp, v_l, v_r, wk, dx):
     the kernel left in ``wk[WK_I:]``. Motors fl and rl (0, 2) see the left inverter's
     alpha-beta voltage ``v_l`` (V), fr and rr (1, 3) the right one's ``v_r``; the shaft speed
     is G omega_wheel.
-    Returns the four torques (N m) and the copper loss (W)."""
+    Returns the four torques (N m)."""
     gear = vp[VP_GEAR]
     te0 = te1 = te2 = te3 = 0.0
-    p_cu = 0.0
     for m in range(4):
         b = PSI + 4 * m
         isa, isb = wk[WK_I + 4 * m], wk[WK_I + 4 * m + 1]
@@ -124,12 +123,10 @@ def motors_derivative(x, mp, vp, v_l, v_r, wk, dx):
             te2 = d[4]
         else:
             te3 = d[4]
-        p_cu_m = 1.5 * (mp[m, MP_RS] * (isa * isa + isb * isb)
-                        + mp[m, MP_RR] * (ira * ira + irb * irb))
-        dx[E_CU + m] = p_cu_m
+        dx[E_CU + m] = 1.5 * (mp[m, MP_RS] * (isa * isa + isb * isb)
+                              + mp[m, MP_RR] * (ira * ira + irb * irb))
         dx[E_CU_R + m] = 1.5 * (mp[m, MP_RR] * (ira * ira + irb * irb))
-        p_cu += p_cu_m
-    return (te0, te1, te2, te3), p_cu
+    return te0, te1, te2, te3
 
 
 @jit_nrt

@@ -100,10 +100,10 @@ def advance_ticks(plant, sim, law_l, hosted_l, law_r, hosted_r, loop_l, ctl_l, l
             # 1. the controllers, on the wheel speeds of the state at the tick's start
             ref_l = reference_at(floats[CF_REF_L], floats[CF_RATE_L], i * tc_ns)
             ref_r = reference_at(floats[CF_REF_R], floats[CF_RATE_R], i * tc_ns)
+            omega_l = 0.5 * (x[OMEGA_W + wheels_of_side[0]] + x[OMEGA_W + wheels_of_side[1]])
+            omega_r = 0.5 * (x[OMEGA_W + wheels_of_side[2]] + x[OMEGA_W + wheels_of_side[3]])
             for side in range(2):
-                omega = 0.5 * (x[OMEGA_W + wheels_of_side[2 * side]]
-                               + x[OMEGA_W + wheels_of_side[2 * side + 1]])
-                e = (ref_l if side == 0 else ref_r) - omega
+                e = ref_l - omega_l if side == 0 else ref_r - omega_r
                 if not np.isfinite(e):
                     ints[CI_STATUS] = SPEED_ERROR
                     ints[CI_DONE] = k
@@ -113,14 +113,13 @@ def advance_ticks(plant, sim, law_l, hosted_l, law_r, hosted_r, loop_l, ctl_l, l
             for side in range(2):
                 i_f = wheels_of_side[2 * side]
                 i_r = wheels_of_side[2 * side + 1]
-                omega = 0.5 * (x[OMEGA_W + i_f] + x[OMEGA_W + i_r])
                 if side == 0:
                     brake = controller_tick(loop_l, ctl_l[0], ctl_l[1], ctl_l[2], ctl_l[3],
-                                            ctl_l[4], ctl_l[5], ctl_l[6], ref_l, omega)
+                                            ctl_l[4], ctl_l[5], ctl_l[6], ref_l, omega_l)
                     command, hosted, commands = ctl_l[6], hosted_l[1], out.commands_left
                 else:
                     brake = controller_tick(loop_r, ctl_r[0], ctl_r[1], ctl_r[2], ctl_r[3],
-                                            ctl_r[4], ctl_r[5], ctl_r[6], ref_r, omega)
+                                            ctl_r[4], ctl_r[5], ctl_r[6], ref_r, omega_r)
                     command, hosted, commands = ctl_r[6], hosted_r[1], out.commands_right
                 if not (np.isfinite(command[P_T_REF]) and np.isfinite(brake)):
                     ints[CI_STATUS] = BAD_COMMAND
