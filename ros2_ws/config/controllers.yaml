@@ -79,6 +79,12 @@ differential:
       # 0: each law acts on the samples of the period it switches in (the paper's ideal);
       # controllers_sample_delay.yaml: 1, a DSP's one-period computation delay
       sample_delay_periods: 0
+      # 0: nothing limits a motor's current (the paper's ideal drive);
+      # controllers_current_limit.yaml: the limit from the motor's and the module's ratings,
+      # derated with the winding temperature
+      current_limit_a: 0.0
+      winding_derating_start_degc: 130.0
+      winding_derating_span_k: 0.0
     # Fuzzy DTC: Table 1 as printed (rules: paper); dtfc_surface_symmetric.npz is the
     # symmetric form that conventional DTC uses (python -m ev_controllers.fuzzy rebuilds both).
     dtfc:

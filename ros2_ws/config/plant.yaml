@@ -19,6 +19,10 @@ plant:
       # ros2_ws/config/iron_loss.plant.yaml is an overlay with a 15 kW motor's.
       iron_hysteresis_w_per_hz_wb2: 0.0
       iron_eddy_w_per_hz2_wb2: 0.0
+      # The main inductance is the linear l_m_h (the paper's machine) unless the keys
+      # magnetising_current_a and magnetising_flux_wb give a magnetising curve (|i_m| A,
+      # |psi_m| Wb breakpoints; ROS parameters cannot be empty lists, so the linear machine
+      # leaves them out): saturation.plant.yaml is an overlay with one.
     # Default surface: dry asphalt (B, C, D, E). Per-wheel surfaces come with the road.
     tyre:
       b: 10.0
@@ -83,6 +87,9 @@ plant:
       reference_current_a: 200.0
       reference_voltage_v: 600.0
       dead_time_s: 0.0
+      # The module's nominal collector current I_C,nom: a 1200 V, 200 A half-bridge module per
+      # leg (Infineon FF200R12KE3's class) fits two 15 kW motors per inverter.
+      rated_current_a: 200.0
     # Each motor's thermal network (ev_plant.params.MotorThermalParams, ev_plant.motor_thermal):
     # winding, rotor cage and frame with stator core, to the ambient. Estimates for a 15 kW,
     # 4-pole TEFC machine of ~110 kg (IEC frame 160), not a datasheet's (none was at hand):

@@ -101,15 +101,14 @@ def test_the_shipped_files_read_as_the_nodes_read_them():
     reads it: the plant, the differential and both inverter controllers (in /left and
     /right, from their /**/inverter_controller section)."""
     cfg = config_dir()
-    plant_sets = [['plant.yaml'], ['plant.yaml', 'iron_loss.plant.yaml'],
-                  ['plant.yaml', 'inverter_losses.plant.yaml'],
-                  ['plant.yaml', 'reference_per_tick.plant.yaml']]
+    plant_sets = [['plant.yaml']] + [['plant.yaml', p.name]
+                                     for p in sorted(cfg.glob('*.plant.yaml'))]
+    assert len(plant_sets) > 6
     for names in plant_sets:
         assert_as_rcl([cfg / n for n in names], 'plant')
-    controller_sets = [['controllers.yaml'], ['controllers.yaml', 'controllers_vehicle.yaml'],
-                       ['controllers.yaml', 'controllers_loss_min_flux.yaml'],
-                       ['controllers.yaml', 'controllers_drop_compensation.yaml'],
-                       ['controllers.yaml', 'dtfc_symmetric.yaml']]
+    controller_sets = [['controllers.yaml'], ['controllers.yaml', 'dtfc_symmetric.yaml']] + [
+        ['controllers.yaml', p.name] for p in sorted(cfg.glob('controllers_*.yaml'))]
+    assert len(controller_sets) > 7
     for names in controller_sets:
         files = [cfg / n for n in names]
         assert_as_rcl(files, 'differential')

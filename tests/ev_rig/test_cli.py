@@ -12,17 +12,19 @@ from ev_rig import cli
 ENTRY_POINTS = {
     'ev_rig.run': ('--scenario', '--route', '--mechanics', '--duration', '--torque-controller',
                    '--speed-controller', '--master-strategy', '--plant-params',
-                   '--controller-params', '--controller-overlay', '--out', '--live'),
+                   '--plant-overlay', '--controller-params', '--controller-overlay', '--out',
+                   '--live'),
     'ev_rig.graph': ('--scenario', '--route', '--mechanics', '--duration',
                      '--torque-controller', '--speed-controller', '--master-strategy',
-                     '--plant-params', '--controller-params', '--controller-overlay', '--out',
-                     '--live'),
+                     '--plant-params', '--plant-overlay', '--controller-params',
+                     '--controller-overlay', '--out', '--live'),
     'ev_rig.compare': ('--scenario', '--torque-controller', '--speed-controller',
                        '--plant-params', '--controller-params', '--controller-overlay',
                        '--out'),
     'ev_rig.wltp': ('--route', '--controller-pairs', '--duration', '--plant-params',
                     '--controller-overlay', '--out'),
-    'ev_rig.vmsc': ('--torque-controller', '--speed-controller', '--master-strategy', '--out'),
+    'ev_rig.vmsc': ('--torque-controller', '--speed-controller', '--master-strategy',
+                    '--plant-overlay', '--controller-overlay', '--out'),
 }
 
 
@@ -79,3 +81,19 @@ def test_the_controller_overlay_is_layered_over_the_files_in_force(tmp_path):
     own = str(config_dir() / 'controllers.yaml')
     r = resolve(Scenario(controllers_file=own, controller_overlays=str(overlay)))
     assert r.controllers_files.split(os.pathsep) == [own, str(overlay)]
+
+
+def test_the_plant_overlay_is_layered_over_a_scenarios_own_files():
+    """--plant-overlay goes over the plant files in force: a scenario's own overlay (the hot
+    rl motor's rotor resistance) stays, and the overlay's magnetising curve is every motor's."""
+    from ev_common.config import config_dir
+    from ev_rig.scenario import Scenario, load_scenario, resolve
+    sat = str(config_dir() / 'saturation.plant.yaml')
+    r = resolve(load_scenario('hot_rl_motor').with_plant_overlay(sat))
+    assert r.plant.motors[2].r_r_ohm == 0.28665
+    assert all(m.saturates for m in r.plant.motors)
+    assert [os.path.basename(f) for f in r.scenario.plant_params_file.split(os.pathsep)] == [
+        'plant.yaml', 'hot_rl_motor.plant.yaml', 'saturation.plant.yaml']
+    plain = resolve(Scenario().with_plant_overlay(sat))
+    assert [os.path.basename(f) for f in plain.scenario.plant_params_file.split(os.pathsep)] \
+        == ['plant.yaml', 'saturation.plant.yaml']

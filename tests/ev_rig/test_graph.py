@@ -345,6 +345,27 @@ def test_switching_mode_equals_tick_mode_with_a_sample_delay(tmp_path):
         'sample_delay_periods'] == 1
 
 
+def test_switching_mode_equals_tick_mode_with_the_current_limit_and_derating(tmp_path):
+    """The current limit (controllers_current_limit.yaml) with a derating that acts from the
+    start (from 20 C over 100 K: the winding's 25 C gives a factor 0.95) and the sample delay:
+    the winding temperatures reach the controllers in their measurement, the override's
+    two-period prediction runs on the law's own state in either process, and every tick topic
+    of the graph in switching mode equals the composed runner's. The window covers the
+    magnetising start, where the limit overrides vectors."""
+    derate = tmp_path / 'derate.yaml'
+    derate.write_text('/**/inverter_controller:\n  ros__parameters:\n    dtc:\n'
+                      '      winding_derating_start_degc: 20.0\n'
+                      '      winding_derating_span_k: 100.0\n')
+    composed = _switching_equals_composed(
+        tmp_path, 'paper_route', 0.04, controller_params=os.pathsep.join(
+            [*(str(CONFIG / f) for f in ('controllers.yaml', 'controllers_current_limit.yaml',
+                                         'controllers_sample_delay.yaml')), str(derate)]))
+    from ev_rig.analysis import load_run
+    law = load_run(composed).law_state['left']
+    assert law['current_overrides'][-1] > 0
+    assert 0.9 < law['derating_front'][-1] < 1.0
+
+
 def test_paced_mode_follows_the_wall_clock_and_reports_overruns(tmp_path):
     """--real-time: the plant's stepping takes at least the simulated time (each tick's state
     goes out no earlier than its due time; a lower bound, the point of pacing, not a speed

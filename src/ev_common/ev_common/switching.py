@@ -49,7 +49,10 @@ MS_MOTOR = 2
 #: anti-alias filtered) bus-voltage measurement gives. The plant has no DC-link capacitor, so
 #: the bus steps by R_b di_dc with every vector and a point sample misses the volt-seconds.
 MS_VDC_MEAN = 10
-N_MEAS = 11
+#: Winding temperature of motor k (degC) at MS_TW + k: the winding sensor (a KTY or PT1000 in
+#: the end winding, as traction motors have), read at the period's start.
+MS_TW = 11
+N_MEAS = 13
 
 
 class LawError(ValueError):

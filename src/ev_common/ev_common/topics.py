@@ -76,7 +76,8 @@ def law_state_channels(side: str, state_names: tuple[str, ...]) -> tuple[str, ..
 #: ev_common.switching (front motor k = 0, rear k = 1).
 MEASUREMENT_CHANNELS = ('t_s', 'v_dc_v', 'i_a_a_front', 'i_b_a_front', 'i_c_a_front',
                         'omega_m_rad_per_s_front', 'i_a_a_rear', 'i_b_a_rear', 'i_c_a_rear',
-                        'omega_m_rad_per_s_rear', 'v_dc_mean_v')
+                        'omega_m_rad_per_s_rear', 'v_dc_mean_v',
+                        'winding_temperature_degc_front', 'winding_temperature_degc_rear')
 #: Channels of /inverter/<side>/switching.
 SWITCHING_CHANNELS = ('s_a', 's_b', 's_c')
 #: Topics that exist only in switching exchange mode (the law runs in the controllers).
@@ -203,7 +204,7 @@ TOPICS: tuple[Topic, ...] = (
             'plant (into /plant/state), recorder', 'tick_output')
       for side in SIDES),
     *(Topic(measurement_topic(side), JOINT_STATE, 'name/position: '
-            + ', '.join(MEASUREMENT_CHANNELS), 's, V, A, rad/s (the law\'s meas vector)',
+            + ', '.join(MEASUREMENT_CHANNELS), 's, V, A, rad/s, degC (the law\'s meas vector)',
             'per switching period Ts, switching mode only', 'plant',
             f'inverter controller {side}, recorder', 'switching') for side in SIDES),
     *(Topic(switching_topic(side), JOINT_STATE, 'name/position: s_a, s_b, s_c', '1 (0 or 1)',

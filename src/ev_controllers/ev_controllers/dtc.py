@@ -84,6 +84,32 @@ One call per switching period Ts (the contract of :mod:`ev_common.switching`):
    (sector 1: -30 .. 30 degrees); flux up and torque up -> V(s+1), flux up and torque down ->
    V(s-1), flux down -> V(s+2) / V(s-2), torque hold -> a zero vector (V7 or V0, whichever
    changes one leg from the adjacent active vectors).
+6. **Current limit and derating** (``current_limit_a`` I_max > 0; 0, the paper's, limits
+   nothing), for both motors of the inverter, master and slave alike, in every law of the
+   family (step 1 and :func:`apply_vector`, which they all pass through):
+
+   - *torque through the model*: each motor's torque reference is clipped to the torque the
+     flux reference phi* gives in steady state (:func:`current_limited_torque`) at the
+     current I_max less one period's current step of an active vector, (2/3) V_dc Ts /
+     (sigma L_s) (the comparators' ripple rides on the mean current), times the derating
+     factor of its measured winding temperature T_w, f = clip(1 - (T_w - T_start) / span, 0,
+     1). The reference, not the estimate: at a start from zero flux the estimate's limit is
+     zero, the torque comparators would hold and the table's zero vectors never magnetise the
+     machine; the transient currents of magnetising, and of a slave whose flux runs away,
+     are the override's;
+   - *vector override*: with each motor's back-EMF e_k = d(psi_k - sigma L_s i_k)/dt, taken
+     from the last period, the current at the end of the coming period is predicted,
+     i_k' = i_k + Ts / (sigma L_s) (v - R_s i_k - e_k) (two periods with a sample delay: the
+     vector already committed, then the new one). When the table's vector would take either
+     motor's |i_k'| past I_max, a vector whose prediction stays within I_max replaces it: one
+     that moves the regulated flux toward its reference (or a zero vector), the nearest to
+     the table's on the voltage hexagon, a zero vector first among equals (the least
+     predicted peak when none stays within): the law's intent, bent as little as the limit
+     needs, and never by draining the flux (:func:`current_limit_override`). Both are
+     counted in the state (``torque_limited_periods``, ``current_overrides``).
+
+   The speed loop does not see the law's limit: its integrator winds up to its own torque
+   limit at most (clamping), as a drive's speed loop does above a torque controller's limit.
 """
 from __future__ import annotations
 
@@ -94,6 +120,7 @@ import numpy as np
 from ev_common.jit import jit, jit_inline
 from ev_common.switching import (
     MS_MOTOR,
+    MS_TW,
     MS_VDC,
     MS_VDC_MEAN,
     N_MEAS,
@@ -129,13 +156,17 @@ P_LR = 18
 P_LM = 19
 P_DEAD = 20            # the estimator's model of the inverter's dead time (s; 0: none)
 P_DELAY = 21           # sample delay (periods: 0, the paper's ideal; 1, a DSP's computation)
-N_PARAMS = 22
+P_I_LIMIT = 22         # each motor's stator current limit (A, amplitude; 0: none)
+P_DERATE_START = 23    # the winding temperature where the torque limit starts to fall (degC)
+P_DERATE_SPAN = 24     # ... and the span over which it falls to none (K; 0: no derating)
+N_PARAMS = 25
 PARAM_NAMES = ('torque_reference_n_m_front', 'torque_reference_n_m_rear', 'flux_reference_wb',
                'flux_band_wb', 'torque_band_n_m', 'r_s_ohm', 'pole_pairs', 'ts_s',
                'estimator_leak_rad_per_s', 'master_guard_n_m', 'master_dwell_periods',
                'master_mode', 'estimator_device_threshold_v', 'estimator_device_slope_ohm',
                'estimator_device_knee_a', 'estimator_crossover_rad_per_s', 'r_r_ohm', 'l_s_h',
-               'l_r_h', 'l_m_h', 'estimator_dead_time_s', 'sample_delay_periods')
+               'l_r_h', 'l_m_h', 'estimator_dead_time_s', 'sample_delay_periods',
+               'current_limit_a', 'winding_derating_start_degc', 'winding_derating_span_k')
 
 # --- state layout ----------------------------------------------------------------------------
 S_PSI = 0              # 4: estimated psi_s alpha, beta of front, then rear (Wb)
@@ -157,7 +188,12 @@ S_PSI_R = 25           # 4: the current model's rotor flux alpha, beta of front,
 S_OBS_U = 29           # 4: the blend's integral term alpha, beta of front, then rear (V)
 S_VECTOR_PREV = 33     # the vector chosen the call before the last (0..7)
 S_MEAS_PREV = 34       # N_MEAS: the samples the next call acts on, with a sample delay
-N_STATE = 34 + N_MEAS
+S_T_LIMIT = 34 + N_MEAS  # 2: each motor's torque limit this period (N m; 0 without a limit)
+S_DERATE = S_T_LIMIT + 2  # 2: each motor's derating factor (1: none)
+S_EMF = S_DERATE + 2   # 4: back-EMF e alpha, beta of front, then rear (V; with a limit)
+S_LIMITED = S_EMF + 4  # periods so far in which a torque reference passed its limit
+S_OVERRIDES = S_LIMITED + 1  # periods so far whose vector the current limit replaced
+N_STATE = S_OVERRIDES + 1
 STATE_NAMES = ('psi_alpha_wb_front', 'psi_beta_wb_front', 'psi_alpha_wb_rear',
                'psi_beta_wb_rear', 'i_alpha_a_front', 'i_beta_a_front', 'i_alpha_a_rear',
                'i_beta_a_rear', 'v_alpha_v', 'v_beta_v', 'flux_state', 'torque_state_front',
@@ -167,7 +203,10 @@ STATE_NAMES = ('psi_alpha_wb_front', 'psi_beta_wb_front', 'psi_alpha_wb_rear',
                'torque_conflicts', 'psi_r_alpha_wb_front', 'psi_r_beta_wb_front',
                'psi_r_alpha_wb_rear', 'psi_r_beta_wb_rear', 'observer_u_alpha_v_front',
                'observer_u_beta_v_front', 'observer_u_alpha_v_rear', 'observer_u_beta_v_rear',
-               'vector_before', *(f'delayed_{c}' for c in MEASUREMENT_CHANNELS))
+               'vector_before', *(f'delayed_{c}' for c in MEASUREMENT_CHANNELS),
+               'torque_limit_n_m_front', 'torque_limit_n_m_rear', 'derating_front',
+               'derating_rear', 'emf_alpha_v_front', 'emf_beta_v_front', 'emf_alpha_v_rear',
+               'emf_beta_v_rear', 'torque_limited_periods', 'current_overrides')
 
 #: SWITCHING_TABLE[flux state (0: decrease, 1: increase), torque state + 1, sector - 1]
 SWITCHING_TABLE = np.zeros((2, 3, 6), dtype=np.int64)
@@ -333,6 +372,11 @@ def dtc_estimate(state, params, meas):
                 state[pu + 1] += ts * cross * cross * e_b
                 current_model_step(state, params, k, 0.5 * (ia_prev + i_al),
                                    0.5 * (ib_prev + i_be), meas[MS_MOTOR + 4 * k + 3], ts)
+            if params[P_I_LIMIT] > 0.0:
+                # the back-EMF over the period, d(psi - sigma L_s i)/dt (step 6)
+                sl = params[P_LS] - params[P_LM] * params[P_LM] / params[P_LR]
+                state[S_EMF + 2 * k] = d_a - sl * (i_al - ia_prev) / ts
+                state[S_EMF + 2 * k + 1] = d_b - sl * (i_be - ib_prev) / ts
             state[pa] = psi_a + ts * d_a
             state[pa + 1] = psi_b + ts * d_b
         state[S_I_PREV + 2 * k] = i_al
@@ -341,6 +385,63 @@ def dtc_estimate(state, params, meas):
         state[S_T_EST + k] = 1.5 * params[P_POLE_PAIRS] * (psi_a * i_be - psi_b * i_al)
         state[S_PSI_MAG + k] = math.sqrt(psi_a * psi_a + psi_b * psi_b)
     state[S_STARTED] = 1.0
+    dtc_limits(state, params, meas)
+
+
+@jit
+def current_limited_torque(psi_s_wb, i_max_a, pole_pairs, l_s_h, sigma):
+    """The most torque (N m) a machine with stator flux |psi_s| gives in steady state with
+    a stator current of amplitude at most ``i_max_a`` (step 6).
+
+    In stator-flux coordinates (psi_s = psi real, i_s = i_d + j i_q) the cage's steady state
+    is (psi - L_s i_d)(psi - sigma L_s i_d) = -sigma L_s^2 i_q^2 and T = 3/2 p psi i_q. With
+    |i_s| = I_max the quadratic terms cancel: i_d = (psi^2 + sigma L_s^2 I_max^2) /
+    ((1 + sigma) L_s psi), i_q = sqrt(I_max^2 - i_d^2). It is 0 when the flux alone takes
+    more than I_max (psi / L_s >= I_max) and the breakdown torque 3/4 p (1 - sigma) psi^2 /
+    (sigma L_s) when the limit lies beyond the breakdown point, i_d >= (1 + sigma) psi /
+    (2 sigma L_s) (the torque maximum of constant stator flux)."""
+    psi = psi_s_wb
+    if psi <= 0.0 or psi / l_s_h >= i_max_a:
+        return 0.0
+    i_d = (psi * psi + sigma * l_s_h * l_s_h * i_max_a * i_max_a) / ((1.0 + sigma) * l_s_h * psi)
+    if i_d >= (1.0 + sigma) * psi / (2.0 * sigma * l_s_h):
+        return 0.75 * pole_pairs * (1.0 - sigma) * psi * psi / (sigma * l_s_h)
+    return 1.5 * pole_pairs * psi * math.sqrt(i_max_a * i_max_a - i_d * i_d)
+
+
+@jit_inline
+def derating(t_w_degc, start_degc, span_k):
+    """The torque limit's factor at winding temperature T_w: clip(1 - (T_w - start) / span,
+    0, 1); 1 without derating (span 0)."""
+    if span_k <= 0.0:
+        return 1.0
+    return min(max(1.0 - (t_w_degc - start_degc) / span_k, 0.0), 1.0)
+
+
+@jit
+def dtc_limits(state, params, meas):
+    """Step 6's torque limit of both motors for this period, at the flux reference and their
+    measured winding temperatures, and the count of periods whose reference passes it."""
+    i_max = params[P_I_LIMIT]
+    if i_max <= 0.0:
+        return
+    ls = params[P_LS]
+    sigma = 1.0 - params[P_LM] * params[P_LM] / (ls * params[P_LR])
+    limited = False
+    # headroom for the comparators' ripple: one period of an active vector moves a current by
+    # up to (2/3) V_dc Ts / (sigma L_s) (~11 A here), which the steady limit leaves free
+    step = 2.0 / 3.0 * meas[MS_VDC] * params[P_TS] / (sigma * ls)
+    t_i = current_limited_torque(params[P_PSI_REF], max(i_max - step, 0.0),
+                                 params[P_POLE_PAIRS], ls, sigma)
+    for k in range(2):
+        f = derating(meas[MS_TW + k], params[P_DERATE_START], params[P_DERATE_SPAN])
+        t_lim = f * t_i
+        state[S_DERATE + k] = f
+        state[S_T_LIMIT + k] = t_lim
+        if abs(params[P_T_REF + k]) > t_lim:
+            limited = True
+    if limited:
+        state[S_LIMITED] += 1.0
 
 
 @jit
@@ -384,10 +485,14 @@ def controlled_flux(state, params, master):
 
 @jit
 def torque_errors(state, params):
-    """(e_T1, e_T2) = T*_k - T_k in N m of the front and rear motor; in mean mode both are the
-    mean error (step 2)."""
-    e1 = params[P_T_REF] - state[S_T_EST]
-    e2 = params[P_T_REF + 1] - state[S_T_EST + 1]
+    """(e_T1, e_T2) = T*_k - T_k in N m of the front and rear motor, T*_k within its current
+    limit (step 6); in mean mode both are the mean error (step 2)."""
+    t1, t2 = params[P_T_REF], params[P_T_REF + 1]
+    if params[P_I_LIMIT] > 0.0:
+        t1 = min(max(t1, -state[S_T_LIMIT]), state[S_T_LIMIT])
+        t2 = min(max(t2, -state[S_T_LIMIT + 1]), state[S_T_LIMIT + 1])
+    e1 = t1 - state[S_T_EST]
+    e2 = t2 - state[S_T_EST + 1]
     if params[P_MASTER_MODE] == MEAN_MODE:
         e = 0.5 * (e1 + e2)
         return e, e
@@ -466,9 +571,92 @@ def dead_time_feedforward(state, params, meas, vector):
 
 
 @jit
+def predicted_peak_current(state, params, meas, vector):
+    """max_k |i_k'| (A): the larger motor current at the end of the period in which vector
+    ``vector`` will be applied, i_k' = i_k + Ts / (sigma L_s) (v - R_s i_k - e_k) from the
+    currents in ``meas`` and the back-EMF of the last period (step 6); with a sample delay,
+    after the committed vector's period first."""
+    ts = params[P_TS]
+    rs = params[P_RS]
+    g = ts / (params[P_LS] - params[P_LM] * params[P_LM] / params[P_LR])
+    v_dc = meas[MS_VDC]
+    delayed = params[P_DELAY] != 0.0
+    v0_a, v0_b = vector_voltage(int(state[S_VECTOR]), v_dc)
+    v_a, v_b = vector_voltage(vector, v_dc)
+    peak = 0.0
+    for k in range(2):
+        base = MS_MOTOR + 4 * k
+        i_a, i_b = clarke(meas[base], meas[base + 1], meas[base + 2])
+        e_a, e_b = state[S_EMF + 2 * k], state[S_EMF + 2 * k + 1]
+        if delayed:
+            i_a, i_b = (i_a + g * (v0_a - rs * i_a - e_a), i_b + g * (v0_b - rs * i_b - e_b))
+        i_a, i_b = i_a + g * (v_a - rs * i_a - e_a), i_b + g * (v_b - rs * i_b - e_b)
+        peak = max(peak, i_a * i_a + i_b * i_b)
+    return math.sqrt(peak)
+
+
+@jit_inline
+def _ring(a, b):
+    """How far vector ``b``'s voltage lies from vector ``a``'s on the hexagon: 0 the same,
+    1 a zero and an active one or two neighbours, 2 two apart, 3 opposite (0..7 each)."""
+    za = a == 0 or a == 7
+    zb = b == 0 or b == 7
+    if za and zb:
+        return 0
+    if za or zb:
+        return 1
+    d = abs(a - b) % 6
+    return min(d, 6 - d)
+
+
+@jit
+def current_limit_override(state, params, meas, vector):
+    """Step 6's vector override: ``vector``, or when its predicted peak current
+    (:func:`predicted_peak_current`) passes the limit, a vector whose prediction stays within
+    it: first one that moves the regulated flux (:func:`controlled_flux`) toward its
+    reference, or holds it (a zero vector), then the nearest to ``vector`` on the voltage
+    hexagon (:func:`_ring`), the zero vector first among equals, then the lower prediction;
+    when none stays within, the vector of the least predicted peak. The flux rule matters
+    when regenerating: the back-EMF then drives the current up under a zero vector, and the
+    active vector that lowers it most is one that takes the flux down. The zero vector is V0
+    or V7, whichever is one leg or none away from the present vector."""
+    limit = params[P_I_LIMIT]
+    if limit <= 0.0 or state[S_STARTED] == 0.0:
+        return vector
+    if predicted_peak_current(state, params, meas, vector) <= limit:
+        return vector
+    now = int(state[S_VECTOR])
+    ones = VECTOR_SWITCHES[now, 0] + VECTOR_SWITCHES[now, 1] + VECTOR_SWITCHES[now, 2]
+    zero = 0 if ones <= 1 else 7
+    m = int(state[S_MASTER]) if params[P_MASTER_MODE] != MEAN_MODE else 0
+    psi_a, psi_b, psi_mag = controlled_flux(state, params, m)
+    up = psi_mag < params[P_PSI_REF]
+    best, best_key, least, least_peak = zero, 1e9, zero, 1e300
+    for c in range(7):
+        v = zero if c == 0 else c
+        peak = predicted_peak_current(state, params, meas, v)
+        if peak < least_peak:
+            least, least_peak = v, peak
+        if peak <= limit:
+            v_a, v_b = vector_voltage(v, 1.0)
+            wrong = c != 0 and ((v_a * psi_a + v_b * psi_b > 0.0) != up)
+            # the flux's direction first, then the ring, then the zero vector, then the peak
+            key = (16.0 * wrong + 4.0 * _ring(vector, v) + (0.0 if c == 0 else 1.0)
+                   + peak / (peak + limit))
+            if key < best_key:
+                best, best_key = v, key
+    chosen = best if best_key < 1e9 else least
+    if chosen != vector:
+        state[S_OVERRIDES] += 1.0
+    return chosen
+
+
+@jit
 def apply_vector(state, params, meas, vector, out):
-    """Write vector ``vector``'s switch states into ``out``; remember it for step 1, with the
-    dead time it will cost (:func:`dead_time_feedforward`)."""
+    """Write vector ``vector``'s switch states into ``out`` (or, past the current limit, the
+    override's, :func:`current_limit_override`); remember it for step 1, with the dead time it
+    will cost (:func:`dead_time_feedforward`)."""
+    vector = current_limit_override(state, params, meas, vector)
     dead_time_feedforward(state, params, meas, vector)
     state[S_VECTOR_PREV] = state[S_VECTOR]
     out[0] = VECTOR_SWITCHES[vector, 0]
@@ -517,6 +705,9 @@ def pack_dtc_params(p: DtcParams, ts_s: float, master_mode: int | None = None) -
     params[P_LM] = p.l_m_h
     params[P_DEAD] = p.estimator_dead_time_s
     params[P_DELAY] = p.sample_delay_periods
+    params[P_I_LIMIT] = p.current_limit_a
+    params[P_DERATE_START] = p.winding_derating_start_degc
+    params[P_DERATE_SPAN] = p.winding_derating_span_k
     return params
 
 

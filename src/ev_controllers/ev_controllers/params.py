@@ -151,6 +151,15 @@ class DtcParams:
     #: those of the period before, a DSP's one-period computation delay
     #: (ev_controllers.dtc.delay_samples).
     sample_delay_periods: int
+    #: Each motor's stator current limit (A, the space vector's amplitude, the peak of a phase
+    #: current): the torque references limited through the machine model at each motor's
+    #: estimated flux, and a vector overridden when it would drive a measured current past
+    #: the limit (ev_controllers.dtc, step 6); 0: no limit (the paper's).
+    current_limit_a: float
+    #: Derating of that torque limit with the measured winding temperature: full torque up to
+    #: the start (degC), falling linearly to none over the span (K); span 0: no derating.
+    winding_derating_start_degc: float
+    winding_derating_span_k: float
 
     def __post_init__(self) -> None:
         require(self.master_strategy in MASTER_STRATEGIES, 'master_strategy',
@@ -166,9 +175,14 @@ class DtcParams:
         for name in ('estimator_leak_rad_per_s', 'estimator_crossover_rad_per_s',
                      'master_guard_n_m', 'master_dwell_s', 'estimator_device_threshold_v',
                      'estimator_device_slope_ohm', 'estimator_device_knee_a',
-                     'estimator_dead_time_s'):
+                     'estimator_dead_time_s', 'current_limit_a', 'winding_derating_span_k'):
             value = getattr(self, name)
             require(value >= 0.0 and math.isfinite(value), name, f'must be >= 0, got {value!r}')
+        require(math.isfinite(self.winding_derating_start_degc), 'winding_derating_start_degc',
+                f'must be finite, got {self.winding_derating_start_degc!r}')
+        require(self.winding_derating_span_k == 0.0 or self.current_limit_a > 0.0,
+                'winding_derating_span_k', 'derating scales the current-limited torque: it '
+                'needs current_limit_a > 0')
 
     @property
     def sigma(self) -> float:

@@ -50,9 +50,14 @@ from ev_plant.layout import (  # noqa: F401  (N_WORK, WK_N re-exported)
     E_TERM_OUT,
     E_TYRE,
     MP_J,
+    MP_LM,
+    MP_LR,
+    MP_LS,
     MP_P,
+    MP_SAT_N,
     MS_MOTOR,
     MS_T,
+    MS_TW,
     MS_VDC,
     MS_VDC_MEAN,
     N_COMM,
@@ -81,6 +86,7 @@ from ev_plant.layout import (  # noqa: F401  (N_WORK, WK_N re-exported)
     SM_VECTOR,
     SOC,
     TH_FE,
+    TH_W,
     V_C,
     V_DC_MEAN,
     VP_C_DC,
@@ -102,7 +108,7 @@ from ev_plant.layout import (  # noqa: F401  (N_WORK, WK_N re-exported)
     YAW_RATE,
 )
 from ev_plant.mechanics import shafts_derivative, vehicle_derivative, wheel_inertia
-from ev_plant.motor import currents, iron_loss_power, motors_derivative
+from ev_plant.motor import currents, iron_loss_power, main_field_energy, motors_derivative
 from ev_plant.motor_thermal import thermal_tick
 
 
@@ -234,6 +240,7 @@ def measure(x, sw, mp, vp, soc_bp, ocv_v, t, meas_l, meas_r, wk):
             meas[base + 1] = ib
             meas[base + 2] = ic
             meas[base + 3] = gear * x[OMEGA_W + m]
+            meas[MS_TW + k] = x[TH_W + m]
 
 
 @jit
@@ -404,7 +411,9 @@ def tick_outputs(x, mp, vp, vehicle_mode, out):
     """What the plant publishes of state ``x`` besides the raw slots (layout ``TO_*``).
 
     T_m = 3/2 p (psi_s_alpha i_s_beta - psi_s_beta i_s_alpha);
-    W_mag = 3/4 sum (psi_s . i_s + psi_r . i_r) (1/2 i^T L i with the 3/2 of alpha-beta);
+    W_mag = 3/4 sum (psi_s . i_s + psi_r . i_r) (1/2 i^T L i with the 3/2 of alpha-beta); with
+    a magnetising curve 3/2 (1/2 L_ls |i_s|^2 + 1/2 L_lr |i_r|^2 + int |i_m| d|psi_m|), the
+    leakages' and the main path's field energy (ev_plant.motor.main_field_energy);
     W_kin = 1/2 J_eq sum w_i^2 (+ W_body = 1/2 m (vx^2 + vy^2) + 1/2 I_z r^2 in vehicle mode);
     W_C = 1/2 C v_C^2 in the DC link.
     """
@@ -414,7 +423,13 @@ def tick_outputs(x, mp, vp, vehicle_mode, out):
         b = PSI + 4 * m
         isa, isb, ira, irb = currents(x[b], x[b + 1], x[b + 2], x[b + 3], mp[m])
         out[TO_TORQUE + m] = 1.5 * mp[m, MP_P] * (x[b] * isb - x[b + 1] * isa)
-        w_mag += 0.75 * (x[b] * isa + x[b + 1] * isb + x[b + 2] * ira + x[b + 3] * irb)
+        if mp[m, MP_SAT_N] > 0.0:
+            ima, imb = isa + ira, isb + irb
+            w_mag += 1.5 * (0.5 * (mp[m, MP_LS] - mp[m, MP_LM]) * (isa * isa + isb * isb)
+                            + 0.5 * (mp[m, MP_LR] - mp[m, MP_LM]) * (ira * ira + irb * irb)
+                            + main_field_energy(np.sqrt(ima * ima + imb * imb), mp[m]))
+        else:
+            w_mag += 0.75 * (x[b] * isa + x[b + 1] * isb + x[b + 2] * ira + x[b + 3] * irb)
         w = x[OMEGA_W + m]
         w_kin += 0.5 * wheel_inertia(vp, mp[m, MP_J]) * w * w
     w_body = 0.0

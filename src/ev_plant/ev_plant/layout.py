@@ -9,6 +9,7 @@ from __future__ import annotations
 from ev_common.switching import (  # noqa: F401  (re-exported)
     MS_MOTOR,
     MS_T,
+    MS_TW,
     MS_VDC,
     MS_VDC_MEAN,
     N_MEAS,
@@ -97,7 +98,12 @@ MP_RS, MP_RR, MP_LS, MP_LR, MP_LM, MP_P, MP_J, MP_F, MP_DET, MP_RW, MP_KH, MP_KE
  MP_FEEDBACK) = range(12, 19)
 MP_PHI = 19
 MP_GAMMA = 28
-N_MP = 40
+#: The magnetising curve (MotorParams.magnetising_*): its number of breakpoints (0: linear
+#: L_m), then the currents (A) and the fluxes (Wb) of up to MAGNETISING_POINTS breakpoints.
+MP_SAT_N = 40
+MP_SAT_I = 41
+MP_SAT_PSI = 53
+N_MP = 65
 
 # --- vehicle parameter vector (veh_p) ------------------------------------------------------
 #: (the wheel radius is per wheel: MP_RW); VP_INV_* the inverter losses (InverterLossParams),

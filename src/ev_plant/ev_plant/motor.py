@@ -10,7 +10,11 @@ transform (so peak phase quantities, and power p = 1.5 (v_alpha i_alpha + v_beta
 
 Source: the standard dynamic model of the squirrel-cage machine (e.g. Krause, Analysis of
 Electric Machinery, ch. 6, or the paper's ref. [6], Takahashi and Noguchi 1986), with
-j (a, b) = (-b, a). The model is linear magnetically (no saturation). Iron loss
+j (a, b) = (-b, a). The model is linear magnetically unless the motor has a magnetising
+curve (MotorParams.magnetising_*): then the main flux psi_m = psi_m(|i_m|) i_m / |i_m| of the
+magnetising current i_m = i_s + i_r follows that curve, with constant leakages L_ls = L_s -
+L_m and L_lr = L_r - L_m, psi_s = L_ls i_s + psi_m, psi_r = L_lr i_r + psi_m
+(:func:`currents`); the torque 1.5 p psi_s x i_s = 1.5 p psi_m x i_s holds as it is. Iron loss
 (:func:`iron_loss_power`) is an energy drawn by the inverter (the kernel takes it from the DC
 link per control tick), not a branch of the circuit: its current, an in-phase component of
 ~2 % of rated current at the rated point, is left out of the waveforms (docs/plant.md).
@@ -35,6 +39,9 @@ from ev_plant.layout import (
     MP_RR,
     MP_RS,
     MP_RW,
+    MP_SAT_I,
+    MP_SAT_N,
+    MP_SAT_PSI,
     N_MP,
     OMEGA_W,
     PSI,
@@ -54,15 +61,75 @@ def pack_motor(m: MotorParams, wheel_radius_m: float) -> np.ndarray:
     row[MP_P], row[MP_J], row[MP_F] = m.pole_pairs, m.j_kg_m2, m.friction_n_m_s_per_rad
     row[MP_DET] = m.l_s_h * m.l_r_h - m.l_m_h ** 2
     row[MP_KH], row[MP_KE] = m.iron_hysteresis_w_per_hz_wb2, m.iron_eddy_w_per_hz2_wb2
+    n = len(m.magnetising_current_a)
+    if n > MP_SAT_PSI - MP_SAT_I:
+        raise ValueError(f'a magnetising curve has at most {MP_SAT_PSI - MP_SAT_I} points, '
+                         f'got {n}')
+    row[MP_SAT_N] = n
+    row[MP_SAT_I:MP_SAT_I + n] = m.magnetising_current_a
+    row[MP_SAT_PSI:MP_SAT_PSI + n] = m.magnetising_flux_wb
     return row
+
+
+@jit_inline
+def magnetising_current(w_mag, l_par, mp):
+    """|i_m| (A) and |psi_m| (Wb) of a saturating main path where |i_m| = |w| - |psi_m| /
+    L_par (w = psi_s / L_ls + psi_r / L_lr, 1 / L_par = 1 / L_ls + 1 / L_lr), |psi_m| on the
+    piecewise-linear magnetising curve: h(i) = i + psi_m(i) / L_par - |w| increases with i,
+    so the breakpoint interval where it changes sign is found by a scan and the root in it is
+    linear. Beyond the last breakpoint the curve goes on with its last slope."""
+    n = int(mp[MP_SAT_N])
+    i0 = 0.0
+    p0 = 0.0
+    for k in range(1, n):
+        i1, p1 = mp[MP_SAT_I + k], mp[MP_SAT_PSI + k]
+        if i1 + p1 / l_par >= w_mag or k == n - 1:
+            slope = (p1 - p0) / (i1 - i0)
+            # i + (p0 + slope (i - i0)) / L_par = |w|
+            i = (w_mag - (p0 - slope * i0) / l_par) / (1.0 + slope / l_par)
+            return i, p0 + slope * (i - i0)
+        i0, p0 = i1, p1
+    return 0.0, 0.0
+
+
+@jit_inline
+def main_field_energy(i_mag, mp):
+    """int_0^|psi_m| |i_m| d|psi_m| (J per unit of the alpha-beta 3/2) of a saturating main
+    path at magnetising current |i_m| = ``i_mag``: on a segment of slope s, s (i_b^2 - i_a^2)
+    / 2."""
+    n = int(mp[MP_SAT_N])
+    w = 0.0
+    for k in range(1, n):
+        i0, i1 = mp[MP_SAT_I + k - 1], mp[MP_SAT_I + k]
+        slope = (mp[MP_SAT_PSI + k] - mp[MP_SAT_PSI + k - 1]) / (i1 - i0)
+        top = i_mag if (i_mag < i1 or k == n - 1) else i1
+        if top > i0:
+            w += 0.5 * slope * (top * top - i0 * i0)
+        if i_mag < i1:
+            break
+    return w
 
 
 @jit
 def currents(psa, psb, pra, prb, mp):
-    """Stator and rotor currents (A) from flux linkages: i = L^-1 psi.
+    """Stator and rotor currents (A) from flux linkages.
 
-    i_s = (L_r psi_s - L_m psi_r) / D,  i_r = (L_s psi_r - L_m psi_s) / D,  D = L_s L_r - L_m^2.
+    Linear: i = L^-1 psi, i_s = (L_r psi_s - L_m psi_r) / D, i_r = (L_s psi_r - L_m psi_s) / D,
+    D = L_s L_r - L_m^2. Saturating (module docstring): psi_m lies along w = psi_s / L_ls +
+    psi_r / L_lr, its magnitude from :func:`magnetising_current`, and i_s = (psi_s - psi_m) /
+    L_ls, i_r = (psi_r - psi_m) / L_lr.
     """
+    if mp[MP_SAT_N] > 0.0:
+        l_ls = mp[MP_LS] - mp[MP_LM]
+        l_lr = mp[MP_LR] - mp[MP_LM]
+        wa = psa / l_ls + pra / l_lr
+        wb = psb / l_ls + prb / l_lr
+        w_mag = np.sqrt(wa * wa + wb * wb)
+        if w_mag == 0.0:
+            return 0.0, 0.0, 0.0, 0.0
+        _i, p = magnetising_current(w_mag, l_ls * l_lr / (l_ls + l_lr), mp)
+        pma, pmb = p * wa / w_mag, p * wb / w_mag
+        return (psa - pma) / l_ls, (psb - pmb) / l_ls, (pra - pma) / l_lr, (prb - pmb) / l_lr
     inv = 1.0 / mp[MP_DET]
     lm = mp[MP_LM]
     isa = (mp[MP_LR] * psa - lm * pra) * inv

@@ -13,6 +13,9 @@ from pathlib import Path
 from ev_common.config import ConfigError, config_dir, load_params, require
 from ev_common.topics import WHEEL_NAMES
 
+#: The most breakpoints a magnetising curve may have (the kernel's parameter row holds them).
+MAGNETISING_POINTS = 12
+
 MECHANICS_MODES = ('motor_only', 'vehicle')
 
 
@@ -41,8 +44,15 @@ class MotorParams:
     #: no iron loss (the paper's model).
     iron_hysteresis_w_per_hz_wb2: float
     iron_eddy_w_per_hz2_wb2: float
+    #: Magnetising curve of the main path, |psi_m| against |i_m| (peak values, A and Wb), as
+    #: breakpoints of a piecewise-linear curve from (0, 0), extended beyond the last point
+    #: with its last slope (ev_plant.motor.currents); both empty: the linear l_m_h (the
+    #: paper's machine). The leakages l_s_h - l_m_h and l_r_h - l_m_h stay constant.
+    magnetising_current_a: tuple[float, ...] = ()
+    magnetising_flux_wb: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
+        self._check_magnetising_curve()
         for name in ('r_s_ohm', 'r_r_ohm', 'l_s_h', 'l_r_h', 'l_m_h', 'j_kg_m2',
                      'rated_torque_n_m'):
             _positive(getattr(self, name), name)
@@ -58,6 +68,27 @@ class MotorParams:
         require(self.pole_pairs >= 1, 'pole_pairs', f'must be >= 1, got {self.pole_pairs}')
         require(self.friction_n_m_s_per_rad >= 0.0, 'friction_n_m_s_per_rad',
                 f'must be >= 0, got {self.friction_n_m_s_per_rad}')
+
+    def _check_magnetising_curve(self) -> None:
+        i_m, psi_m = self.magnetising_current_a, self.magnetising_flux_wb
+        require(len(i_m) == len(psi_m), 'magnetising_flux_wb',
+                f'needs one value per magnetising current ({len(i_m)}), got {len(psi_m)}')
+        if not i_m:
+            return
+        require(2 <= len(i_m) <= MAGNETISING_POINTS, 'magnetising_current_a',
+                f'needs 2 to {MAGNETISING_POINTS} breakpoints, got {len(i_m)}')
+        require(i_m[0] == 0.0 and psi_m[0] == 0.0, 'magnetising_current_a',
+                f'the curve must start at (0 A, 0 Wb), got ({i_m[0]}, {psi_m[0]})')
+        for name, values in (('magnetising_current_a', i_m), ('magnetising_flux_wb', psi_m)):
+            require(all(math.isfinite(v) for v in values) and
+                    all(b > a for a, b in zip(values, values[1:])), name,
+                    f'must increase strictly (a magnetising curve is monotonic), got '
+                    f'{list(values)}')
+
+    @property
+    def saturates(self) -> bool:
+        """Whether the main inductance follows a magnetising curve (else linear l_m_h)."""
+        return bool(self.magnetising_current_a)
 
     @property
     def sigma(self) -> float:
@@ -184,6 +215,10 @@ class InverterLossParams:
     commutation both its gates stay off for t_d, and its pole voltage follows the current's
     direction, the lower diode's rail for i > 0 (out of the leg) and the upper one's for
     i < 0 (ev_plant.inverter.blanked_inverter). It is no loss term: ``lossless`` ignores it.
+
+    ``rated_current_a``: the module's nominal collector current I_C,nom (A), the bound the
+    controllers' current limit is checked against (ev_rig.scenario.resolve): the two motors of
+    a side share each leg, so their two limits together stay within it.
     """
 
     igbt_threshold_v: float
@@ -196,11 +231,12 @@ class InverterLossParams:
     reference_current_a: float
     reference_voltage_v: float
     dead_time_s: float
+    rated_current_a: float
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
-            if f.name.startswith('reference_'):
+            if f.name.startswith('reference_') or f.name == 'rated_current_a':
                 _positive(value, f.name)
             else:
                 require(value >= 0.0, f.name, f'must be >= 0, got {value!r}')
@@ -208,7 +244,8 @@ class InverterLossParams:
     @property
     def lossless(self) -> bool:
         return all(getattr(self, f.name) == 0.0 for f in dataclasses.fields(self)
-                   if not f.name.startswith('reference_') and f.name != 'dead_time_s')
+                   if not f.name.startswith('reference_')
+                   and f.name not in ('dead_time_s', 'rated_current_a'))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -327,6 +364,8 @@ class MotorOverride:
     j_kg_m2: float | None = None
     friction_n_m_s_per_rad: float | None = None
     rated_torque_n_m: float | None = None
+    magnetising_current_a: tuple[float, ...] | None = None
+    magnetising_flux_wb: tuple[float, ...] | None = None
 
     def changes(self) -> dict:
         """The overridden keys and their values."""

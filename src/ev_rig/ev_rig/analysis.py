@@ -125,6 +125,14 @@ class MotorMetrics:
     winding_temperature_peak_degc: float = math.nan
     rotor_temperature_peak_degc: float = math.nan
     winding_above_limit_s: float = math.nan
+    #: the largest stator current amplitude |i_s| over the recorded switching periods (A, a
+    #: phase current's peak); with the controllers' current limit (ev_controllers.dtc, step
+    #: 6): the time its torque reference passed the law's limit (s, ticks), the least
+    #: derating factor, and the vectors its inverter's limit overrode (the side's count)
+    current_peak_a: float = math.nan
+    torque_limited_s: float = math.nan
+    derating_min: float = math.nan
+    current_overrides: float = math.nan
 
 
 @dataclasses.dataclass(frozen=True)
@@ -160,6 +168,8 @@ class RunMetrics:
         (math.nan,) * 3, (math.nan,) * 3)
     #: the controllers' flux strategy (ev_controllers.flux); flux_reference_wb is its ceiling
     flux_strategy: str = 'rated'
+    #: the controllers' stator current limit per motor (A; 0: none)
+    current_limit_a: float = 0.0
 
     def switching_frequency_hz(self, side: str) -> float:
         """Mean switching frequency of an inverter's legs: commutations per second / 2."""
@@ -219,7 +229,9 @@ def _channels(names: list[str], values: np.ndarray) -> dict[str, np.ndarray]:
 LAW_STATE_KEPT = ('master', 'psi_wb_front', 'psi_wb_rear', 'psi_alpha_wb_front',
                   'psi_beta_wb_front', 'psi_alpha_wb_rear', 'psi_beta_wb_rear',
                   'torque_n_m_front', 'torque_n_m_rear', 'vector', 'master_changes',
-                  'master_dwell_periods', 'torque_conflicts')
+                  'master_dwell_periods', 'torque_conflicts', 'torque_limit_n_m_front',
+                  'torque_limit_n_m_rear', 'derating_front', 'derating_rear',
+                  'torque_limited_periods', 'current_overrides')
 
 
 def _joint_states(keep: tuple[str, ...] | None = None, fields: str = 'position'):
@@ -553,7 +565,8 @@ def analyze(path: str | Path, accept_incomplete: bool = False) -> tuple[RunMetri
             float(np.mean(master_by_wheel[w])) if n else float('nan'),
             float(np.sqrt(np.mean(est_err[est_ok] ** 2))) if est_ok.any() else float('nan'),
             float(np.sum(sat) * tc), tuple(_intervals(t[:n], sat, tc)), cu_mag, cu_torque,
-            **_temperatures(d.state, w, plant, n, tc)))
+            **_temperatures(d.state, w, plant, n, tc),
+            **_current_figures(d, w, rows, n, tc)))
     st = d.state
     end = min(n, len(d.t_plant) - 1)
     vehicle = plant.get('sim', {}).get('mechanics') == 'vehicle'
@@ -600,7 +613,8 @@ def analyze(path: str | Path, accept_incomplete: bool = False) -> tuple[RunMetri
         float(st['terminal_energy_out_j'][end] - st['terminal_energy_in_j'][end]),
         float(st['chemical_energy_j'][end]), err_max, tuple(excursion_list), band_kind,
         total, phase_energy, road_check, float(np.max(d.brake_torque)) if n else 0.0,
-        commutations_per_s(st, d.t_plant, end), str(ctl.get('flux', {}).get('strategy', 'rated'))
+        commutations_per_s(st, d.t_plant, end), str(ctl.get('flux', {}).get('strategy', 'rated')),
+        float(ctl.get('dtc', {}).get('current_limit_a', 0.0))
     ), d
 
 
@@ -659,6 +673,29 @@ def _temperatures(st: dict, wheel: str, plant: dict, n: int, tc: float) -> dict:
             'rotor_temperature_peak_degc': float(np.max(st[f'rotor_temperature_degc_{wheel}']
                                                         [1:n + 1])),
             'winding_above_limit_s': float(np.sum(t_w > limit) * tc)}
+
+
+def _current_figures(d: 'RunData', wheel: str, rows: np.ndarray, n: int, tc: float) -> dict:
+    """MotorMetrics' current fields of ``wheel``: its peak |i_s| over the recorded periods
+    ``rows`` and, where its law records a current limit, the limit's figures over the first
+    ``n`` ticks."""
+    out = {}
+    i_a = d.sample(f'i_s_alpha_a_{wheel}')[rows]
+    if i_a.size:
+        out['current_peak_a'] = float(np.max(np.hypot(i_a, d.sample(f'i_s_beta_a_{wheel}')
+                                                      [rows])))
+    side = next(s for s in SIDES if wheel in SIDE_WHEELS[s])
+    pos = ('front', 'rear')[SIDE_WHEELS[side].index(wheel)]
+    law = d.law_state[side]
+    if n and f'torque_limit_n_m_{pos}' in law and \
+            float(d.metadata.get('rig.inverter_controller', {}).get('dtc', {}).get(
+                'current_limit_a', 0.0)) > 0.0:
+        i = WHEEL_NAMES.index(wheel)
+        limited = np.abs(d.torque_ref[:n, i]) > law[f'torque_limit_n_m_{pos}'][:n]
+        out.update(torque_limited_s=float(np.sum(limited) * tc),
+                   derating_min=float(np.min(law[f'derating_{pos}'][:n])),
+                   current_overrides=float(law['current_overrides'][n - 1]))
+    return out
 
 
 def _fmt(x: float, spec: str) -> str:
@@ -726,6 +763,20 @@ def report(m: RunMetrics) -> str:
         lines.append(f'  {a:8.3f} - {b:8.3f} s  up to {e:.2f} km/h beyond the band')
     if n_exc > 8:
         lines.append(f'  ... {n_exc - 8} more (metrics JSON has all)')
+    if m.current_limit_a > 0.0:
+        lines += ['', f'stator current and its limit ({m.current_limit_a:g} A per motor; '
+                      'ev_controllers.dtc step 6)',
+                  '  motor  peak |i_s| (A)  torque-limited (s)  least derating  vectors '
+                  'overridden (its inverter)']
+        for mm in m.motors:
+            lines.append(f'  {mm.wheel:5s}  {_fmt(mm.current_peak_a, "14.1f")}  '
+                         f'{_fmt(mm.torque_limited_s, "18.3f")}  '
+                         f'{_fmt(mm.derating_min, "14.3f")}  '
+                         f'{_fmt(mm.current_overrides, ".0f")}')
+    elif any(math.isfinite(mm.current_peak_a) for mm in m.motors):
+        lines += ['', 'peak stator current |i_s| (A, recorded periods; no current limit): '
+                  + ', '.join(f'{mm.wheel} {_fmt(mm.current_peak_a, ".1f")}'
+                              for mm in m.motors)]
     if any(math.isfinite(mm.winding_temperature_peak_degc) for mm in m.motors):
         lines += ['', 'motor temperatures (thermal network; peak over the run)',
                   '  motor  winding (C)  rotor (C)  winding above its limit (s)']

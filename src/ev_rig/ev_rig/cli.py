@@ -77,6 +77,9 @@ def add(ap: argparse.ArgumentParser, *names: str, lists: bool = False,
                             f'{", ".join(MASTER_STRATEGIES)} (default: as configured)'),
         'plant-params': ({}, 'plant parameter file(s), ":"-separated and layered, later ones '
                              'overriding (default: ros2_ws/config/plant.yaml)'),
+        'plant-overlay': ({}, 'plant parameter file(s) layered over the plant files in force '
+                              '(plant.yaml, or a scenario\'s own), ":"-separated (e.g. '
+                              'ros2_ws/config/motor_thermal.plant.yaml)'),
         'controller-params': ({}, 'controller parameter file(s) instead of the rig\'s, '
                                   '":"-separated and layered (default: ros2_ws/config/'
                                   'controllers.yaml, plus controllers_vehicle.yaml in vehicle '

@@ -329,8 +329,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog='python -m ev_rig.graph', description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     from ev_rig.cli import add
-    add(ap, 'scenario', 'route', 'mechanics', 'duration', 'plant-params', 'controller-params',
-        'controller-overlay')
+    add(ap, 'scenario', 'route', 'mechanics', 'duration', 'plant-params', 'plant-overlay',
+        'controller-params', 'controller-overlay')
     ap.add_argument('--out', type=Path, default=ROOT / 'out' / 'graph.mcap')
     ap.add_argument('--exchange', choices=('tick', 'switching'), default='tick',
                     help='tick: the plant hosts the laws (default); switching: one exchange '
@@ -359,7 +359,8 @@ def main(argv: list[str] | None = None) -> int:
             controller_overlays=args.controller_overlay,
             torque_controller=args.torque_controller, speed_controller=args.speed_controller,
             master_strategy=args.master_strategy, recording=args.record,
-            sample_windows_s=tuple(args.sample_window) or None)
+            sample_windows_s=tuple(args.sample_window) or None
+        ).with_plant_overlay(args.plant_overlay)
         # every file and value checked here, with the runner's named errors, before any node
         # starts (the nodes would each report it, in their logs)
         resolve(s)

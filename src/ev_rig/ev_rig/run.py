@@ -29,7 +29,7 @@ def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog='python -m ev_rig.run', description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     add(ap, 'scenario', 'route', 'mechanics', 'torque-controller', 'speed-controller',
-        'master-strategy', 'duration', 'plant-params', 'controller-params',
+        'master-strategy', 'duration', 'plant-params', 'plant-overlay', 'controller-params',
         'controller-overlay')
     ap.add_argument('--out', type=Path, help='bag path (.mcap) or directory (default: out/)')
     ap.add_argument('--compression', default='zstd', choices=('zstd', 'lz4', 'none'))
@@ -78,7 +78,8 @@ def main(argv: list[str] | None = None) -> int:
                                 controllers_file=args.controller_params,
                                 controller_overlays=args.controller_overlay,
                                 recording=args.record,
-                                sample_windows_s=tuple(args.sample_window) or None)
+                                sample_windows_s=tuple(args.sample_window) or None
+                                ).with_plant_overlay(args.plant_overlay)
         resolved = resolve(scenario)
     except (ConfigError, ValueError) as exc:
         print(f'error: {exc}', file=sys.stderr)

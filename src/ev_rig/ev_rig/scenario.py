@@ -79,6 +79,14 @@ class Scenario:
         options that were not given)."""
         return dataclasses.replace(self, **{k: v for k, v in fields.items() if v is not None})
 
+    def with_plant_overlay(self, files: str | None) -> 'Scenario':
+        """Copy with the plant parameter ``files`` (``os.pathsep``-separated) layered over
+        the ones in force (this scenario's, or plant.yaml); None or empty: unchanged."""
+        if not files:
+            return self
+        return dataclasses.replace(self, plant_params_file=os.pathsep.join(
+            [self.plant_params_file or str(default_plant_params_file()), files]))
+
 
 #: Where the rig's scenario files are.
 def scenarios_dir() -> Path:
@@ -182,6 +190,20 @@ class ResolvedScenario:
         }
 
 
+def check_current_limit(plant: PlantParams, controller: InverterControllerParams,
+                        controllers_files: str) -> None:
+    """The controllers' current limit within the inverter's module: the two motors of a side
+    share each leg, so 2 ``dtc.current_limit_a`` <= ``inverter.rated_current_a``."""
+    limit = controller.dtc.current_limit_a
+    rated = plant.inverter.rated_current_a
+    if 2.0 * limit > rated:
+        raise ConfigError(
+            f'{controllers_files}: dtc.current_limit_a {limit:g} A is above the module\'s '
+            f'rating: the two motors of a side share each inverter leg, so their limits '
+            f'({2.0 * limit:g} A) exceed inverter.rated_current_a {rated:g} A of the plant '
+            'parameters; at most rated_current_a / 2')
+
+
 def resolve(s: Scenario) -> ResolvedScenario:
     """Read and validate everything; errors name the file and key."""
     profile = load_profile(s.route)
@@ -201,6 +223,7 @@ def resolve(s: Scenario) -> ResolvedScenario:
         controller = dataclasses.replace(controller, dtc=dataclasses.replace(
             controller.dtc, master_strategy=s.master_strategy))
     differential = load_differential_params(files)
+    check_current_limit(plant, controller, files)
     duration = profile.duration_s if s.duration_s is None else float(s.duration_s)
     if not 0.0 < duration < math.inf:
         raise ValueError(f'duration_s must be > 0 and finite, got {s.duration_s!r}')

@@ -4,6 +4,7 @@ the two motors differ.
     python -m ev_rig.vmsc [--out out/vmsc] [--long] [--scenarios a,b]
                           [--master-strategy vmsc,mean]
                           [--torque-controller dtc] [--speed-controller pi] [--workers 2]
+                          [--controller-overlay FILES] [--plant-overlay FILES]
 
 Runs the shipped scenarios (ros2_ws/config/scenarios) a. ``hot_rl_motor`` (rotor resistance
 +30 % on rl, paper route, motor_only), b. ``ice_patch_fl`` (fl on ice for 1 s at 70 km/h,
@@ -20,7 +21,11 @@ runner, and computes from each bag:
   regulated one: the slave's), the largest longitudinal slip (vehicle mode), the largest stator
   current amplitude and |torque|, and whether the motor was out of control (below);
 - per inverter: the number of master changes and their first times;
-- the battery energy (net and drawn) and the copper loss.
+- the battery energy (net and drawn) and the copper loss;
+- with a current limit (``dtc.current_limit_a`` > 0, e.g. ``--controller-overlay
+  ros2_ws/config/controllers_current_limit.yaml``), per inverter: how long a torque
+  reference was held at its limit and how many vectors the limit overrode (ev_controllers.dtc,
+  step 6); the table then has a column for them.
 
 A motor *pulls out* when its rotor slip frequency stays past the breakdown slip of constant
 stator flux, |omega_e - p omega_m| > R_r / (sigma L_r) (the maximum of the steady-state torque
@@ -121,6 +126,11 @@ class VmscRun:
     energy_drawn_wh: float
     copper_loss_wh: float
     distance_m: float
+    #: the controllers' current limit (A; 0: none), and per side the time a torque reference
+    #: was held at the law's limit (s) and the vectors the limit overrode
+    current_limit_a: float = 0.0
+    torque_limited_s: dict = dataclasses.field(default_factory=dict)
+    current_overrides: dict = dataclasses.field(default_factory=dict)
 
 
 def breakdown_slip_frequency(r_r_ohm: float, l_r_h: float, sigma: float) -> float:
@@ -150,8 +160,13 @@ def figures(bag: Path, scenario: str, strategy: str, side: str) -> VmscRun:
     vehicle = plant.sim.mechanics == 'vehicle'
     changes, times = {}, {}
     master = {}
+    limited, overrides = {}, {}
+    ts = plant.sim.ts_s
     for s in SIDES:
         law = d.law_state[s]
+        if n and 'current_overrides' in law:
+            limited[s] = float(law['torque_limited_periods'][n - 1]) * ts
+            overrides[s] = int(law['current_overrides'][n - 1])
         count = law['master_changes'][:n]
         changes[s] = int(count[-1]) if n else 0
         at = np.flatnonzero(np.diff(np.r_[0.0, count]) > 0)
@@ -206,7 +221,8 @@ def figures(bag: Path, scenario: str, strategy: str, side: str) -> VmscRun:
     e = m.energy
     return VmscRun(scenario, strategy, m.torque_controller, m.speed_controller, side, str(bag),
                    '', changes, times, tuple(wheels), m.energy_net_j / 3600.0,
-                   m.energy_drawn_j / 3600.0, e.copper_loss_j / 3600.0, m.distance_m)
+                   m.energy_drawn_j / 3600.0, e.copper_loss_j / 3600.0, m.distance_m,
+                   float(ctl['dtc'].get('current_limit_a', 0.0)), limited, overrides)
 
 
 def _tick_means(values: np.ndarray, ticks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -235,13 +251,19 @@ def _extreme(x: np.ndarray, fn) -> float:
 
 
 def run_one(scenario: str, side: str, strategy: str, torque: str | None, speed: str | None,
-            out: Path) -> VmscRun:
-    """One run of the grid and its figures; a failure is a record with its error."""
+            out: Path, controller_overlay: str | None = None,
+            plant_overlay: str | None = None) -> VmscRun:
+    """One run of the grid and its figures; a failure is a record with its error.
+    ``controller_overlay`` / ``plant_overlay``: files layered over the scenario's."""
     from ev_rig.runner import run
     from ev_rig.scenario import default_bag_path, load_scenario, resolve
     bag = out / f'{scenario}_{strategy}.mcap'
     try:
-        r = resolve(load_scenario(scenario).replace(
+        sc = load_scenario(scenario).with_plant_overlay(plant_overlay)
+        if controller_overlay:
+            sc = sc.replace(controller_overlays=os.pathsep.join(
+                [o for o in (sc.controller_overlays, controller_overlay) if o]))
+        r = resolve(sc.replace(
             master_strategy=strategy, torque_controller=torque, speed_controller=speed))
         bag = default_bag_path(r, out)
         run(r, bag, progress=False)
@@ -284,9 +306,17 @@ def table(runs: list[VmscRun]) -> str:
              'wheel slip max | peak abs(i_s) (A) | peak abs(T) (N m) | out of control | '
              'net (Wh) |',
              '|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|']
+    limits = sorted({r.current_limit_a for r in runs if not r.error and r.current_limit_a})
+    if limits:
+        lines[0] += (f' Current limit {", ".join(f"{x:g}" for x in limits)} A: the time a '
+                     'torque reference of the side was held at the law\'s limit (s) and the '
+                     'vectors the limit overrode.')
+        lines[2] += ' torque-limited (s) / overrides |'
+        lines[3] += '---|'
     for r in runs:
         if r.error:
-            lines.append(f'| {r.scenario} | {r.strategy} | failed: {r.error} |' + ' |' * 12)
+            lines.append(f'| {r.scenario} | {r.strategy} | failed: {r.error} |'
+                         + ' |' * (12 + bool(limits)))
             continue
         by = {w.wheel: w for w in r.wheels}
         fr = [by[w] for w in SIDE_WHEELS[r.side]]
@@ -310,7 +340,9 @@ def table(runs: list[VmscRun]) -> str:
             f'{pair(lambda w: w.slip_max, ".3f")} | '
             f'{pair(lambda w: w.current_peak_a, ".0f")} | '
             f'{pair(lambda w: w.torque_peak_n_m, ".0f")} | {", ".join(pulled) or "no"} | '
-            f'{_f(r.energy_net_wh, ".2f")} |')
+            f'{_f(r.energy_net_wh, ".2f")} |'
+            + (f' {r.torque_limited_s.get(r.side, 0.0):.3f} / '
+               f'{r.current_overrides.get(r.side, 0)} |' if limits else ''))
     return '\n'.join(lines)
 
 
@@ -366,7 +398,7 @@ def main(argv: list[str] | None = None) -> int:
     from ev_rig.cli import add
     add(ap, 'master-strategy', lists=True,
         defaults={'master-strategy': ','.join(MASTER_STRATEGIES)})
-    add(ap, 'torque-controller', 'speed-controller')
+    add(ap, 'torque-controller', 'speed-controller', 'controller-overlay', 'plant-overlay')
     ap.add_argument('--workers', type=int, default=os.cpu_count() or 1,
                     help='runs at once (default: one per core)')
     ap.add_argument('--no-plots', action='store_true')
@@ -405,7 +437,8 @@ def main(argv: list[str] | None = None) -> int:
     runs: list[VmscRun | None] = [None] * len(jobs)
     with concurrent.futures.ProcessPoolExecutor(args.workers) as pool:
         futures = {pool.submit(run_one, sc, side, st, args.torque_controller,
-                               args.speed_controller, args.out): i
+                               args.speed_controller, args.out, args.controller_overlay,
+                               args.plant_overlay): i
                    for i, (sc, side, st) in enumerate(jobs)}
         for done, fut in enumerate(concurrent.futures.as_completed(futures), start=1):
             r = fut.result()
