@@ -4,7 +4,7 @@
 FROM python:3.11-slim-bookworm
 RUN apt-get update && apt-get install -y --no-install-recommends git && rm -rf /var/lib/apt/lists/*
 WORKDIR /rig
-COPY requirements.txt constraints.txt ./
+COPY requirements.txt requirements-nodeps.txt constraints.txt ./
 COPY scripts/ scripts/
 COPY src/ src/
 COPY ros2_ws/ ros2_ws/

@@ -9,7 +9,8 @@ cd "$RIG_ROOT"
 PYTHON="${PYTHON:-python3}"
 PACKAGES=(ev_common ev_plant ev_controllers ev_driver ev_rig)
 stamp_file="$RIG_VENV/.rig-setup-stamp"
-stamp="$(cat requirements.txt constraints.txt src/*/setup.py src/*/package.xml | sha256sum | cut -d' ' -f1)"
+stamp="$(cat requirements.txt requirements-nodeps.txt constraints.txt src/*/setup.py src/*/package.xml \
+  | sha256sum | cut -d' ' -f1)"
 
 if [[ -f "$stamp_file" && "$(cat "$stamp_file")" == "$stamp" ]]; then
   exit 0
@@ -25,6 +26,8 @@ echo "setup: creating the virtual environment in $RIG_VENV (about a minute on a 
 [[ -x "$RIG_VENV/bin/python" ]] || "$PYTHON" -m venv "$RIG_VENV"
 "$RIG_VENV/bin/python" -m pip install --quiet --upgrade pip
 "$RIG_VENV/bin/python" -m pip install --quiet -r requirements.txt -c constraints.txt
+# data-only packages, without the dependencies they would pull (the file says why)
+"$RIG_VENV/bin/python" -m pip install --quiet --no-deps -r requirements-nodeps.txt
 editable=()
 for pkg in "${PACKAGES[@]}"; do editable+=(-e "src/$pkg"); done
 "$RIG_VENV/bin/python" -m pip install --quiet --no-deps "${editable[@]}"
@@ -40,6 +43,8 @@ done
 "$RIG_VENV/bin/python" - <<'PY'
 import rclpy, numba, skfuzzy, torch, mcap_ros2  # noqa: F401  (fail here, not in a test)
 import ev_common, ev_plant, ev_controllers, ev_driver, ev_rig  # noqa: F401
+from ev_plant.devices import available_parts
+assert available_parts(), 'the device data has no IGBT module'
 PY
 echo "$stamp" > "$stamp_file"
 echo "setup: done"

@@ -18,6 +18,14 @@ def params() -> PlantParams:
     return load_plant_params()
 
 
+#: A hand-valued inverter (threshold-and-slope drops, switching energies linear in current at a
+#: 200 A / 600 V reference point) of a 1200 V, 200 A module's order, for the tests of that
+#: model; inverter_losses.plant.yaml names a datasheet part instead.
+HAND_INVERTER = {'igbt_threshold_v': 0.85, 'igbt_slope_ohm': 0.006, 'diode_threshold_v': 0.80,
+                 'diode_slope_ohm': 0.004, 'turn_on_energy_j': 0.017,
+                 'turn_off_energy_j': 0.022, 'recovery_energy_j': 0.012}
+
+
 def replace(params: PlantParams, **sections) -> PlantParams:
     """Copy of ``params`` with fields changed per section: replace(p, sim={'mechanics': ...})."""
     changes = {name: dataclasses.replace(getattr(params, name), **fields)

@@ -90,6 +90,10 @@ plant:
       # The module's nominal collector current I_C,nom: a 1200 V, 200 A half-bridge module per
       # leg (Infineon FF200R12KE3's class) fits two 15 kW motors per inverter.
       rated_current_a: 200.0
+      # A datasheet part of the device data instead of the hand values above (ev_plant.devices;
+      # inverter_losses.plant.yaml names one), its drops at this junction temperature (C).
+      part: ''
+      junction_temperature_degc: 125.0
     # Each motor's thermal network (ev_plant.params.MotorThermalParams, ev_plant.motor_thermal):
     # winding, rotor cage and frame with stator core, to the ambient. Estimates for a 15 kW,
     # 4-pole TEFC machine of ~110 kg (IEC frame 160), not a datasheet's (none was at hand):

@@ -11,7 +11,7 @@ from ev_plant import kernel, laws
 from ev_plant.layout import E_INV_COND, N_STATE, PSI, V_C, WK_B
 from ev_plant.params import load_plant_params
 from ev_plant.plant import Plant, RoadInput
-from tests.conftest import replace
+from tests.conftest import HAND_INVERTER, replace
 
 T_D = 2.0e-6
 SQRT3 = np.sqrt(3.0)
@@ -76,9 +76,7 @@ def test_blanking_conducts_through_the_diode(params):
     loss = ((1 - b) v_CE(i_a) + b v_F(i_a)) i_a + v_CE(|i_b|) |i_b| + v_CE(|i_c|) |i_c|, and
     v_a0 lower by b V_dc + b (v_F - v_CE) than without blanking, so v_alpha by 2/3 of that and
     v_beta unchanged (1e-9: the same arithmetic in another order)."""
-    p = replace(load_plant_params(os.pathsep.join(
-        str(config_dir() / f) for f in ('plant.yaml', 'inverter_losses.plant.yaml'))),
-        inverter={'dead_time_s': T_D})
+    p = replace(params, inverter={**HAND_INVERTER, 'dead_time_s': T_D})
     inv = p.inverter
     plant = Plant(p)
     for m, (ia, ib) in enumerate([(30.0, -20.0), (0.0, 0.0), (25.0, 10.0), (0.0, 0.0)]):

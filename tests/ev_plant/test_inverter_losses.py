@@ -12,14 +12,16 @@ from ev_plant import kernel
 from ev_plant.layout import E_INV_COND, E_INV_SW, N_STATE, PSI, V_C
 from ev_plant.params import load_plant_params
 from ev_plant.plant import Plant, RoadInput
+from tests.conftest import HAND_INVERTER, replace
 
 LOSSY = os.pathsep.join(str(config_dir() / f) for f in ('plant.yaml',
                                                         'inverter_losses.plant.yaml'))
 
 
 @pytest.fixture(scope='module')
-def lossy():
-    return load_plant_params(LOSSY)
+def lossy(params):
+    """The plant with the hand-valued inverter model (the part's curves: test_devices)."""
+    return replace(params, inverter=HAND_INVERTER)
 
 
 def with_stator_currents(plant, currents):

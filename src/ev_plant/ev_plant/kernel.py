@@ -91,13 +91,8 @@ from ev_plant.layout import (  # noqa: F401  (N_WORK, WK_N re-exported)
     V_DC_MEAN,
     VP_C_DC,
     VP_GEAR,
-    VP_INV_EOFF,
-    VP_INV_EON,
-    VP_INV_EREC,
-    VP_INV_IREF,
     VP_INV_ON,
     VP_INV_TD,
-    VP_INV_VREF,
     VP_IZ,
     VP_MASS,
     VX,
@@ -293,9 +288,7 @@ def _apply_law_output(out, sw, offset, x, vp, wk, ts):
             if blank > 0.0:
                 wk[WK_B + offset + j] = blanking_error(out[j], legs[j], blank)
             if vp[VP_INV_ON] > 0.0:
-                e_sw += commutation_energy(sw[offset + j], out[j], legs[j], x[V_C],
-                                           vp[VP_INV_EON], vp[VP_INV_EOFF], vp[VP_INV_EREC],
-                                           vp[VP_INV_IREF], vp[VP_INV_VREF])
+                e_sw += commutation_energy(sw[offset + j], out[j], legs[j], x[V_C], vp)
         sw[offset + j] = out[j]
     return e_sw
 

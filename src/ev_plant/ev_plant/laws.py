@@ -121,6 +121,30 @@ def vf_sigma_delta(f_start_hz: float, f_end_hz: float, ramp_s: float, volts_per_
 
 
 @jit
+def sine_triangle_pwm_law(state, params, table, meas, out):
+    """Open-loop sine-triangle PWM, sampled at each period's start: leg k is on while its
+    reference m cos(2 pi f t - 2 pi k / 3) exceeds a triangular carrier of frequency f_c
+    between -1 and 1 (a pole duty of (1 + m cos(...)) / 2 over a carrier period, resolved to
+    the plant's period Ts). params: m, f_hz, f_carrier_hz."""
+    t = meas[MS_T]
+    m, f, fc = params[0], params[1], params[2]
+    phase = (t * fc) % 1.0
+    carrier = 4.0 * phase - 1.0 if phase < 0.5 else 3.0 - 4.0 * phase
+    for k in range(3):
+        ref = m * math.cos(_TWO_PI * f * t - _TWO_PI * k / 3.0)
+        out[k] = 1 if ref > carrier else 0
+
+
+def sine_triangle_pwm(modulation: float, f_hz: float, f_carrier_hz: float) -> SwitchingLaw:
+    """Sine-triangle PWM (:func:`sine_triangle_pwm_law`): a two-level inverter's textbook
+    modulation, the operating point of the average-loss closed forms."""
+    if not 0.0 <= modulation <= 1.0 or f_hz < 0.0 or f_carrier_hz <= 0.0:
+        raise ValueError('sine_triangle_pwm: 0 <= modulation <= 1, f_hz >= 0, f_carrier_hz > 0')
+    return SwitchingLaw(sine_triangle_pwm_law, np.array([modulation, f_hz, f_carrier_hz]),
+                        np.zeros(1))
+
+
+@jit
 def fixed_switches_law(state, params, table, meas, out):
     """Apply the switching state params[0:3] (S_a, S_b, S_c): what the plant applies in
     switching exchange mode, where the controller chose it from the measurement it was sent."""

@@ -112,7 +112,21 @@ N_MP = 65
  VP_HCG, VP_CF, VP_CR, VP_TAU_LT, VP_V_ROLL, VP_V_FLOOR, VP_RB, VP_CAP_AS,
  VP_BRAKE_W, VP_C_DC, VP_INV_VCE0, VP_INV_RCE, VP_INV_VF0, VP_INV_RF, VP_INV_EON, VP_INV_EOFF,
  VP_INV_EREC, VP_INV_IREF, VP_INV_VREF, VP_INV_ON, VP_INV_TD) = range(32)
-N_VP = 32
+#: A datasheet part's curves (InverterLossParams.part, ev_plant.devices), 1 in VP_INV_CURVES:
+#: the IGBT's and the diode's forward drop (V) and E_on, E_off, E_rr (J, at the test voltage
+#: VP_DEV_VTEST) on a square-law current grid of N_GRID points, i_k = I_top (k / (N_GRID -
+#: 1))^2 up to VP_DEV_ITOP (A): dense at the knee of the drops near 0 A, coarse where the
+#: curves are straight.
+VP_INV_CURVES = 32
+VP_DEV_ITOP = 33
+VP_DEV_VTEST = 34
+N_GRID = 256
+VP_DEV_IGBT = 35
+VP_DEV_DIODE = VP_DEV_IGBT + N_GRID
+VP_DEV_EON = VP_DEV_DIODE + N_GRID
+VP_DEV_EOFF = VP_DEV_EON + N_GRID
+VP_DEV_ERR = VP_DEV_EOFF + N_GRID
+N_VP = VP_DEV_ERR + N_GRID
 
 # --- road input (road) -----------------------------------------------------------------------
 RD_GRADE = 0            # road grade angle alpha (rad), > 0 uphill

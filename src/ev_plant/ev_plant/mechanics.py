@@ -54,6 +54,7 @@ from ev_plant.layout import (
     MP_F,
     MP_J,
     MP_RW,
+    N_GRID,
     N_VP,
     OMEGA_W,
     POS_X,
@@ -74,8 +75,16 @@ from ev_plant.layout import (
     VP_CF,
     VP_CR,
     VP_CRR,
+    VP_DEV_DIODE,
+    VP_DEV_EOFF,
+    VP_DEV_EON,
+    VP_DEV_ERR,
+    VP_DEV_IGBT,
+    VP_DEV_ITOP,
+    VP_DEV_VTEST,
     VP_GEAR,
     VP_HCG,
+    VP_INV_CURVES,
     VP_INV_EOFF,
     VP_INV_EON,
     VP_INV_EREC,
@@ -141,7 +150,33 @@ def pack_vehicle(v: VehicleParams, b: BatteryParams, inv: InverterLossParams) ->
     p[VP_INV_IREF], p[VP_INV_VREF] = inv.reference_current_a, inv.reference_voltage_v
     p[VP_INV_ON] = 0.0 if inv.lossless else 1.0
     p[VP_INV_TD] = inv.dead_time_s
+    if inv.part:
+        pack_device_curves(inv, p)
     return p
+
+
+def pack_device_curves(inv: InverterLossParams, p: np.ndarray) -> None:
+    """The part's curves on the kernel's current grid (layout ``VP_DEV_*``): N_GRID points
+    from 0 to 4 I_nom on a square law (a leg's current stays within it but in a fault: beyond,
+    the kernel continues the last grid segment), the drops at the configured junction
+    temperature."""
+    from ev_plant.devices import drop_curve, energy_curve, load_part
+    part = load_part(inv.part)
+    top = 4.0 * part.i_nom_a
+    grid = top * (np.arange(N_GRID) / (N_GRID - 1)) ** 2
+    p[VP_INV_CURVES] = 1.0
+    p[VP_DEV_ITOP] = top
+    p[VP_DEV_VTEST] = part.e_on.v_test_v
+    t_j = inv.junction_temperature_degc
+    p[VP_DEV_IGBT:VP_DEV_IGBT + N_GRID] = drop_curve(part.igbt_channel, t_j, grid)
+    p[VP_DEV_DIODE:VP_DEV_DIODE + N_GRID] = drop_curve(part.diode_channel, t_j, grid)
+    # E_on and E_rr at the diode's recovery share one test voltage in the data; E_off too
+    for base, curve in ((VP_DEV_EON, part.e_on), (VP_DEV_EOFF, part.e_off),
+                        (VP_DEV_ERR, part.e_rr)):
+        if curve.v_test_v != part.e_on.v_test_v:
+            raise ValueError(f'{inv.part}: the switching energies are at different test '
+                             'voltages; the plant scales them with one')
+        p[base:base + N_GRID] = energy_curve(curve, grid)
 
 
 @jit

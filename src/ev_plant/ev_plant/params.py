@@ -198,6 +198,11 @@ class BatteryParams:
                 f'must lie in [0, 1], got {self.soc_initial}')
 
 
+#: InverterLossParams' hand-valued loss keys (a part's curves replace them).
+HAND_LOSS_KEYS = ('igbt_threshold_v', 'igbt_slope_ohm', 'diode_threshold_v', 'diode_slope_ohm',
+                  'turn_on_energy_j', 'turn_off_energy_j', 'recovery_energy_j')
+
+
 @dataclasses.dataclass(frozen=True)
 class InverterLossParams:
     """Conduction and switching losses of every device of both inverters (per IGBT and per
@@ -219,6 +224,13 @@ class InverterLossParams:
     ``rated_current_a``: the module's nominal collector current I_C,nom (A), the bound the
     controllers' current limit is checked against (ev_rig.scenario.resolve): the two motors of
     a side share each leg, so their two limits together stay within it.
+
+    ``part``: a datasheet part of the device data (ev_plant.devices, e.g.
+    ``Infineon_FF200R12KE3``) instead of the hand values: the drops are its output
+    characteristics at ``junction_temperature_degc`` and the switching energies its E_on,
+    E_off, E_rr curves, scaled with V_dc / V_test; its nominal current is then the rating
+    (``rated_current_a`` must equal it or be left at the part's), and the hand-valued keys
+    must stay 0. Empty: the hand values (all 0: ideal switches).
     """
 
     igbt_threshold_v: float
@@ -232,20 +244,33 @@ class InverterLossParams:
     reference_voltage_v: float
     dead_time_s: float
     rated_current_a: float
+    part: str = ''
+    junction_temperature_degc: float = 125.0
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
+            if f.name in ('part', 'junction_temperature_degc'):
+                continue
             if f.name.startswith('reference_') or f.name == 'rated_current_a':
                 _positive(value, f.name)
             else:
                 require(value >= 0.0, f.name, f'must be >= 0, got {value!r}')
 
+        require(math.isfinite(self.junction_temperature_degc), 'junction_temperature_degc',
+                f'must be finite, got {self.junction_temperature_degc!r}')
+        if self.part:
+            hand = [n for n in HAND_LOSS_KEYS if getattr(self, n) != 0.0]
+            require(not hand, 'part', f'{self.part!r} gives the devices\' curves; the hand '
+                    f'values {", ".join(hand)} must then stay 0')
+            from ev_plant.devices import load_part
+            part = load_part(self.part)
+            require(self.rated_current_a == part.i_nom_a, 'rated_current_a',
+                    f'{self.part} is rated {part.i_nom_a:g} A; got {self.rated_current_a:g}')
+
     @property
     def lossless(self) -> bool:
-        return all(getattr(self, f.name) == 0.0 for f in dataclasses.fields(self)
-                   if not f.name.startswith('reference_')
-                   and f.name not in ('dead_time_s', 'rated_current_a'))
+        return not self.part and all(getattr(self, n) == 0.0 for n in HAND_LOSS_KEYS)
 
 
 @dataclasses.dataclass(frozen=True)

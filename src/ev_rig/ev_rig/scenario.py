@@ -187,7 +187,21 @@ class ResolvedScenario:
             'rig.plant': dump(self.plant),
             'rig.inverter_controller': dump(self.controller),
             'rig.differential': dump(self.differential),
+            **self._devices_metadata(),
         }
+
+    def _devices_metadata(self) -> dict[str, dict[str, str]]:
+        """``rig.devices``: the inverter's datasheet part, the data's version, the curves
+        used and where the plant leaves them (ev_plant.devices); none with hand values."""
+        inv = self.plant.inverter
+        if not inv.part:
+            return {}
+        from ev_plant.devices import extrapolations, load_part
+        part = load_part(inv.part)
+        return {'rig.devices': {'yaml': yaml.safe_dump({
+            **part.summary(), 'junction_temperature_degc': inv.junction_temperature_degc,
+            'extrapolated': extrapolations(part, inv.junction_temperature_degc,
+                                           4.0 * part.i_nom_a)}, sort_keys=False)}}
 
 
 def check_current_limit(plant: PlantParams, controller: InverterControllerParams,
