@@ -17,8 +17,14 @@ Prints each round's figures and the median of the paired ratios (working tree / 
 the working tree is slower) with their spread; a shared 2-core machine moves single runs by
 10-20 %, which the spread shows. No assertion.
 
+``--work-plant-overlay`` and ``--work-controller-overlay`` (files of the config folder, or
+paths; ":"-separated) run the working tree's side with them and the base with its defaults:
+what a set of features costs against the base without them (everything on: the losses, the
+dead time, the junction and motor temperatures, the current limit, ...).
+
     .venv/bin/python benchmarks/ab_benchmark.py [--base REV] [--work REV] [--rounds 5]
         [--seconds 2] [--torque-controller dtc]
+        [--work-plant-overlay FILES] [--work-controller-overlay FILES]
 """
 from __future__ import annotations
 
@@ -36,17 +42,33 @@ ROOT = Path(__file__).resolve().parents[1]
 FIGURES = ('kernel motor_only us/tick', 'kernel vehicle us/tick', 'runner vehicle us/tick')
 
 
-def child(seconds: float, torque: str) -> dict:
-    """The figures of the sources on this process's path (module docstring)."""
+def _files(names: str, config: Path) -> str:
+    """``names`` (":"-separated) as paths: a bare name is a file of ``config``."""
+    return os.pathsep.join(str(config / n) if os.sep not in n else n
+                           for n in names.split(os.pathsep) if n)
+
+
+def child(seconds: float, torque: str, plant_overlay: str = '',
+          controller_overlay: str = '') -> dict:
+    """The figures of the sources on this process's path (module docstring), with the
+    overlays given."""
+    from ev_common.config import config_dir
     from ev_controllers.inverter_controller import make_law
     from ev_plant.plant import Plant, RoadInput
     from ev_rig.runner import run
     from ev_rig.scenario import Scenario, resolve
 
     out = {}
+    config = config_dir()
+    extra = {}
+    if plant_overlay:
+        extra['plant_params_file'] = os.pathsep.join(
+            [str(config / 'plant.yaml'), _files(plant_overlay, config)])
+    if controller_overlay:
+        extra['controller_overlays'] = _files(controller_overlay, config)
     for mode in ('motor_only', 'vehicle'):
         r = resolve(Scenario(mechanics=mode, duration_s=seconds, torque_controller=torque,
-                             speed_controller='pi'))
+                             speed_controller='pi', **extra))
         plant = Plant(r.plant)
         laws = [make_law(r.controller, r.plant.sim.ts_s) for _ in range(2)]
         road = RoadInput.flat(r.plant.tyre)
@@ -63,14 +85,16 @@ def child(seconds: float, torque: str) -> dict:
     return out
 
 
-def measure(tree: Path, cache: Path, seconds: float, torque: str) -> dict:
-    """One measuring process on the sources of ``tree``."""
+def measure(tree: Path, cache: Path, seconds: float, torque: str,
+            overlays: tuple[str, str] = ('', '')) -> dict:
+    """One measuring process on the sources of ``tree``, with (plant, controller) overlays."""
     env = dict(os.environ)
     env['PYTHONPATH'] = os.pathsep.join(str(p) for p in sorted((tree / 'src').glob('*/')))
     env['NUMBA_CACHE_DIR'] = str(cache)
     env['RIG_ROOT'] = str(tree)
     out = subprocess.run([sys.executable, __file__, '--child', '--seconds', str(seconds),
-                          '--torque-controller', torque],
+                          '--torque-controller', torque, '--work-plant-overlay', overlays[0],
+                          '--work-controller-overlay', overlays[1]],
                          cwd=tree, env=env, check=True, capture_output=True, text=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
@@ -95,10 +119,16 @@ def main() -> None:
     ap.add_argument('--seconds', type=float, default=2.0, help='simulated seconds per figure')
     ap.add_argument('--torque-controller', default='dtc',
                     help='the torque controller of every figure (a registered name)')
+    ap.add_argument('--work-plant-overlay', default='',
+                    help='plant files layered over plant.yaml on the working tree\'s side only')
+    ap.add_argument('--work-controller-overlay', default='',
+                    help='controller files layered over the defaults on the working tree\'s '
+                         'side only')
     ap.add_argument('--child', action='store_true', help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
-        print(json.dumps(child(args.seconds, args.torque_controller)))
+        print(json.dumps(child(args.seconds, args.torque_controller, args.work_plant_overlay,
+                               args.work_controller_overlay)))
         return
     if args.rounds < 1:
         ap.error('--rounds must be at least 1')
@@ -113,8 +143,10 @@ def main() -> None:
                 order = [('base', base), ('work', work)]
                 if k % 2:
                     order.reverse()
+                overlays = (args.work_plant_overlay, args.work_controller_overlay)
                 got = {name: measure(tree, Path(tmp) / f'cache-{name}', args.seconds,
-                                     args.torque_controller)
+                                     args.torque_controller,
+                                     overlays if name == 'work' else ('', ''))
                        for name, tree in order}
                 rounds.append(got)
                 print(f'round {k + 1}/{args.rounds}: ' + ', '.join(
@@ -127,6 +159,9 @@ def main() -> None:
                                    cwd=ROOT, check=False)
     print(f'{work_rev} against {rev}, {args.rounds} interleaved rounds, {args.seconds:g} s '
           'each; ratio = work / base (above 1: slower)')
+    if any(overlays):
+        print(f'the working tree with plant overlay {overlays[0] or "-"} and controller '
+              f'overlay {overlays[1] or "-"}; the base with its defaults')
     print(f'{"figure":26s} {"base":>8s} {"work":>8s} {"ratio":>7s} {"min - max":>14s}')
     for f in FIGURES:
         ratios = [r['work'][f] / r['base'][f] for r in rounds]

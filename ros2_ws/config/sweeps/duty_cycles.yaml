@@ -1,10 +1,11 @@
 # Duty cycles that heat a drive (python -m ev_rig.sweep ros2_ws/config/sweeps/duty_cycles.yaml,
-# about 15 minutes on 2 cores, most of it the three 5400 s cycles): the paper's three control
-# strategies in vehicle mechanics with the motors' temperature-dependent resistances
-# (motor_thermal.plant.yaml) and the controllers' current limit with its derating by winding
-# temperature (controllers_current_limit.yaml), on a 10 % grade at the torque limit for 60 s
-# (with and without the resistances' feedback) and on three WLTC class 3b cycles end to end.
-# docs/results/losses.md shows the table.
+# about 6 minutes on 2 cores): the paper's three control strategies in vehicle mechanics with
+# the motors' temperature-dependent resistances (motor_thermal.plant.yaml) and the controllers'
+# current limit with its derating by winding temperature (controllers_current_limit.yaml), on a
+# 10 % grade at the torque limit for 60 s (with and without the resistances' feedback) and on
+# WLTC class 3b. (wltc_class3b_x3, 5400 s, works as a leg too, but each run's scratch bag is
+# ~20 GB uncompressed: give the sweep that much disk per worker.) docs/results/losses.md
+# shows the table.
 name: duty_cycles
 base:
   mechanics: vehicle
@@ -19,7 +20,7 @@ axes:
   - {route: hill_climb_10pct, label: hill climb}
   - {route: hill_climb_10pct, plant.motor_thermal.resistance_feedback: false,
      label: 'hill climb, R at 25 C'}
-  - {route: wltc_class3b_x3, label: WLTC 3b x 3}
+  - {route: wltc_class3b, label: WLTC 3b}
 record: none
 columns:
   - motors.fl.winding_temperature_peak_degc
