@@ -94,6 +94,23 @@ plant:
       # inverter_losses.plant.yaml names one), its drops at this junction temperature (C).
       part: ''
       junction_temperature_degc: 125.0
+    # The inverters' junction temperatures (ev_plant.params.InverterThermalParams,
+    # ev_plant.power_thermal): each device on its datasheet part's Foster network, the
+    # modules on one heatsink per inverter, the heatsink to the coolant. coupled false: every
+    # junction at inverter.junction_temperature_degc (junction_temperature.plant.yaml couples
+    # them). Estimates, not a datasheet's (none was at hand for a cold plate):
+    # - coolant 65 C: an automotive water-glycol loop's inlet for power electronics;
+    # - heatsink to coolant 0.02 K/W per inverter: three 62 mm modules on a liquid cold plate
+    #   at ~0.06 K/W each;
+    # - heatsink capacitance 2000 J/K: ~2 kg of aluminium plate and baseplates (900 J/kg K);
+    # - limit 125 C: the IGBT3 generation's operating junction temperature (FF200R12KE3), at
+    #   which its switching data are given.
+    inverter_thermal:
+      coupled: false
+      coolant_temperature_degc: 65.0
+      heatsink_to_coolant_k_per_w: 0.02
+      heatsink_capacitance_j_per_k: 2000.0
+      junction_limit_degc: 125.0
     # Each motor's thermal network (ev_plant.params.MotorThermalParams, ev_plant.motor_thermal):
     # winding, rotor cage and frame with stator core, to the ambient. Estimates for a 15 kW,
     # 4-pole TEFC machine of ~110 kg (IEC frame 160), not a datasheet's (none was at hand):

@@ -233,7 +233,8 @@ def test_estimator_drop_model_equals_the_plants_inverter(vector, i_alpha, i_beta
     vp[L.VP_INV_ON] = 1.0
     vp[L.VP_INV_VCE0] = vp[L.VP_INV_VF0] = v0
     vp[L.VP_INV_RCE] = vp[L.VP_INV_RF] = r
-    la, lb, _p = lossy_alpha_beta_voltage(sa, sb, sc, 600.0, i_alpha, i_beta, vp)
+    la, lb, _p = lossy_alpha_beta_voltage(sa, sb, sc, 600.0, i_alpha, i_beta, vp,
+                                          np.zeros(L.N_STATE), 0)
     ia, ib = alpha_beta_voltage(sa, sb, sc, 600.0)
     da, db = device_drop_voltage(i_alpha, i_beta, v0, r, 0.0)
     assert da == pytest.approx(la - ia, abs=1e-12)

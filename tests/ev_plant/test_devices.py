@@ -10,8 +10,10 @@ import pytest
 from ev_common.config import ConfigError, config_dir
 from ev_plant import devices as D
 from ev_plant.inverter import commutation_energy, device_drop, lossy_alpha_beta_voltage
-from ev_plant.mechanics import pack_vehicle
+from ev_plant.layout import N_DEVICES, TH_J
 from ev_plant.params import load_plant_params
+from ev_plant.plant import Plant, RoadInput
+from ev_plant.power_thermal import set_segments
 
 PART = 'Infineon_FF200R12KE3'
 
@@ -58,30 +60,43 @@ def test_the_drop_is_the_datasheets_curve_at_its_temperatures_and_between(part):
                                at[125.0] + 0.5 * (at[125.0] - at[25.0]), rtol=1e-12)
 
 
+def _kernel_arrays(p):
+    """The kernel's vehicle vector and a plant state of ``p`` (the devices at their initial
+    junction temperatures)."""
+    plant = Plant(p)
+    return plant.arrays(RoadInput.flat(p.tyre)).vehicle, plant.state
+
+
 def test_the_kernels_grid_is_the_curve(part, lossy):
     """The kernel's lookup on its 256-point grid against the curves interpolated directly:
-    within 0.5 % of the drop and of the energy from 5 A to 390 A (the grid's 3.1 A steps
-    against the digitized points' curvature; the knee below 5 A is coarser)."""
-    vp = pack_vehicle(lossy.vehicle, lossy.battery, lossy.inverter)
+    within 0.5 % of the drop and of the energy from 5 A to 390 A (the grid's steps against the
+    digitized points' curvature; the knee below 5 A is coarser), at the overlay's 125 C and,
+    the junctions moved, at 75 C (between the data's two temperatures)."""
+    vp, x = _kernel_arrays(lossy)
     i = np.linspace(5.0, 390.0, 157)
     v_t = D.drop_curve(part.igbt_channel, 125.0, i)
     v_d = D.drop_curve(part.diode_channel, 125.0, i)
     on = D.energy_curve(part.e_on, i) + D.energy_curve(part.e_rr, i)
     off = D.energy_curve(part.e_off, i)
     for k, a in enumerate(i):
-        assert device_drop(1, a, vp) == pytest.approx(v_t[k], rel=5e-3)     # upper IGBT
-        assert device_drop(0, a, vp) == pytest.approx(v_d[k], rel=5e-3)     # lower diode
+        assert device_drop(1, a, vp, x, 0) == pytest.approx(v_t[k], rel=5e-3)  # upper IGBT
+        assert device_drop(0, a, vp, x, 0) == pytest.approx(v_d[k], rel=5e-3)  # lower diode
         # a rise with the current out of the leg: diode to IGBT, at 600 V and at 300 V
         assert commutation_energy(0, 1, a, 600.0, vp) == pytest.approx(on[k], rel=5e-3)
         assert commutation_energy(0, 1, a, 300.0, vp) == pytest.approx(on[k] / 2, rel=5e-3)
         assert commutation_energy(1, 0, a, 600.0, vp) == pytest.approx(off[k], rel=5e-3)
+    x[TH_J:TH_J + N_DEVICES] = 75.0
+    set_segments(x, vp)
+    v_t = D.drop_curve(part.igbt_channel, 75.0, i)
+    for k, a in enumerate(i):
+        assert device_drop(0, -a, vp, x, 4) == pytest.approx(v_t[k], rel=5e-3)  # lower IGBT
 
 
 def test_the_conduction_loss_is_the_hand_sum_over_the_legs(part, lossy):
     """A vector with given leg currents: the plant's conduction loss is sum |i_k| v(|i_k|)
     with each leg's conducting device (IGBT where the current flows through the switch that
     is on, else the diode), its curve read here by np.interp of the data's 125 C points."""
-    vp = pack_vehicle(lossy.vehicle, lossy.battery, lossy.inverter)
+    vp, x = _kernel_arrays(lossy)
     i_alpha, i_beta = 150.0, -40.0
     ia = i_alpha
     ib = -0.5 * i_alpha + 0.5 * np.sqrt(3.0) * i_beta
@@ -93,7 +108,7 @@ def test_the_conduction_loss_is_the_hand_sum_over_the_legs(part, lossy):
     hand = (abs(ia) * np.interp(abs(ia), igbt.x, igbt.y)
             + abs(ib) * np.interp(abs(ib), diode.x, diode.y)
             + abs(ic) * np.interp(abs(ic), igbt.x, igbt.y))
-    _va, _vb, loss = lossy_alpha_beta_voltage(1, 1, 0, 600.0, i_alpha, i_beta, vp)
+    _va, _vb, loss = lossy_alpha_beta_voltage(1, 1, 0, 600.0, i_alpha, i_beta, vp, x, 0)
     assert ib < 0 < ia and ic < 0
     assert loss == pytest.approx(hand, rel=5e-3)
 

@@ -64,7 +64,10 @@ PLANT_STATE_CHANNELS = (
     'inverter_conduction_loss_j', 'inverter_switching_loss_j', 'iron_loss_j',
     'pacing_overruns',
     *(f'{node}_temperature_degc_{w}' for node in ('winding', 'rotor', 'frame')
-      for w in WHEEL_NAMES))
+      for w in WHEEL_NAMES),
+    *(f'{dev}_junction_temperature_degc_{side}_{leg}' for dev in ('igbt', 'diode')
+      for side in SIDES for leg in 'abc'),
+    *(f'heatsink_temperature_degc_{side}' for side in SIDES))
 
 
 def law_state_channels(side: str, state_names: tuple[str, ...]) -> tuple[str, ...]:
@@ -190,7 +193,8 @@ TOPICS: tuple[Topic, ...] = (
           'drawn and returned metered per tick (the sign of the tick\'s net terminal energy); '
           'commutations: switch-state changes of each inverter leg since the start (1); '
           'pacing_overruns: ticks of a run paced at real time that started late, since the '
-          'start (1; 0 when not paced); temperatures: each motor\'s thermal nodes (degC)',
+          'start (1; 0 when not paced); temperatures: each motor\'s thermal nodes, each inverter '
+          'leg\'s hotter IGBT and hotter diode junction, each inverter\'s heatsink (degC)',
           'per vehicle period Tv (end), Tv/Tc rows; also t_0, one row', 'plant', 'recorder',
           'vehicle_state'),
     Topic(SAMPLES_TOPIC, MULTI_ARRAY, 'dim[0] period (rows), dim[1] fields (label: comma-'

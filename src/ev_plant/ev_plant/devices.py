@@ -81,6 +81,8 @@ class DevicePart:
     #: Foster networks: (r_th K/W, tau s) per stage, junction to case
     igbt_foster: tuple[tuple[float, float], ...]
     diode_foster: tuple[tuple[float, float], ...]
+    #: the module's case to heatsink (K/W)
+    r_th_cs_k_per_w: float
 
     def summary(self) -> dict:
         """The part, the data's version and the curves used: what a bag's metadata records."""
@@ -198,7 +200,7 @@ def load_part(name: str) -> DevicePart:
         float(d['v_abs_max']), float(sw.get('t_j_max') or 0.0), float(di.get('t_j_max') or 0.0),
         _channels(name, sw, 'IGBT'), _channels(name, di, 'diode'),
         _energy(name, sw, 'e_on'), _energy(name, sw, 'e_off'), _energy(name, di, 'e_rr'),
-        _foster(name, sw, 'IGBT'), _foster(name, di, 'diode'))
+        _foster(name, sw, 'IGBT'), _foster(name, di, 'diode'), float(d.get('r_th_cs') or 0.0))
 
 
 def _extrapolated(x: tuple[float, ...], y: tuple[float, ...], at: np.ndarray) -> np.ndarray:

@@ -26,7 +26,10 @@ from ev_common.switching import (  # noqa: F401  (re-exported: the plant's inver
     vector_voltage,
 )
 from ev_plant.layout import (
+    E_DEV,
     N_GRID,
+    TH_SEG,
+    TH_WT,
     VP_DEV_DIODE,
     VP_DEV_EOFF,
     VP_DEV_EON,
@@ -63,10 +66,11 @@ def dc_current(sa, sb, sc, i_alpha_1, i_beta_1, i_alpha_2, i_beta_2):
 
 
 @jit_inline
-def grid_value(vp, base, a):
-    """A datasheet curve on the kernel's current grid (layout ``VP_DEV_*``: i_k = I_top (k /
-    (N - 1))^2) at current ``a`` >= 0 (A): the interval from sqrt(a / I_top) (N - 1), then
-    linear in current within it, continued with the last segment beyond I_top."""
+def grid_pair(vp, base, w, a):
+    """Two adjacent datasheet curves on the kernel's current grid (layout ``VP_DEV_*``: i_k =
+    I_top (k / (N - 1))^2; the second N_GRID after the first) at current ``a`` >= 0 (A),
+    blended (1 - w) v_0 + w v_1: the interval from sqrt(a / I_top) (N - 1), then linear in
+    current within it, continued with the last segment beyond I_top."""
     top = vp[VP_DEV_ITOP]
     n1 = N_GRID - 1.0
     k = int(math.sqrt(a / top) * n1)
@@ -75,44 +79,73 @@ def grid_value(vp, base, a):
     i0 = top * (k / n1) ** 2
     i1 = top * ((k + 1) / n1) ** 2
     f = (a - i0) / (i1 - i0)
-    return vp[base + k] + f * (vp[base + k + 1] - vp[base + k])
+    b0 = base + k
+    b1 = base + N_GRID + k
+    v1 = vp[b1] + f * (vp[b1 + 1] - vp[b1])
+    if w == 1.0:
+        return v1               # exactly the curve of a junction at a data temperature
+    v0 = vp[b0] + f * (vp[b0 + 1] - vp[b0])
+    if w == 0.0:
+        return v0
+    return v0 + w * (v1 - v0)
 
 
 @jit_inline
-def igbt_drop(a, vp):
-    """v_CE (V) of a conducting IGBT at current ``a`` >= 0 (A): the part's output
-    characteristic (``vp[VP_INV_CURVES]``), or the hand values V_CE0 + r_CE a."""
+def grid_value(vp, base, a):
+    """One datasheet curve on the kernel's grid at current ``a`` >= 0 (A) (:func:`grid_pair`)."""
+    return grid_pair(vp, base, 0.0, a)
+
+
+@jit_inline
+def igbt_drop(a, vp, x, k):
+    """v_CE (V) of IGBT ``k`` (device index, ev_plant.layout) conducting current ``a`` >= 0
+    (A): the part's output characteristics at its junction temperature, interpolated between
+    the data's temperatures (``x[TH_SEG + k]``, ``x[TH_WT + k]``, ev_plant.power_thermal), or
+    the hand values V_CE0 + r_CE a."""
     if vp[VP_INV_CURVES] > 0.0:
-        return grid_value(vp, VP_DEV_IGBT, a)
+        return grid_pair(vp, VP_DEV_IGBT + int(x[TH_SEG + k]) * N_GRID, x[TH_WT + k], a)
     return vp[VP_INV_VCE0] + vp[VP_INV_RCE] * a
 
 
 @jit_inline
-def diode_drop(a, vp):
-    """v_F (V) of a conducting freewheeling diode at current ``a`` >= 0 (A): the part's
-    curve, or the hand values V_F0 + r_F a."""
+def diode_drop(a, vp, x, k):
+    """v_F (V) of freewheeling diode ``k`` conducting current ``a`` >= 0 (A): the part's curves
+    at its junction temperature, or the hand values V_F0 + r_F a."""
     if vp[VP_INV_CURVES] > 0.0:
-        return grid_value(vp, VP_DEV_DIODE, a)
+        return grid_pair(vp, VP_DEV_DIODE + int(x[TH_SEG + k]) * N_GRID, x[TH_WT + k], a)
     return vp[VP_INV_VF0] + vp[VP_INV_RF] * a
 
 
+@jit_inline
+def conducting(s, i):
+    """The device d of a leg (0 upper IGBT, 1 lower IGBT, 2 upper diode, 3 lower diode) that
+    carries current ``i`` (A, > 0 out of the leg) in switch state ``s``: the IGBT of the
+    switch that is on if the current flows through it, else the other side's diode."""
+    if i > 0.0:
+        return 0 if s == 1 else 3
+    return 1 if s == 0 else 2
+
+
 @jit
-def device_drop(s, i, vp):
-    """Forward drop (V, >= 0) of the device of a leg that conducts current ``i`` (A, > 0 out
-    of the leg into the motor) in switch state ``s`` (1: upper switch on): the upper IGBT
-    (s = 1, i > 0) or the lower one (s = 0, i < 0), :func:`igbt_drop`; otherwise the
-    freewheeling diode that carries it, :func:`diode_drop`. No current, no drop."""
+def device_drop(s, i, vp, x, dev0):
+    """Forward drop (V, >= 0) of the device of a leg (its devices from index ``dev0``) that
+    conducts current ``i`` (A, > 0 out of the leg into the motor) in switch state ``s``
+    (1: upper switch on): the upper IGBT (s = 1, i > 0) or the lower one (s = 0, i < 0),
+    :func:`igbt_drop`; otherwise the freewheeling diode that carries it, :func:`diode_drop`.
+    No current, no drop."""
     if i == 0.0:
         return 0.0
     a = abs(i)
-    if (s == 1) == (i > 0.0):
-        return igbt_drop(a, vp)
-    return diode_drop(a, vp)
+    d = conducting(s, i)
+    if d < 2:
+        return igbt_drop(a, vp, x, dev0 + d)
+    return diode_drop(a, vp, x, dev0 + d)
 
 
 @jit
-def lossy_alpha_beta_voltage(sa, sb, sc, v_dc, i_alpha, i_beta, vp):
-    """(v_alpha, v_beta, conduction loss W) of a leg set with its devices' drops.
+def lossy_alpha_beta_voltage(sa, sb, sc, v_dc, i_alpha, i_beta, vp, x, dev0):
+    """(v_alpha, v_beta, conduction loss W) of a leg set (its devices from index ``dev0``,
+    four per leg) with its devices' drops.
 
     Each leg's pole voltage (to the DC link's negative rail) is s V_dc less the drop in the
     direction of its current: v_k0 = s_k V_dc - sign(i_k) v_dev,k; with an isolated star point
@@ -120,9 +153,9 @@ def lossy_alpha_beta_voltage(sa, sb, sc, v_dc, i_alpha, i_beta, vp):
     DC link still delivers V_dc sum s_k i_k, so the motor's input falls short of it by exactly
     sum v_dev,k |i_k|: the conduction loss (sum i_k = 0 removes the star point's voltage)."""
     ia, ib, ic = phase_currents(i_alpha, i_beta)
-    da = device_drop(sa, ia, vp)
-    db = device_drop(sb, ib, vp)
-    dc = device_drop(sc, ic, vp)
+    da = device_drop(sa, ia, vp, x, dev0)
+    db = device_drop(sb, ib, vp, x, dev0 + 4)
+    dc = device_drop(sc, ic, vp, x, dev0 + 8)
     va = sa * v_dc - math.copysign(da, ia)
     vb = sb * v_dc - math.copysign(db, ib)
     vc = sc * v_dc - math.copysign(dc, ic)
@@ -130,41 +163,80 @@ def lossy_alpha_beta_voltage(sa, sb, sc, v_dc, i_alpha, i_beta, vp):
     return (2.0 * va - vb - vc) / 3.0, (vb - vc) / SQRT3, loss
 
 
-@jit
-def commutation_energy(s_old, s_new, i, v_dc, vp):
-    """Switching energy (J) of one leg's change of state with current ``i`` (A, > 0 out of the
+@jit_inline
+def switching_energies(s_old, s_new, i, v_dc, vp):
+    """(E_IGBT, E_diode) J of one leg's change of state with current ``i`` (A, > 0 out of the
     leg): a rise with i > 0 or a fall with i < 0 moves the current from a diode to an IGBT
-    (E_on of the IGBT + E_rec of the diode), the other two from an IGBT to a diode (E_off).
-    A part's curves (``vp[VP_INV_CURVES]``): E(|i|) at the test voltage, times V_dc / V_test;
-    the hand values: scaled linearly from the reference point, E_ref |i| / I_ref V_dc / V_ref."""
+    (E_on in the IGBT that turns on, E_rr in the diode that recovers), the other two from an
+    IGBT to a diode (E_off in the IGBT that turns off, none in the diode). A part's curves
+    (``vp[VP_INV_CURVES]``): E(|i|) at the test voltage, times V_dc / V_test; the hand values:
+    scaled linearly from the reference point, E_ref |i| / I_ref V_dc / V_ref."""
     if s_old == s_new or i == 0.0:
-        return 0.0
+        return 0.0, 0.0
     to_igbt = (s_new == 1) == (i > 0.0)
     a = abs(i)
     if vp[VP_INV_CURVES] > 0.0:
+        scale = v_dc / vp[VP_DEV_VTEST]
         if to_igbt:
-            e = grid_value(vp, VP_DEV_EON, a) + grid_value(vp, VP_DEV_ERR, a)
-        else:
-            e = grid_value(vp, VP_DEV_EOFF, a)
-        return e * v_dc / vp[VP_DEV_VTEST]
-    e_ref = vp[VP_INV_EON] + vp[VP_INV_EREC] if to_igbt else vp[VP_INV_EOFF]
-    return e_ref * a / vp[VP_INV_IREF] * v_dc / vp[VP_INV_VREF]
+            return grid_value(vp, VP_DEV_EON, a) * scale, grid_value(vp, VP_DEV_ERR, a) * scale
+        return grid_value(vp, VP_DEV_EOFF, a) * scale, 0.0
+    scale = a / vp[VP_INV_IREF] * v_dc / vp[VP_INV_VREF]
+    if to_igbt:
+        return vp[VP_INV_EON] * scale, vp[VP_INV_EREC] * scale
+    return vp[VP_INV_EOFF] * scale, 0.0
+
+
+@jit
+def commutation_energy(s_old, s_new, i, v_dc, vp):
+    """Switching energy (J) of one leg's change of state with current ``i`` (A, > 0 out of the
+    leg): E_on + E_rr when it moves the current from a diode to an IGBT, E_off from an IGBT
+    to a diode (:func:`switching_energies`)."""
+    e_t, e_d = switching_energies(s_old, s_new, i, v_dc, vp)
+    return e_t + e_d
 
 
 @jit_inline
-def inverter_voltage(sa, sb, sc, v_dc, i_alpha, i_beta, vp):
+def book_leg_losses(x, vp, dev0, s_old, s_new, i, b, v_dc, ts):
+    """A leg's devices' losses over the coming period into their energies (``x[E_DEV:]``,
+    from index ``dev0``, ev_plant.power_thermal), with current ``i`` (A) at its start: the
+    commutation's switching energies in the IGBT that switches and the diode that recovers,
+    and the conduction at that current for the period, (1 - b) of it in the device of the
+    new state and the blanking's share b in the diode the current takes while both gates are
+    off (the lower one for i > 0, the upper one for i < 0). Returns the switching energy."""
+    e_t, e_d = switching_energies(s_old, s_new, i, v_dc, vp)
+    if e_t > 0.0:
+        on = (s_new == 1) == (i > 0.0)
+        # E_on: the IGBT of the new state; E_off: the IGBT of the old one
+        s = s_new if on else s_old
+        igbt = 0 if s == 1 else 1
+        x[E_DEV + dev0 + igbt] += e_t
+        if e_d > 0.0:
+            x[E_DEV + dev0 + (3 if igbt == 0 else 2)] += e_d
+    if i != 0.0:
+        a = abs(i)
+        d = conducting(s_new, i)
+        v = igbt_drop(a, vp, x, dev0 + d) if d < 2 else diode_drop(a, vp, x, dev0 + d)
+        x[E_DEV + dev0 + d] += (1.0 - b) * v * a * ts
+        if b > 0.0:
+            blanked = 3 if i > 0.0 else 2
+            x[E_DEV + dev0 + blanked] += b * diode_drop(a, vp, x, dev0 + blanked) * a * ts
+    return e_t + e_d
+
+
+@jit_inline
+def inverter_voltage(sa, sb, sc, v_dc, i_alpha, i_beta, vp, x, inv):
     """(v_alpha, v_beta, conduction loss W) that one inverter applies in state (S_a, S_b, S_c)
     to the motors whose summed alpha-beta current (A) is (i_alpha, i_beta): ideal switches
     (:func:`alpha_beta_voltage`, no loss), or the devices' drops of
     :func:`lossy_alpha_beta_voltage` where the loss model is on (``vp[VP_INV_ON]``)."""
     if vp[VP_INV_ON] > 0.0:
-        return lossy_alpha_beta_voltage(sa, sb, sc, v_dc, i_alpha, i_beta, vp)
+        return lossy_alpha_beta_voltage(sa, sb, sc, v_dc, i_alpha, i_beta, vp, x, 12 * inv)
     v_alpha, v_beta = alpha_beta_voltage(sa, sb, sc, v_dc)
     return v_alpha, v_beta, 0.0
 
 
 @jit_inline
-def blanked_leg(s, i, e, v_dc, vp):
+def blanked_leg(s, i, e, v_dc, vp, x, dev0):
     """(pole voltage V, DC current A, conduction loss W) of one leg in state ``s`` with
     current ``i`` (A, > 0 out of the leg) over a period whose blanking error is ``e``
     (:func:`blanking_error`): its effective state s_eff = s + e, its mean voltage s_eff V_dc
@@ -172,16 +244,17 @@ def blanked_leg(s, i, e, v_dc, vp):
     blanking put the current through the diode (:func:`device_drop`), and the DC current
     s_eff i. The kernel's step is the period, so the blanking enters as its volt-seconds, not
     its timing within the period."""
-    drop = device_drop(s, i, vp)
+    drop = device_drop(s, i, vp, x, dev0)
     if e != 0.0 and i != 0.0:
         b = abs(e)
-        drop = (1.0 - b) * drop + b * diode_drop(abs(i), vp)
+        blanked = dev0 + (3 if i > 0.0 else 2)
+        drop = (1.0 - b) * drop + b * diode_drop(abs(i), vp, x, blanked)
     s_eff = s + e
     return s_eff * v_dc - math.copysign(drop, i), s_eff * i, drop * abs(i)
 
 
 @jit_inline
-def blanked_inverter(sa, sb, sc, ea, eb, ec, v_dc, i_alpha, i_beta, vp):
+def blanked_inverter(sa, sb, sc, ea, eb, ec, v_dc, i_alpha, i_beta, vp, x, inv):
     """(v_alpha, v_beta, conduction loss W, DC current A) of one inverter with its legs'
     blanking errors (ea, eb, ec) in the present period (:func:`blanked_leg`), for the summed
     alpha-beta current (A) of its motors; the devices' drops where the loss model is on
@@ -189,8 +262,9 @@ def blanked_inverter(sa, sb, sc, ea, eb, ec, v_dc, i_alpha, i_beta, vp):
     0). i_dc = sum s_eff,k i_k: with i_a + i_b + i_c = 0 the DC link delivers the motors'
     input plus the conduction loss exactly."""
     ia, ib, ic = phase_currents(i_alpha, i_beta)
-    va, ia_dc, la = blanked_leg(sa, ia, ea, v_dc, vp)
-    vb, ib_dc, lb = blanked_leg(sb, ib, eb, v_dc, vp)
-    vc, ic_dc, lc = blanked_leg(sc, ic, ec, v_dc, vp)
+    dev0 = 12 * inv
+    va, ia_dc, la = blanked_leg(sa, ia, ea, v_dc, vp, x, dev0)
+    vb, ib_dc, lb = blanked_leg(sb, ib, eb, v_dc, vp, x, dev0 + 4)
+    vc, ic_dc, lc = blanked_leg(sc, ic, ec, v_dc, vp, x, dev0 + 8)
     return ((2.0 * va - vb - vc) / 3.0, (vb - vc) / SQRT3, la + lb + lc,
             ia_dc + ib_dc + ic_dc)

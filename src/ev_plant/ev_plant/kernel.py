@@ -28,7 +28,7 @@ from ev_plant.battery import dc_bus_derivative, open_circuit_voltage
 from ev_plant.inverter import (
     blanked_inverter,
     blanking_error,
-    commutation_energy,
+    book_leg_losses,
     dc_current,
     inverter_voltage,
     phase_currents,
@@ -61,6 +61,7 @@ from ev_plant.layout import (  # noqa: F401  (N_WORK, WK_N re-exported)
     MS_VDC,
     MS_VDC_MEAN,
     N_COMM,
+    N_DEVICES,
     N_INTEGRATED,
     N_MEAS,
     N_STATE,
@@ -86,7 +87,9 @@ from ev_plant.layout import (  # noqa: F401  (N_WORK, WK_N re-exported)
     SM_VECTOR,
     SOC,
     TH_FE,
+    TH_SEG,
     TH_W,
+    TH_WT,
     V_C,
     V_DC_MEAN,
     VP_C_DC,
@@ -105,6 +108,7 @@ from ev_plant.layout import (  # noqa: F401  (N_WORK, WK_N re-exported)
 from ev_plant.mechanics import shafts_derivative, vehicle_derivative, wheel_inertia
 from ev_plant.motor import currents, iron_loss_power, main_field_energy, motors_derivative
 from ev_plant.motor_thermal import thermal_tick
+from ev_plant.power_thermal import power_thermal_tick
 
 
 @jit_inline
@@ -157,13 +161,13 @@ def derivative(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, dx, wk):
     iar, ibr = wk[WK_I + 4] + wk[WK_I + 12], wk[WK_I + 5] + wk[WK_I + 13]
     if vp[VP_INV_TD] > 0.0:
         val, vbl, p_l, i_dc_l = blanked_inverter(sw[0], sw[1], sw[2], wk[WK_B], wk[WK_B + 1],
-                                                 wk[WK_B + 2], v_dc, ial, ibl, vp)
+                                                 wk[WK_B + 2], v_dc, ial, ibl, vp, x, 0)
         var, vbr, p_r, i_dc_r = blanked_inverter(sw[3], sw[4], sw[5], wk[WK_B + 3],
                                                  wk[WK_B + 4], wk[WK_B + 5], v_dc, iar, ibr,
-                                                 vp)
+                                                 vp, x, 1)
     else:
-        val, vbl, p_l = inverter_voltage(sw[0], sw[1], sw[2], v_dc, ial, ibl, vp)
-        var, vbr, p_r = inverter_voltage(sw[3], sw[4], sw[5], v_dc, iar, ibr, vp)
+        val, vbl, p_l = inverter_voltage(sw[0], sw[1], sw[2], v_dc, ial, ibl, vp, x, 0)
+        var, vbr, p_r = inverter_voltage(sw[3], sw[4], sw[5], v_dc, iar, ibr, vp, x, 1)
     torque = motors_derivative(x, mp, vp, (val, vbl), (var, vbr), wk, dx)
     # body states (VX .. AY_FILT) stand still unless the vehicle branch sets them
     for k in range(VX, AY_FILT + 1):
@@ -195,6 +199,15 @@ def derivative(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, dx, wk):
     dx[P_FE] = 0.0
     for m in range(4):
         dx[TH_FE + m] = 0.0
+
+
+@jit_inline
+def sync_stage_state(x, k):
+    """The slots above N_INTEGRATED that the derivative reads (the devices' junction
+    temperature segments, TH_SEG and TH_WT) into RK4's stage state ``k[4]``, which
+    :func:`rk4_step` fills below N_INTEGRATED only: after every change of them."""
+    for i in range(TH_SEG, TH_WT + N_DEVICES):
+        k[4, i] = x[i]
 
 
 @jit
@@ -287,8 +300,10 @@ def _apply_law_output(out, sw, offset, x, vp, wk, ts):
             x[N_COMM + offset + j] += 1.0
             if blank > 0.0:
                 wk[WK_B + offset + j] = blanking_error(out[j], legs[j], blank)
-            if vp[VP_INV_ON] > 0.0:
-                e_sw += commutation_energy(sw[offset + j], out[j], legs[j], x[V_C], vp)
+        if vp[VP_INV_ON] > 0.0:
+            # each device's share, for the junction temperatures (ev_plant.power_thermal)
+            e_sw += book_leg_losses(x, vp, 12 * inv + 4 * j, sw[offset + j], out[j], legs[j],
+                                    abs(wk[WK_B + offset + j]), x[V_C], ts)
         sw[offset + j] = out[j]
     return e_sw
 
@@ -352,12 +367,16 @@ def advance_tick(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, period0, n_pe
     meas_l = np.empty(N_MEAS)
     meas_r = np.empty(N_MEAS)
     out = np.zeros(3, dtype=np.int64)
+    sync_stage_state(x, k)
     for j in range(n_periods):
         t = (period0 + j) * ts
         if (period0 + j) % periods_per_tick == 0:
             if period0 + j > 0:
-                # the motors' temperatures after the tick that just ended, with its losses
+                # the motors' and the devices' temperatures after the tick that just ended,
+                # with its losses
                 thermal_tick(x, mp, periods_per_tick * ts)
+                power_thermal_tick(x, vp, periods_per_tick * ts)
+                sync_stage_state(x, k)
             x[P_FE] = tick_iron_loss(x, mp, periods_per_tick * ts)
         measure(x, sw, mp, vp, soc_bp, ocv_v, t, meas_l, meas_r, wk)
         law_l(state_l, params_l, table_l, meas_l, out)
@@ -384,6 +403,7 @@ def integrate_fixed_vector(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, h, 
     """RK4 with a fixed switching state for ``n_steps`` of ``h``: for mechanics-only studies."""
     k = np.zeros((5, N_STATE))
     wk = np.zeros(N_WORK)
+    sync_stage_state(x, k)
     for _i in range(n_steps):
         rk4_step(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, h, k, wk)
 

@@ -85,7 +85,27 @@ E_CU_MARK = 83
 E_CU_R_MARK = 87
 #: 4 iron-loss powers (W) of each motor over the present control tick (their sum is P_FE)
 P_FE_M = 91
-N_STATE = 95
+#: The inverters' devices (ev_plant.power_thermal), 24: device 12 inv + 4 leg + d of inverter
+#: inv (0 left, 1 right), leg (a b c), d = 0 upper IGBT, 1 lower IGBT, 2 upper diode, 3 lower
+#: diode. E_DEV: each device's loss energy (J, its conduction sampled at each period's start
+#: and its commutations' switching energies), set per period; E_DEV_MARK: E_DEV at the last
+#: thermal update; TH_FOSTER: the Foster stages' temperature rises above the case (K, 4 per
+#: device); TH_J: junction temperatures (degC); TH_SEG, TH_WT: the segment of the part's
+#: curve temperatures each T_j lies in and its weight in it (the drops' interpolation);
+#: TH_HS: the two heatsinks (degC); TH_LEG_IGBT, TH_LEG_DIODE: each leg's hotter IGBT and
+#: diode (degC, 6 each: left a b c, right a b c).
+N_DEVICES = 24
+FOSTER_STAGES = 4
+E_DEV = 95
+E_DEV_MARK = E_DEV + N_DEVICES
+TH_FOSTER = E_DEV_MARK + N_DEVICES
+TH_J = TH_FOSTER + FOSTER_STAGES * N_DEVICES
+TH_SEG = TH_J + N_DEVICES
+TH_WT = TH_SEG + N_DEVICES
+TH_HS = TH_WT + N_DEVICES
+TH_LEG_IGBT = TH_HS + 2
+TH_LEG_DIODE = TH_LEG_IGBT + 6
+N_STATE = TH_LEG_DIODE + 6
 
 # --- per-wheel parameter row (motor_p[m, :]): the wheel's motor and its tyre's radius -------
 #: (MP_KH, MP_KE: the iron-loss coefficients k_h, k_e of MotorParams)
@@ -113,20 +133,41 @@ N_MP = 65
  VP_BRAKE_W, VP_C_DC, VP_INV_VCE0, VP_INV_RCE, VP_INV_VF0, VP_INV_RF, VP_INV_EON, VP_INV_EOFF,
  VP_INV_EREC, VP_INV_IREF, VP_INV_VREF, VP_INV_ON, VP_INV_TD) = range(32)
 #: A datasheet part's curves (InverterLossParams.part, ev_plant.devices), 1 in VP_INV_CURVES:
-#: the IGBT's and the diode's forward drop (V) and E_on, E_off, E_rr (J, at the test voltage
-#: VP_DEV_VTEST) on a square-law current grid of N_GRID points, i_k = I_top (k / (N_GRID -
-#: 1))^2 up to VP_DEV_ITOP (A): dense at the knee of the drops near 0 A, coarse where the
-#: curves are straight.
+#: the IGBT's and the diode's forward drop (V) at each of up to DEV_TEMPS junction
+#: temperatures of the data (their number and values in VP_DEV_NT_*, VP_DEV_T_*), and E_on,
+#: E_off, E_rr (J, at the test voltage VP_DEV_VTEST), on a square-law current grid of N_GRID
+#: points, i_k = I_top (k / (N_GRID - 1))^2 up to VP_DEV_ITOP (A): dense at the knee of the
+#: drops near 0 A, coarse where the curves are straight.
 VP_INV_CURVES = 32
 VP_DEV_ITOP = 33
 VP_DEV_VTEST = 34
 N_GRID = 256
-VP_DEV_IGBT = 35
-VP_DEV_DIODE = VP_DEV_IGBT + N_GRID
-VP_DEV_EON = VP_DEV_DIODE + N_GRID
+DEV_TEMPS = 4
+VP_DEV_NT_IGBT = 35
+VP_DEV_NT_DIODE = 36
+VP_DEV_T_IGBT = 37
+VP_DEV_T_DIODE = VP_DEV_T_IGBT + DEV_TEMPS
+VP_DEV_IGBT = VP_DEV_T_DIODE + DEV_TEMPS
+VP_DEV_DIODE = VP_DEV_IGBT + DEV_TEMPS * N_GRID
+VP_DEV_EON = VP_DEV_DIODE + DEV_TEMPS * N_GRID
 VP_DEV_EOFF = VP_DEV_EON + N_GRID
 VP_DEV_ERR = VP_DEV_EOFF + N_GRID
-N_VP = VP_DEV_ERR + N_GRID
+#: The devices' thermal network (InverterThermalParams, ev_plant.power_thermal): 1 when the
+#: junction temperatures follow the losses (else fixed at VP_TJ_FIXED); the IGBT's and the
+#: diode's Foster stages (r_th K/W, tau s; FOSTER_STAGES each, unused ones r = 0), the case to
+#: heatsink resistance per module (K/W), the heatsink's resistance to the coolant (K/W) and
+#: its capacitance (J/K), the coolant's temperature (degC).
+VP_TJ_COUPLED = VP_DEV_ERR + N_GRID
+VP_TJ_FIXED = VP_TJ_COUPLED + 1
+VP_FOSTER_R_IGBT = VP_TJ_FIXED + 1
+VP_FOSTER_TAU_IGBT = VP_FOSTER_R_IGBT + FOSTER_STAGES
+VP_FOSTER_R_DIODE = VP_FOSTER_TAU_IGBT + FOSTER_STAGES
+VP_FOSTER_TAU_DIODE = VP_FOSTER_R_DIODE + FOSTER_STAGES
+VP_R_CS = VP_FOSTER_TAU_DIODE + FOSTER_STAGES
+VP_R_HS = VP_R_CS + 1
+VP_C_HS = VP_R_HS + 1
+VP_T_COOL = VP_C_HS + 1
+N_VP = VP_T_COOL + 1
 
 # --- road input (road) -----------------------------------------------------------------------
 RD_GRADE = 0            # road grade angle alpha (rad), > 0 uphill

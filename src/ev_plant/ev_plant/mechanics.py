@@ -49,6 +49,7 @@ from ev_common.jit import jit, jit_inline
 from ev_plant.layout import (
     AX_FILT,
     AY_FILT,
+    DEV_TEMPS,
     DISTANCE,
     HEADING,
     MP_F,
@@ -112,7 +113,14 @@ from ev_plant.layout import (
     WK_N,
     YAW_RATE,
 )
-from ev_plant.params import GRAVITY_M_PER_S2, BatteryParams, InverterLossParams, VehicleParams
+from ev_plant.params import (
+    GRAVITY_M_PER_S2,
+    BatteryParams,
+    InverterLossParams,
+    InverterThermalParams,
+    VehicleParams,
+)
+from ev_plant.power_thermal import pack_power_thermal
 
 G = GRAVITY_M_PER_S2
 
@@ -125,7 +133,8 @@ SURFACES = {
 }
 
 
-def pack_vehicle(v: VehicleParams, b: BatteryParams, inv: InverterLossParams) -> np.ndarray:
+def pack_vehicle(v: VehicleParams, b: BatteryParams, inv: InverterLossParams,
+                 inv_th: InverterThermalParams = InverterThermalParams()) -> np.ndarray:
     """Vehicle (and battery and inverter-loss scalar) parameter vector for the kernel (layout
     ``VP_*``)."""
     p = np.zeros(N_VP)
@@ -152,14 +161,16 @@ def pack_vehicle(v: VehicleParams, b: BatteryParams, inv: InverterLossParams) ->
     p[VP_INV_TD] = inv.dead_time_s
     if inv.part:
         pack_device_curves(inv, p)
+    pack_power_thermal(inv, inv_th, p)
     return p
 
 
 def pack_device_curves(inv: InverterLossParams, p: np.ndarray) -> None:
     """The part's curves on the kernel's current grid (layout ``VP_DEV_*``): N_GRID points
     from 0 to 4 I_nom on a square law (a leg's current stays within it but in a fault: beyond,
-    the kernel continues the last grid segment), the drops at the configured junction
-    temperature."""
+    the kernel continues the last grid segment), the drops at each of the data's junction
+    temperatures (the kernel interpolates between them at each device's T_j; one
+    temperature: its curve twice)."""
     from ev_plant.devices import drop_curve, energy_curve, load_part
     part = load_part(inv.part)
     top = 4.0 * part.i_nom_a
@@ -167,9 +178,12 @@ def pack_device_curves(inv: InverterLossParams, p: np.ndarray) -> None:
     p[VP_INV_CURVES] = 1.0
     p[VP_DEV_ITOP] = top
     p[VP_DEV_VTEST] = part.e_on.v_test_v
-    t_j = inv.junction_temperature_degc
-    p[VP_DEV_IGBT:VP_DEV_IGBT + N_GRID] = drop_curve(part.igbt_channel, t_j, grid)
-    p[VP_DEV_DIODE:VP_DEV_DIODE + N_GRID] = drop_curve(part.diode_channel, t_j, grid)
+    for base, curves in ((VP_DEV_IGBT, part.igbt_channel), (VP_DEV_DIODE, part.diode_channel)):
+        tables = [drop_curve((c,), c.t_j_degc, grid) for c in curves][:DEV_TEMPS]
+        if len(tables) == 1:
+            tables.append(tables[0])
+        for k, table in enumerate(tables):
+            p[base + k * N_GRID:base + (k + 1) * N_GRID] = table
     # E_on and E_rr at the diode's recovery share one test voltage in the data; E_off too
     for base, curve in ((VP_DEV_EON, part.e_on), (VP_DEV_EOFF, part.e_off),
                         (VP_DEV_ERR, part.e_rr)):

@@ -274,6 +274,37 @@ class InverterLossParams:
 
 
 @dataclasses.dataclass(frozen=True)
+class InverterThermalParams:
+    """The inverters' devices' junction temperatures (ev_plant.power_thermal): each device
+    (per leg the upper and lower IGBT and diode) its part's Foster network from junction to
+    case, the module's case on the inverter's heatsink through the part's case-to-heatsink
+    resistance, the heatsink a node of resistance and capacitance to a coolant::
+
+        T_j = T_hs + R_cs P_module + sum_k T_k,   tau_k dT_k/dt = r_k P_device - T_k,
+        C_hs dT_hs/dt = P_inverter - (T_hs - T_coolant) / R_hs,
+
+    advanced per control tick with the tick's mean losses, exactly (zero-order hold). With
+    ``coupled`` the drops are evaluated at the present T_j of the device that conducts;
+    without, every device sits at ``inverter.junction_temperature_degc`` (and the network is
+    not advanced). Needs a datasheet part (``inverter.part``) for its Foster networks.
+    """
+
+    coupled: bool = False
+    coolant_temperature_degc: float = 65.0
+    heatsink_to_coolant_k_per_w: float = 0.02
+    heatsink_capacitance_j_per_k: float = 2000.0
+    #: the junction temperature the analysis counts time above (degC)
+    junction_limit_degc: float = 125.0
+
+    def __post_init__(self) -> None:
+        for name in ('heatsink_to_coolant_k_per_w', 'heatsink_capacitance_j_per_k'):
+            _positive(getattr(self, name), name)
+        for name in ('coolant_temperature_degc', 'junction_limit_degc'):
+            require(math.isfinite(getattr(self, name)), name,
+                    f'must be finite, got {getattr(self, name)!r}')
+
+
+@dataclasses.dataclass(frozen=True)
 class MotorThermalParams:
     """Each motor's lumped thermal network (ev_plant.motor_thermal): three nodes, the stator
     winding (w), the rotor cage (r) and the frame with the stator core (f), to the ambient (a):
@@ -435,9 +466,13 @@ class PlantParams:
     sim: SimParams
     inverter: InverterLossParams
     motor_thermal: MotorThermalParams
+    inverter_thermal: InverterThermalParams = InverterThermalParams()
     wheels: WheelOverrides = WheelOverrides()
 
     def __post_init__(self) -> None:
+        require(not self.inverter_thermal.coupled or bool(self.inverter.part),
+                'inverter_thermal.coupled', 'the junction temperatures need a datasheet part '
+                '(inverter.part) for its Foster networks')
         require(self.inverter.dead_time_s < self.sim.ts_s, 'inverter.dead_time_s',
                 f'must be shorter than the switching period sim.ts_s = {self.sim.ts_s!r} s, '
                 f'got {self.inverter.dead_time_s!r}')

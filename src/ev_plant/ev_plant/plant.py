@@ -65,6 +65,7 @@ from ev_plant.mechanics import normal_loads, pack_vehicle
 from ev_plant.motor import pack_motor
 from ev_plant.motor_thermal import pack_thermal
 from ev_plant.params import MagicFormulaParams, PlantParams
+from ev_plant.power_thermal import init_power_thermal
 
 
 class PlantError(RuntimeError):
@@ -188,7 +189,8 @@ class Plant:
         for row, m in zip(self._mp, params.motors):
             pack_thermal(row, m, params.motor_thermal, params.sim.tc_s)
         self._radii_m = np.array(params.wheel_radii_m)
-        self._vp = pack_vehicle(params.vehicle, params.battery, params.inverter)
+        self._vp = pack_vehicle(params.vehicle, params.battery, params.inverter,
+                                params.inverter_thermal)
         self._soc_bp, self._ocv = pack_battery(params.battery)
         self._vehicle_mode = int(params.sim.mechanics == 'vehicle')
         self.state = np.zeros(N_STATE)
@@ -199,6 +201,7 @@ class Plant:
         self.state[V_DC_MEAN] = self.state[V_C]
         for slot in (TH_W, TH_R, TH_F):
             self.state[slot:slot + 4] = params.motor_thermal.ambient_temperature_degc
+        init_power_thermal(self.state, self._vp)
         self.switch_state = np.zeros(6, dtype=np.int64)
         self.period_index = 0
         self._initial_state = self.state.copy()

@@ -136,6 +136,20 @@ class MotorMetrics:
 
 
 @dataclasses.dataclass(frozen=True)
+class JunctionFigures:
+    """One inverter leg's junctions over a run: the peak of its hotter IGBT and hotter diode
+    (degC), the time either was above the plant's junction limit (s), and its inverter's
+    heatsink peak (degC)."""
+
+    side: str
+    leg: str
+    igbt_peak_degc: float
+    diode_peak_degc: float
+    above_limit_s: float
+    heatsink_peak_degc: float
+
+
+@dataclasses.dataclass(frozen=True)
 class RunMetrics:
     bag: str
     route: str
@@ -170,6 +184,9 @@ class RunMetrics:
     flux_strategy: str = 'rated'
     #: the controllers' stator current limit per motor (A; 0: none)
     current_limit_a: float = 0.0
+    #: each inverter leg's junctions (ev_plant.power_thermal) where the bag has them coupled
+    #: to the losses; empty otherwise
+    junctions: tuple['JunctionFigures', ...] = ()
 
     def switching_frequency_hz(self, side: str) -> float:
         """Mean switching frequency of an inverter's legs: commutations per second / 2."""
@@ -614,7 +631,7 @@ def analyze(path: str | Path, accept_incomplete: bool = False) -> tuple[RunMetri
         float(st['chemical_energy_j'][end]), err_max, tuple(excursion_list), band_kind,
         total, phase_energy, road_check, float(np.max(d.brake_torque)) if n else 0.0,
         commutations_per_s(st, d.t_plant, end), str(ctl.get('flux', {}).get('strategy', 'rated')),
-        float(ctl.get('dtc', {}).get('current_limit_a', 0.0))
+        float(ctl.get('dtc', {}).get('current_limit_a', 0.0)), _junctions(st, plant, n, tc)
     ), d
 
 
@@ -673,6 +690,24 @@ def _temperatures(st: dict, wheel: str, plant: dict, n: int, tc: float) -> dict:
             'rotor_temperature_peak_degc': float(np.max(st[f'rotor_temperature_degc_{wheel}']
                                                         [1:n + 1])),
             'winding_above_limit_s': float(np.sum(t_w > limit) * tc)}
+
+
+def _junctions(st: dict, plant: dict, n: int, tc: float) -> tuple[JunctionFigures, ...]:
+    """Each leg's :class:`JunctionFigures` over the first ``n`` ticks, where the plant's
+    junctions follow the losses (``inverter_thermal.coupled``) and the bag has them."""
+    th = plant.get('inverter_thermal', {})
+    if not th.get('coupled') or n == 0 or 'heatsink_temperature_degc_left' not in st:
+        return ()
+    limit = float(th.get('junction_limit_degc', math.inf))
+    out = []
+    for side in SIDES:
+        hs = float(np.max(st[f'heatsink_temperature_degc_{side}'][1:n + 1]))
+        for leg in 'abc':
+            t_i = st[f'igbt_junction_temperature_degc_{side}_{leg}'][1:n + 1]
+            t_d = st[f'diode_junction_temperature_degc_{side}_{leg}'][1:n + 1]
+            out.append(JunctionFigures(side, leg, float(np.max(t_i)), float(np.max(t_d)),
+                                       float(np.sum(np.maximum(t_i, t_d) > limit) * tc), hs))
+    return tuple(out)
 
 
 def _current_figures(d: 'RunData', wheel: str, rows: np.ndarray, n: int, tc: float) -> dict:
@@ -777,6 +812,13 @@ def report(m: RunMetrics) -> str:
         lines += ['', 'peak stator current |i_s| (A, recorded periods; no current limit): '
                   + ', '.join(f'{mm.wheel} {_fmt(mm.current_peak_a, ".1f")}'
                               for mm in m.motors)]
+    if m.junctions:
+        lines += ['', 'inverter junctions (peak over the run; ev_plant.power_thermal)',
+                  '  inverter leg  IGBT (C)  diode (C)  above the limit (s)  heatsink (C)']
+        for j in m.junctions:
+            lines.append(f'  {j.side:8s} {j.leg:3s} {j.igbt_peak_degc:8.1f}  '
+                         f'{j.diode_peak_degc:9.1f}  {j.above_limit_s:19.3f}  '
+                         f'{j.heatsink_peak_degc:12.1f}')
     if any(math.isfinite(mm.winding_temperature_peak_degc) for mm in m.motors):
         lines += ['', 'motor temperatures (thermal network; peak over the run)',
                   '  motor  winding (C)  rotor (C)  winding above its limit (s)']

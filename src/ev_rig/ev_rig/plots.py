@@ -9,7 +9,7 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ev_common.topics import WHEEL_NAMES  # noqa: E402
+from ev_common.topics import SIDES, WHEEL_NAMES  # noqa: E402
 from ev_common.units import KM_PER_H_PER_M_PER_S  # noqa: E402
 from ev_driver.profiles import SpeedTrace, load_profile  # noqa: E402
 from ev_rig.analysis import RunData, RunMetrics  # noqa: E402
@@ -232,6 +232,28 @@ def write_plots(m: RunMetrics, d: RunData, out_stem: Path) -> list[Path]:
         ax.set_xlabel('time (s)')
         ax.legend(fontsize=7, ncol=4)
         save(fig, 'temperatures')
+
+    # 5d. the inverters' junctions (each leg's hotter IGBT solid, diode dashed) and heatsinks
+    if m.junctions:
+        fig, axes = plt.subplots(1, 2, figsize=(12, 3.8), sharey=True)
+        for ax, side in zip(axes, SIDES):
+            for leg, color in zip('abc', ('C0', 'C1', 'C2')):
+                for dev, ls in (('igbt', '-'), ('diode', '--')):
+                    ax.plot(_thin(d.t_plant),
+                            _thin(st[f'{dev}_junction_temperature_degc_{side}_{leg}']),
+                            color=color, lw=0.9, ls=ls,
+                            label=f'{leg} {"IGBT" if dev == "igbt" else "diode"}')
+            ax.plot(_thin(d.t_plant), _thin(st[f'heatsink_temperature_degc_{side}']),
+                    color='k', lw=1, label='heatsink')
+            limit = d.metadata['rig.plant'].get('inverter_thermal', {}).get(
+                'junction_limit_degc')
+            if limit is not None:
+                ax.axhline(float(limit), color='k', lw=0.8, ls=':', label='junction limit')
+            ax.set_title(f'{side} inverter', fontsize=9)
+            ax.set_xlabel('time (s)')
+        axes[0].set_ylabel('temperature (C)')
+        axes[1].legend(fontsize=7, ncol=3)
+        save(fig, 'junction_temperatures')
 
     if m.mechanics == 'vehicle':
         fig, ax = plt.subplots(figsize=(6, 5))
