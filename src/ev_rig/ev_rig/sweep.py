@@ -381,6 +381,17 @@ def flatten_metrics(m: dict, prefix: str = '') -> dict[str, Any]:
         if k == 'vehicle_speed_excursions':
             out['vehicle_speed_excursions_count'] = len(v)      # GTR 15: beyond the band
             continue
+        if k == 'junctions':
+            # per inverter leg (junctions.left.a.igbt_peak_degc ...), and the hottest of all
+            for j in v:
+                for jk, jv in j.items():
+                    if jk not in ('side', 'leg'):
+                        out[f'junctions.{j["side"]}.{j["leg"]}.{jk}'] = jv
+            if v:
+                out['junctions_igbt_peak_degc'] = max(j['igbt_peak_degc'] for j in v)
+                out['junctions_diode_peak_degc'] = max(j['diode_peak_degc'] for j in v)
+                out['junctions_above_limit_s'] = max(j['above_limit_s'] for j in v)
+            continue
         if k == 'motors':
             for motor in v:
                 w = motor['wheel']
