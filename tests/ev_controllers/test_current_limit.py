@@ -51,7 +51,7 @@ def test_the_current_limited_torque_is_the_circuits_steady_state(dtc_params, psi
         assert closed == 0.0
 
 
-def _run(tmp_path, name, overlays, duration_s, plant_overlay=None):
+def _run(tmp_path, name, overlays, duration_s, plant_overlay=None, torque_controller=None):
     from ev_rig.analysis import load_run
     from ev_rig.runner import run
     from ev_rig.scenario import Scenario, resolve
@@ -60,7 +60,8 @@ def _run(tmp_path, name, overlays, duration_s, plant_overlay=None):
     plant = None if plant_overlay is None else os.pathsep.join(
         [str(c / 'plant.yaml'), str(plant_overlay)])
     r = resolve(Scenario(route='paper_route', mechanics='motor_only', duration_s=duration_s,
-                         controllers_file=ctl, plant_params_file=plant))
+                         controllers_file=ctl, plant_params_file=plant,
+                         torque_controller=torque_controller))
     return load_run(run(r, tmp_path / f'{name}.mcap', progress=False).bag_path)
 
 
@@ -69,15 +70,17 @@ def _peak_current(d, wheel):
                                  d.sample(f'i_s_beta_a_{wheel}'))))
 
 
-def test_the_limit_holds_every_motors_current_through_the_magnetising_start(tmp_path):
+@pytest.mark.parametrize('torque', ['dtc', 'dtfc', 'dtnc'])
+def test_the_limit_holds_every_motors_current_through_the_magnetising_start(tmp_path, torque):
     """The paper route's start from zero flux: without a limit DTC builds the stator flux in
     ~10 ms while the rotor flux lags by tau_r = 0.3 s, and the plant's currents reach more
     than 3 x 100 A (observed 316 A); with the overlay's 100 A every motor's current, as the
     plant integrates it, stays within 2 % of the limit (the override predicts one period
     ahead by Euler with the last period's back-EMF, the plant integrates by RK4: observed
-    99.9 A), and the overrides are counted in the law state."""
-    free = _run(tmp_path, 'free', [], 0.1)
-    limited = _run(tmp_path, 'limited', [config_dir() / LIMIT_OVERLAY], 0.1)
+    99.9 A), and the overrides are counted in the law state; for each law of the family."""
+    free = _run(tmp_path, 'free', [], 0.1, torque_controller=torque)
+    limited = _run(tmp_path, 'limited', [config_dir() / LIMIT_OVERLAY], 0.1,
+                   torque_controller=torque)
     for w in ('fl', 'fr', 'rl', 'rr'):
         assert _peak_current(free, w) > 300.0
         assert _peak_current(limited, w) <= 1.02 * 100.0

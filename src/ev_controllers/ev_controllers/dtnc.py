@@ -40,10 +40,8 @@ from ev_controllers import dtc as _dtc
 from ev_controllers.dtc import (
     P_PSI_REF,
     S_SECTOR,
-    S_VECTOR,
-    S_VECTOR_PREV,
+    apply_vector,
     controlled_flux,
-    dead_time_feedforward,
     dtc_estimate,
     sector_of,
     torque_comparators,
@@ -119,13 +117,12 @@ def dtnc_law(state, params, table, meas, out):
     y = work[WORK_SIZE + 4:]
     psi_a, psi_b = dtnc_inputs(state, params, table, master, x)
     mlp_forward(table[T_NET:], x, y, work[:WORK_SIZE])
-    for j in range(3):
-        out[j] = 1 if y[j] > 0.5 else 0
     state[S_SECTOR] = sector_of(psi_a, psi_b)
-    vector = vector_index(out[0], out[1], out[2])
-    dead_time_feedforward(state, params, meas, vector)
-    state[S_VECTOR_PREV] = state[S_VECTOR]
-    state[S_VECTOR] = vector
+    # the net's three switch states as one vector, through the family's common last step
+    # (the current limit's override, the dead-time feedforward, the state's vector memory)
+    apply_vector(state, params, meas, vector_index(1 if y[0] > 0.5 else 0,
+                                                   1 if y[1] > 0.5 else 0,
+                                                   1 if y[2] > 0.5 else 0), out)
 
 
 def dtnc_table(p: DtncParams) -> np.ndarray:
