@@ -85,6 +85,10 @@ differential:
       current_limit_a: 0.0
       winding_derating_start_degc: 130.0
       winding_derating_span_k: 0.0
+      # and by the inverter's hottest junction (a plant whose junctions follow the losses,
+      # junction_temperature.plant.yaml): span 0, none
+      junction_derating_start_degc: 110.0
+      junction_derating_span_k: 0.0
     # Fuzzy DTC: Table 1 as printed (rules: paper); dtfc_surface_symmetric.npz is the
     # symmetric form that conventional DTC uses (python -m ev_controllers.fuzzy rebuilds both).
     dtfc:

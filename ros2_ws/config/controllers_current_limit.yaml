@@ -10,6 +10,9 @@
 # - derating from 130 C of winding temperature to no torque at 155 C, insulation class F's
 #   limit (plant.yaml motor_thermal.winding_limit_degc): a 25 K margin, as drives derate
 #   ahead of the class limit rather than at it.
+# - no derating by the inverter's junctions here: it needs a plant whose junctions follow the
+#   losses (junction_temperature.plant.yaml); then, e.g., junction_derating_start_degc 110
+#   and junction_derating_span_k 15 derate to none at the IGBT3's 125 C.
 /**/inverter_controller:
   ros__parameters:
     dtc:

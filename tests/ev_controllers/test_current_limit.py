@@ -160,3 +160,43 @@ def test_derating_without_a_current_limit_is_a_named_error(tmp_path):
     ctl = os.pathsep.join([str(config_dir() / 'controllers.yaml'), str(bad)])
     with pytest.raises(ConfigError, match='winding_derating_span_k.*current_limit_a'):
         load_inverter_controller_params(ctl)
+
+
+def test_the_junctions_derate_the_torque_limit(tmp_path):
+    """A plant whose junctions follow the losses (the datasheet part, coupled) and a derating
+    by the inverter's hottest junction from 70 C over 100 K: at every tick the law's factor is
+    clip(1 - (T_j - 70) / 100, 0, 1) of the hottest of the side's legs' IGBT and diode
+    junctions as /plant/state records them (exact: the junctions change at the ticks'
+    starts, the law reads them in its measurement through the tick), below 1 once the start
+    has heated them."""
+    from ev_rig.analysis import load_run
+    from ev_rig.runner import run
+    from ev_rig.scenario import Scenario, resolve
+    c = config_dir()
+    derate = tmp_path / 'derate.yaml'
+    derate.write_text('/**/inverter_controller:\n  ros__parameters:\n    dtc:\n'
+                      '      junction_derating_start_degc: 70.0\n'
+                      '      junction_derating_span_k: 100.0\n')
+    plant = os.pathsep.join(str(c / f) for f in ('plant.yaml', 'inverter_losses.plant.yaml',
+                                                 'junction_temperature.plant.yaml'))
+    ctl = os.pathsep.join([str(c / 'controllers.yaml'), str(c / LIMIT_OVERLAY), str(derate)])
+    r = resolve(Scenario(route='paper_route', mechanics='motor_only', duration_s=0.3,
+                         plant_params_file=plant, controllers_file=ctl))
+    d = load_run(run(r, tmp_path / 'j.mcap', progress=False).bag_path)
+    n = len(d.t_cmd)
+    t_j = np.max([d.state[f'{dev}_junction_temperature_degc_left_{leg}'][1:n + 1]
+                  for dev in ('igbt', 'diode') for leg in 'abc'], axis=0)
+    f = np.clip(1.0 - (t_j - 70.0) / 100.0, 0.0, 1.0)
+    np.testing.assert_allclose(d.law_state['left']['derating_front'][:n], f, rtol=0, atol=1e-12)
+    assert float(np.min(f)) < 0.9
+
+
+def test_a_junction_derating_without_coupled_junctions_is_a_named_error(tmp_path):
+    from ev_rig.scenario import Scenario, resolve
+    c = config_dir()
+    derate = tmp_path / 'derate.yaml'
+    derate.write_text('/**/inverter_controller:\n  ros__parameters:\n    dtc:\n'
+                      '      junction_derating_span_k: 20.0\n')
+    ctl = os.pathsep.join([str(c / 'controllers.yaml'), str(c / LIMIT_OVERLAY), str(derate)])
+    with pytest.raises(ConfigError, match='junction_derating_span_k.*inverter_thermal.coupled'):
+        resolve(Scenario(duration_s=0.1, controllers_file=ctl))

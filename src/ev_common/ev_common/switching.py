@@ -52,7 +52,11 @@ MS_VDC_MEAN = 10
 #: Winding temperature of motor k (degC) at MS_TW + k: the winding sensor (a KTY or PT1000 in
 #: the end winding, as traction motors have), read at the period's start.
 MS_TW = 11
-N_MEAS = 13
+#: The inverter's hottest device junction (degC): a drive's module sensor or junction
+#: estimate; the plant's junctions follow the losses only with their thermal coupling
+#: (ev_plant.power_thermal), else they sit at the fixed temperature of the losses' curves.
+MS_TJ = 13
+N_MEAS = 14
 
 
 class LawError(ValueError):

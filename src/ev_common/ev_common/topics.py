@@ -80,7 +80,8 @@ def law_state_channels(side: str, state_names: tuple[str, ...]) -> tuple[str, ..
 MEASUREMENT_CHANNELS = ('t_s', 'v_dc_v', 'i_a_a_front', 'i_b_a_front', 'i_c_a_front',
                         'omega_m_rad_per_s_front', 'i_a_a_rear', 'i_b_a_rear', 'i_c_a_rear',
                         'omega_m_rad_per_s_rear', 'v_dc_mean_v',
-                        'winding_temperature_degc_front', 'winding_temperature_degc_rear')
+                        'winding_temperature_degc_front', 'winding_temperature_degc_rear',
+                        'junction_temperature_degc')
 #: Channels of /inverter/<side>/switching.
 SWITCHING_CHANNELS = ('s_a', 's_b', 's_c')
 #: Topics that exist only in switching exchange mode (the law runs in the controllers).

@@ -93,10 +93,11 @@ One call per switching period Ts (the contract of :mod:`ev_common.switching`):
      current I_max less one period's current step of an active vector, (2/3) V_dc Ts /
      (sigma L_s) (the comparators' ripple rides on the mean current), times the derating
      factor of its measured winding temperature T_w, f = clip(1 - (T_w - T_start) / span, 0,
-     1). The reference, not the estimate: at a start from zero flux the estimate's limit is
-     zero, the torque comparators would hold and the table's zero vectors never magnetise the
-     machine; the transient currents of magnetising, and of a slave whose flux runs away,
-     are the override's;
+     1), or of the inverter's hottest junction T_j (``meas[MS_TJ]``) by its own start and
+     span, whichever is lower. The reference, not the estimate: at a start from zero flux
+     the estimate's limit is zero, the torque comparators would hold and the table's zero
+     vectors never magnetise the machine; the transient currents of magnetising, and of a
+     slave whose flux runs away, are the override's;
    - *vector override*: with each motor's back-EMF e_k = d(psi_k - sigma L_s i_k)/dt, taken
      from the last period, the current at the end of the coming period is predicted,
      i_k' = i_k + Ts / (sigma L_s) (v - R_s i_k - e_k) (two periods with a sample delay: the
@@ -120,6 +121,7 @@ import numpy as np
 from ev_common.jit import jit, jit_inline
 from ev_common.switching import (
     MS_MOTOR,
+    MS_TJ,
     MS_TW,
     MS_VDC,
     MS_VDC_MEAN,
@@ -159,14 +161,17 @@ P_DELAY = 21           # sample delay (periods: 0, the paper's ideal; 1, a DSP's
 P_I_LIMIT = 22         # each motor's stator current limit (A, amplitude; 0: none)
 P_DERATE_START = 23    # the winding temperature where the torque limit starts to fall (degC)
 P_DERATE_SPAN = 24     # ... and the span over which it falls to none (K; 0: no derating)
-N_PARAMS = 25
+P_J_START = 25         # the same for the inverter's hottest junction (degC) ...
+P_J_SPAN = 26          # ... and its span (K; 0: no derating by the junctions)
+N_PARAMS = 27
 PARAM_NAMES = ('torque_reference_n_m_front', 'torque_reference_n_m_rear', 'flux_reference_wb',
                'flux_band_wb', 'torque_band_n_m', 'r_s_ohm', 'pole_pairs', 'ts_s',
                'estimator_leak_rad_per_s', 'master_guard_n_m', 'master_dwell_periods',
                'master_mode', 'estimator_device_threshold_v', 'estimator_device_slope_ohm',
                'estimator_device_knee_a', 'estimator_crossover_rad_per_s', 'r_r_ohm', 'l_s_h',
                'l_r_h', 'l_m_h', 'estimator_dead_time_s', 'sample_delay_periods',
-               'current_limit_a', 'winding_derating_start_degc', 'winding_derating_span_k')
+               'current_limit_a', 'winding_derating_start_degc', 'winding_derating_span_k',
+               'junction_derating_start_degc', 'junction_derating_span_k')
 
 # --- state layout ----------------------------------------------------------------------------
 S_PSI = 0              # 4: estimated psi_s alpha, beta of front, then rear (Wb)
@@ -433,8 +438,9 @@ def dtc_limits(state, params, meas):
     step = 2.0 / 3.0 * meas[MS_VDC] * params[P_TS] / (sigma * ls)
     t_i = current_limited_torque(params[P_PSI_REF], max(i_max - step, 0.0),
                                  params[P_POLE_PAIRS], ls, sigma)
+    f_j = derating(meas[MS_TJ], params[P_J_START], params[P_J_SPAN])
     for k in range(2):
-        f = derating(meas[MS_TW + k], params[P_DERATE_START], params[P_DERATE_SPAN])
+        f = min(derating(meas[MS_TW + k], params[P_DERATE_START], params[P_DERATE_SPAN]), f_j)
         t_lim = f * t_i
         state[S_DERATE + k] = f
         state[S_T_LIMIT + k] = t_lim
@@ -708,6 +714,8 @@ def pack_dtc_params(p: DtcParams, ts_s: float, master_mode: int | None = None) -
     params[P_I_LIMIT] = p.current_limit_a
     params[P_DERATE_START] = p.winding_derating_start_degc
     params[P_DERATE_SPAN] = p.winding_derating_span_k
+    params[P_J_START] = p.junction_derating_start_degc
+    params[P_J_SPAN] = p.junction_derating_span_k
     return params
 
 

@@ -160,6 +160,10 @@ class DtcParams:
     #: the start (degC), falling linearly to none over the span (K); span 0: no derating.
     winding_derating_start_degc: float
     winding_derating_span_k: float
+    #: And with the inverter's hottest junction (a plant whose junctions follow the losses):
+    #: full torque up to the start (degC), none after the span (K); span 0: none.
+    junction_derating_start_degc: float
+    junction_derating_span_k: float
 
     def __post_init__(self) -> None:
         require(self.master_strategy in MASTER_STRATEGIES, 'master_strategy',
@@ -175,14 +179,18 @@ class DtcParams:
         for name in ('estimator_leak_rad_per_s', 'estimator_crossover_rad_per_s',
                      'master_guard_n_m', 'master_dwell_s', 'estimator_device_threshold_v',
                      'estimator_device_slope_ohm', 'estimator_device_knee_a',
-                     'estimator_dead_time_s', 'current_limit_a', 'winding_derating_span_k'):
+                     'estimator_dead_time_s', 'current_limit_a', 'winding_derating_span_k',
+                     'junction_derating_span_k'):
             value = getattr(self, name)
             require(value >= 0.0 and math.isfinite(value), name, f'must be >= 0, got {value!r}')
         require(math.isfinite(self.winding_derating_start_degc), 'winding_derating_start_degc',
                 f'must be finite, got {self.winding_derating_start_degc!r}')
-        require(self.winding_derating_span_k == 0.0 or self.current_limit_a > 0.0,
-                'winding_derating_span_k', 'derating scales the current-limited torque: it '
-                'needs current_limit_a > 0')
+        require(math.isfinite(self.junction_derating_start_degc),
+                'junction_derating_start_degc',
+                f'must be finite, got {self.junction_derating_start_degc!r}')
+        for name in ('winding_derating_span_k', 'junction_derating_span_k'):
+            require(getattr(self, name) == 0.0 or self.current_limit_a > 0.0, name,
+                    'derating scales the current-limited torque: it needs current_limit_a > 0')
 
     @property
     def sigma(self) -> float:

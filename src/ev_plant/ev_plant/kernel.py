@@ -57,6 +57,7 @@ from ev_plant.layout import (  # noqa: F401  (N_WORK, WK_N re-exported)
     MP_SAT_N,
     MS_MOTOR,
     MS_T,
+    MS_TJ,
     MS_TW,
     MS_VDC,
     MS_VDC_MEAN,
@@ -87,6 +88,8 @@ from ev_plant.layout import (  # noqa: F401  (N_WORK, WK_N re-exported)
     SM_VECTOR,
     SOC,
     TH_FE,
+    TH_LEG_DIODE,
+    TH_LEG_IGBT,
     TH_SEG,
     TH_W,
     TH_WT,
@@ -240,6 +243,10 @@ def measure(x, sw, mp, vp, soc_bp, ocv_v, t, meas_l, meas_r, wk):
         meas[MS_T] = t
         meas[MS_VDC] = v_dc
         meas[MS_VDC_MEAN] = x[V_DC_MEAN]
+        t_j = x[TH_LEG_IGBT + 3 * inv]
+        for leg in range(3):
+            t_j = max(t_j, x[TH_LEG_IGBT + 3 * inv + leg], x[TH_LEG_DIODE + 3 * inv + leg])
+        meas[MS_TJ] = t_j
         for k in range(2):
             m = inv + 2 * k
             ia, ib, ic = phase_currents(wk[WK_I + 4 * m], wk[WK_I + 4 * m + 1])

@@ -9,6 +9,7 @@ from __future__ import annotations
 from ev_common.switching import (  # noqa: F401  (re-exported)
     MS_MOTOR,
     MS_T,
+    MS_TJ,
     MS_TW,
     MS_VDC,
     MS_VDC_MEAN,

@@ -208,6 +208,12 @@ def check_current_limit(plant: PlantParams, controller: InverterControllerParams
                         controllers_files: str) -> None:
     """The controllers' current limit within the inverter's module: the two motors of a side
     share each leg, so 2 ``dtc.current_limit_a`` <= ``inverter.rated_current_a``."""
+    if controller.dtc.junction_derating_span_k > 0.0 and not plant.inverter_thermal.coupled:
+        raise ConfigError(
+            f'{controllers_files}: dtc.junction_derating_span_k derates with the inverter\'s '
+            'junction temperature, but the plant\'s junctions do not follow the losses '
+            '(inverter_thermal.coupled is false: they sit at inverter.junction_temperature_degc);'
+            ' layer ros2_ws/config/junction_temperature.plant.yaml')
     limit = controller.dtc.current_limit_a
     rated = plant.inverter.rated_current_a
     if 2.0 * limit > rated:
