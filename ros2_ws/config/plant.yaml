@@ -111,6 +111,18 @@ plant:
       heatsink_to_coolant_k_per_w: 0.02
       heatsink_capacitance_j_per_k: 2000.0
       junction_limit_degc: 125.0
+    # The inverters' protection (ev_plant.params.ProtectionParams, ev_plant.protection): every
+    # threshold 0, off, the paper's plant; protection.plant.yaml sets a drive's. A trip opens
+    # all six switches of the inverter; on_trip: continue (gates off for the rest of the run)
+    # or stop (the composed runner ends the run there).
+    protection:
+      overcurrent_a: 0.0
+      dc_overvoltage_v: 0.0
+      junction_limit_degc: 0.0
+      on_trip: continue
+      # Substeps per substep while an inverter's gates are off: its diodes' conduction band
+      # is v_dc h / (sigma L_s) (ev_plant.inverter.open_inverter), ~1.7 A at 680 V and 5 us.
+      substeps_when_tripped: 10
     # Each motor's thermal network (ev_plant.params.MotorThermalParams, ev_plant.motor_thermal):
     # winding, rotor cage and frame with stator core, to the ambient. Estimates for a 15 kW,
     # 4-pole TEFC machine of ~110 kg (IEC frame 160), not a datasheet's (none was at hand):

@@ -56,7 +56,11 @@ MS_TW = 11
 #: estimate; the plant's junctions follow the losses only with their thermal coupling
 #: (ev_plant.power_thermal), else they sit at the fixed temperature of the losses' curves.
 MS_TJ = 13
-N_MEAS = 14
+#: The inverter's protection state: 0, or the code of the protection that tripped it and
+#: opened its switches (ev_plant.layout.TRIP_NAMES: 1 overcurrent, 2 DC-link overvoltage, 3
+#: junction over-temperature); from then on the plant ignores the law's switch states.
+MS_TRIP = 14
+N_MEAS = 15
 
 
 class LawError(ValueError):

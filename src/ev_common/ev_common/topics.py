@@ -67,7 +67,9 @@ PLANT_STATE_CHANNELS = (
       for w in WHEEL_NAMES),
     *(f'{dev}_junction_temperature_degc_{side}_{leg}' for dev in ('igbt', 'diode')
       for side in SIDES for leg in 'abc'),
-    *(f'heatsink_temperature_degc_{side}' for side in SIDES))
+    *(f'heatsink_temperature_degc_{side}' for side in SIDES),
+    *(f'trip_{field}_{side}' for field in ('protection', 'time_s', 'value', 'leg')
+      for side in SIDES))
 
 
 def law_state_channels(side: str, state_names: tuple[str, ...]) -> tuple[str, ...]:
@@ -81,7 +83,7 @@ MEASUREMENT_CHANNELS = ('t_s', 'v_dc_v', 'i_a_a_front', 'i_b_a_front', 'i_c_a_fr
                         'omega_m_rad_per_s_front', 'i_a_a_rear', 'i_b_a_rear', 'i_c_a_rear',
                         'omega_m_rad_per_s_rear', 'v_dc_mean_v',
                         'winding_temperature_degc_front', 'winding_temperature_degc_rear',
-                        'junction_temperature_degc')
+                        'junction_temperature_degc', 'trip')
 #: Channels of /inverter/<side>/switching.
 SWITCHING_CHANNELS = ('s_a', 's_b', 's_c')
 #: Topics that exist only in switching exchange mode (the law runs in the controllers).

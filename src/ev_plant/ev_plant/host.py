@@ -55,6 +55,8 @@ from ev_plant.layout import (
     TH_LEG_IGBT,
     TH_R,
     TH_W,
+    TRIP_CAUSE,
+    TRIP_LEG,
     V_C,
     VX,
     VY,
@@ -78,7 +80,8 @@ _STATE_SLOTS = np.array([DISTANCE, SOC, SOC, VX, VY, YAW_RATE, POS_X, POS_Y, HEA
                          *range(N_COMM, N_COMM + 6), E_INV_COND, E_INV_SW, E_FE, SOC,
                          *range(TH_W, TH_W + 4), *range(TH_R, TH_R + 4),
                          *range(TH_F, TH_F + 4), *range(TH_LEG_IGBT, TH_LEG_IGBT + 6),
-                         *range(TH_LEG_DIODE, TH_LEG_DIODE + 6), TH_HS, TH_HS + 1])
+                         *range(TH_LEG_DIODE, TH_LEG_DIODE + 6), TH_HS, TH_HS + 1,
+                         *range(TRIP_CAUSE, TRIP_LEG + 2)])
 _I_VDC, _I_CU, _I_MAG, _I_KIN, _I_KIN_BODY, _I_DC_LINK, _I_OVERRUNS = (
     PLANT_STATE_CHANNELS.index(c) for c in (
         'v_dc_v', 'copper_loss_j', 'magnetic_energy_j', 'kinetic_energy_j',

@@ -48,6 +48,7 @@ from ev_plant.layout import (
     VP_INV_VCE0,
     VP_INV_VF0,
     VP_INV_VREF,
+    VP_PROT_BAND,
 )
 
 
@@ -268,3 +269,57 @@ def blanked_inverter(sa, sb, sc, ea, eb, ec, v_dc, i_alpha, i_beta, vp, x, inv):
     vc, ic_dc, lc = blanked_leg(sc, ic, ec, v_dc, vp, x, dev0 + 8)
     return ((2.0 * va - vb - vc) / 3.0, (vb - vc) / SQRT3, la + lb + lc,
             ia_dc + ib_dc + ic_dc)
+
+
+@jit_inline
+def open_leg(i, band, v_dc, vp, x, dev0):
+    """(pole voltage V, DC current A, conduction loss W) of a leg with both switches open
+    (a tripped inverter, ev_plant.protection) carrying current ``i`` (A, > 0 out of the leg):
+    the current flows through the lower diode (i > 0: the pole at the negative rail less
+    v_F) or the upper one (i < 0: the positive rail plus v_F) and, once it has died out, the
+    diodes block. The blocking is regularised over a conduction band |i| < ``band``: the leg's
+    effective state s_eff = (1 - u) / 2, u = clip(i / band, -1, 1), pole voltage s_eff V_dc
+    - u v_F, DC current s_eff i and loss |u| v_F |i|, so that the pole power is V_dc i_dc less
+    the loss, exactly (the band exchanges energy with the DC link; it dissipates none). In
+    the band the leg acts as a resistance V_dc / (2 band) to the link's midpoint, which drives
+    a leg's current to zero with a time constant of ~1.5 h for band = V_dc h / (sigma L_s)
+    (ev_plant.protection.pack_protection): far shorter than the machine's, and stable for
+    RK4 at the substep h of a tripped inverter."""
+    u = i / band
+    if u > 1.0:
+        u = 1.0
+    elif u < -1.0:
+        u = -1.0
+    s_eff = 0.5 * (1.0 - u)
+    drop = 0.0
+    if vp[VP_INV_ON] > 0.0 and i != 0.0:
+        drop = abs(u) * diode_drop(abs(i), vp, x, dev0 + (3 if i > 0.0 else 2))
+    return s_eff * v_dc - u * drop, s_eff * i, drop * abs(i)
+
+
+@jit_inline
+def open_inverter(v_dc, i_alpha, i_beta, vp, x, inv):
+    """(v_alpha, v_beta, conduction loss W, DC current A) of one inverter with all six
+    switches open (:func:`open_leg` per leg), for the summed alpha-beta current (A) of its
+    motors; the diodes' band is ``vp[VP_PROT_BAND]`` V_dc."""
+    ia, ib, ic = phase_currents(i_alpha, i_beta)
+    band = vp[VP_PROT_BAND] * v_dc
+    dev0 = 12 * inv
+    va, ia_dc, la = open_leg(ia, band, v_dc, vp, x, dev0)
+    vb, ib_dc, lb = open_leg(ib, band, v_dc, vp, x, dev0 + 4)
+    vc, ic_dc, lc = open_leg(ic, band, v_dc, vp, x, dev0 + 8)
+    return ((2.0 * va - vb - vc) / 3.0, (vb - vc) / SQRT3, la + lb + lc,
+            ia_dc + ib_dc + ic_dc)
+
+
+@jit_inline
+def book_open_leg(x, vp, dev0, i, v_dc, ts):
+    """An open leg's diode conduction over the coming period into its device's energy
+    (``x[E_DEV:]``, :func:`book_leg_losses`'s booking at the period's starting current ``i``,
+    A), with :func:`open_leg`'s band; no commutation."""
+    if i == 0.0:
+        return
+    a = abs(i)
+    u = min(a / (vp[VP_PROT_BAND] * v_dc), 1.0)
+    d = 3 if i > 0.0 else 2
+    x[E_DEV + dev0 + d] += u * diode_drop(a, vp, x, dev0 + d) * a * ts

@@ -29,8 +29,10 @@ from ev_plant.inverter import (
     blanked_inverter,
     blanking_error,
     book_leg_losses,
+    book_open_leg,
     dc_current,
     inverter_voltage,
+    open_inverter,
     phase_currents,
     vector_index,
 )
@@ -49,6 +51,7 @@ from ev_plant.layout import (  # noqa: F401  (N_WORK, WK_N re-exported)
     E_TERM_NET,
     E_TERM_OUT,
     E_TYRE,
+    GATES_OFF,
     MP_J,
     MP_LM,
     MP_LR,
@@ -58,14 +61,14 @@ from ev_plant.layout import (  # noqa: F401  (N_WORK, WK_N re-exported)
     MS_MOTOR,
     MS_T,
     MS_TJ,
+    MS_TRIP,
     MS_TW,
     MS_VDC,
     MS_VDC_MEAN,
     N_COMM,
-    N_DEVICES,
     N_INTEGRATED,
     N_MEAS,
-    N_STATE,
+    N_STAGE,
     N_WORK,
     OMEGA_W,
     P_FE,
@@ -90,9 +93,8 @@ from ev_plant.layout import (  # noqa: F401  (N_WORK, WK_N re-exported)
     TH_FE,
     TH_LEG_DIODE,
     TH_LEG_IGBT,
-    TH_SEG,
     TH_W,
-    TH_WT,
+    TRIP_CAUSE,
     V_C,
     V_DC_MEAN,
     VP_C_DC,
@@ -101,6 +103,8 @@ from ev_plant.layout import (  # noqa: F401  (N_WORK, WK_N re-exported)
     VP_INV_TD,
     VP_IZ,
     VP_MASS,
+    VP_PROT_ON,
+    VP_PROT_SUB,
     VX,
     VY,
     WK_B,
@@ -112,6 +116,7 @@ from ev_plant.mechanics import shafts_derivative, vehicle_derivative, wheel_iner
 from ev_plant.motor import currents, iron_loss_power, main_field_energy, motors_derivative
 from ev_plant.motor_thermal import thermal_tick
 from ev_plant.power_thermal import power_thermal_tick
+from ev_plant.protection import check_junctions, check_substep
 
 
 @jit_inline
@@ -162,14 +167,22 @@ def derivative(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, dx, wk):
     # each inverter's leg currents are the sums of its two motors' (fl + rl, fr + rr)
     ial, ibl = wk[WK_I] + wk[WK_I + 8], wk[WK_I + 1] + wk[WK_I + 9]
     iar, ibr = wk[WK_I + 4] + wk[WK_I + 12], wk[WK_I + 5] + wk[WK_I + 13]
-    if vp[VP_INV_TD] > 0.0:
+    # each side: gates off after a trip (its diodes), blanked with a dead time, or ideal
+    # or lossy switches
+    if x[GATES_OFF] > 0.0:
+        val, vbl, p_l, i_dc_l = open_inverter(v_dc, ial, ibl, vp, x, 0)
+    elif vp[VP_INV_TD] > 0.0:
         val, vbl, p_l, i_dc_l = blanked_inverter(sw[0], sw[1], sw[2], wk[WK_B], wk[WK_B + 1],
                                                  wk[WK_B + 2], v_dc, ial, ibl, vp, x, 0)
+    else:
+        val, vbl, p_l = inverter_voltage(sw[0], sw[1], sw[2], v_dc, ial, ibl, vp, x, 0)
+    if x[GATES_OFF + 1] > 0.0:
+        var, vbr, p_r, i_dc_r = open_inverter(v_dc, iar, ibr, vp, x, 1)
+    elif vp[VP_INV_TD] > 0.0:
         var, vbr, p_r, i_dc_r = blanked_inverter(sw[3], sw[4], sw[5], wk[WK_B + 3],
                                                  wk[WK_B + 4], wk[WK_B + 5], v_dc, iar, ibr,
                                                  vp, x, 1)
     else:
-        val, vbl, p_l = inverter_voltage(sw[0], sw[1], sw[2], v_dc, ial, ibl, vp, x, 0)
         var, vbr, p_r = inverter_voltage(sw[3], sw[4], sw[5], v_dc, iar, ibr, vp, x, 1)
     torque = motors_derivative(x, mp, vp, (val, vbl), (var, vbr), wk, dx)
     # body states (VX .. AY_FILT) stand still unless the vehicle branch sets them
@@ -206,18 +219,19 @@ def derivative(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, dx, wk):
 
 @jit_inline
 def sync_stage_state(x, k):
-    """The slots above N_INTEGRATED that the derivative reads (the devices' junction
-    temperature segments, TH_SEG and TH_WT) into RK4's stage state ``k[4]``, which
-    :func:`rk4_step` fills below N_INTEGRATED only: after every change of them."""
-    for i in range(TH_SEG, TH_WT + N_DEVICES):
+    """The slots from N_INTEGRATED to N_STAGE, which the derivative reads but RK4 does not
+    integrate (the devices' junction temperature segments, the gates of a tripped inverter),
+    into RK4's stage state ``k[4]``, which :func:`rk4_step` fills below N_INTEGRATED only:
+    after every change of them."""
+    for i in range(N_INTEGRATED, N_STAGE):
         k[4, i] = x[i]
 
 
 @jit
 def rk4_step(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, h, k, wk):
-    """One classical RK4 step of length h, in place; ``k`` is a (5, N_STATE) work array. Only
-    the slots below N_INTEGRATED are integrated (those above are set per tick, and the
-    derivative does not read them)."""
+    """One classical RK4 step of length h, in place; ``k`` is a (5, N_STAGE) work array. Only
+    the slots below N_INTEGRATED are integrated (those above are set per tick or period, and
+    the derivative reads none beyond N_STAGE)."""
     k1, k2, k3, k4, xs = k[0], k[1], k[2], k[3], k[4]
     derivative(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, k1, wk)
     for i in range(N_INTEGRATED):
@@ -247,6 +261,7 @@ def measure(x, sw, mp, vp, soc_bp, ocv_v, t, meas_l, meas_r, wk):
         for leg in range(3):
             t_j = max(t_j, x[TH_LEG_IGBT + 3 * inv + leg], x[TH_LEG_DIODE + 3 * inv + leg])
         meas[MS_TJ] = t_j
+        meas[MS_TRIP] = x[TRIP_CAUSE + inv]
         for k in range(2):
             m = inv + 2 * k
             ia, ib, ic = phase_currents(wk[WK_I + 4 * m], wk[WK_I + 4 * m + 1])
@@ -299,6 +314,16 @@ def _apply_law_output(out, sw, offset, x, vp, wk, ts):
         # the leg currents of this inverter: the sums of its two motors' (layout INVERTER_MOTORS)
         legs = phase_currents(wk[WK_I + 4 * inv] + wk[WK_I + 4 * inv + 8],
                               wk[WK_I + 4 * inv + 1] + wk[WK_I + 4 * inv + 9])
+    if x[GATES_OFF + inv] > 0.0:
+        # tripped: the switches stay open whatever the law says (ev_plant.protection)
+        for j in range(3):
+            if out[j] != 0 and out[j] != 1:
+                raise ValueError('switching law wrote a switch state other than 0 or 1')
+            sw[offset + j] = 0
+            wk[WK_B + offset + j] = 0.0
+            if vp[VP_INV_ON] > 0.0:
+                book_open_leg(x, vp, 12 * inv + 4 * j, legs[j], x[V_C], ts)
+        return 0.0
     for j in range(3):
         if out[j] != 0 and out[j] != 1:
             raise ValueError('switching law wrote a switch state other than 0 or 1')
@@ -369,7 +394,7 @@ def advance_tick(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, period0, n_pe
     Returns True when the end state is finite.
     """
     h = ts / n_sub
-    k = np.zeros((5, N_STATE))
+    k = np.zeros((5, N_STAGE))
     wk = np.zeros(N_WORK)
     meas_l = np.empty(N_MEAS)
     meas_r = np.empty(N_MEAS)
@@ -383,6 +408,8 @@ def advance_tick(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, period0, n_pe
                 # with its losses
                 thermal_tick(x, mp, periods_per_tick * ts)
                 power_thermal_tick(x, vp, periods_per_tick * ts)
+                if vp[VP_PROT_ON] > 0.0:
+                    check_junctions(x, vp, t)
                 sync_stage_state(x, k)
             x[P_FE] = tick_iron_loss(x, mp, periods_per_tick * ts)
         measure(x, sw, mp, vp, soc_bp, ocv_v, t, meas_l, meas_r, wk)
@@ -393,8 +420,19 @@ def advance_tick(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, period0, n_pe
         row = samples[j]
         record(x, sw, mp, vp, soc_bp, ocv_v, t, row, wk)
         q_l, q_r, q_v = x[Q_DC], x[Q_DC + 1], x[Q_VC]
-        for _s in range(n_sub):
-            rk4_step(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, h, k, wk)
+        if x[GATES_OFF] + x[GATES_OFF + 1] == 0.0:
+            for s in range(n_sub):
+                rk4_step(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, h, k, wk)
+                if vp[VP_PROT_ON] > 0.0 and check_substep(x, mp, vp, t + (s + 1) * h):
+                    sync_stage_state(x, k)
+        else:
+            # an inverter's gates are off: finer substeps for its diodes' band
+            n_fine = n_sub * int(vp[VP_PROT_SUB])
+            h_fine = h / vp[VP_PROT_SUB]
+            for s in range(n_fine):
+                rk4_step(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, h_fine, k, wk)
+                if check_substep(x, mp, vp, t + (s + 1) * h_fine):
+                    sync_stage_state(x, k)
         i_mean_l = (x[Q_DC] - q_l) / ts
         i_mean_r = (x[Q_DC + 1] - q_r) / ts
         row[SM_I_DC_MEAN] = i_mean_l
@@ -408,7 +446,7 @@ def advance_tick(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, period0, n_pe
 @jit_nrt
 def integrate_fixed_vector(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, h, n_steps):
     """RK4 with a fixed switching state for ``n_steps`` of ``h``: for mechanics-only studies."""
-    k = np.zeros((5, N_STATE))
+    k = np.zeros((5, N_STAGE))
     wk = np.zeros(N_WORK)
     sync_stage_state(x, k)
     for _i in range(n_steps):

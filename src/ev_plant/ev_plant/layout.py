@@ -10,6 +10,7 @@ from ev_common.switching import (  # noqa: F401  (re-exported)
     MS_MOTOR,
     MS_T,
     MS_TJ,
+    MS_TRIP,
     MS_TW,
     MS_VDC,
     MS_VDC_MEAN,
@@ -77,36 +78,53 @@ TH_FE = 63
 E_CU_R = 67
 #: The slots below N_INTEGRATED are RK4's; those from it on are set per tick, not integrated.
 N_INTEGRATED = 71
-#: 4 temperatures (degC) of each thermal node (ev_plant.motor_thermal): winding, rotor, frame
-TH_W = 71
-TH_R = 75
-TH_F = 79
-#: E_CU and E_CU_R of each motor at the last thermal update (J)
-E_CU_MARK = 83
-E_CU_R_MARK = 87
-#: 4 iron-loss powers (W) of each motor over the present control tick (their sum is P_FE)
-P_FE_M = 91
 #: The inverters' devices (ev_plant.power_thermal), 24: device 12 inv + 4 leg + d of inverter
 #: inv (0 left, 1 right), leg (a b c), d = 0 upper IGBT, 1 lower IGBT, 2 upper diode, 3 lower
-#: diode. E_DEV: each device's loss energy (J, its conduction sampled at each period's start
-#: and its commutations' switching energies), set per period; E_DEV_MARK: E_DEV at the last
-#: thermal update; TH_FOSTER: the Foster stages' temperature rises above the case (K, 4 per
-#: device); TH_J: junction temperatures (degC); TH_SEG, TH_WT: the segment of the part's
-#: curve temperatures each T_j lies in and its weight in it (the drops' interpolation);
-#: TH_HS: the two heatsinks (degC); TH_LEG_IGBT, TH_LEG_DIODE: each leg's hotter IGBT and
-#: diode (degC, 6 each: left a b c, right a b c).
+#: diode.
 N_DEVICES = 24
 FOSTER_STAGES = 4
-E_DEV = 95
+#: The slots from N_INTEGRATED to N_STAGE are not integrated but read by the derivative, so
+#: RK4's stage state holds them too (ev_plant.kernel.sync_stage_state): TH_SEG, TH_WT, the
+#: segment of the part's curve temperatures each device's T_j lies in and its weight in it
+#: (the drops' interpolation); GATES_OFF, 1 for an inverter whose protection tripped (all six
+#: switches open: its legs follow their currents through the diodes, ev_plant.inverter.
+#: open_inverter).
+TH_SEG = N_INTEGRATED
+TH_WT = TH_SEG + N_DEVICES
+GATES_OFF = TH_WT + N_DEVICES
+N_STAGE = GATES_OFF + 2
+#: 4 temperatures (degC) of each thermal node (ev_plant.motor_thermal): winding, rotor, frame
+TH_W = N_STAGE
+TH_R = TH_W + 4
+TH_F = TH_R + 4
+#: E_CU and E_CU_R of each motor at the last thermal update (J)
+E_CU_MARK = TH_F + 4
+E_CU_R_MARK = E_CU_MARK + 4
+#: 4 iron-loss powers (W) of each motor over the present control tick (their sum is P_FE)
+P_FE_M = E_CU_R_MARK + 4
+#: E_DEV: each device's loss energy (J, its conduction sampled at each period's start and its
+#: commutations' switching energies), set per period; E_DEV_MARK: E_DEV at the last thermal
+#: update; TH_FOSTER: the Foster stages' temperature rises above the case (K, 4 per device);
+#: TH_J: junction temperatures (degC); TH_HS: the two heatsinks (degC); TH_LEG_IGBT,
+#: TH_LEG_DIODE: each leg's hotter IGBT and diode (degC, 6 each: left a b c, right a b c).
+E_DEV = P_FE_M + 4
 E_DEV_MARK = E_DEV + N_DEVICES
 TH_FOSTER = E_DEV_MARK + N_DEVICES
 TH_J = TH_FOSTER + FOSTER_STAGES * N_DEVICES
-TH_SEG = TH_J + N_DEVICES
-TH_WT = TH_SEG + N_DEVICES
-TH_HS = TH_WT + N_DEVICES
+TH_HS = TH_J + N_DEVICES
 TH_LEG_IGBT = TH_HS + 2
 TH_LEG_DIODE = TH_LEG_IGBT + 6
-N_STATE = TH_LEG_DIODE + 6
+#: Each inverter's trip (ev_plant.protection), latched: its protection (TRIP_* codes; 0 none),
+#: the time it tripped (s), the value that tripped it (A, V or degC) and the leg (0 a, 1 b,
+#: 2 c; -1 for the DC link).
+TRIP_CAUSE = TH_LEG_DIODE + 6
+TRIP_T = TRIP_CAUSE + 2
+TRIP_VALUE = TRIP_T + 2
+TRIP_LEG = TRIP_VALUE + 2
+N_STATE = TRIP_LEG + 2
+#: Protection codes of TRIP_CAUSE (and of the measurement's MS_TRIP).
+TRIP_OVERCURRENT, TRIP_OVERVOLTAGE, TRIP_OVERTEMPERATURE = 1, 2, 3
+TRIP_NAMES = ('', 'overcurrent', 'dc_overvoltage', 'junction_overtemperature')
 
 # --- per-wheel parameter row (motor_p[m, :]): the wheel's motor and its tyre's radius -------
 #: (MP_KH, MP_KE: the iron-loss coefficients k_h, k_e of MotorParams)
@@ -168,7 +186,18 @@ VP_R_CS = VP_FOSTER_TAU_DIODE + FOSTER_STAGES
 VP_R_HS = VP_R_CS + 1
 VP_C_HS = VP_R_HS + 1
 VP_T_COOL = VP_C_HS + 1
-N_VP = VP_T_COOL + 1
+#: The protection (ProtectionParams, ev_plant.protection): 1 when any is on; the per-leg
+#: overcurrent threshold (A), the DC-link overvoltage (V) and the junction over-temperature
+#: (degC), each 0 when off; 1 to stop the run at a trip; the substeps per substep while an
+#: inverter's gates are off; and the diodes' conduction band per volt of the bus (A/V).
+VP_PROT_ON = VP_T_COOL + 1
+VP_PROT_OC = VP_PROT_ON + 1
+VP_PROT_OV = VP_PROT_OC + 1
+VP_PROT_OT = VP_PROT_OV + 1
+VP_PROT_STOP = VP_PROT_OT + 1
+VP_PROT_SUB = VP_PROT_STOP + 1
+VP_PROT_BAND = VP_PROT_SUB + 1
+N_VP = VP_PROT_BAND + 1
 
 # --- road input (road) -----------------------------------------------------------------------
 RD_GRADE = 0            # road grade angle alpha (rad), > 0 uphill

@@ -111,25 +111,32 @@ def main_field_energy(i_mag, mp):
 
 
 @jit
+def saturated_currents(psa, psb, pra, prb, mp):
+    """Stator and rotor currents (A) of a saturating main path (module docstring): psi_m lies
+    along w = psi_s / L_ls + psi_r / L_lr, its magnitude from :func:`magnetising_current`,
+    and i_s = (psi_s - psi_m) / L_ls, i_r = (psi_r - psi_m) / L_lr."""
+    l_ls = mp[MP_LS] - mp[MP_LM]
+    l_lr = mp[MP_LR] - mp[MP_LM]
+    wa = psa / l_ls + pra / l_lr
+    wb = psb / l_ls + prb / l_lr
+    w_mag = np.sqrt(wa * wa + wb * wb)
+    if w_mag == 0.0:
+        return 0.0, 0.0, 0.0, 0.0
+    _i, p = magnetising_current(w_mag, l_ls * l_lr / (l_ls + l_lr), mp)
+    pma, pmb = p * wa / w_mag, p * wb / w_mag
+    return (psa - pma) / l_ls, (psb - pmb) / l_ls, (pra - pma) / l_lr, (prb - pmb) / l_lr
+
+
+@jit_inline
 def currents(psa, psb, pra, prb, mp):
     """Stator and rotor currents (A) from flux linkages.
 
     Linear: i = L^-1 psi, i_s = (L_r psi_s - L_m psi_r) / D, i_r = (L_s psi_r - L_m psi_s) / D,
-    D = L_s L_r - L_m^2. Saturating (module docstring): psi_m lies along w = psi_s / L_ls +
-    psi_r / L_lr, its magnitude from :func:`magnetising_current`, and i_s = (psi_s - psi_m) /
-    L_ls, i_r = (psi_r - psi_m) / L_lr.
+    D = L_s L_r - L_m^2; saturating: :func:`saturated_currents`, out of line, so that the
+    linear machine's few operations stay inlined in the derivative.
     """
     if mp[MP_SAT_N] > 0.0:
-        l_ls = mp[MP_LS] - mp[MP_LM]
-        l_lr = mp[MP_LR] - mp[MP_LM]
-        wa = psa / l_ls + pra / l_lr
-        wb = psb / l_ls + prb / l_lr
-        w_mag = np.sqrt(wa * wa + wb * wb)
-        if w_mag == 0.0:
-            return 0.0, 0.0, 0.0, 0.0
-        _i, p = magnetising_current(w_mag, l_ls * l_lr / (l_ls + l_lr), mp)
-        pma, pmb = p * wa / w_mag, p * wb / w_mag
-        return (psa - pma) / l_ls, (psb - pmb) / l_ls, (pra - pma) / l_lr, (prb - pmb) / l_lr
+        return saturated_currents(psa, psb, pra, prb, mp)
     inv = 1.0 / mp[MP_DET]
     lm = mp[MP_LM]
     isa = (mp[MP_LR] * psa - lm * pra) * inv

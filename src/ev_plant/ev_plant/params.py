@@ -304,6 +304,55 @@ class InverterThermalParams:
                     f'must be finite, got {getattr(self, name)!r}')
 
 
+#: What a trip does to the run (ProtectionParams.on_trip).
+TRIP_ACTIONS = ('continue', 'stop')
+
+
+@dataclasses.dataclass(frozen=True)
+class ProtectionParams:
+    """The inverters' protection (ev_plant.protection), as a drive's gate driver and control
+    board have it; each threshold 0 is off (the default: the paper's plant trips nothing).
+
+    - ``overcurrent_a``: per-leg overcurrent (a desaturation detector's threshold, A, on the
+      leg's instantaneous current, both motors' together), checked at the end of every
+      integration substep; at most the module's repetitive peak rating 2 I_C,nom
+      (2 ``inverter.rated_current_a``), above which it would not protect the module;
+    - ``dc_overvoltage_v``: the DC link's voltage (V), checked like the currents; it trips
+      both inverters, which share the link;
+    - ``junction_limit_degc``: any device junction of an inverter (degC), checked per control
+      tick; needs the junctions coupled (``inverter_thermal.coupled``).
+
+    A trip opens all six switches of the inverter, latched for the rest of the run: its motors'
+    currents flow through the freewheeling diodes into the DC link until they die out
+    (ev_plant.inverter.open_inverter), integrated with ``substeps_when_tripped`` substeps per
+    substep. ``on_trip``: ``continue`` (the run goes on with the gates off) or ``stop`` (the
+    composed runner ends the run at the end of the vehicle period that tripped; a result, not
+    a failure).
+    """
+
+    overcurrent_a: float = 0.0
+    dc_overvoltage_v: float = 0.0
+    junction_limit_degc: float = 0.0
+    on_trip: str = 'continue'
+    substeps_when_tripped: int = 10
+
+    def __post_init__(self) -> None:
+        for name in ('overcurrent_a', 'dc_overvoltage_v', 'junction_limit_degc'):
+            value = getattr(self, name)
+            require(math.isfinite(value) and value >= 0.0, name,
+                    f'must be >= 0 (0: off), got {value!r}')
+        require(self.on_trip in TRIP_ACTIONS, 'on_trip',
+                f'must be one of {TRIP_ACTIONS}, got {self.on_trip!r}')
+        require(isinstance(self.substeps_when_tripped, int) and self.substeps_when_tripped >= 1,
+                'substeps_when_tripped',
+                f'must be an integer >= 1, got {self.substeps_when_tripped!r}')
+
+    @property
+    def enabled(self) -> bool:
+        return self.overcurrent_a > 0.0 or self.dc_overvoltage_v > 0.0 \
+            or self.junction_limit_degc > 0.0
+
+
 @dataclasses.dataclass(frozen=True)
 class MotorThermalParams:
     """Each motor's lumped thermal network (ev_plant.motor_thermal): three nodes, the stator
@@ -467,12 +516,21 @@ class PlantParams:
     inverter: InverterLossParams
     motor_thermal: MotorThermalParams
     inverter_thermal: InverterThermalParams = InverterThermalParams()
+    protection: ProtectionParams = ProtectionParams()
     wheels: WheelOverrides = WheelOverrides()
 
     def __post_init__(self) -> None:
         require(not self.inverter_thermal.coupled or bool(self.inverter.part),
                 'inverter_thermal.coupled', 'the junction temperatures need a datasheet part '
                 '(inverter.part) for its Foster networks')
+        require(self.protection.overcurrent_a <= 2.0 * self.inverter.rated_current_a,
+                'protection.overcurrent_a', f'must not exceed the module\'s repetitive peak '
+                f'current 2 x inverter.rated_current_a = {2.0 * self.inverter.rated_current_a:g}'
+                f' A, got {self.protection.overcurrent_a:g}')
+        require(self.protection.junction_limit_degc == 0.0 or self.inverter_thermal.coupled,
+                'protection.junction_limit_degc', 'the junction over-temperature protection '
+                'needs the junctions coupled to their losses (inverter_thermal.coupled: true, '
+                'junction_temperature.plant.yaml)')
         require(self.inverter.dead_time_s < self.sim.ts_s, 'inverter.dead_time_s',
                 f'must be shorter than the switching period sim.ts_s = {self.sim.ts_s!r} s, '
                 f'got {self.inverter.dead_time_s!r}')

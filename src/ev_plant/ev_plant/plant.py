@@ -57,6 +57,10 @@ from ev_plant.layout import (
     TH_F,
     TH_R,
     TH_W,
+    TRIP_CAUSE,
+    TRIP_LEG,
+    TRIP_T,
+    TRIP_VALUE,
     V_C,
     V_DC_MEAN,
     VX,
@@ -66,6 +70,7 @@ from ev_plant.motor import pack_motor
 from ev_plant.motor_thermal import pack_thermal
 from ev_plant.params import MagicFormulaParams, PlantParams
 from ev_plant.power_thermal import init_power_thermal
+from ev_plant.protection import TripEvent, pack_protection, trip_events
 
 
 class PlantError(RuntimeError):
@@ -191,6 +196,7 @@ class Plant:
         self._radii_m = np.array(params.wheel_radii_m)
         self._vp = pack_vehicle(params.vehicle, params.battery, params.inverter,
                                 params.inverter_thermal)
+        pack_protection(params.protection, params.sim.h_s, params.motors, self._vp)
         self._soc_bp, self._ocv = pack_battery(params.battery)
         self._vehicle_mode = int(params.sim.mechanics == 'vehicle')
         self.state = np.zeros(N_STATE)
@@ -262,6 +268,19 @@ class Plant:
         if not finite:
             raise self.non_finite_error()
         return Samples(samples)
+
+    def trips(self) -> tuple[TripEvent, ...]:
+        """The inverters' trips so far (ev_plant.protection), in time order."""
+        x = self.state
+        return trip_events(x[TRIP_CAUSE:TRIP_CAUSE + 2], x[TRIP_T:TRIP_T + 2],
+                           x[TRIP_VALUE:TRIP_VALUE + 2], x[TRIP_LEG:TRIP_LEG + 2])
+
+    @property
+    def stopped_by_trip(self) -> bool:
+        """True when an inverter tripped and the protection says the run stops there
+        (``protection.on_trip: stop``)."""
+        return self.params.protection.on_trip == 'stop' and bool(
+            np.any(self.state[TRIP_CAUSE:TRIP_CAUSE + 2]))
 
     def non_finite_error(self) -> PlantError:
         """The error of a state that became non-finite: which slots, by when."""

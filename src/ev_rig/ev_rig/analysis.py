@@ -62,6 +62,7 @@ from ev_common.topics import (
 from ev_common.units import KM_PER_H_PER_M_PER_S
 from ev_driver.profiles import SpeedTrace, load_profile
 from ev_plant.layout import SAMPLE_FIELDS
+from ev_plant.protection import trip_events
 from ev_rig.energy import (
     GTR15_SPEED_KM_PER_H,
     EnergyBreakdown,
@@ -187,6 +188,9 @@ class RunMetrics:
     #: each inverter leg's junctions (ev_plant.power_thermal) where the bag has them coupled
     #: to the losses; empty otherwise
     junctions: tuple['JunctionFigures', ...] = ()
+    #: the inverters' trips (ev_plant.protection.TripEvent), in time order; empty: none (or a
+    #: bag without the protection's channels)
+    trips: tuple = ()
 
     def switching_frequency_hz(self, side: str) -> float:
         """Mean switching frequency of an inverter's legs: commutations per second / 2."""
@@ -631,8 +635,18 @@ def analyze(path: str | Path, accept_incomplete: bool = False) -> tuple[RunMetri
         float(st['chemical_energy_j'][end]), err_max, tuple(excursion_list), band_kind,
         total, phase_energy, road_check, float(np.max(d.brake_torque)) if n else 0.0,
         commutations_per_s(st, d.t_plant, end), str(ctl.get('flux', {}).get('strategy', 'rated')),
-        float(ctl.get('dtc', {}).get('current_limit_a', 0.0)), _junctions(st, plant, n, tc)
+        float(ctl.get('dtc', {}).get('current_limit_a', 0.0)), _junctions(st, plant, n, tc),
+        _trips(st, end)
     ), d
+
+
+def _trips(st: dict, end: int) -> tuple:
+    """The trips latched in the /plant/state trip_* channels by row ``end``."""
+    if 'trip_protection_left' not in st:
+        return ()
+    fields = [[st[f'trip_{f}_{side}'][end] for side in SIDES]
+              for f in ('protection', 'time_s', 'value', 'leg')]
+    return trip_events(*fields)
 
 
 def commutations_per_s(st: dict, t_plant: np.ndarray, end: int) -> tuple:
@@ -812,6 +826,9 @@ def report(m: RunMetrics) -> str:
         lines += ['', 'peak stator current |i_s| (A, recorded periods; no current limit): '
                   + ', '.join(f'{mm.wheel} {_fmt(mm.current_peak_a, ".1f")}'
                               for mm in m.motors)]
+    if m.trips:
+        lines += ['', 'protection trips (ev_plant.protection; the inverter\'s gates off from '
+                      'then on)'] + [f'  {e}' for e in m.trips]
     if m.junctions:
         lines += ['', 'inverter junctions (peak over the run; ev_plant.power_thermal)',
                   '  inverter leg  IGBT (C)  diode (C)  above the limit (s)  heatsink (C)']

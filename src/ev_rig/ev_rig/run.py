@@ -113,12 +113,15 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         if live is not None:
             live.close()
-    status = 'interrupted' if result.interrupted else 'done'
+    status = 'interrupted' if result.interrupted else (
+        'stopped by a trip' if result.stopped_by_trip else 'done')
     size_mb = result.bag_path.stat().st_size / 1e6
     print(f'{status}: {result.sim_time_s:.3f} s simulated in {result.wall_time_s:.2f} s '
           f'({result.real_time_factor:.1f}x real time, after {result.compile_s:.1f} s of '
           f'compilation); bag: {result.bag_path} ({size_mb:.1f} MB, recording '
           f'{resolved.recording})')
+    for event in result.trips:
+        print(f'trip: {event}')
     if args.analyze:
         from ev_rig.analysis import analyze_and_report
         analyze_and_report(result.bag_path)

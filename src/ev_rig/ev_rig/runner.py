@@ -100,6 +100,10 @@ class RunResult:
     wall_time_s: float       # the tick loop with recording, not the compilation before it
     interrupted: bool
     compile_s: float = 0.0
+    #: the inverters' trips (ev_plant.protection.TripEvent), in time order
+    trips: tuple = ()
+    #: True when a trip ended the run (protection.on_trip: stop): a result, not an interruption
+    stopped_by_trip: bool = False
 
     @property
     def real_time_factor(self) -> float:
@@ -206,6 +210,8 @@ def _periods(fast: CompiledTick, r: ResolvedScenario, driver: Driver,
             prog.update(k * tc_ns * 1e-9)
             if status != DONE:
                 _raise_stop(fast, controllers, status, refs, (first + done) * tc_ns)
+            if first + done == m and fast.host.plant.stopped_by_trip:
+                return k
             if on_tick is not None:
                 try:
                     on_tick(k - 1)
@@ -323,13 +329,18 @@ def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
                          sample_blocks(r).tolist(), prog, stop_asked, on_tick)
         except KeyboardInterrupt:   # before the first tick, or where no handler could be set
             interrupted = True
-        interrupted = interrupted or k < n_ticks
+        stopped = host.plant.stopped_by_trip
+        interrupted = interrupted or (k < n_ticks and not stopped)
         # as the graph's recorder writes them: the composed runner is never paced, and its
-        # recording is incomplete only when the run was interrupted
+        # recording is incomplete only when the run was interrupted (a trip that stops the
+        # run ends a complete recording of a shorter run)
         bag.add_metadata('rig.pacing', {'yaml': yaml.safe_dump(
             {'real_time': False, 'overruns': 0, 'ticks': k})})
+        trips = host.plant.trips()
+        bag.add_metadata('rig.trips', {'yaml': yaml.safe_dump(
+            {'stopped_by_trip': stopped, 'trips': [dataclasses.asdict(e) for e in trips]})})
         mark_recording(bag, [ends_early(k * sim.tc_s, n_ticks * sim.tc_s,
                                         'the run was interrupted')] if interrupted else [])
     prog.done()
     return RunResult(Path(bag_path), k, k * sim.tc_s, time.perf_counter() - t_start, interrupted,
-                     compile_s)
+                     compile_s, trips, stopped)

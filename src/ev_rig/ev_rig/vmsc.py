@@ -131,6 +131,9 @@ class VmscRun:
     current_limit_a: float = 0.0
     torque_limited_s: dict = dataclasses.field(default_factory=dict)
     current_overrides: dict = dataclasses.field(default_factory=dict)
+    #: the inverters' trips (ev_plant.protection), as text, in time order; None: the plant
+    #: had no protection on
+    trips: tuple | None = None
 
 
 def breakdown_slip_frequency(r_r_ohm: float, l_r_h: float, sigma: float) -> float:
@@ -222,7 +225,8 @@ def figures(bag: Path, scenario: str, strategy: str, side: str) -> VmscRun:
     return VmscRun(scenario, strategy, m.torque_controller, m.speed_controller, side, str(bag),
                    '', changes, times, tuple(wheels), m.energy_net_j / 3600.0,
                    m.energy_drawn_j / 3600.0, e.copper_loss_j / 3600.0, m.distance_m,
-                   float(ctl['dtc'].get('current_limit_a', 0.0)), limited, overrides)
+                   float(ctl['dtc'].get('current_limit_a', 0.0)), limited, overrides,
+                   tuple(str(t) for t in m.trips) if plant.protection.enabled else None)
 
 
 def _tick_means(values: np.ndarray, ticks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -313,10 +317,16 @@ def table(runs: list[VmscRun]) -> str:
                      'vectors the limit overrode.')
         lines[2] += ' torque-limited (s) / overrides |'
         lines[3] += '---|'
+    protected = any(r.trips is not None for r in runs if not r.error)
+    if protected:
+        lines[0] += (' Protection on (ev_plant.protection): each trip, the inverter, leg, '
+                     'protection, time and the value that tripped it.')
+        lines[2] += ' trips |'
+        lines[3] += '---|'
     for r in runs:
         if r.error:
             lines.append(f'| {r.scenario} | {r.strategy} | failed: {r.error} |'
-                         + ' |' * (12 + bool(limits)))
+                         + ' |' * (12 + bool(limits) + protected))
             continue
         by = {w.wheel: w for w in r.wheels}
         fr = [by[w] for w in SIDE_WHEELS[r.side]]
@@ -342,7 +352,8 @@ def table(runs: list[VmscRun]) -> str:
             f'{pair(lambda w: w.torque_peak_n_m, ".0f")} | {", ".join(pulled) or "no"} | '
             f'{_f(r.energy_net_wh, ".2f")} |'
             + (f' {r.torque_limited_s.get(r.side, 0.0):.3f} / '
-               f'{r.current_overrides.get(r.side, 0)} |' if limits else ''))
+               f'{r.current_overrides.get(r.side, 0)} |' if limits else '')
+            + (f' {"; ".join(r.trips or ()) or "none"} |' if protected else ''))
     return '\n'.join(lines)
 
 
