@@ -1,5 +1,7 @@
 """The composed runner's command line: named errors for bad input, a readable bag after
-Ctrl-C, bit-identical bags run after run, and bags every ROS bag reader decodes."""
+Ctrl-C, bit-identical bags run after run, bags every ROS bag reader decodes, and a trip that
+stops a run."""
+import os
 import signal
 import subprocess
 import sys
@@ -10,11 +12,12 @@ import numpy as np
 import pytest
 import yaml
 
-from ev_common.bag import read_bag
+from ev_common.bag import read_bag, read_metadata, recording_problems
 from ev_common.topics import CONTRACT_VERSION, SWITCHING_MODE_TOPICS, TOPICS
 from ev_driver.profiles import DATA_DIR
 from ev_plant.host import PlantHost
 from ev_plant.plant import PlantError
+from ev_rig.analysis import analyze
 from ev_rig.runner import run
 from ev_rig.scenario import Scenario, resolve
 
@@ -360,3 +363,39 @@ def test_a_cycles_ramp_gives_the_loops_its_per_tick_references(tmp_path):
     v = np.array([trace.setpoint(x).speed_m_per_s for x in t])
     np.testing.assert_allclose(v_ramp, v, atol=1e-12, rtol=0)
     assert np.ptp(v) > 5.0           # the slice accelerates: a staircase would be off by ~0.01
+
+
+def test_a_trip_that_stops_the_run_is_a_result(tmp_path):
+    """The paper's controllers without a current limit magnetise both motors of a side from
+    zero flux at ~320 A each: with the protection's 400 A per leg both inverters trip within
+    the first vehicle period. With on_trip: stop the run ends at that period's end (10 ms), not
+    as an interruption: the recording is complete, its metadata and the analysis name the trips
+    the plant latched, and the same run with on_trip: continue goes on to its end."""
+    stop = tmp_path / 'stop.plant.yaml'
+    stop.write_text('plant:\n  ros__parameters:\n    protection:\n      on_trip: stop\n')
+    s = Scenario(duration_s=0.05).with_plant_overlay(
+        os.pathsep.join([str(CONFIG / 'protection.plant.yaml'), str(stop)]))
+    result = run(resolve(s), tmp_path / 'stop.mcap', progress=False)
+    assert result.stopped_by_trip and not result.interrupted
+    assert result.ticks == 10
+    assert [(e.inverter, e.protection) for e in result.trips] == [
+        ('left', 'overcurrent'), ('right', 'overcurrent')]
+    assert all(0.0 < e.time_s < 0.01 and e.value > 400.0 for e in result.trips)
+    meta = read_metadata(result.bag_path)
+    assert recording_problems(meta) == []
+    assert yaml.safe_load(meta['rig.trips']['yaml'])['stopped_by_trip'] is True
+    m, _d = analyze(result.bag_path)
+    assert m.trips == result.trips
+    on = run(resolve(Scenario(duration_s=0.05).with_plant_overlay(
+        str(CONFIG / 'protection.plant.yaml'))), tmp_path / 'on.mcap', progress=False)
+    assert on.ticks == 50 and not on.stopped_by_trip and on.trips == result.trips
+
+
+def test_the_graph_refuses_a_trip_that_stops_the_run(tmp_path, capsys):
+    """on_trip: stop is the composed runner's; the graph names it before any node starts."""
+    from ev_rig.graph import main as graph_main
+    stop = tmp_path / 'stop.plant.yaml'
+    stop.write_text('plant:\n  ros__parameters:\n    protection:\n      on_trip: stop\n')
+    assert graph_main(['--duration', '0.01', '--plant-overlay', str(stop),
+                       '--out', str(tmp_path / 'g.mcap')]) == 2
+    assert 'protection.on_trip: stop ends a run on the composed runner' in capsys.readouterr().err

@@ -197,7 +197,10 @@ TOPICS: tuple[Topic, ...] = (
           'commutations: switch-state changes of each inverter leg since the start (1); '
           'pacing_overruns: ticks of a run paced at real time that started late, since the '
           'start (1; 0 when not paced); temperatures: each motor\'s thermal nodes, each inverter '
-          'leg\'s hotter IGBT and hotter diode junction, each inverter\'s heatsink (degC)',
+          'leg\'s hotter IGBT and hotter diode junction, each inverter\'s heatsink (degC); '
+          'trips: each inverter\'s latched trip, its protection (0 none, 1 overcurrent, 2 '
+          'DC-link overvoltage, 3 junction over-temperature), time (s), value (A, V or degC) '
+          'and leg (0 a, 1 b, 2 c; -1 the DC link)',
           'per vehicle period Tv (end), Tv/Tc rows; also t_0, one row', 'plant', 'recorder',
           'vehicle_state'),
     Topic(SAMPLES_TOPIC, MULTI_ARRAY, 'dim[0] period (rows), dim[1] fields (label: comma-'
@@ -211,7 +214,8 @@ TOPICS: tuple[Topic, ...] = (
             'plant (into /plant/state), recorder', 'tick_output')
       for side in SIDES),
     *(Topic(measurement_topic(side), JOINT_STATE, 'name/position: '
-            + ', '.join(MEASUREMENT_CHANNELS), 's, V, A, rad/s, degC (the law\'s meas vector)',
+            + ', '.join(MEASUREMENT_CHANNELS), 's, V, A, rad/s, degC, trip: 0 or the '
+            'protection that tripped the inverter (the law\'s meas vector)',
             'per switching period Ts, switching mode only', 'plant',
             f'inverter controller {side}, recorder', 'switching') for side in SIDES),
     *(Topic(switching_topic(side), JOINT_STATE, 'name/position: s_a, s_b, s_c', '1 (0 or 1)',

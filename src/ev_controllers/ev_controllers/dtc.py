@@ -390,7 +390,8 @@ def dtc_estimate(state, params, meas):
         state[S_T_EST + k] = 1.5 * params[P_POLE_PAIRS] * (psi_a * i_be - psi_b * i_al)
         state[S_PSI_MAG + k] = math.sqrt(psi_a * psi_a + psi_b * psi_b)
     state[S_STARTED] = 1.0
-    dtc_limits(state, params, meas)
+    if params[P_I_LIMIT] > 0.0:
+        dtc_limits(state, params, meas)
 
 
 @jit
@@ -662,7 +663,9 @@ def apply_vector(state, params, meas, vector, out):
     """Write vector ``vector``'s switch states into ``out`` (or, past the current limit, the
     override's, :func:`current_limit_override`); remember it for step 1, with the dead time it
     will cost (:func:`dead_time_feedforward`)."""
-    vector = current_limit_override(state, params, meas, vector)
+    # the option's check here, not in the callee: the paper's law pays no call for it
+    if params[P_I_LIMIT] > 0.0:
+        vector = current_limit_override(state, params, meas, vector)
     dead_time_feedforward(state, params, meas, vector)
     state[S_VECTOR_PREV] = state[S_VECTOR]
     out[0] = VECTOR_SWITCHES[vector, 0]

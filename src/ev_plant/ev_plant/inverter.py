@@ -81,13 +81,14 @@ def grid_pair(vp, base, w, a):
     i1 = top * ((k + 1) / n1) ** 2
     f = (a - i0) / (i1 - i0)
     b0 = base + k
+    if w == 0.0:
+        # one curve (grid_value): the next block may be the end of vp, so it is not read
+        return vp[b0] + f * (vp[b0 + 1] - vp[b0])
     b1 = base + N_GRID + k
     v1 = vp[b1] + f * (vp[b1 + 1] - vp[b1])
     if w == 1.0:
         return v1               # exactly the curve of a junction at a data temperature
     v0 = vp[b0] + f * (vp[b0 + 1] - vp[b0])
-    if w == 0.0:
-        return v0
     return v0 + w * (v1 - v0)
 
 

@@ -363,7 +363,11 @@ def main(argv: list[str] | None = None) -> int:
         ).with_plant_overlay(args.plant_overlay)
         # every file and value checked here, with the runner's named errors, before any node
         # starts (the nodes would each report it, in their logs)
-        resolve(s)
+        r = resolve(s)
+        if r.plant.protection.on_trip == 'stop':
+            raise ConfigError('protection.on_trip: stop ends a run on the composed runner '
+                              '(python -m ev_rig.run); the graph runs its whole duration, so '
+                              'give it on_trip: continue (the gates stay off after a trip)')
         live = ''
         if args.live is not None:
             from ev_rig.live import parse_live
