@@ -420,19 +420,17 @@ def advance_tick(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, period0, n_pe
         row = samples[j]
         record(x, sw, mp, vp, soc_bp, ocv_v, t, row, wk)
         q_l, q_r, q_v = x[Q_DC], x[Q_DC + 1], x[Q_VC]
-        if x[GATES_OFF] + x[GATES_OFF + 1] == 0.0:
-            for s in range(n_sub):
-                rk4_step(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, h, k, wk)
-                if vp[VP_PROT_ON] > 0.0 and check_substep(x, mp, vp, t + (s + 1) * h):
-                    sync_stage_state(x, k)
-        else:
+        # one call site of rk4_step, so that the compiler inlines it (two cost ~25 %)
+        n_s = n_sub
+        h_s = h
+        if x[GATES_OFF] + x[GATES_OFF + 1] > 0.0:
             # an inverter's gates are off: finer substeps for its diodes' band
-            n_fine = n_sub * int(vp[VP_PROT_SUB])
-            h_fine = h / vp[VP_PROT_SUB]
-            for s in range(n_fine):
-                rk4_step(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, h_fine, k, wk)
-                if check_substep(x, mp, vp, t + (s + 1) * h_fine):
-                    sync_stage_state(x, k)
+            n_s = n_sub * int(vp[VP_PROT_SUB])
+            h_s = h / vp[VP_PROT_SUB]
+        for s in range(n_s):
+            rk4_step(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, h_s, k, wk)
+            if vp[VP_PROT_ON] > 0.0 and check_substep(x, mp, vp, t + (s + 1) * h_s):
+                sync_stage_state(x, k)
         i_mean_l = (x[Q_DC] - q_l) / ts
         i_mean_r = (x[Q_DC + 1] - q_r) / ts
         row[SM_I_DC_MEAN] = i_mean_l

@@ -83,6 +83,7 @@ class PlantNode(Node):
     def __init__(self) -> None:
         super().__init__('plant', automatically_declare_parameters_from_overrides=True)
         self.duration_s = declare(self, 'duration_s', 20.0, 'simulated time to run (s)')
+        self._trips_logged = 0
         self.step_timeout_s = declare(self, 'step_timeout_s', 1.0,
                                       'wall time a step may wait for its commands (s)')
         self.start_timeout_s = declare(self, 'start_timeout_s', 60.0,
@@ -304,6 +305,11 @@ class PlantNode(Node):
         except (PlantError, ValueError) as exc:
             raise NodeFault(f'plant: {exc}') from None
         self._period.add_samples(samples)
+        trips = self.host.plant.trips()
+        for event in trips[self._trips_logged:]:
+            # a result, not a fault: the run goes on with that inverter's gates off
+            self.get_logger().warning(f'trip: {event}')
+        self._trips_logged = len(trips)
         if self.pacer is not None and self.pacer.wait(t_next // self.tc_ns):
             self.host.pacing_overruns += 1
         self.publish_state(t_next)

@@ -392,6 +392,12 @@ def flatten_metrics(m: dict, prefix: str = '') -> dict[str, Any]:
                 out['junctions_diode_peak_degc'] = max(j['diode_peak_degc'] for j in v)
                 out['junctions_above_limit_s'] = max(j['above_limit_s'] for j in v)
             continue
+        if k == 'trips':
+            # the inverters' trips: how many, and the first (inverter, leg, protection, time)
+            out['trips_count'] = len(v)
+            out['first_trip'] = (f'{v[0]["inverter"]} {v[0]["leg"]} {v[0]["protection"]} at '
+                                 f'{v[0]["time_s"]:.4f} s' if v else 'none')
+            continue
         if k == 'motors':
             for motor in v:
                 w = motor['wheel']
