@@ -26,7 +26,8 @@ def _free_port() -> int:
 
 def _listen(port: int, want: tuple[str, ...], n: int, timeout_s: float = 120.0):
     """Connect (retrying while the run starts), subscribe to ``want``; return the advertised
-    channels and up to ``n`` messages per wanted topic as (log time, payload)."""
+    channels, up to ``n`` messages per wanted topic as (log time, payload), and the server's
+    capabilities (its serverInfo) with the times it broadcast (binary opcode 2, u64 ns)."""
     from websockets.sync.client import connect
     deadline = time.monotonic() + timeout_s
     while True:
@@ -39,6 +40,7 @@ def _listen(port: int, want: tuple[str, ...], n: int, timeout_s: float = 120.0):
                 raise
             time.sleep(0.2)
     channels, got = {}, {t: [] for t in want}
+    server = {'capabilities': [], 'times': []}
     with ws:
         while time.monotonic() < deadline and any(len(v) < n for v in got.values()):
             try:
@@ -47,6 +49,8 @@ def _listen(port: int, want: tuple[str, ...], n: int, timeout_s: float = 120.0):
                 continue
             if isinstance(frame, str):
                 msg = json.loads(frame)
+                if msg.get('op') == 'serverInfo':
+                    server['capabilities'] = msg.get('capabilities', [])
                 if msg.get('op') == 'advertise':
                     new = {c['topic']: c for c in msg['channels']}
                     channels.update(new)
@@ -54,12 +58,14 @@ def _listen(port: int, want: tuple[str, ...], n: int, timeout_s: float = 120.0):
                             if t in want]
                     if subs:
                         ws.send(json.dumps({'op': 'subscribe', 'subscriptions': subs}))
+            elif frame[0] == 2:
+                server['times'].append(struct.unpack_from('<Q', frame, 1)[0])
             elif frame[0] == 1:
                 sub, t_ns = struct.unpack_from('<IQ', frame, 1)
                 topic = next(t for t, c in channels.items() if c['id'] == sub)
                 if len(got[topic]) < n:
                     got[topic].append((t_ns, bytes(frame[13:])))
-    return channels, got
+    return channels, got, server
 
 
 def _check(channels, got):
@@ -80,14 +86,16 @@ def _check(channels, got):
 @pytest.mark.parametrize('entry', ['ev_rig.run', 'ev_rig.graph'])
 def test_a_client_sees_the_rigs_topics_live(tmp_path, entry):
     """The composed runner (``--live``) and the graph launcher (``--live``: its recorder
-    streams), paced at real time so the run lasts while the client listens."""
+    streams), paced at real time so the run lasts while the client listens. The server
+    declares the Time capability and broadcasts the simulated time, which only moves forward
+    and stays within the run, and the terminal stays free of the SDK's refusals."""
     port = _free_port()
     extra = ['--quiet'] if entry == 'ev_rig.run' else ['--no-analyze']
     run = subprocess.Popen([sys.executable, '-m', entry, '--duration', '3', '--real-time',
                             '--live', f'127.0.0.1:{port}', '--out', str(tmp_path / 'l.mcap'),
                             *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        channels, got = _listen(port, (WHEELS_TOPIC,), 5)
+        channels, got, server = _listen(port, (WHEELS_TOPIC,), 5)
         out, err = run.communicate(timeout=180)
     finally:
         if run.poll() is None:
@@ -95,6 +103,10 @@ def test_a_client_sees_the_rigs_topics_live(tmp_path, entry):
     assert run.returncode == 0, err[-2000:]
     assert f'ws://127.0.0.1:{port}' in err
     _check(channels, got)
+    assert 'time' in server['capabilities']
+    times = server['times']
+    assert times and times == sorted(times) and times[-1] <= 3_000_000_000
+    assert 'does not support time' not in out + err
     # what was streamed is what was recorded
     from ev_common.bag import read_bag
     recorded = dict(read_bag(tmp_path / 'l.mcap').topic(WHEELS_TOPIC))

@@ -48,18 +48,31 @@ def test_an_out_of_tree_package_runs_its_own_sil_tests(tmp_path):
     assert '4 passed' in p.stdout
 
 
-def test_a_broken_plug_in_is_named(tmp_path):
-    """An entry point whose object cannot be imported: the runner names the entry point and
-    why, exit 2 (no traceback)."""
+def test_a_broken_plug_in_is_named_and_breaks_only_its_runs(tmp_path):
+    """An entry point whose object cannot be imported: a run that does not use it goes on and
+    warns, naming the entry point and why; a run that names it stops with that error, exit 2
+    (no traceback); ``python -m ev_common.plugins`` lists it as broken beside the others."""
     dist = tmp_path / 'broken_plugin-0.1.dist-info'
     dist.mkdir()
     (dist / 'METADATA').write_text('Metadata-Version: 2.1\nName: broken-plugin\nVersion: 0.1\n')
     (dist / 'entry_points.txt').write_text('[ev_rig.torque_controllers]\n'
                                            'broken = no_such_module:PLUGIN\n')
     env = dict(os.environ, PYTHONPATH=str(tmp_path))
-    p = subprocess.run([sys.executable, '-m', 'ev_rig.run', '--duration', '0.01', '--out',
-                        str(tmp_path / 'r.mcap'), '--quiet'], capture_output=True, text=True,
-                       timeout=120, env=env)
-    assert p.returncode == 2, p.stderr
-    assert "entry point 'broken' = 'no_such_module:PLUGIN'" in p.stderr
-    assert 'cannot be loaded: ModuleNotFoundError' in p.stderr and 'Traceback' not in p.stderr
+    named = "entry point 'broken' = 'no_such_module:PLUGIN'"
+    for law, code in (('dtc', 0), ('broken', 2)):
+        p = subprocess.run([sys.executable, '-m', 'ev_rig.run', '--duration', '0.01',
+                            '--torque-controller', law, '--out', str(tmp_path / f'{law}.mcap'),
+                            '--quiet'], capture_output=True, text=True, timeout=300, env=env)
+        assert p.returncode == code, p.stderr
+        assert named in p.stderr and 'cannot be loaded: ModuleNotFoundError' in p.stderr
+        assert 'Traceback' not in p.stderr
+    assert (tmp_path / 'dtc.mcap').is_file() and not (tmp_path / 'broken.mcap').exists()
+    # the listing of what is installed names it too, beside the rig's own
+    p = subprocess.run([sys.executable, '-m', 'ev_common.plugins'], capture_output=True,
+                       text=True, timeout=120, env=env)
+    assert p.returncode == 0, p.stderr
+    assert f'broken: BROKEN: {named}' in p.stdout
+    from ev_common.plugins import torque_controllers
+    for name, plugin in torque_controllers().items():
+        assert f'  {name}: parameters {", ".join(plugin.param_names)};' in p.stdout
+    assert all(f'  {n}\n' in p.stdout for n in ('pi', 'fl', 'ann'))

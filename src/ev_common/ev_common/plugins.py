@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import sys
 from importlib.metadata import entry_points
 from typing import Any, Callable
 
@@ -68,38 +69,50 @@ class SpeedControllerPlugin:
 
 
 @functools.lru_cache(maxsize=None)
-def _load(group: str) -> dict[str, Any]:
+def _load_all(group: str) -> tuple[dict[str, Any], dict[str, str]]:
+    """The group's plug-ins by name, and the broken ones by name with why: a plug-in that
+    cannot be loaded, or is not what its group takes, is reported once per process (a warning
+    on stderr naming it and why) and breaks only the runs that name it."""
     want = TorqueControllerPlugin if group == TORQUE_GROUP else SpeedControllerPlugin
-    out = {}
+    out, broken = {}, {}
     for ep in sorted(entry_points(group=group), key=lambda e: e.name):
         where = f'entry point {ep.name!r} = {ep.value!r} of group {group}'
         try:
             obj = ep.load()
         except Exception as exc:        # a broken plug-in is named, not a traceback
-            raise ConfigError(f'{where}: cannot be loaded: {type(exc).__name__}: {exc}'
-                              ) from None
+            broken[ep.name] = f'{where}: cannot be loaded: {type(exc).__name__}: {exc}'
+            continue
         if not isinstance(obj, want):
-            raise ConfigError(f'{where}: is a {type(obj).__name__}, not a {want.__name__}')
-        if want is TorqueControllerPlugin and \
+            broken[ep.name] = f'{where}: is a {type(obj).__name__}, not a {want.__name__}'
+        elif want is TorqueControllerPlugin and \
                 tuple(obj.param_names[:3]) != LAW_REFERENCE_NAMES:
-            raise ConfigError(f'{where}: its parameters must start with '
-                              f'{LAW_REFERENCE_NAMES}, got {tuple(obj.param_names[:3])}')
-        out[ep.name] = obj
-    return out
+            broken[ep.name] = (f'{where}: its parameters must start with '
+                               f'{LAW_REFERENCE_NAMES}, got {tuple(obj.param_names[:3])}')
+        else:
+            out[ep.name] = obj
+    for why in broken.values():
+        print(f'warning: {why} (only the runs that use it fail)', file=sys.stderr)
+    return out, broken
+
+
+def _load(group: str) -> dict[str, Any]:
+    return _load_all(group)[0]
 
 
 def torque_controllers() -> dict[str, TorqueControllerPlugin]:
-    """Every registered torque controller, by name."""
+    """Every registered torque controller that loads, by name."""
     return _load(TORQUE_GROUP)
 
 
 def speed_controllers() -> dict[str, SpeedControllerPlugin]:
-    """Every registered speed controller, by name."""
+    """Every registered speed controller that loads, by name."""
     return _load(SPEED_GROUP)
 
 
 def _lookup(group: str, what: str, name: str):
-    known = _load(group)
+    known, broken = _load_all(group)
+    if name in broken:
+        raise ConfigError(broken[name])
     if name not in known:
         raise ConfigError(f'unknown {what} {name!r}; registered: '
                           f'{", ".join(known) or "none"} (entry points of {group})')
@@ -112,3 +125,27 @@ def torque_controller(name: str) -> TorqueControllerPlugin:
 
 def speed_controller(name: str) -> SpeedControllerPlugin:
     return _lookup(SPEED_GROUP, 'speed controller', name)
+
+
+def describe() -> str:
+    """The installed plug-ins, as ``python -m ev_common.plugins`` prints them: each torque
+    controller with its law's parameters and state, each speed controller, and the broken
+    ones with why."""
+    lines = []
+    for group, what in ((TORQUE_GROUP, 'torque controllers'), (SPEED_GROUP, 'speed controllers')):
+        known, broken = _load_all(group)
+        lines.append(f'{what} (entry points of {group}):')
+        for name, obj in known.items():
+            extra = ''
+            if isinstance(obj, TorqueControllerPlugin):
+                extra = (f': parameters {", ".join(obj.param_names)}; '
+                         f'{len(obj.state_names)} state values')
+            lines.append(f'  {name}{extra}')
+        lines += [f'  {name}: BROKEN: {why}' for name, why in broken.items()]
+    return '\n'.join(lines)
+
+
+if __name__ == '__main__':
+    # the imported module, not this __main__ copy: the entry points' objects are its classes'
+    from ev_common import plugins as _installed
+    print(_installed.describe())

@@ -37,6 +37,7 @@ class LiveView:
     def __init__(self, topics: Iterable[Topic], host: str = DEFAULT_HOST,
                  port: int = DEFAULT_PORT, name: str = 'ev_rig') -> None:
         import foxglove
+        from foxglove.websocket import Capability
 
         from ev_common.bag import message_definition
         self._context = foxglove.Context()
@@ -50,7 +51,10 @@ class LiveView:
                                                       message_encoding='cdr',
                                                       context=self._context)
         try:
+            # the Time capability: a viewer's timeline follows the rig's simulated time
+            # (broadcast_time below), which a server without it refuses, message by message
             self._server = foxglove.start_server(name=name, host=host, port=port,
+                                                 capabilities=[Capability.Time],
                                                  context=self._context)
         except Exception as exc:        # a port in use, a bad host: named, not a traceback
             raise OSError(f'live view: cannot listen on {host}:{port}: {exc}') from None
