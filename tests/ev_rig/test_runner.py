@@ -399,3 +399,32 @@ def test_the_graph_refuses_a_trip_that_stops_the_run(tmp_path, capsys):
     assert graph_main(['--duration', '0.01', '--plant-overlay', str(stop),
                        '--out', str(tmp_path / 'g.mcap')]) == 2
     assert 'protection.on_trip: stop ends a run on the composed runner' in capsys.readouterr().err
+
+
+def test_a_full_disk_is_named_and_what_was_written_is_kept(tmp_path):
+    """A run whose bag does not fit its disk (a 2 MB tmpfs, ~9 MB of bag): one error line that
+    names the bag, the system's reason and the partial recording with the command that
+    recovers it, exit 3, no traceback; the partial file holds complete records of the run's
+    start, which the salvage recovers. Needs a tmpfs mount (root in the rig's container)."""
+    import shutil
+
+    from ev_common.salvage import salvage
+    disk = tmp_path / 'disk'
+    disk.mkdir()
+    if subprocess.run(['mount', '-t', 'tmpfs', '-o', 'size=2m', 'tmpfs', str(disk)],
+                      capture_output=True).returncode != 0:
+        pytest.skip('cannot mount a tmpfs here (needs root)')
+    try:
+        bag = disk / 'r.mcap'
+        p = cli('--duration', '1', '--out', str(bag), timeout=300)
+        assert p.returncode == 3, p.stderr[-2000:]
+        assert 'Traceback' not in p.stderr
+        (line,) = [ln for ln in p.stderr.splitlines() if ln.startswith('error: ')]
+        assert f'cannot write the bag {bag}: No space left on device' in line
+        assert f'{bag}.partial (python -m ev_rig.analyze {bag}.partial --salvage' in line
+        kept = tmp_path / 'kept.mcap.partial'
+        shutil.copy(f'{bag}.partial', kept)
+    finally:
+        subprocess.run(['umount', str(disk)], check=True)
+    report = salvage(kept, tmp_path / 'kept.salvaged.mcap')
+    assert report.messages > 100

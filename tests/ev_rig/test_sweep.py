@@ -51,6 +51,23 @@ def test_the_cli_names_a_bad_file_in_one_line(tmp_path, capsys):
     assert len(err) == 1 and err[0].startswith('error: ') and "'dtx'" in err[0]
 
 
+def test_a_scheduler_that_is_not_there_is_named_before_any_run(tmp_path, capsys):
+    """--scheduler at a port nothing listens on: one named error line, exit 2, within the
+    connection timeout, and no run started (no run folder written)."""
+    import socket
+    with socket.socket() as sock:
+        sock.bind(('127.0.0.1', 0))
+        port = sock.getsockname()[1]        # free, and closed again: nothing listens there
+    out = tmp_path / 'out'
+    assert main([str(_file(tmp_path, axes={'torque_controller': ['dtc']})), '--scheduler',
+                 f'tcp://127.0.0.1:{port}',
+                 '--out', str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f'error: --scheduler tcp://127.0.0.1:{port}: '
+                                               'no Dask scheduler answers there'), err
+    assert not (out / 'runs').exists() or not any((out / 'runs').iterdir())
+
+
 def test_a_parameter_axis_reaches_the_run(tmp_path):
     """A dotted plant or controller key is layered over the run's files and is in force in
     the resolved run (and so in its bag's metadata and its key)."""

@@ -110,6 +110,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:   # while the laws compiled: no tick was run, no bag written
         print('interrupted before the first tick; no bag written', file=sys.stderr)
         return 130
+    except OSError as exc:      # the bag cannot be written on: a full disk, a lost mount
+        print(f'error: {_write_failure(bag_path, exc)}', file=sys.stderr)
+        return 3
     finally:
         if live is not None:
             live.close()
@@ -126,6 +129,23 @@ def main(argv: list[str] | None = None) -> int:
         from ev_rig.analysis import analyze_and_report
         analyze_and_report(result.bag_path)
     return 130 if result.interrupted else 0
+
+
+def _write_failure(bag_path: Path, exc: OSError) -> str:
+    """What a failed bag write says: the bag, the system's reason (the first error with one
+    in the chain: the MCAP writer's thread wraps it) and where the records written so far are,
+    with the command that recovers every complete one."""
+    cause = exc
+    while cause is not None and not getattr(cause, 'strerror', None):
+        cause = cause.__cause__
+    why = cause.strerror if cause is not None else str(exc)
+    partial = bag_path.with_name(bag_path.name + '.partial')
+    text = f'cannot write the bag {bag_path}: {why}'
+    if partial.exists():
+        text += (f'; the run stopped, what was written is in {partial} (python -m '
+                 f'ev_rig.analyze {partial} --salvage recovers its complete records, given '
+                 'room beside it)')
+    return text
 
 
 if __name__ == '__main__':

@@ -634,13 +634,28 @@ def worker_config() -> dict:
     return flat('', doc)
 
 
+#: How long a sweep waits for the scheduler of ``--scheduler`` to answer (s).
+SCHEDULER_TIMEOUT_S = 10
+
+
+class SchedulerError(RuntimeError):
+    """The Dask scheduler a sweep was pointed at does not answer."""
+
+
 def start_client(workers: int | None, scheduler: str | None):
     """A Dask client: of a running cluster at ``scheduler``, or of a LocalCluster of worker
     processes (one thread each) on 127.0.0.1 without a dashboard."""
     import dask
     from dask.distributed import Client, LocalCluster
     if scheduler:
-        return Client(scheduler, timeout='30s'), None
+        try:
+            return Client(scheduler, timeout=f'{SCHEDULER_TIMEOUT_S}s'), None
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise SchedulerError(
+                f'--scheduler {scheduler}: no Dask scheduler answers there within '
+                f'{SCHEDULER_TIMEOUT_S} s ({type(exc).__name__}: {exc}); start one '
+                '(dask scheduler, then dask worker) or leave --scheduler out for a local '
+                'cluster') from None
     # dashboard_address=None does not stop the scheduler's HTTP server (dask/distributed
     # #8136, #7207): it would take port 8787 on every interface it may; a random port on
     # loopback, without the dashboard's pages, is what is left of it
@@ -743,8 +758,12 @@ def execute(sweep: Sweep, out: Path, args: argparse.Namespace, command: str = ''
     status 0, or 1 where a run failed or did not run (nothing is published then)."""
     if args.fresh and (out / 'runs').exists():
         shutil.rmtree(out / 'runs')
-    results = run_sweep(sweep, out, args.workers, args.scheduler, args.serial,
-                        progress=lambda s: print(s, flush=True))
+    try:
+        results = run_sweep(sweep, out, args.workers, args.scheduler, args.serial,
+                            progress=lambda s: print(s, flush=True))
+    except SchedulerError as exc:    # before any run: nothing to keep
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
     parquet, md = write_table(sweep, results, out, plots=not args.no_plots)
     print(f'\n{md.read_text()}\nwrote {parquet} and {md}')
     if sweep.report is not None:
