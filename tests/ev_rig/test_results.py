@@ -41,5 +41,9 @@ def test_publishing_writes_the_block_keeps_the_prose_and_catches_an_edit(tmp_pat
     assert results.problems(tmp_path) == [
         'study.md: block study is not what its figures draw: publish it again '
         '(python -m ev_rig.sweep s.yaml --publish study)']
+    # redrawing draws the blocks from their figures again, the page's own text untouched
+    assert results.redraw(tmp_path) == ['study']
+    assert results.problems(tmp_path) == [] and 'What the numbers say.' in page.read_text()
+    assert '| 1 | ok | 13.5 |' in page.read_text() and results.redraw(tmp_path) == []
     with pytest.raises(ValueError, match='--publish takes DOC or DOC/BLOCK'):
         results.check_name('Docs/x y')

@@ -175,8 +175,9 @@ def table(cells: list[Cell]) -> str:
     torques = [t for t in TORQUE_CONTROLLERS if any(c.torque_controller == t for c in cells)]
     by = {(c.torque_controller, c.speed_controller): c for c in cells}
     head = ' / '.join(s.upper() for s in speeds)
-    lines = ['Speed response, first rising reference step (9.5 s, 50 -> 70 km/h), mean of the '
-             'four motors; paper Table 3 in the last row',
+    lines = ['Speed response, mean of the four motors: rise time and overshoot at the first '
+             'rising reference step (9.5 s, 50 -> 70 km/h), speed error the mean over the ends '
+             'of the route\'s constant-reference stretches; paper Table 3 in the last row',
              '',
              f'| torque ctl | rise time (s): {head} | overshoot (%): {head} | '
              f'speed error (%): {head} |',

@@ -162,7 +162,34 @@ def problems(results_dir: Path = RESULTS_DIR) -> list[str]:
     return out
 
 
-if __name__ == '__main__':      # python -m ev_rig.results: check the published pages
+def redraw(results_dir: Path = RESULTS_DIR) -> list[str]:
+    """Draw every block again from its stored figures (its command, machine and date stay):
+    for a table whose layout or caption changed, not its figures. Returns the blocks whose
+    text changed."""
+    changed = []
+    for store in sorted(results_dir.glob('*.json')):
+        page = store.with_suffix('.md')
+        if not page.exists():
+            continue
+        text = page.read_text()
+        blocks = blocks_of(text)
+        for name, entry in json.loads(store.read_text()).items():
+            body = block_text(entry)
+            if name in blocks and blocks[name] != body:
+                begin, end = markers(name)
+                text = re.sub(re.escape(begin) + r'\n.*?' + re.escape(end),
+                              lambda _m, body=body: f'{begin}\n{body}{end}', text, count=1,
+                              flags=re.S)
+                changed.append(name)
+        page.write_text(text)
+    return changed
+
+
+if __name__ == '__main__':
+    # python -m ev_rig.results: check the published pages; --redraw: draw them again from
+    # their figures first
+    if sys.argv[1:] == ['--redraw']:
+        print('redrawn: ' + (', '.join(redraw()) or 'none'))
     found = problems()
     print('\n'.join(found) or f'{RESULTS_DIR}: every block is what its figures draw')
     sys.exit(1 if found else 0)
