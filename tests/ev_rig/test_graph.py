@@ -84,14 +84,23 @@ def test_two_graph_runs_are_bit_identical(graph_bag, tmp_path):
             [m for m in b[topic] if m[0] < n_ticks * 1_000_000], topic
 
 
-def test_replayed_bag_drives_the_differential_alone(graph_bag, tmp_path):
-    """Replay the recorded driver commands (and /clock) into a lone differential node, in
-    lockstep with its output: every reference it sends equals the recorded one, byte for
-    byte."""
+@pytest.mark.parametrize('source', ['graph', 'composed'])
+def test_replayed_bag_drives_the_differential_alone(source, request, tmp_path):
+    """Replay the recorded driver commands (and /clock) of a graph bag and of a composed-runner
+    bag into a lone differential node, in lockstep with its output: the replay runs to the
+    bag's end, its final clock included (which the multi-rate contract leaves unanswered), with
+    exit 0, and every reference the node sends equals the recorded one, byte for byte."""
     from trajectory_msgs.msg import JointTrajectory
 
     from ev_common.ros import RECORD_QOS, stamp_ns
     from ev_common.topics import DIFFERENTIAL_TOPIC
+    if source == 'graph':
+        graph_bag = request.getfixturevalue('graph_bag')
+    else:
+        from ev_rig.runner import run
+        from ev_rig.scenario import Scenario, resolve
+        graph_bag = run(resolve(Scenario(duration_s=WINDOW_S)), tmp_path / 'composed.mcap',
+                        progress=False).bag_path
 
     recorded = dict(read_bag(graph_bag).topic(DIFFERENTIAL_TOPIC))
     got = {}

@@ -8,7 +8,9 @@ them. Pacing, by parameter:
 - ``rate`` = 0: as fast as possible;
 - ``await_topic`` set: lockstep with the node under test: after publishing the messages of a
   step (one log time), wait until that node's output on ``await_topic`` for the same stamp
-  arrives (``await_timeout_s``), so nothing is lost to a slow subscriber.
+  arrives (``await_timeout_s``), so nothing is lost to a slow subscriber; at the steps the
+  recorded run answered (the awaited topic's stamps in the bag; a bag without it: every step
+  but a final clock alone, which the multi-rate contract leaves unanswered).
 
 ``topics`` (default: all of the bag except ``await_topic``) selects what is republished.
 Before the first message it waits until a replayed topic has a subscriber (and the awaited
@@ -34,7 +36,7 @@ from ev_common.ros import (
     run_node,
     stamp_ns,
 )
-from ev_common.topics import TOPIC_BY_NAME
+from ev_common.topics import CLOCK_TOPIC, TOPIC_BY_NAME
 
 
 class ReplayNode(Node):
@@ -74,6 +76,19 @@ class ReplayNode(Node):
                 by_time[t_ns].append((topic, data))
         self.steps = sorted(by_time.items())
         self._seen: set[int] = set()
+        #: the steps the node under test answers: where the recorded run has the awaited
+        #: topic, its stamps; else every step but a last one that only the multi-rate
+        #: contract's final clock makes (ev_common.topics.SCHEDULES: a vehicle-rate input
+        #: answers the final clock only if the graph did)
+        self.answered: set[int] = set()
+        if self.await_topic:
+            if self.await_topic in bag.messages:
+                self.answered = {t for t, _d in bag.messages[self.await_topic]}
+            else:
+                self.answered = {t for t, _m in self.steps}
+                final = self.steps[-1] if self.steps else None
+                if final and {topic for topic, _d in final[1]} == {CLOCK_TOPIC}:
+                    self.answered.discard(final[0])
         if self.await_topic:
             if self.await_topic not in TOPIC_BY_NAME:
                 raise ConfigError(f'node replay: parameter await_topic: {self.await_topic!r} is '
@@ -105,7 +120,7 @@ def spin(node: ReplayNode) -> None:
                 time.sleep(delay)
         for topic, data in msgs:
             node._pubs[topic].publish(data)
-        if node.await_topic:
+        if node.await_topic and t_ns in node.answered:
             end = time.monotonic() + node.await_timeout_s
             while t_ns not in node._seen:
                 if time.monotonic() > end:
