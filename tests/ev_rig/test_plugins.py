@@ -76,3 +76,36 @@ def test_a_broken_plug_in_is_named_and_breaks_only_its_runs(tmp_path):
     for name, plugin in torque_controllers().items():
         assert f'  {name}: parameters {", ".join(plugin.param_names)};' in p.stdout
     assert all(f'  {n}\n' in p.stdout for n in ('pi', 'fl', 'ann'))
+
+
+def test_a_plug_in_that_refuses_its_parameters_is_named_before_any_node_starts(tmp_path):
+    """A plug-in whose ``make`` checks the controllers' parameters and refuses them: the graph
+    launcher builds each law and loop before it starts a node, so the refusal is one named
+    line, exit 2, in seconds, and the run's log folder (where the nodes would log) is not
+    made; the composed runner names it alike."""
+    (tmp_path / 'strict_law.py').write_text(
+        'from ev_controllers import dtc\n'
+        'from ev_controllers.plugins import torque_controller_plugin\n\n\n'
+        'def make(params, ts_s, master_mode=None):\n'
+        '    band = params.dtc.torque_band_n_m\n'
+        '    if band > 0.1:\n'
+        "        raise ValueError(f'strict needs dtc.torque_band_n_m <= 0.1 N m, got {band}')\n"
+        '    return dtc.dtc(params.dtc, ts_s, master_mode)\n\n\n'
+        'PLUGIN = torque_controller_plugin(dtc.PARAM_NAMES, dtc.STATE_NAMES, make)\n')
+    dist = tmp_path / 'strict_law-0.1.dist-info'
+    dist.mkdir()
+    (dist / 'METADATA').write_text('Metadata-Version: 2.1\nName: strict-law\nVersion: 0.1\n')
+    (dist / 'entry_points.txt').write_text('[ev_rig.torque_controllers]\n'
+                                           'strict = strict_law:PLUGIN\n')
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+        [str(tmp_path), *filter(None, [os.environ.get('PYTHONPATH')])]))
+    want = ("error: torque controller 'strict' refuses its parameters: ValueError: strict "
+            'needs dtc.torque_band_n_m <= 0.1 N m, got 0.5')
+    for entry in ('ev_rig.graph', 'ev_rig.run'):
+        out = tmp_path / entry / 'g.mcap'
+        p = subprocess.run([sys.executable, '-m', entry, '--torque-controller', 'strict',
+                            '--duration', '0.01', '--out', str(out)],
+                           capture_output=True, text=True, timeout=120, env=env)
+        assert p.returncode == 2, p.stderr
+        assert p.stderr.strip().splitlines()[-1] == want, p.stderr
+        assert not out.with_suffix('.logs').exists() and not out.exists()

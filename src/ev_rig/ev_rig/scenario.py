@@ -224,6 +224,26 @@ def check_current_limit(plant: PlantParams, controller: InverterControllerParams
             'parameters; at most rated_current_a / 2')
 
 
+def build_controllers(controller, ts_s: float, tc_s: float) -> None:
+    """Build the run's switching law and speed loop once, as each inverter controller will:
+    so that what a plug-in's ``make`` checks of its parameters is a named error before
+    anything runs (the launcher starts no node), not a controller node that exits mid-start."""
+    from ev_common.plugins import speed_controller, torque_controller
+    for what, name, build in (
+            ('torque controller', controller.torque_controller,
+             lambda: torque_controller(controller.torque_controller).make(controller, ts_s,
+                                                                          None)),
+            ('speed controller', controller.speed_controller,
+             lambda: speed_controller(controller.speed_controller).make(controller, tc_s))):
+        try:
+            build()
+        except ConfigError:
+            raise
+        except Exception as exc:    # a plug-in's own check: named, not a traceback
+            raise ConfigError(f'{what} {name!r} refuses its parameters: '
+                              f'{type(exc).__name__}: {exc}') from None
+
+
 def resolve(s: Scenario) -> ResolvedScenario:
     """Read and validate everything; errors name the file and key."""
     profile = load_profile(s.route)
@@ -244,6 +264,7 @@ def resolve(s: Scenario) -> ResolvedScenario:
             controller.dtc, master_strategy=s.master_strategy))
     differential = load_differential_params(files)
     check_current_limit(plant, controller, files)
+    build_controllers(controller, plant.sim.ts_s, plant.sim.tc_s)
     duration = profile.duration_s if s.duration_s is None else float(s.duration_s)
     if not 0.0 < duration < math.inf:
         raise ValueError(f'duration_s must be > 0 and finite, got {s.duration_s!r}')
