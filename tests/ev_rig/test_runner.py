@@ -369,8 +369,9 @@ def test_a_trip_that_stops_the_run_is_a_result(tmp_path):
     """The paper's controllers without a current limit magnetise both motors of a side from
     zero flux at ~320 A each: with the protection's 400 A per leg both inverters trip within
     the first vehicle period. With on_trip: stop the run ends at that period's end (10 ms), not
-    as an interruption: the recording is complete, its metadata and the analysis name the trips
-    the plant latched, and the same run with on_trip: continue goes on to its end."""
+    as an interruption: the recording is complete and holds its 10 ticks, the analysis names
+    the trips the plant latched (from /plant/state), and the same run with on_trip: continue
+    goes on to its end."""
     stop = tmp_path / 'stop.plant.yaml'
     stop.write_text('plant:\n  ros__parameters:\n    protection:\n      on_trip: stop\n')
     s = Scenario(duration_s=0.05).with_plant_overlay(
@@ -383,7 +384,7 @@ def test_a_trip_that_stops_the_run_is_a_result(tmp_path):
     assert all(0.0 < e.time_s < 0.01 and e.value > 400.0 for e in result.trips)
     meta = read_metadata(result.bag_path)
     assert recording_problems(meta) == []
-    assert yaml.safe_load(meta['rig.trips']['yaml'])['stopped_by_trip'] is True
+    assert yaml.safe_load(meta['rig.pacing']['yaml'])['ticks'] == 10
     m, _d = analyze(result.bag_path)
     assert m.trips == result.trips
     on = run(resolve(Scenario(duration_s=0.05).with_plant_overlay(

@@ -336,9 +336,9 @@ def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
         # run ends a complete recording of a shorter run)
         bag.add_metadata('rig.pacing', {'yaml': yaml.safe_dump(
             {'real_time': False, 'overruns': 0, 'ticks': k})})
+        # the trips are in the recorded /plant/state (its trip_* channels), as the graph's
+        # recorder has them: the bag's metadata stays the graph's
         trips = host.plant.trips()
-        bag.add_metadata('rig.trips', {'yaml': yaml.safe_dump(
-            {'stopped_by_trip': stopped, 'trips': [dataclasses.asdict(e) for e in trips]})})
         mark_recording(bag, [ends_early(k * sim.tc_s, n_ticks * sim.tc_s,
                                         'the run was interrupted')] if interrupted else [])
     prog.done()
