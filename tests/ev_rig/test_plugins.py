@@ -109,3 +109,46 @@ def test_a_plug_in_that_refuses_its_parameters_is_named_before_any_node_starts(t
         assert p.returncode == 2, p.stderr
         assert p.stderr.strip().splitlines()[-1] == want, p.stderr
         assert not out.with_suffix('.logs').exists() and not out.exists()
+
+
+def test_an_edited_helper_of_a_cached_plug_in_is_compiled_again(tmp_path):
+    """A plug-in law module whose compiled function calls a compiled helper in another module
+    of its package: after the helper is edited, a new process gets the new result (6.0, not
+    the cached 3.0), though the law's own module did not change: the plug-in's cache folder
+    is keyed on its package's sources."""
+    pkg = tmp_path / 'cachetest_law'
+    pkg.mkdir()
+    (pkg / '__init__.py').write_text('')
+    helper = pkg / 'helper.py'
+    helper.write_text('from ev_common.jit import jit\n\n\n@jit\ndef gain():\n    return 3.0\n')
+    (pkg / 'law.py').write_text(
+        'from ev_common.jit import jit\n'
+        'from ev_controllers import dtc\n'
+        'from ev_controllers.plugins import torque_controller_plugin\n\n'
+        'from cachetest_law.helper import gain\n\n\n'
+        '@jit\ndef value():\n    return 2.0 * gain()\n\n\n'
+        'PLUGIN = torque_controller_plugin(dtc.PARAM_NAMES, dtc.STATE_NAMES,\n'
+        '                                  lambda p, ts, mode: dtc.dtc(p.dtc, ts, mode))\n')
+    dist = tmp_path / 'cachetest_law-0.1.dist-info'
+    dist.mkdir()
+    (dist / 'METADATA').write_text('Metadata-Version: 2.1\nName: cachetest-law\nVersion: 0.1\n')
+    (dist / 'entry_points.txt').write_text('[ev_rig.torque_controllers]\n'
+                                           'cachetest = cachetest_law.law:PLUGIN\n')
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / 'numba'),
+               PYTHONPATH=os.pathsep.join([str(tmp_path),
+                                           *filter(None, [os.environ.get('PYTHONPATH')])]))
+    probe = ('from ev_common.plugins import torque_controller\n'
+             "torque_controller('cachetest')\n"
+             'import cachetest_law.law as law\n'
+             'print(law.value(), law.value.stats.cache_hits)\n')
+    got = []
+    for text in (None, '6.0'):
+        if text:
+            helper.write_text(helper.read_text().replace('3.0', text))
+        for _ in range(2):      # the second run of each version comes from the cache
+            p = subprocess.run([sys.executable, '-c', probe], capture_output=True, text=True,
+                               timeout=120, env=env, cwd=tmp_path)
+            assert p.returncode == 0, p.stderr[-2000:]
+            got.append(p.stdout.split()[0])
+    assert got == ['6.0', '6.0', '12.0', '12.0']
+    assert len(list((tmp_path / 'numba' / 'plugins').iterdir())) == 2

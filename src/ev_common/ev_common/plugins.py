@@ -17,10 +17,15 @@ docs/plugins.md says how to write one.
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
+import hashlib
+import importlib.util
+import os
 import sys
 from importlib.metadata import entry_points
+from pathlib import Path
 from typing import Any, Callable
 
 from ev_common.config import ConfigError
@@ -68,6 +73,38 @@ class SpeedControllerPlugin:
     torque_limit_n_m: Callable[[Any], float]
 
 
+#: The rig's own packages: scripts/env.sh keys the numba cache folder on their sources.
+RIG_PACKAGES = ('ev_common', 'ev_controllers', 'ev_driver', 'ev_plant', 'ev_rig')
+
+
+@contextlib.contextmanager
+def _cache_keyed_on_sources(ep):
+    """While a plug-in's module is imported, numba caches what it compiles in a folder keyed on
+    the plug-in package's sources: numba checks only the file that defines a cached function,
+    not those of the functions it calls, so a cached law whose helper module was edited would
+    otherwise keep the old helper. Within the run's cache folder (NUMBA_CACHE_DIR, as
+    scripts/env.sh sets it; without one numba's default stands)."""
+    import numba
+    base = numba.config.CACHE_DIR
+    top = ep.value.split(':')[0].split('.')[0]
+    spec = importlib.util.find_spec(top) if base and top not in RIG_PACKAGES else None
+    if spec is None:
+        yield
+        return
+    roots = list(spec.submodule_search_locations or []) or [os.path.dirname(spec.origin)]
+    digest = hashlib.sha256()
+    for root in roots:
+        files = sorted(Path(root).rglob('*.py')) if spec.submodule_search_locations \
+            else [Path(spec.origin)]
+        for f in files:
+            digest.update(str(f.relative_to(root)).encode() + b'\0' + f.read_bytes() + b'\0')
+    numba.config.CACHE_DIR = os.path.join(base, 'plugins', f'{top}-{digest.hexdigest()[:16]}')
+    try:
+        yield
+    finally:
+        numba.config.CACHE_DIR = base
+
+
 @functools.lru_cache(maxsize=None)
 def _load_all(group: str) -> tuple[dict[str, Any], dict[str, str]]:
     """The group's plug-ins by name, and the broken ones by name with why: a plug-in that
@@ -78,7 +115,8 @@ def _load_all(group: str) -> tuple[dict[str, Any], dict[str, str]]:
     for ep in sorted(entry_points(group=group), key=lambda e: e.name):
         where = f'entry point {ep.name!r} = {ep.value!r} of group {group}'
         try:
-            obj = ep.load()
+            with _cache_keyed_on_sources(ep):
+                obj = ep.load()
         except Exception as exc:        # a broken plug-in is named, not a traceback
             broken[ep.name] = f'{where}: cannot be loaded: {type(exc).__name__}: {exc}'
             continue
