@@ -33,6 +33,10 @@ def _file(tmp_path, **doc) -> Path:
      'run 2 controller.dtc.torque_band_n_m=-1.0'),
     ({'axes': {'torque_controller': ['dtc']}, 'record': 'some'}, 'record: expected one of'),
     ({'axes': {'plant_params_file': ['x.yaml']}}, "'plant_params_file' is neither"),
+    ({'axes': {'torque_controller': ['dtnc'],
+               'controller.dtnc.weights_file': ['no_such_weights.npz']}},
+     "run 1 torque_controller=dtnc, controller.dtnc.weights_file=no_such_weights.npz: "
+     "torque controller 'dtnc' refuses its parameters"),
     ({}, 'no runs: give axes, runs, or both'),
     ({'axes': {'torque_controller': ['dtc']}, 'report': 'table3'}, 'report: expected one of'),
     ({'axes': {'torque_controller': ['dtc']}, 'plots': [{'x': 'mass', 'y': 'energy_drawn_j'}]},
@@ -104,19 +108,22 @@ def test_a_local_dask_cluster_gives_the_serial_metrics(tmp_path):
 
 
 def test_resume_skips_finished_runs_and_a_failing_run_is_a_row(tmp_path):
-    """A run that fails while running (a weights file that is not there: it resolves, and
-    fails when the law is built) is a row with its error; the other runs complete, no bag is
-    kept (record: none); a rerun skips the finished ones and tries the failed one again."""
+    """A run that fails while running (a DC link of 1 nF: it resolves, and RK4 at h = 50 us
+    diverges on its 0.25 ns time constant within the first tick) is a row with its error; the
+    other runs complete, no bag is kept (record: none), the failed run's scratch bag neither;
+    a rerun skips the finished ones and
+    tries the failed one again."""
     path = _file(tmp_path, axes={'torque_controller': ['dtc', 'dtfc']},
                  runs=[{'torque_controller': 'dtnc',
-                        'controller.dtnc.weights_file': str(tmp_path / 'none.npz')}],
+                        'plant.battery.dc_link_capacitance_f': 1.0e-9}],
                  plots=[{'x': 'torque_controller', 'y': 'energy_drawn_j'}])
     sweep = load_sweep(path)
     out = tmp_path / 'out'
     first = run_sweep(sweep, out, serial=True, progress=lambda s: None)
     failed = [r for r in first if r['error']]
     assert len(first) == 3 and len(failed) == 1
-    assert 'none.npz' in failed[0]['error'] and failed[0]['values']['torque_controller'] == 'dtnc'
+    assert 'non-finite' in failed[0]['error'] and \
+        failed[0]['values']['torque_controller'] == 'dtnc'
     assert not list(out.rglob('*.mcap'))
     done = sorted(out.glob('runs/*/result.json'))
     stamps = {p: p.stat().st_mtime_ns for p in done}
@@ -130,7 +137,7 @@ def test_resume_skips_finished_runs_and_a_failing_run_is_a_row(tmp_path):
     table = pq.read_table(parquet).to_pylist()
     assert [row['status'] for row in table] == ['ok', 'ok', 'failed']
     assert table[0]['torque_controller'] == 'dtc' and table[0]['energy_drawn_j'] > 0
-    assert 'Failed runs:' in md.read_text() and 'none.npz' in md.read_text()
+    assert 'Failed runs:' in md.read_text() and 'non-finite' in md.read_text()
     assert os.path.getsize(parquet) > 0
     assert (out / 'plot_energy_drawn_j_vs_torque_controller.png').stat().st_size > 1000
 

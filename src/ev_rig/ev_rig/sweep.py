@@ -450,6 +450,11 @@ def run_one(spec: RunSpec, out_dir: str, key: str) -> dict:
                 extra.unlink()
     except Exception as exc:        # the run's failure is its row; the sweep goes on
         result['error'] = f'{type(exc).__name__}: {exc}'
+        if spec.record == 'none':
+            # a scratch bag (uncompressed, unindexed; GBs for a cycle) is not kept, as for a
+            # run that finishes: rerun the row with record: full to look into it
+            for left in folder.glob('run.mcap*'):
+                left.unlink()
     result['wall_s'] = time.monotonic() - t0
     folder.mkdir(parents=True, exist_ok=True)
     (folder / 'result.json.partial').write_text(json.dumps(result, default=str))
