@@ -111,8 +111,7 @@ def test_resume_skips_finished_runs_and_a_failing_run_is_a_row(tmp_path):
     """A run that fails while running (a DC link of 1 nF: it resolves, and RK4 at h = 50 us
     diverges on its 0.25 ns time constant within the first tick) is a row with its error; the
     other runs complete, no bag is kept (record: none), the failed run's scratch bag neither;
-    a rerun skips the finished ones and
-    tries the failed one again."""
+    a rerun skips the finished ones and tries the failed one again."""
     path = _file(tmp_path, axes={'torque_controller': ['dtc', 'dtfc']},
                  runs=[{'torque_controller': 'dtnc',
                         'plant.battery.dc_link_capacitance_f': 1.0e-9}],
