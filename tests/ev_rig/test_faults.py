@@ -210,9 +210,10 @@ def test_a_key_in_another_nodes_section_is_named(tmp_path):
 # --- a node dies -----------------------------------------------------------------------------
 
 def test_killing_a_controller_stops_the_plant_naming_it(tmp_path):
-    """SIGKILL the left inverter controller mid-run: the plant stops within 2 s with an error
-    that names the node, the bag up to then is complete and readable, its completeness report
-    is what the file holds, and no shared-memory file of the run is left in /dev/shm."""
+    """SIGKILL the left inverter controller mid-run: the plant stops within STOP_BOUND_S with
+    an error that names the node, the bag up to then is complete and readable, its
+    completeness report is what the file holds, and no shared-memory file of the run is left
+    in /dev/shm."""
     killed = {}
 
     def kill(procs):
@@ -256,12 +257,12 @@ def test_killing_a_controller_stops_the_plant_naming_it(tmp_path):
 @pytest.mark.parametrize('node', ['driver', 'differential', 'plant', 'recorder'])
 def test_any_node_killed_stops_the_run_and_the_launcher_names_it(tmp_path, node):
     """kill -9 of one node, mid-run, through the launcher as a user starts it: the run stops
-    within 2 s (the plant stops stepping: it times out on the silent node, or is stopped by
-    the launcher when the recorder dies, which the plant does not wait for); the launcher
-    exits 1 and names the node and its exit status, and says how far the run got (the plant's
-    own line); every other node that had not finished exits non-zero; the recording is marked
-    incomplete, or, where the recorder died, said to be partial with the command that
-    recovers it; nothing of the run is left."""
+    within STOP_BOUND_S (the plant stops stepping: it times out on the silent node, or is
+    stopped by the launcher when the recorder dies, which the plant does not wait for); the
+    launcher exits 1 and names the node and its exit status, and says how far the run got
+    (the plant's own line); every other node that had not finished exits non-zero; the
+    recording is marked incomplete, or, where the recorder died, said to be partial with the
+    command that recovers it; nothing of the run is left."""
     bag = tmp_path / 'g.mcap'
     with stepping_launcher(tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                            text=True) as launcher:

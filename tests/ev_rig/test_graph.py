@@ -25,7 +25,7 @@ def graph(*args, **kwargs) -> dict[str, int]:
     """run_graph with a plant that waits up to 10 s for a step's commands: these tests compare
     bags, not reaction times, and on a loaded 2-core CI machine (the other test worker
     compiling kernels) a node can stall for over a second; the 1 s default, which makes a dead
-    node stop the run within 2 s, is the fault tests' (test_faults.py)."""
+    node stop the run about 1 s after, is the fault tests' (test_faults.py)."""
     kwargs.setdefault('step_timeout_s', 10.0)
     return run_graph(*args, **kwargs)
 

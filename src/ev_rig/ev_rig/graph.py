@@ -80,8 +80,9 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
     """Run the graph; returns every process's exit code (plant, recorder, ...).
 
     ``step_timeout_s``: how long the plant waits for a step's commands before it stops the run
-    naming the silent node (1 s: a dead node stops the run within 2 s). ``on_running(procs)``
-    is called once when the plant has started stepping (tests inject faults with it).
+    naming the silent node (1 s: a dead node stops the run about 1 s after it died).
+    ``on_running(procs)`` is called once when the plant has started stepping (tests inject
+    faults with it).
     ``torque_controller`` / ``speed_controller``: overrides of the controllers file for both
     inverter controllers (each node also takes them as its own parameters, so one inverter can
     run another controller than the other: the plant hosts whichever law a command names).
