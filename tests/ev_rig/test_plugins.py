@@ -48,16 +48,23 @@ def test_an_out_of_tree_package_runs_its_own_sil_tests(tmp_path):
     assert '4 passed' in p.stdout
 
 
+def _entry_point(folder, dist: str, entry: str, **env) -> dict:
+    """A distribution ``dist`` in ``folder`` (its dist-info only) that registers ``entry``
+    (``name = module:OBJECT``) as a torque controller; returns the environment of a process
+    that sees it (``folder`` first on PYTHONPATH, with ``env``)."""
+    info = folder / f'{dist}-0.1.dist-info'
+    info.mkdir()
+    (info / 'METADATA').write_text(f'Metadata-Version: 2.1\nName: {dist}\nVersion: 0.1\n')
+    (info / 'entry_points.txt').write_text(f'[ev_rig.torque_controllers]\n{entry}\n')
+    return dict(os.environ, **env, PYTHONPATH=os.pathsep.join(
+        [str(folder), *filter(None, [os.environ.get('PYTHONPATH')])]))
+
+
 def test_a_broken_plug_in_is_named_and_breaks_only_its_runs(tmp_path):
     """An entry point whose object cannot be imported: a run that does not use it goes on and
     warns, naming the entry point and why; a run that names it stops with that error, exit 2
     (no traceback); ``python -m ev_common.plugins`` lists it as broken beside the others."""
-    dist = tmp_path / 'broken_plugin-0.1.dist-info'
-    dist.mkdir()
-    (dist / 'METADATA').write_text('Metadata-Version: 2.1\nName: broken-plugin\nVersion: 0.1\n')
-    (dist / 'entry_points.txt').write_text('[ev_rig.torque_controllers]\n'
-                                           'broken = no_such_module:PLUGIN\n')
-    env = dict(os.environ, PYTHONPATH=str(tmp_path))
+    env = _entry_point(tmp_path, 'broken_plugin', 'broken = no_such_module:PLUGIN')
     named = "entry point 'broken' = 'no_such_module:PLUGIN'"
     for law, code in (('dtc', 0), ('broken', 2)):
         p = subprocess.run([sys.executable, '-m', 'ev_rig.run', '--duration', '0.01',
@@ -92,13 +99,7 @@ def test_a_plug_in_that_refuses_its_parameters_is_named_before_any_node_starts(t
         "        raise ValueError(f'strict needs dtc.torque_band_n_m <= 0.1 N m, got {band}')\n"
         '    return dtc.dtc(params.dtc, ts_s, master_mode)\n\n\n'
         'PLUGIN = torque_controller_plugin(dtc.PARAM_NAMES, dtc.STATE_NAMES, make)\n')
-    dist = tmp_path / 'strict_law-0.1.dist-info'
-    dist.mkdir()
-    (dist / 'METADATA').write_text('Metadata-Version: 2.1\nName: strict-law\nVersion: 0.1\n')
-    (dist / 'entry_points.txt').write_text('[ev_rig.torque_controllers]\n'
-                                           'strict = strict_law:PLUGIN\n')
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
-        [str(tmp_path), *filter(None, [os.environ.get('PYTHONPATH')])]))
+    env = _entry_point(tmp_path, 'strict_law', 'strict = strict_law:PLUGIN')
     want = ("error: torque controller 'strict' refuses its parameters: ValueError: strict "
             'needs dtc.torque_band_n_m <= 0.1 N m, got 0.5')
     for entry in ('ev_rig.graph', 'ev_rig.run'):
@@ -129,14 +130,8 @@ def test_an_edited_helper_of_a_cached_plug_in_is_compiled_again(tmp_path):
         '@jit\ndef value():\n    return 2.0 * gain()\n\n\n'
         'PLUGIN = torque_controller_plugin(dtc.PARAM_NAMES, dtc.STATE_NAMES,\n'
         '                                  lambda p, ts, mode: dtc.dtc(p.dtc, ts, mode))\n')
-    dist = tmp_path / 'cachetest_law-0.1.dist-info'
-    dist.mkdir()
-    (dist / 'METADATA').write_text('Metadata-Version: 2.1\nName: cachetest-law\nVersion: 0.1\n')
-    (dist / 'entry_points.txt').write_text('[ev_rig.torque_controllers]\n'
-                                           'cachetest = cachetest_law.law:PLUGIN\n')
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / 'numba'),
-               PYTHONPATH=os.pathsep.join([str(tmp_path),
-                                           *filter(None, [os.environ.get('PYTHONPATH')])]))
+    env = _entry_point(tmp_path, 'cachetest_law', 'cachetest = cachetest_law.law:PLUGIN',
+                       NUMBA_CACHE_DIR=str(tmp_path / 'numba'))
     probe = ('from ev_common.plugins import torque_controller\n'
              "torque_controller('cachetest')\n"
              'import cachetest_law.law as law\n'
