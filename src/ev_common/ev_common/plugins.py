@@ -91,13 +91,14 @@ def _cache_keyed_on_sources(ep):
     if spec is None:
         yield
         return
-    roots = list(spec.submodule_search_locations or []) or [os.path.dirname(spec.origin)]
+    if spec.submodule_search_locations:     # a package: every module in it
+        files = [(Path(root), f) for root in spec.submodule_search_locations
+                 for f in sorted(Path(root).rglob('*.py'))]
+    else:                                   # a lone module
+        files = [(Path(spec.origin).parent, Path(spec.origin))]
     digest = hashlib.sha256()
-    for root in roots:
-        files = sorted(Path(root).rglob('*.py')) if spec.submodule_search_locations \
-            else [Path(spec.origin)]
-        for f in files:
-            digest.update(str(f.relative_to(root)).encode() + b'\0' + f.read_bytes() + b'\0')
+    for root, f in files:
+        digest.update(str(f.relative_to(root)).encode() + b'\0' + f.read_bytes() + b'\0')
     numba.config.CACHE_DIR = os.path.join(base, 'plugins', f'{top}-{digest.hexdigest()[:16]}')
     try:
         yield

@@ -427,10 +427,9 @@ def derating(t_w_degc, start_degc, span_k):
 @jit
 def dtc_limits(state, params, meas):
     """Step 6's torque limit of both motors for this period, at the flux reference and their
-    measured winding temperatures, and the count of periods whose reference passes it."""
+    measured winding temperatures, and the count of periods whose reference passes it; with
+    a limit only (``current_limit_a`` > 0: the caller, :func:`dtc_estimate`, checks)."""
     i_max = params[P_I_LIMIT]
-    if i_max <= 0.0:
-        return
     ls = params[P_LS]
     sigma = 1.0 - params[P_LM] * params[P_LM] / (ls * params[P_LR])
     limited = False
@@ -618,7 +617,8 @@ def _ring(a, b):
 
 @jit
 def current_limit_override(state, params, meas, vector):
-    """Step 6's vector override: ``vector``, or when its predicted peak current
+    """Step 6's vector override, with a limit only (``current_limit_a`` > 0: the caller,
+    :func:`apply_vector`, checks): ``vector``, or when its predicted peak current
     (:func:`predicted_peak_current`) passes the limit, a vector whose prediction stays within
     it: first one that moves the regulated flux (:func:`controlled_flux`) toward its
     reference, or holds it (a zero vector), then the nearest to ``vector`` on the voltage
@@ -628,7 +628,7 @@ def current_limit_override(state, params, meas, vector):
     active vector that lowers it most is one that takes the flux down. The zero vector is V0
     or V7, whichever is one leg or none away from the present vector."""
     limit = params[P_I_LIMIT]
-    if limit <= 0.0 or state[S_STARTED] == 0.0:
+    if state[S_STARTED] == 0.0:
         return vector
     if predicted_peak_current(state, params, meas, vector) <= limit:
         return vector

@@ -188,14 +188,14 @@ VP_C_HS = VP_R_HS + 1
 VP_T_COOL = VP_C_HS + 1
 #: The protection (ProtectionParams, ev_plant.protection): 1 when any is on; the per-leg
 #: overcurrent threshold (A), the DC-link overvoltage (V) and the junction over-temperature
-#: (degC), each 0 when off; 1 to stop the run at a trip; the substeps per substep while an
-#: inverter's gates are off; and the diodes' conduction band per volt of the bus (A/V).
+#: (degC), each 0 when off; the substeps per substep while an inverter's gates are off; and
+#: the diodes' conduction band per volt of the bus (A/V). (Whether a trip stops the run is the
+#: host's: ProtectionParams.on_trip.)
 VP_PROT_ON = VP_T_COOL + 1
 VP_PROT_OC = VP_PROT_ON + 1
 VP_PROT_OV = VP_PROT_OC + 1
 VP_PROT_OT = VP_PROT_OV + 1
-VP_PROT_STOP = VP_PROT_OT + 1
-VP_PROT_SUB = VP_PROT_STOP + 1
+VP_PROT_SUB = VP_PROT_OT + 1
 VP_PROT_BAND = VP_PROT_SUB + 1
 N_VP = VP_PROT_BAND + 1
 

@@ -276,11 +276,16 @@ class Plant:
                            x[TRIP_VALUE:TRIP_VALUE + 2], x[TRIP_LEG:TRIP_LEG + 2])
 
     @property
+    def tripped(self) -> int:
+        """How many inverters have tripped so far (0, 1 or 2): a check per tick costs no
+        more than this, :meth:`trips` says which and why."""
+        return int(np.count_nonzero(self.state[TRIP_CAUSE:TRIP_CAUSE + 2]))
+
+    @property
     def stopped_by_trip(self) -> bool:
         """True when an inverter tripped and the protection says the run stops there
         (``protection.on_trip: stop``)."""
-        return self.params.protection.on_trip == 'stop' and bool(
-            np.any(self.state[TRIP_CAUSE:TRIP_CAUSE + 2]))
+        return self.params.protection.on_trip == 'stop' and self.tripped > 0
 
     def non_finite_error(self) -> PlantError:
         """The error of a state that became non-finite: which slots, by when."""

@@ -305,11 +305,12 @@ class PlantNode(Node):
         except (PlantError, ValueError) as exc:
             raise NodeFault(f'plant: {exc}') from None
         self._period.add_samples(samples)
-        trips = self.host.plant.trips()
-        for event in trips[self._trips_logged:]:
-            # a result, not a fault: the run goes on with that inverter's gates off
-            self.get_logger().warning(f'trip: {event}')
-        self._trips_logged = len(trips)
+        if self.host.plant.tripped > self._trips_logged:
+            trips = self.host.plant.trips()
+            for event in trips[self._trips_logged:]:
+                # a result, not a fault: the run goes on with that inverter's gates off
+                self.get_logger().warning(f'trip: {event}')
+            self._trips_logged = len(trips)
         if self.pacer is not None and self.pacer.wait(t_next // self.tc_ns):
             self.host.pacing_overruns += 1
         self.publish_state(t_next)

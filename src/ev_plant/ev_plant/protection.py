@@ -48,7 +48,6 @@ from ev_plant.layout import (
     VP_PROT_ON,
     VP_PROT_OT,
     VP_PROT_OV,
-    VP_PROT_STOP,
     VP_PROT_SUB,
 )
 from ev_plant.motor import currents
@@ -64,7 +63,6 @@ def pack_protection(prot: ProtectionParams, h_s: float, motors: tuple[MotorParam
     p[VP_PROT_OC] = prot.overcurrent_a
     p[VP_PROT_OV] = prot.dc_overvoltage_v
     p[VP_PROT_OT] = prot.junction_limit_degc
-    p[VP_PROT_STOP] = 1.0 if prot.on_trip == 'stop' else 0.0
     p[VP_PROT_SUB] = prot.substeps_when_tripped
     sigma_ls = min(m.l_s_h - m.l_m_h ** 2 / m.l_r_h for m in motors)
     p[VP_PROT_BAND] = h_s / prot.substeps_when_tripped / sigma_ls

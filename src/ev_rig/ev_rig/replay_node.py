@@ -82,14 +82,6 @@ class ReplayNode(Node):
         #: answers the final clock only if the graph did)
         self.answered: set[int] = set()
         if self.await_topic:
-            if self.await_topic in bag.messages:
-                self.answered = {t for t, _d in bag.messages[self.await_topic]}
-            else:
-                self.answered = {t for t, _m in self.steps}
-                final = self.steps[-1] if self.steps else None
-                if final and {topic for topic, _d in final[1]} == {CLOCK_TOPIC}:
-                    self.answered.discard(final[0])
-        if self.await_topic:
             if self.await_topic not in TOPIC_BY_NAME:
                 raise ConfigError(f'node replay: parameter await_topic: {self.await_topic!r} is '
                                   f'not a topic of the rig; its topics: '
@@ -97,6 +89,13 @@ class ReplayNode(Node):
             self.create_subscription(message_class(TOPIC_BY_NAME[self.await_topic].type),
                                      self.await_topic,
                                      lambda d: self._seen.add(stamp_ns(d)), LOOP_QOS, raw=True)
+            if self.await_topic in bag.messages:
+                self.answered = {t for t, _d in bag.messages[self.await_topic]}
+            else:
+                self.answered = {t for t, _m in self.steps}
+                final = self.steps[-1] if self.steps else None
+                if final and {topic for topic, _d in final[1]} == {CLOCK_TOPIC}:
+                    self.answered.discard(final[0])
 
 
 def spin(node: ReplayNode) -> None:

@@ -109,6 +109,13 @@ def blocks_of(text: str) -> dict[str, str]:
     return dict(found)
 
 
+def _with_block(text: str, name: str, body: str) -> str:
+    """``text`` with block ``name``'s contents (between its markers) replaced by ``body``."""
+    begin, end = markers(name)
+    return re.sub(re.escape(begin) + r'\n.*?' + re.escape(end),
+                  lambda _m: f'{begin}\n{body}{end}', text, count=1, flags=re.S)
+
+
 def publish(name: str, kind: str, data, command: str, results_dir: Path = RESULTS_DIR,
             title: str | None = None) -> Path:
     """Write block ``name`` of kind ``kind`` with the figures ``data`` (JSON) into its page
@@ -123,14 +130,12 @@ def publish(name: str, kind: str, data, command: str, results_dir: Path = RESULT
              'date': datetime.date.today().isoformat(), 'version': __version__, 'kind': kind,
              'data': json.loads(json.dumps(data, default=float))}
     entries[name] = entry
-    body = block_text(entry)
-    begin, end = markers(name)
     text = page.read_text() if page.exists() else f'# {title or doc}\n'
     if name in blocks_of(text):
-        text = re.sub(re.escape(begin) + r'\n.*?' + re.escape(end),
-                      lambda _m: f'{begin}\n{body}{end}', text, count=1, flags=re.S)
+        text = _with_block(text, name, block_text(entry))
     else:
-        text = text.rstrip('\n') + f'\n\n{begin}\n{body}{end}\n'
+        begin, end = markers(name)
+        text = text.rstrip('\n') + f'\n\n{begin}\n{block_text(entry)}{end}\n'
     # keys in their order: a table may lay its columns out by a mapping's order
     store.write_text(json.dumps(entries, indent=1) + '\n')
     page.write_text(text)
@@ -176,10 +181,7 @@ def redraw(results_dir: Path = RESULTS_DIR) -> list[str]:
         for name, entry in json.loads(store.read_text()).items():
             body = block_text(entry)
             if name in blocks and blocks[name] != body:
-                begin, end = markers(name)
-                text = re.sub(re.escape(begin) + r'\n.*?' + re.escape(end),
-                              lambda _m, body=body: f'{begin}\n{body}{end}', text, count=1,
-                              flags=re.S)
+                text = _with_block(text, name, body)
                 changed.append(name)
         page.write_text(text)
     return changed
