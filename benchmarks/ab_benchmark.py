@@ -10,7 +10,7 @@ torque controller ``--torque-controller`` (default DTC):
 
 - the plant kernel alone (``Plant.advance``, a control tick per call), in both mechanics
   modes, us per tick;
-- the composed runner (``ev_rig.runner.run``, recorded to MCAP) in vehicle mode, real-time
+- the composed runner (``ev_rig.compose.runner.run``, recorded to MCAP) in vehicle mode, real-time
   factor.
 
 Prints each round's figures and the median of the paired ratios (working tree / base; above 1:
@@ -55,8 +55,8 @@ def child(seconds: float, torque: str, plant_overlay: str = '',
     from ev_common.config import config_dir
     from ev_controllers.inverter_controller import make_law
     from ev_plant.plant import Plant, RoadInput
-    from ev_rig.runner import run
-    from ev_rig.scenario import Scenario, resolve
+    from ev_rig.compose.runner import run
+    from ev_rig.compose.scenario import Scenario, resolve
 
     out = {}
     config = config_dir()

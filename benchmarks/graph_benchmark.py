@@ -30,7 +30,7 @@ from pathlib import Path
 
 def graph_run(seconds: float, tmp: Path, tag: str, **kw) -> tuple[int, float, dict, float]:
     """(ticks, stepping wall s, node stats, whole-run wall s) of one graph run."""
-    from ev_rig.graph import node_stats, run_graph, stepping_time
+    from ev_rig.graph.launcher import node_stats, run_graph, stepping_time
     logs = tmp / f'{tag}_logs'
     t0 = time.monotonic()
     codes = run_graph('paper_route', None, seconds, tmp / f'{tag}.mcap', logs, **kw)
@@ -52,8 +52,8 @@ def main() -> None:
     ap.add_argument('--publish', metavar='DOC/BLOCK',
                     help='also write the figures into docs/results (ev_rig.results)')
     args = ap.parse_args()
-    from ev_rig.runner import run
-    from ev_rig.scenario import Scenario, resolve
+    from ev_rig.compose.runner import run
+    from ev_rig.compose.scenario import Scenario, resolve
 
     with tempfile.TemporaryDirectory() as tmp_s:
         tmp = Path(tmp_s)
@@ -87,7 +87,7 @@ def main() -> None:
     print(f'  {"node":28s} {"CPU us":>8s} {"published":>10s} {"taken":>8s} {"peak MB":>8s}')
     totals = [0.0, 0.0, 0.0]
     node_rows = []
-    from ev_rig.graph import NODE_LOGS
+    from ev_rig.graph.launcher import NODE_LOGS
     for name in NODE_LOGS:
         longs = [r[2][name] for r in long_runs if name in r[2]]
         if not longs or name not in short[2]:

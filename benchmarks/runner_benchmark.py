@@ -4,7 +4,7 @@ each torque controller (DTC, DTFC, DTNC with the PI speed loop) in motor_only, w
 against conventional DTC (the fuzzy and neural laws should stay within 2x).
 
 Each mode runs in a fresh process: the kernel is compiled first (timed separately), then the
-route runs 3 times with a vehicle period per compiled call (ev_rig.tick, the default) and 3
+route runs 3 times with a vehicle period per compiled call (ev_rig.compose.tick, the default) and 3
 times with a tick per call (what a paced run or a live view does), interleaved; the table gives
 the median, min and max real-time factor of each (this shared 2-core machine varies by ~20 %
 run to run), the cost per tick, and for comparison the kernel alone (the same two DTC laws, no
@@ -29,8 +29,8 @@ from pathlib import Path
 def child(mode: str, seconds: float, torque: str = 'dtc') -> dict:
     from ev_controllers.inverter_controller import make_law
     from ev_plant.plant import Plant, RoadInput
-    from ev_rig.runner import run
-    from ev_rig.scenario import Scenario, resolve
+    from ev_rig.compose.runner import run
+    from ev_rig.compose.scenario import Scenario, resolve
 
     r = resolve(Scenario(mechanics=mode, duration_s=seconds, torque_controller=torque,
                          speed_controller='pi'))

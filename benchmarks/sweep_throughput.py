@@ -27,7 +27,7 @@ def main() -> None:
                     help='serial and cluster timings, interleaved (this machine varies by '
                          '~10 %% from one to the next): the median speed-up is reported')
     args = ap.parse_args()
-    from ev_rig.sweep import load_sweep, prewarm, run_one, start_client
+    from ev_rig.studies.sweep import load_sweep, prewarm, run_one, start_client
     pairs = list(itertools.product(('dtc', 'dtfc', 'dtnc'), ('pi', 'fl', 'ann')))[:args.runs]
     with tempfile.TemporaryDirectory() as d:
         f = Path(d) / 'bench.yaml'

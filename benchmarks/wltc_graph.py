@@ -28,9 +28,9 @@ def main() -> int:
     args = ap.parse_args()
     from ev_common.bag import read_metadata, recording_problems, topic_digests
     from ev_common.topics import TOPICS
-    from ev_rig.graph import NODE_LOGS, node_stats, run_graph, stepping_time
-    from ev_rig.runner import run
-    from ev_rig.scenario import Scenario, resolve
+    from ev_rig.compose.runner import run
+    from ev_rig.compose.scenario import Scenario, resolve
+    from ev_rig.graph.launcher import NODE_LOGS, node_stats, run_graph, stepping_time
 
     args.out.mkdir(parents=True, exist_ok=True)
     graph_bag, logs = args.out / 'graph.mcap', args.out / 'graph.logs'

@@ -81,7 +81,7 @@ def main() -> None:
             p.unlink()
         graph = None
         if not args.skip_graph:
-            from ev_rig.graph import run_graph, stepping_time
+            from ev_rig.graph.launcher import run_graph, stepping_time
             codes = run_graph(CYCLE, 'vehicle', args.graph_seconds, tmp / 'g.mcap',
                               tmp / 'logs', recording='ticks')
             graph = stepping_time(codes, tmp / 'logs')

@@ -17,7 +17,7 @@ bash "$here/setup.sh"
 source "$here/env.sh"
 cd "$RIG_ROOT"
 out="${RIG_OUT:-$RIG_ROOT/out}"
-"$RIG_VENV/bin/python" -m ev_rig.warmup
+"$RIG_VENV/bin/python" -m ev_rig.compose.warmup
 echo
 echo "=== SIL: paper route through the ROS graph (motor_only, the paper's mechanics) ==="
 echo "    (under a minute: the graph runs at about real time on a 2-core machine)"

@@ -9,5 +9,5 @@ cd "$RIG_ROOT"
 # Style first: it is cheap and names the file and line.
 "$RIG_VENV/bin/ruff" check src tests benchmarks examples
 # Compile the kernels once, before the workers start, so they share one numba cache.
-"$RIG_VENV/bin/python" -m ev_rig.warmup
+"$RIG_VENV/bin/python" -m ev_rig.compose.warmup
 exec "$RIG_VENV/bin/python" -m pytest -n 2 "$@"

@@ -35,7 +35,7 @@ def test_docker_compose_config_parses_the_file():
 
 
 def test_the_services_are_the_graphs_nodes_and_their_scripts_exist():
-    from ev_rig.graph import NODE_LOGS
+    from ev_rig.graph.launcher import NODE_LOGS
     doc = yaml.safe_load(COMPOSE.read_text())
     services = doc['services']
     assert set(services) == set(NODE_LOGS)

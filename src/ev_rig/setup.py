@@ -19,8 +19,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'recorder_node = ev_rig.recorder_node:main',
-            'replay_node = ev_rig.replay_node:main',
+            'recorder_node = ev_rig.graph.recorder_node:main',
+            'replay_node = ev_rig.graph.replay_node:main',
         ],
         # the `sil` fixture of ev_rig.testing, for users' SIL tests
         'pytest11': ['ev_rig = ev_rig.testing'],

@@ -74,9 +74,9 @@ def compile_everything_and_check() -> dict:
     arrays."""
     import tempfile
 
-    from ev_rig.runner import run
-    from ev_rig.scenario import Scenario, resolve
-    from ev_rig.warmup import warm_up
+    from ev_rig.compose.runner import run
+    from ev_rig.compose.scenario import Scenario, resolve
+    from ev_rig.compose.warmup import warm_up
     warm_up()
     with tempfile.TemporaryDirectory() as tmp:
         for mechanics, torque, speed in (('vehicle', 'dtc', 'pi'), ('motor_only', 'dtfc', 'fl'),
@@ -108,7 +108,7 @@ def test_no_compiled_function_returns_an_array(tmp_path):
                 'ev_controllers.dtc.dtc_estimate', 'ev_controllers.dtfc.dtfc_law'):
         assert hot in out['without_nrt'], hot
     for with_nrt in ('ev_plant.kernel.advance_tick', 'ev_controllers.dtnc.dtnc_law',
-                     'ev_rig.tick.fill_tick_frames'):
+                     'ev_rig.compose.tick.fill_tick_frames'):
         assert with_nrt in out['checked'] and with_nrt not in out['without_nrt'], with_nrt
 
 

@@ -20,8 +20,8 @@ from mcap.reader import make_reader
 
 from ev_common import rosbag2
 from ev_common.topics import ROS_DISTRO, TOPICS
-from ev_rig.runner import run
-from ev_rig.scenario import Scenario, resolve
+from ev_rig.compose.runner import run
+from ev_rig.compose.scenario import Scenario, resolve
 
 #: The keys convert<Rosbag2QoS>::decode reads (each must be there: it indexes them).
 QOS_KEYS = {'history', 'depth', 'reliability', 'durability', 'deadline', 'lifespan',

@@ -12,8 +12,8 @@ from ev_common.salvage import salvage
 
 @pytest.fixture(scope='module')
 def whole_bag(tmp_path_factory):
-    from ev_rig.runner import run
-    from ev_rig.scenario import Scenario, resolve
+    from ev_rig.compose.runner import run
+    from ev_rig.compose.scenario import Scenario, resolve
     d = tmp_path_factory.mktemp('salvage')
     # 2 s: several 4 MB chunks, so that a cut keeps complete ones
     return run(resolve(Scenario(duration_s=2.0)), d / 'whole.mcap', progress=False).bag_path
@@ -44,7 +44,7 @@ def test_a_cut_bag_gives_back_a_prefix_of_every_topic(whole_bag, tmp_path, name)
         total += len(msgs)
     assert total == report.messages
     assert 0 < report.last_time_s < 2.0
-    from ev_rig.analysis import analyze
+    from ev_rig.analysis.metrics import analyze
     m, _d = analyze(report.output, accept_incomplete=True)
     assert 0 < m.duration_s <= report.last_time_s + 1e-9
 

@@ -52,9 +52,9 @@ def test_the_current_limited_torque_is_the_circuits_steady_state(dtc_params, psi
 
 
 def _run(tmp_path, name, overlays, duration_s, plant_overlay=None, torque_controller=None):
-    from ev_rig.analysis import load_run
-    from ev_rig.runner import run
-    from ev_rig.scenario import Scenario, resolve
+    from ev_rig.analysis.metrics import load_run
+    from ev_rig.compose.runner import run
+    from ev_rig.compose.scenario import Scenario, resolve
     c = config_dir()
     ctl = os.pathsep.join([str(c / 'controllers.yaml'), *map(str, overlays)])
     plant = None if plant_overlay is None else os.pathsep.join(
@@ -143,7 +143,7 @@ def test_derating_holds_the_motors_torque_at_the_derated_limit(tmp_path):
 def test_a_limit_above_the_modules_rating_is_a_named_error(tmp_path):
     """The two motors of a side share each leg of one module: 2 x 120 A > the plant's rated
     200 A is refused before anything runs, naming both keys."""
-    from ev_rig.scenario import Scenario, resolve
+    from ev_rig.compose.scenario import Scenario, resolve
     over = tmp_path / 'over.yaml'
     over.write_text('/**/inverter_controller:\n  ros__parameters:\n    dtc:\n'
                     '      current_limit_a: 120.0\n')
@@ -169,9 +169,9 @@ def test_the_junctions_derate_the_torque_limit(tmp_path):
     junctions as /plant/state records them (exact: the junctions change at the ticks'
     starts, the law reads them in its measurement through the tick), below 1 once the start
     has heated them."""
-    from ev_rig.analysis import load_run
-    from ev_rig.runner import run
-    from ev_rig.scenario import Scenario, resolve
+    from ev_rig.analysis.metrics import load_run
+    from ev_rig.compose.runner import run
+    from ev_rig.compose.scenario import Scenario, resolve
     c = config_dir()
     derate = tmp_path / 'derate.yaml'
     derate.write_text('/**/inverter_controller:\n  ros__parameters:\n    dtc:\n'
@@ -192,7 +192,7 @@ def test_the_junctions_derate_the_torque_limit(tmp_path):
 
 
 def test_a_junction_derating_without_coupled_junctions_is_a_named_error(tmp_path):
-    from ev_rig.scenario import Scenario, resolve
+    from ev_rig.compose.scenario import Scenario, resolve
     c = config_dir()
     derate = tmp_path / 'derate.yaml'
     derate.write_text('/**/inverter_controller:\n  ros__parameters:\n    dtc:\n'

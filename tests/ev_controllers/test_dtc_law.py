@@ -291,9 +291,9 @@ def test_the_blended_estimator_holds_the_plants_flux_where_the_voltage_model_dri
     import os
 
     from ev_common.config import config_dir
-    from ev_rig.analysis import analyze
-    from ev_rig.runner import run
-    from ev_rig.scenario import Scenario, resolve
+    from ev_rig.analysis.metrics import analyze
+    from ev_rig.compose.runner import run
+    from ev_rig.compose.scenario import Scenario, resolve
     r_s = load_inverter_controller_params().dtc.r_s_ohm
     err = {}
     for name, cross in (('voltage', 0.0), ('blended', 15.0)):
@@ -315,9 +315,9 @@ def _estimator_error_without_and_with(tmp_path, plant_files, compensation):
     import os
 
     from ev_common.config import config_dir
-    from ev_rig.analysis import analyze
-    from ev_rig.runner import run
-    from ev_rig.scenario import Scenario, resolve
+    from ev_rig.analysis.metrics import analyze
+    from ev_rig.compose.runner import run
+    from ev_rig.compose.scenario import Scenario, resolve
     c = config_dir()
     plant = os.pathsep.join(str(c / f) for f in plant_files)
     err = {}

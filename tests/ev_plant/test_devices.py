@@ -152,7 +152,7 @@ def test_the_bag_records_the_part_and_where_its_curves_are_extrapolated(lossy):
     extrapolations (rig.devices); a run with hand values has no such record."""
     import yaml
 
-    from ev_rig.scenario import Scenario, resolve
+    from ev_rig.compose.scenario import Scenario, resolve
     plant = os.pathsep.join(str(config_dir() / f)
                             for f in ('plant.yaml', 'inverter_losses.plant.yaml'))
     meta = resolve(Scenario(duration_s=0.1, plant_params_file=plant)).metadata()

@@ -115,9 +115,9 @@ def test_energy_balance_closes_with_inverter_losses(lossy, tmp_path):
     step at 4 s) with the lossy inverters: cells = every loss (battery, copper, friction,
     inverter conduction and switching) + work + stored energy, from the bag, within 0.5 % of
     the cells' energy (the issue's bound; observed ~1e-5), and both inverter terms are there."""
-    from ev_rig.analysis import analyze
-    from ev_rig.runner import run
-    from ev_rig.scenario import Scenario, resolve
+    from ev_rig.analysis.metrics import analyze
+    from ev_rig.compose.runner import run
+    from ev_rig.compose.scenario import Scenario, resolve
     r = resolve(Scenario(mechanics='motor_only', duration_s=4.5, plant_params_file=LOSSY))
     m, _d = analyze(run(r, tmp_path / 'l.mcap', progress=False).bag_path)
     e = m.energy

@@ -58,9 +58,9 @@ def test_rated_point_share():
 
 
 def _run(tmp_path, name, **fields):
-    from ev_rig.analysis import analyze
-    from ev_rig.runner import run
-    from ev_rig.scenario import Scenario, resolve
+    from ev_rig.analysis.metrics import analyze
+    from ev_rig.compose.runner import run
+    from ev_rig.compose.scenario import Scenario, resolve
     r = resolve(Scenario(**fields))
     return analyze(run(r, tmp_path / f'{name}.mcap', progress=False).bag_path)
 

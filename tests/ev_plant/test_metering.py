@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from ev_common.switching import VECTOR_SWITCHES
-from ev_rig.analysis import load_run
-from ev_rig.runner import run
-from ev_rig.scenario import Scenario, resolve
+from ev_rig.analysis.metrics import load_run
+from ev_rig.compose.runner import run
+from ev_rig.compose.scenario import Scenario, resolve
 
 
 @pytest.fixture(scope='module')

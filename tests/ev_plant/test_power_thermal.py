@@ -110,10 +110,10 @@ def test_the_analysis_reports_each_legs_junctions(coupled, tmp_path):
     """A coupled run's analysis: six legs with their IGBT and diode peaks above the coolant
     (the start's magnetising current heats them), no hotter than the bag's own junction
     channels say, the heatsink between, and the junction plot."""
-    from ev_rig.analysis import analyze
-    from ev_rig.plots import write_plots
-    from ev_rig.runner import run
-    from ev_rig.scenario import Scenario, resolve
+    from ev_rig.analysis.metrics import analyze
+    from ev_rig.analysis.plots import write_plots
+    from ev_rig.compose.runner import run
+    from ev_rig.compose.scenario import Scenario, resolve
     plant = os.pathsep.join(str(config_dir() / f) for f in FILES)
     r = resolve(Scenario(mechanics='motor_only', duration_s=0.2, plant_params_file=plant))
     m, d = analyze(run(r, tmp_path / 'j.mcap', progress=False).bag_path)

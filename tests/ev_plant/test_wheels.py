@@ -101,7 +101,7 @@ def test_a_smaller_tyre_carries_a_smaller_load_in_motor_only(tmp_path, params):
 def test_the_analysis_reads_the_radii_of_old_and_new_bags():
     """A bag from before per-wheel overrides has no ``wheels`` in its plant metadata: every
     wheel has the vehicle's radius; an override (or a null one, as new bags write) is read."""
-    from ev_rig.analysis import wheel_radii_m
+    from ev_rig.analysis.metrics import wheel_radii_m
     old = {'vehicle': {'wheel_radius_m': 0.32}}
     assert wheel_radii_m(old) == (0.32,) * 4
     new = {'vehicle': {'wheel_radius_m': 0.32},

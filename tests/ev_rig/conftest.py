@@ -1,9 +1,9 @@
 """Runs of the paper route shared by the ev_rig tests (each is run once per session)."""
 import pytest
 
-from ev_rig.analysis import analyze
-from ev_rig.runner import run
-from ev_rig.scenario import Scenario, resolve
+from ev_rig.analysis.metrics import analyze
+from ev_rig.compose.runner import run
+from ev_rig.compose.scenario import Scenario, resolve
 
 
 def _run(tmp_path_factory, name: str, **scenario):

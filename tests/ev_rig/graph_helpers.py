@@ -15,7 +15,7 @@ from ev_common import rosbag2
 from ev_common.bag import read_bag
 
 #: The module each node process runs (its command line), by the launcher's name for it.
-NODE_MODULES = {'plant': 'ev_plant.plant_node', 'recorder': 'ev_rig.recorder_node',
+NODE_MODULES = {'plant': 'ev_plant.plant_node', 'recorder': 'ev_rig.graph.recorder_node',
                 'driver': 'ev_driver.driver_node',
                 'differential': 'ev_controllers.differential_node',
                 'inverter_controller_left': 'ev_controllers.inverter_controller_node',

@@ -29,8 +29,11 @@ ENTRY_POINTS = {
 
 
 def _help(module: str) -> str:
+    """The --help of ``python -m <module>`` (the graph's command is its package's __main__,
+    which calls the launcher's main)."""
     import importlib
-    main = importlib.import_module(module).main
+    main = importlib.import_module('ev_rig.graph.launcher' if module == 'ev_rig.graph'
+                                   else module).main
     out = io.StringIO()
     with contextlib.redirect_stdout(out), pytest.raises(SystemExit):
         main(['--help'])
@@ -68,7 +71,7 @@ def test_the_controller_overlay_is_layered_over_the_files_in_force(tmp_path):
     """--controller-overlay goes over the defaults of the run's mechanics (the vehicle overlay
     included) or over --controller-params; the parameter it sets is the one the run uses."""
     from ev_common.config import config_dir
-    from ev_rig.scenario import Scenario, resolve
+    from ev_rig.compose.scenario import Scenario, resolve
     overlay = tmp_path / 'band.yaml'
     overlay.write_text('/**/inverter_controller:\n  ros__parameters:\n    dtc:\n'
                        '      torque_band_n_m: 2.5\n')
@@ -87,7 +90,7 @@ def test_the_plant_overlay_is_layered_over_a_scenarios_own_files():
     """--plant-overlay goes over the plant files in force: a scenario's own overlay (the hot
     rl motor's rotor resistance) stays, and the overlay's magnetising curve is every motor's."""
     from ev_common.config import config_dir
-    from ev_rig.scenario import Scenario, load_scenario, resolve
+    from ev_rig.compose.scenario import Scenario, load_scenario, resolve
     sat = str(config_dir() / 'saturation.plant.yaml')
     r = resolve(load_scenario('hot_rl_motor').with_plant_overlay(sat))
     assert r.plant.motors[2].r_r_ohm == 0.28665

@@ -1,9 +1,15 @@
-"""The energy and speed-tolerance analysis (ev_rig.energy) against second methods."""
+"""The energy and speed-tolerance analysis (ev_rig.analysis.energy) against second methods."""
 import numpy as np
 import pytest
 
 from ev_driver.profiles import load_profile
-from ev_rig.energy import EnergyBreakdown, energy_between, excursions, gtr15_band, road_load_work
+from ev_rig.analysis.energy import (
+    EnergyBreakdown,
+    energy_between,
+    excursions,
+    gtr15_band,
+    road_load_work,
+)
 
 
 @pytest.fixture(scope='module')
@@ -98,7 +104,7 @@ def test_copper_loss_split_is_the_steady_state_circuits():
     i_q = w_sl L_r Psi / (R_r L_m) and i_rq = -w_sl Psi / R_r, over the periods sampled
     (1e-9 relative: only the frame's rotation rounds)."""
     from ev_plant.params import load_plant_params
-    from ev_rig.energy import copper_loss_split_j
+    from ev_rig.analysis.energy import copper_loss_split_j
     m = load_plant_params().motor
     motor = {k: getattr(m, k) for k in ('r_s_ohm', 'r_r_ohm', 'l_s_h', 'l_r_h', 'l_m_h')}
     psi, w_sl, w_e, ts = 0.9, 4.0, 150.0, 5e-5
@@ -121,9 +127,9 @@ def test_copper_loss_split_sums_to_the_plants_metered_copper_loss(tmp_path):
     two parts over the four motors sum to the copper loss the plant integrates (its RK4 state)
     within 0.2 %: the currents are linear within a period, so the period mean squares from the
     sampled ends are exact but for the last period and the frame's turn within a period."""
-    from ev_rig.analysis import analyze
-    from ev_rig.runner import run
-    from ev_rig.scenario import Scenario, resolve
+    from ev_rig.analysis.metrics import analyze
+    from ev_rig.compose.runner import run
+    from ev_rig.compose.scenario import Scenario, resolve
     r = resolve(Scenario(duration_s=1.0, recording='full'))
     m, d = analyze(run(r, tmp_path / 'run.mcap', progress=False).bag_path)
     split = sum(mm.copper_loss_magnetising_j + mm.copper_loss_torque_j for mm in m.motors)

@@ -1,12 +1,12 @@
 """Fault injection: every fault class the rig must survive, on its real processes.
 
 Each test starts the graph's own node processes (ros2_ws/nodes/*.sh, through the launcher or
-``ev_rig.graph.run_graph``) on this worker's DDS domain, injects one fault (bad input, a node
-killed by a signal, a slow or dead recorder, a NaN, a killed or signalled launcher, two runs at
-once) and asserts what the rig does: the exit codes, the message that names the fault, what is
-on disk (a bag marked complete only when it is, a partial recording said to be one), and that
-nothing of the run outlives it (no process with its RIG_LAUNCHER_PID, no /dev/shm file of its
-nodes). The README's fault table lists which test shows which behaviour. Runs are short (the
+``ev_rig.graph.launcher.run_graph``) on this worker's DDS domain, injects one fault (bad input,
+a node killed by a signal, a slow or dead recorder, a NaN, a killed or signalled launcher, two
+runs at once) and asserts what the rig does: the exit codes, the message that names the fault,
+what is on disk (a bag marked complete only when it is, a partial recording said to be one), and
+that nothing of the run outlives it (no process with its RIG_LAUNCHER_PID, no /dev/shm file of
+its nodes). The README's fault table lists which test shows which behaviour. Runs are short (the
 route's first seconds) so the module stays within a few minutes of CI.
 """
 import os
@@ -22,10 +22,10 @@ import yaml
 
 from ev_common import shm
 from ev_common.bag import read_bag, recording_problems
-from ev_rig.graph import NODES, run_graph
-from ev_rig.recorder_node import completeness
-from ev_rig.runner import run
-from ev_rig.scenario import Scenario, resolve
+from ev_rig.compose.runner import run
+from ev_rig.compose.scenario import Scenario, resolve
+from ev_rig.graph.launcher import NODES, run_graph
+from ev_rig.graph.recorder_node import completeness
 from tests.ev_rig.graph_helpers import (
     assert_graph_bag_is_composed,
     node_pid,
@@ -525,8 +525,8 @@ def test_a_node_that_crashes_in_its_ros_teardown_keeps_the_status_it_gave(tmp_pa
     then crashes (SIGSEGV: seen once after a peer was SIGKILLed), the launcher reports the
     status the node gave and says what happened. A node killed before it gave one (no such
     line) keeps its signal."""
-    from ev_common.ros import EXIT_STATUS_MARK
-    from ev_rig.graph import _status
+    from ev_common.node_process import EXIT_STATUS_MARK
+    from ev_rig.graph.launcher import _status
     (tmp_path / 'recorder.log').write_text(f'fault: recorder: incomplete\nstats: cpu_s=1.0\n'
                                            f'{EXIT_STATUS_MARK}3\n')
     (tmp_path / 'plant.log').write_text('[INFO] [plant]: starting: 100 ticks of 1 ms\n')

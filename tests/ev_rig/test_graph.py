@@ -12,9 +12,9 @@ import pytest
 import yaml
 
 from ev_common.bag import read_bag
-from ev_rig.graph import NODES, run_graph
-from ev_rig.runner import run
-from ev_rig.scenario import Scenario, resolve
+from ev_rig.compose.runner import run
+from ev_rig.compose.scenario import Scenario, resolve
+from ev_rig.graph.launcher import NODES, run_graph
 from tests.ev_rig.graph_helpers import assert_graph_bag_is_composed, per_topic, spinning_node
 
 CONFIG = Path(__file__).resolve().parents[2] / 'ros2_ws' / 'config'
@@ -97,8 +97,8 @@ def test_replayed_bag_drives_the_differential_alone(source, request, tmp_path):
     if source == 'graph':
         graph_bag = request.getfixturevalue('graph_bag')
     else:
-        from ev_rig.runner import run
-        from ev_rig.scenario import Scenario, resolve
+        from ev_rig.compose.runner import run
+        from ev_rig.compose.scenario import Scenario, resolve
         graph_bag = run(resolve(Scenario(duration_s=WINDOW_S)), tmp_path / 'composed.mcap',
                         progress=False).bag_path
 
@@ -247,7 +247,7 @@ def test_completeness_names_a_gap_and_accepts_the_drivers_preview():
     driver's preview one further; a missing command or driver command names its topic and
     first missing stamp, in one problem each (the fault test splits on '; ')."""
     from ev_common.topics import SCHEDULES, TOPICS
-    from ev_rig.recorder_node import completeness
+    from ev_rig.graph.recorder_node import completeness
     ms = 1_000_000
     n_ticks, m = 6, 2
 
@@ -320,7 +320,7 @@ def test_switching_mode_equals_tick_mode_for_each_master_strategy(tmp_path, stra
     and every tick topic equals the composed runner's (tick mode, the plant hosts the law),
     bit for bit. The window is one where the two motors differ (their torques part while the
     fields build up)."""
-    from ev_rig.analysis import load_run
+    from ev_rig.analysis.metrics import load_run
     composed = _switching_equals_composed(tmp_path, 'paper_route', 0.02, plant_params=HOT_RL,
                                           master_strategy=strategy)
     d = load_run(composed)
@@ -349,7 +349,7 @@ def test_switching_mode_equals_tick_mode_with_a_sample_delay(tmp_path):
     composed = _switching_equals_composed(
         tmp_path, 'paper_route', 0.02, controller_params=os.pathsep.join(
             str(CONFIG / f) for f in ('controllers.yaml', 'controllers_sample_delay.yaml')))
-    from ev_rig.analysis import load_run
+    from ev_rig.analysis.metrics import load_run
     assert load_run(composed).metadata['rig.inverter_controller']['dtc'][
         'sample_delay_periods'] == 1
 
@@ -369,7 +369,7 @@ def test_switching_mode_equals_tick_mode_with_the_current_limit_and_derating(tmp
         tmp_path, 'paper_route', 0.04, controller_params=os.pathsep.join(
             [*(str(CONFIG / f) for f in ('controllers.yaml', 'controllers_current_limit.yaml',
                                          'controllers_sample_delay.yaml')), str(derate)]))
-    from ev_rig.analysis import load_run
+    from ev_rig.analysis.metrics import load_run
     law = load_run(composed).law_state['left']
     assert law['current_overrides'][-1] > 0
     assert 0.9 < law['derating_front'][-1] < 1.0
@@ -382,8 +382,8 @@ def test_paced_mode_follows_the_wall_clock_and_reports_overruns(tmp_path):
     overrun count of the last /plant/state (the summary line of the plant's log agrees)."""
     import re
 
-    from ev_rig.analysis import load_run
-    from ev_rig.graph import stepping_time
+    from ev_rig.analysis.metrics import load_run
+    from ev_rig.graph.launcher import stepping_time
     duration = 0.5
     codes = graph('paper_route', None, duration, tmp_path / 'rt.mcap', tmp_path / 'l',
                   real_time=True)
@@ -428,7 +428,7 @@ def test_switching_mode_equals_tick_mode_over_a_step_and_a_turn(tmp_path, torque
     composed = _switching_equals_composed(tmp_path, str(route), 0.25,
                                           controller_params=controllers,
                                           torque_controller=torque)
-    from ev_rig.analysis import load_run
+    from ev_rig.analysis.metrics import load_run
     d = load_run(composed)
     after = d.t_cmd >= 0.1
     # the window holds what it claims: the sides' references part after the turn
@@ -446,7 +446,7 @@ def test_a_wltc_slice_through_the_graph_equals_the_composed_runner(tmp_path):
     answer the final output, inputs stamped t_N)."""
     from ev_common.bag import topic_digests
     from ev_common.topics import TOPICS
-    from ev_rig.graph import NODE_LOGS, node_stats
+    from ev_rig.graph.launcher import NODE_LOGS, node_stats
     duration = 10.0
     codes = graph('wltc_class3b', 'vehicle', duration, tmp_path / 'g.mcap', tmp_path / 'l',
                   recording='windows')

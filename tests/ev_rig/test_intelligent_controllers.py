@@ -15,10 +15,10 @@ from ev_controllers.params import DtncParams, load_inverter_controller_params
 from ev_controllers.speed import ANN_SIZES
 from ev_plant.host import PlantHost
 from ev_plant.plant import PlantError
-from ev_rig.analysis import load_run
-from ev_rig.runner import run
-from ev_rig.scenario import Scenario, resolve
-from ev_rig.train import (
+from ev_rig.analysis.metrics import load_run
+from ev_rig.compose.runner import run
+from ev_rig.compose.scenario import Scenario, resolve
+from ev_rig.studies.train import (
     DTNC_DEFAULTS,
     dtnc_datasets,
     lookup_bound,
@@ -89,7 +89,7 @@ def test_dtnc_agrees_with_dtc_on_held_out_samples_of_each_kind(held_out):
     of run. A memoryless map cannot reproduce DTC's hysteresis (inside a band the choice
     depends on the comparator's memory); what one reaches is measured by a second method, the
     best binned majority-vote table on the same inputs and training samples
-    (ev_rig.train.lookup_bound, 56-68 % here). On each kind the net must reach 90 % of that
+    (ev_rig.studies.train.lookup_bound, 56-68 % here). On each kind the net must reach 90 % of that
     bound (measured 94-107 %), and 55 % over all (measured 63 %). Where the two torque inputs
     differ beyond the band (motors that disagree) it must beat the fixed best guess of those
     samples, DTC's most frequent vector there, by 10 points."""
@@ -133,7 +133,7 @@ def test_the_docs_show_the_shipped_nets_figures():
     shipped file's figures (a retrained net whose page was not updated fails)."""
     from pathlib import Path
 
-    from ev_rig.train import dtnc_report
+    from ev_rig.studies.train import dtnc_report
     page = (Path(__file__).resolve().parents[2] / 'docs' / 'controllers.md').read_text()
     table = [line for line in dtnc_report(dtnc.load_dtnc_net(
         data_file('dtnc_weights.npz')).info).splitlines() if line.startswith('|')]

@@ -114,7 +114,7 @@ def test_a_client_sees_the_rigs_topics_live(tmp_path, entry):
 
 
 def test_the_server_stays_on_loopback_and_a_busy_port_is_named(tmp_path):
-    from ev_rig.live import LiveView
+    from ev_rig.graph.live import LiveView
     view = LiveView(TOPICS, port=0)
     try:
         assert view.host == '127.0.0.1'
@@ -128,7 +128,7 @@ def test_the_server_stays_on_loopback_and_a_busy_port_is_named(tmp_path):
 
 
 def test_the_shipped_layout_is_current_and_names_real_fields():
-    """docs/foxglove/ev_rig.json is what ``python -m ev_rig.live`` writes now, and every
+    """docs/foxglove/ev_rig.json is what ``python -m ev_rig.graph.live`` writes now, and every
     message path in it is a field of a topic of the contract, its index inside the array that
     topic carries (a stale index after a contract change would plot the wrong signal)."""
     import re
@@ -138,7 +138,7 @@ def test_the_shipped_layout_is_current_and_names_real_fields():
     from ev_common.topics import DRIVER_CHANNELS, PLANT_STATE_TOPIC
     from ev_controllers.dtc import PARAM_NAMES, STATE_NAMES
     from ev_controllers.inverter_controller import command_names
-    from ev_rig.live import layout
+    from ev_rig.graph.live import layout
     shipped = json.loads((Path(__file__).resolve().parents[2] / 'docs' / 'foxglove'
                           / 'ev_rig.json').read_text())
     assert shipped == json.loads(json.dumps(layout(STATE_NAMES)))

@@ -17,9 +17,9 @@ from ev_common.topics import CONTRACT_VERSION, SWITCHING_MODE_TOPICS, TOPICS
 from ev_driver.profiles import DATA_DIR
 from ev_plant.host import PlantHost
 from ev_plant.plant import PlantError
-from ev_rig.analysis import analyze
-from ev_rig.runner import run
-from ev_rig.scenario import Scenario, resolve
+from ev_rig.analysis.metrics import analyze
+from ev_rig.compose.runner import run
+from ev_rig.compose.scenario import Scenario, resolve
 
 CONFIG = Path(__file__).resolve().parents[2] / 'ros2_ws' / 'config'
 #: The topics of a tick-mode run (the per-period ones exist only in switching mode).
@@ -313,7 +313,7 @@ def test_a_bag_of_another_contract_is_named(tmp_path):
     """A bag whose rig.contract is not this rig's (or missing: contract v1 wrote none) is
     refused by the analysis with the version named, not misread."""
     from ev_common.bag import BagError, BagWriter, read_metadata
-    from ev_rig.analysis import load_run
+    from ev_rig.analysis.metrics import load_run
     good = run(resolve(Scenario(duration_s=0.02)), tmp_path / 'v2.mcap',
                progress=False).bag_path
     assert load_run(good).t_cmd.size == 20
@@ -347,7 +347,7 @@ def test_a_cycles_ramp_gives_the_loops_its_per_tick_references(tmp_path):
 
     from ev_driver.profiles import load_profile
     from ev_plant.params import default_plant_params_file
-    from ev_rig.analysis import load_run
+    from ev_rig.analysis.metrics import load_run
     per_tick = os.pathsep.join([str(default_plant_params_file()), str(
         default_plant_params_file().with_name('reference_per_tick.plant.yaml'))])
     refs = {}
@@ -394,7 +394,7 @@ def test_a_trip_that_stops_the_run_is_a_result(tmp_path):
 
 def test_the_graph_refuses_a_trip_that_stops_the_run(tmp_path, capsys):
     """on_trip: stop is the composed runner's; the graph names it before any node starts."""
-    from ev_rig.graph import main as graph_main
+    from ev_rig.graph.launcher import main as graph_main
     stop = tmp_path / 'stop.plant.yaml'
     stop.write_text('plant:\n  ros__parameters:\n    protection:\n      on_trip: stop\n')
     assert graph_main(['--duration', '0.01', '--plant-overlay', str(stop),

@@ -1,9 +1,9 @@
-"""The recorder's completeness bookkeeping (ev_rig.recorder_node.StampTrack): the same verdicts
-as a check on the full list of stamps, in memory that does not grow with the run."""
+"""The recorder's completeness bookkeeping (ev_rig.graph.recorder_node.StampTrack): the same
+verdicts as a check on the full list of stamps, in memory that does not grow with the run."""
 import random
 import tracemalloc
 
-from ev_rig.recorder_node import StampTrack
+from ev_rig.graph.recorder_node import StampTrack
 
 MS = 1_000_000
 

@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 from ev_common.config import ConfigError
-from ev_rig.sweep import load_sweep, main, resolve_run, run_key, run_sweep, write_table
+from ev_rig.studies.sweep import load_sweep, main, resolve_run, run_key, run_sweep, write_table
 
 BASE = {'route': 'paper_route', 'mechanics': 'motor_only', 'duration_s': 0.02}
 
@@ -165,28 +165,32 @@ SWEEPS = Path(__file__).resolve().parents[2] / 'ros2_ws' / 'config' / 'sweeps'
 
 
 def test_the_shipped_study_sweeps_are_what_the_study_commands_run():
-    """ros2_ws/config/sweeps/{compare,wltp}.yaml are the sweeps python -m ev_rig.compare and
-    python -m ev_rig.wltp build with their defaults, and each resolves (every run checked)."""
-    from ev_controllers.params import SPEED_CONTROLLERS, TORQUE_CONTROLLERS
-    from ev_rig import compare, wltp
+    """ros2_ws/config/sweeps/{compare,wltp,vmsc}.yaml are the sweeps python -m ev_rig.compare,
+    python -m ev_rig.wltp and python -m ev_rig.vmsc build with their defaults, and each
+    resolves (every run checked)."""
+    from ev_controllers.params import MASTER_STRATEGIES, SPEED_CONTROLLERS, TORQUE_CONTROLLERS
+    from ev_rig.studies import compare, vmsc, wltp
     built = {'compare': compare.sweep_document(TORQUE_CONTROLLERS, SPEED_CONTROLLERS),
-             'wltp': wltp.sweep_document('wltc_class3b', wltp.DEFAULT_COMBOS)}
+             'wltp': wltp.sweep_document('wltc_class3b', wltp.DEFAULT_COMBOS),
+             'vmsc': vmsc.sweep_document([name for name, _side in vmsc.SCENARIOS.values()],
+                                         list(MASTER_STRATEGIES))}
+    runs = {'compare': 9, 'wltp': 6, 'vmsc': 3 * len(MASTER_STRATEGIES)}
     for name, doc in built.items():
         shipped = yaml.safe_load((SWEEPS / f'{name}.yaml').read_text())
         assert shipped == json.loads(json.dumps(doc)), name      # tuples as YAML lists
         sweep = load_sweep(SWEEPS / f'{name}.yaml')
-        assert sweep.report == name and len(sweep.runs) == (9 if name == 'compare' else 6)
+        assert sweep.report == name and len(sweep.runs) == runs[name]
 
 
 def test_the_comparison_as_a_sweep_gives_the_table_of_its_runs(tmp_path, capsys):
     """python -m ev_rig.compare (now a sweep on Dask) on a short scenario: its table.md is the
-    table of the cells computed directly from the same scenarios (ev_rig.runner, then the
+    table of the cells computed directly from the same scenarios (ev_rig.compose.runner, then the
     analysis and compare.cell_of in this process), and a rerun skips both runs."""
-    from ev_rig.analysis import analyze
-    from ev_rig.compare import Cell, cell_of, table
-    from ev_rig.compare import main as compare_main
-    from ev_rig.runner import run
-    from ev_rig.scenario import Scenario, resolve
+    from ev_rig.analysis.metrics import analyze
+    from ev_rig.compose.runner import run
+    from ev_rig.compose.scenario import Scenario, resolve
+    from ev_rig.studies.compare import Cell, cell_of, table
+    from ev_rig.studies.compare import main as compare_main
     scenario = tmp_path / 'short.yaml'
     scenario.write_text(yaml.safe_dump({'route': 'paper_route', 'mechanics': 'motor_only',
                                         'duration_s': 0.05, 'recording': 'full'}))
@@ -216,11 +220,11 @@ def test_the_wltp_study_pairs_each_cycle_run_with_its_paper_route_run(tmp_path, 
     """python -m ev_rig.wltp --duration (a slice of the cycle), serial: one row per
     combination, each with the cycle run's metrics and its own combination's paper-route
     energy, equal to summary_row of the metrics the analysis gives for the same scenarios."""
-    from ev_rig.analysis import analyze
-    from ev_rig.runner import run
-    from ev_rig.scenario import Scenario, resolve
-    from ev_rig.wltp import main as wltp_main
-    from ev_rig.wltp import summary_row
+    from ev_rig.analysis.metrics import analyze
+    from ev_rig.compose.runner import run
+    from ev_rig.compose.scenario import Scenario, resolve
+    from ev_rig.studies.wltp import main as wltp_main
+    from ev_rig.studies.wltp import summary_row
     out = tmp_path / 'wltp'
     assert wltp_main(['--controller-pairs', 'dtc:pi,dtfc:fl', '--duration', '0.5', '--out',
                       str(out), '--serial', '--no-plots']) == 0
@@ -247,7 +251,7 @@ def test_the_worker_settings_file_is_what_dask_reads_from_its_config_folder():
     """Workers started by hand read the same file through DASK_CONFIG (the README's
     command): Dask's own parser of the folder gives the settings the local cluster sets."""
     from ev_common.config import config_dir
-    from ev_rig.sweep import worker_config
+    from ev_rig.studies.sweep import worker_config
     code = ('import json, dask, distributed; '
             'print(json.dumps([dask.config.get("distributed.worker.profile.enabled"), '
             'dask.config.get("distributed.nanny.pre-spawn-environ")]))')
@@ -272,7 +276,7 @@ def test_the_local_cluster_listens_on_loopback_only_and_serves_no_dashboard():
 
     import psutil
 
-    from ev_rig.sweep import start_client
+    from ev_rig.studies.sweep import start_client
     client, cluster = start_client(2, None)
     try:
         me = psutil.Process()

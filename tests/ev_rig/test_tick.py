@@ -1,4 +1,4 @@
-"""The composed tick (ev_rig.tick), its three ways of being called against each other: a
+"""The composed tick (ev_rig.compose.tick), its three ways of being called against each other: a
 vehicle period per call, a tick per call (a paced or watched run) and a tick per call with the
 controllers in Python before it (a plug-in's loop without a compiled form) write the same
 bag, byte for byte, for every torque and speed controller in both mechanics, the friction
@@ -24,9 +24,9 @@ from ev_controllers.params import SPEED_CONTROLLERS
 from ev_plant.host import PlantHost
 from ev_plant.layout import VX
 from ev_plant.plant import PlantError
-from ev_rig.runner import _raise_stop, run
-from ev_rig.scenario import Scenario, resolve
-from ev_rig.tick import (
+from ev_rig.compose.runner import _raise_stop, run
+from ev_rig.compose.scenario import Scenario, resolve
+from ev_rig.compose.tick import (
     PLANT_NOT_FINITE,
     SPEED_ERROR,
     TICK_FRAME_SOURCES,
@@ -109,7 +109,7 @@ def test_the_three_ways_of_calling_the_tick_write_one_bag(tmp_path, monkeypatch,
 
 
 def test_the_compiled_tick_frames_are_the_packers_bytes():
-    """ev_rig.tick.TickFrames (compiled) writes what the runner's generated struct packer
+    """ev_rig.compose.tick.TickFrames (compiled) writes what the runner's generated struct packer
     writes for the same tick: sequence numbers, times, stamps across a second boundary, and
     float64 values of every kind (negative, subnormal, inf, nan)."""
     lay_cmd = messages.command_encoder('dtc', ('a', 'b', 'c', 'd')).layout

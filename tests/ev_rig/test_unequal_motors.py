@@ -10,9 +10,9 @@ from ev_common.switching import VECTOR_SWITCHES
 from ev_controllers.dtc import NO_MASTER
 from ev_controllers.params import MASTER_STRATEGIES
 from ev_plant.params import default_plant_params_file
-from ev_rig.analysis import load_run
-from ev_rig.runner import run
-from ev_rig.scenario import Scenario, load_scenario, resolve, scenarios_dir
+from ev_rig.analysis.metrics import load_run
+from ev_rig.compose.runner import run
+from ev_rig.compose.scenario import Scenario, load_scenario, resolve, scenarios_dir
 
 HOT_RL = f'{default_plant_params_file()}{os.pathsep}{scenarios_dir() / "hot_rl_motor.plant.yaml"}'
 STEADY_ROUTE = '''name: steady_grade
@@ -189,7 +189,7 @@ def test_scenario_file_errors_are_named(tmp_path):
 
 
 def test_run_takes_a_scenario_file(tmp_path, capsys):
-    from ev_rig.run import main
+    from ev_rig.compose.run import main
     assert main(['--scenario', 'hot_rl_motor', '--master-strategy', 'mean', '--duration',
                  '0.05', '--out', str(tmp_path), '--quiet']) == 0
     bag = tmp_path / 'hot_rl_motor_dtc_pi_mean.mcap'
@@ -207,7 +207,7 @@ def test_torque_conflicts_arise_only_with_different_motors(tmp_path):
     the same reference, and equal motors on one vector make bit-identical torques), and
     present with the hot rl motor, on the left inverter only; the share is the laws' own count
     over the periods run."""
-    from ev_rig.compare import conflict_share
+    from ev_rig.studies.compare import conflict_share
     runs = {}
     for name, plant in (('equal', None), ('hot', HOT_RL)):
         r = resolve(Scenario(mechanics='motor_only', duration_s=1.0, plant_params_file=plant))
@@ -230,7 +230,7 @@ def test_breakdown_slip_is_the_torque_maximum_of_constant_stator_flux(params):
     |psi_s| held (solve for the currents at a unit flux): the slip at the maximum agrees to the
     grid's resolution (0.01 %), the torque there to 1e-8 (the curve is flat at its top, so
     the grid's error enters squared)."""
-    from ev_rig.vmsc import breakdown_slip_frequency, breakdown_torque_n_m
+    from ev_rig.studies.vmsc import breakdown_slip_frequency, breakdown_torque_n_m
     m = params.motor
 
     def torque(w_sl):
@@ -255,9 +255,11 @@ def test_the_study_writes_one_record_per_run(tmp_path, capsys):
     vmsc.json with the issue's fields, the master changes as the law counted them, and the
     table. (The hot motor's slip stays well short of breakdown on the paper route: no
     pull-out.)"""
+    import dataclasses
     import json
 
-    from ev_rig.vmsc import main
+    from ev_rig.analysis.metrics import analyze
+    from ev_rig.studies.vmsc import main, run_figures
     assert main(['--scenarios', 'a', '--master-strategy', 'vmsc,mean', '--out', str(tmp_path),
                  '--no-plots', '--workers', '1']) == 0
     records = json.loads((tmp_path / 'vmsc.json').read_text())
@@ -267,6 +269,9 @@ def test_the_study_writes_one_record_per_run(tmp_path, capsys):
         assert set(r) >= {'scenario', 'strategy', 'master_changes', 'wheels', 'energy_net_wh'}
         d = load_run(r['bag'])
         assert r['master_changes']['left'] == d.law_state['left']['master_changes'][-1]
+        # the worker's figures are those of the kept bag analysed again here
+        again = dataclasses.asdict(run_figures(*analyze(r['bag'])))
+        assert json.dumps(again, sort_keys=True, default=float) == json.dumps(r, sort_keys=True)
         assert not any(w['pulled_out'] or w['flux_collapsed'] for w in r['wheels'])
     assert records[0]['master_changes']['left'] > 100 and records[1]['master_changes'] == {
         'left': 0, 'right': 0}

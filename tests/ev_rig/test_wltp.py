@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 import yaml
 
-from ev_rig.analysis import analyze
-from ev_rig.runner import run
-from ev_rig.scenario import Scenario, resolve
+from ev_rig.analysis.metrics import analyze
+from ev_rig.compose.runner import run
+from ev_rig.compose.scenario import Scenario, resolve
 
 CONFIG = Path(__file__).resolve().parents[2] / 'ros2_ws' / 'config'
 SLICE_S = 90.0
@@ -48,7 +48,7 @@ def test_energy_balance_from_the_bag_closes(wltc_slice):
 
 def test_tractive_work_matches_the_closed_form_road_load(wltc_slice):
     """Simulated road load + grade + body kinetic energy against the trace's closed-form
-    road-load integral (ev_rig.energy.road_load_work), within 1 % (the issue's bound): the
+    road-load integral (ev_rig.analysis.energy.road_load_work), within 1 % (the issue's bound): the
     difference is what the car did not follow of the trace (within the tolerance band) and
     the rolling resistance's smooth start below 0.15 m/s."""
     m, _d = wltc_slice

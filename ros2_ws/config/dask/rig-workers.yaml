@@ -1,5 +1,5 @@
 # Dask settings for the workers that run the rig's sweeps. The local cluster of
-# `python -m ev_rig.sweep` applies them (ev_rig.sweep.worker_config); for workers you start
+# `python -m ev_rig.sweep` applies them (ev_rig.studies.sweep.worker_config); for workers you start
 # yourself, point Dask at this folder: DASK_CONFIG=ros2_ws/config/dask dask worker ...
 distributed:
   worker:

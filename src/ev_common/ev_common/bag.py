@@ -199,7 +199,7 @@ class BagWriter:
         # by channel id (the lean writer counts channels from 0, the mcap package from 1)
         self._sequence = dict.fromkeys(self._channels.values(), 0)
         self._add = self._writer.add_message
-        #: a live view (ev_rig.live.LiveView) that also gets every message written, or None
+        #: a live view (ev_rig.graph.live.LiveView) that also gets every message written, or None
         self.tap = None
         self.topic_of = {cid: name for name, cid in self._channels.items()}
         for name, data in (metadata or {}).items():

@@ -207,7 +207,7 @@ class BlockPacker:
         #: per variable group: its fields as (name, first column, columns)
         self._groups: list[list[tuple[str, int, int]]] = []
         #: per variable group: its pieces as (offset in the frame, struct code, values), for
-        #: compiled writers of the same frames (ev_rig.tick.TickFrames)
+        #: compiled writers of the same frames (ev_rig.compose.tick.TickFrames)
         self.pieces: list[list[tuple[int, str, int]]] = []
         consts: list[tuple[int, bytes]] = []
         offset = 0

@@ -26,6 +26,14 @@ from rclpy.qos import (
 
 from ev_common import shm
 from ev_common.config import ConfigError, check_sections, from_mapping
+from ev_common.node_process import (
+    EXIT_CONFIG,
+    EXIT_FAULT,
+    EXIT_OK,
+    EXIT_STATUS_MARK,
+    EXIT_STOPPED,
+    RUN_END_PARAM,
+)
 from ev_common.topics import PUBLISHER_QOS
 
 #: Inside the lockstep loop at most two messages per topic are in flight (the driver previews
@@ -49,14 +57,6 @@ RECORD_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
 
 #: Parameters every rclpy node declares itself (not part of a rig parameter set).
 _ROS_BUILTIN_PARAMS = ('use_sim_time', 'start_type_description_service')
-#: Exit codes of a node process. EXIT_STOPPED: stopped by a signal before the run's end (a
-#: node that knows the run's end: the plant, and a launched graph's other nodes).
-EXIT_OK, EXIT_CONFIG, EXIT_FAULT, EXIT_STOPPED = 0, 2, 3, 4
-#: The line a node writes to its log (stderr) with its exit status once its work is done,
-#: before it tears ROS down: what the launcher reports if the teardown crashes.
-EXIT_STATUS_MARK = 'exit status: '
-#: The parameter through which the launcher tells a node when the run ends.
-RUN_END_PARAM = 'run_end_s'
 
 
 def message_class(type_name: str) -> type:

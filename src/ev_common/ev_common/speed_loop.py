@@ -1,5 +1,5 @@
 """The compiled form of a speed controller: how the composed runner runs a speed loop inside
-its compiled tick (ev_rig.tick), as the plant kernel runs a switching law.
+its compiled tick (ev_rig.compose.tick), as the plant kernel runs a switching law.
 
 A speed controller object (what a :class:`~ev_common.plugins.SpeedControllerPlugin` makes) has
 ``step(omega_ref_rad_per_s, omega_rad_per_s) -> torque reference (N m)`` in Python, which the

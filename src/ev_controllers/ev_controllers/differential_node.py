@@ -17,9 +17,9 @@ from trajectory_msgs.msg import JointTrajectory
 from ev_common import messages
 from ev_common.cdr import decode_joint_state
 from ev_common.config import CONTROLLER_FILE_NODES
+from ev_common.node_process import RUN_END_PARAM
 from ev_common.ros import (
     LOOP_QOS,
-    RUN_END_PARAM,
     NodeFault,
     RunEnd,
     declare,

@@ -23,9 +23,9 @@ from trajectory_msgs.msg import JointTrajectory
 from ev_common import messages
 from ev_common.cdr import JointStateDecoder, decode_joint_trajectory
 from ev_common.config import CONTROLLER_FILE_NODES, ConfigError
+from ev_common.node_process import RUN_END_PARAM
 from ev_common.ros import (
     LOOP_QOS,
-    RUN_END_PARAM,
     RunEnd,
     declare,
     load_node_params,

@@ -222,8 +222,8 @@ class InverterLossParams:
     i < 0 (ev_plant.inverter.blanked_inverter). It is no loss term: ``lossless`` ignores it.
 
     ``rated_current_a``: the module's nominal collector current I_C,nom (A), the bound the
-    controllers' current limit is checked against (ev_rig.scenario.resolve): the two motors of
-    a side share each leg, so their two limits together stay within it.
+    controllers' current limit is checked against (ev_rig.compose.scenario.resolve): the two
+    motors of a side share each leg, so their two limits together stay within it.
 
     ``part``: a datasheet part of the device data (ev_plant.devices, e.g.
     ``Infineon_FF200R12KE3``) instead of the hand values: the drops are its output

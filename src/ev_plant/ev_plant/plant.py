@@ -254,7 +254,7 @@ class Plant:
     def arrays(self, road: RoadInput) -> KernelArrays:
         """The arrays the kernel works on, the plant's own (not copies), with the road array
         set for ``road`` and the present brake torques: what a compiled host of the plant
-        (ev_rig.tick) passes to :func:`ev_plant.kernel.advance_tick`."""
+        (ev_rig.compose.tick) passes to :func:`ev_plant.kernel.advance_tick`."""
         return KernelArrays(self.state, self.switch_state, self._mp, self._vp, self._soc_bp,
                             self._ocv, self._road_array(road), self.brake_torque_n_m)
 

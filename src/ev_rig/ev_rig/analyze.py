@@ -1,63 +1,10 @@
-"""Command line of the analysis: ``python -m ev_rig.analyze BAG [--no-plots]
-[--accept-incomplete] [--salvage]``.
+"""``python -m ev_rig.analyze``: a recorded bag's metrics, report and plots.
 
-Prints the metrics summary of a recorded run, writes ``<bag>.metrics.json`` and PNG plots
-``<bag stem>_*.png`` next to the bag. Everything is computed from the bag. ``--salvage`` first
-recovers every complete record of a damaged or ``.partial`` bag into ``<stem>.salvaged.mcap``
-(ev_common.salvage), says how much and up to which time, and analyses that.
+The command of ev_rig.analysis.report.
 """
-from __future__ import annotations
-
-import argparse
 import sys
 
-from ev_common.bag import BagError
-from ev_rig.analysis import analyze_and_report
-
-
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog='python -m ev_rig.analyze', description=__doc__)
-    ap.add_argument('bag', help='an MCAP bag recorded by the rig')
-    ap.add_argument('--no-plots', action='store_true')
-    ap.add_argument('--accept-incomplete', action='store_true',
-                    help='analyse a bag whose recording is marked incomplete (a failed run), '
-                         'saying what is missing')
-    ap.add_argument('--salvage', action='store_true',
-                    help='recover what a crash or a cut copy left (a truncated or .partial '
-                         'bag) into <stem>.salvaged.mcap and analyse it')
-    ap.add_argument('--publish', metavar='DOC[/BLOCK]',
-                    help='also write the run\'s headline table into docs/results/DOC.md '
-                         '(ev_rig.results)')
-    args = ap.parse_args(argv)
-    try:
-        if args.publish:
-            from ev_rig.results import check_name
-            check_name(args.publish)
-    except ValueError as exc:
-        print(f'error: {exc}', file=sys.stderr)
-        return 2
-    try:
-        bag, accept = args.bag, args.accept_incomplete
-        if args.salvage:
-            from ev_common.salvage import salvage
-            report = salvage(args.bag)
-            print(report.summary())
-            for topic, (n, last_s) in report.topics.items():
-                print(f'  {topic}: {n} messages, the last at {last_s:.6f} s')
-            bag, accept = report.output, True
-        metrics = analyze_and_report(bag, plots=not args.no_plots, accept_incomplete=accept)
-        if args.publish:
-            import dataclasses
-
-            from ev_rig.results import command_line, publish
-            page = publish(args.publish, 'run', dataclasses.asdict(metrics),
-                           command_line('python -m ev_rig.analyze', argv))
-            print(f'published {args.publish} in {page}')
-    except BagError as exc:
-        print(f'error: {exc}', file=sys.stderr)
-        return 2
-    return 0
-
+from ev_rig.analysis.report import main
 
 if __name__ == '__main__':
     sys.exit(main())

@@ -89,7 +89,7 @@ def add(ap: argparse.ArgumentParser, *names: str, lists: bool = False,
                                    '--controller-params), ":"-separated (e.g. '
                                    'ros2_ws/config/controllers_loss_min_flux.yaml)'),
         'live': ({'nargs': '?', 'const': '', 'metavar': '[HOST:]PORT'},
-                 'stream the run to Foxglove while it goes (ev_rig.live; default '
+                 'stream the run to Foxglove while it goes (ev_rig.graph.live; default '
                  '127.0.0.1:8765); open ws://HOST:PORT in Foxglove'),
     }
     for name in names:

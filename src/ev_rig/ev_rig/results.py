@@ -36,20 +36,17 @@ _NAME = re.compile(r'[a-z0-9_]+(/[a-z0-9_]+)?')
 
 def renderer(kind: str) -> Callable[[object], str]:
     """The function that draws a block of ``kind`` from its figures (the study's own)."""
+    if kind not in KINDS:
+        raise ValueError(f'no kind of published table {kind!r}; kinds: {", ".join(KINDS)}')
     if kind == 'run':
-        from ev_rig.analysis import render
-    elif kind == 'compare':
-        from ev_rig.compare import render
-    elif kind == 'wltp':
-        from ev_rig.wltp import render
-    elif kind == 'vmsc':
-        from ev_rig.vmsc import render
+        from ev_rig.analysis.metrics import render
     elif kind == 'sweep':
-        from ev_rig.sweep import render
+        from ev_rig.studies.sweep import render
     elif kind == 'table':
         render = render_table
     else:
-        raise ValueError(f'no kind of published table {kind!r}; kinds: {", ".join(KINDS)}')
+        from ev_rig.studies.reports import REPORTS
+        render = REPORTS[kind].render
     return render
 
 

@@ -14,7 +14,7 @@ entry point ``pytest11``): ``sil(**fields)`` is ``run_sil`` into the test's own 
         r = sil(through='graph', torque_controller='my_law', duration_s=0.5)
         assert r.exit_codes['plant'] == 0
 
-``fields`` are the scenario's (ev_rig.scenario.Scenario: route, mechanics, duration_s,
+``fields`` are the scenario's (ev_rig.compose.scenario.Scenario: route, mechanics, duration_s,
 torque_controller, speed_controller, master_strategy, plant_params_file, controllers_file,
 recording, sample_windows_s); ``scenario`` starts from a scenario file or a shipped name. A
 graph run that fails raises :class:`SilRunError` with the exit codes and the failed nodes'
@@ -38,8 +38,8 @@ class SilRunError(RuntimeError):
 
 @dataclasses.dataclass(frozen=True)
 class SilRun:
-    """One finished run: its bag, its metrics (ev_rig.analysis.RunMetrics, as the analysis'
-    JSON) and data (ev_rig.analysis.RunData, the arrays the metrics are computed from)."""
+    """One finished run: its bag, its metrics (ev_rig.analysis.data.RunMetrics, as the analysis'
+    JSON) and data (ev_rig.analysis.data.RunData, the arrays the metrics are computed from)."""
 
     bag: Path
     metrics: Any
@@ -52,8 +52,8 @@ class SilRun:
 def run_sil(out_dir: str | Path, *, through: str = 'composed',
             scenario: str | Path | None = None, **fields) -> SilRun:
     """Run one scenario and analyse its bag (``<out_dir>/<through>.mcap``)."""
-    from ev_rig.analysis import analyze
-    from ev_rig.scenario import Scenario, load_scenario, resolve
+    from ev_rig.analysis.metrics import analyze
+    from ev_rig.compose.scenario import Scenario, load_scenario, resolve
     if through not in THROUGH:
         raise ValueError(f'through must be one of {THROUGH}, got {through!r}')
     base = load_scenario(scenario) if scenario is not None else Scenario()
@@ -64,10 +64,10 @@ def run_sil(out_dir: str | Path, *, through: str = 'composed',
     bag = out / f'{through}.mcap'
     codes: dict[str, int] = {}
     if through == 'composed':
-        from ev_rig.runner import run
+        from ev_rig.compose.runner import run
         run(r, bag, progress=False)
     else:
-        from ev_rig.graph import run_graph
+        from ev_rig.graph.launcher import run_graph
         logs = out / f'{through}.logs'
         codes = run_graph(s.route, s.mechanics, r.duration_s, bag, logs, s.plant_params_file,
                           s.controllers_file, torque_controller=s.torque_controller,

@@ -62,8 +62,8 @@ from ev_driver.driver import Driver
 from ev_plant.host import PeriodRecord, PlantHost
 from ev_plant.layout import OMEGA_W, SAMPLE_FIELDS
 from ev_plant.plant import PlantError
-from ev_rig.scenario import ResolvedScenario, sample_blocks
-from ev_rig.tick import (
+from ev_rig.compose.scenario import ResolvedScenario, sample_blocks
+from ev_rig.compose.tick import (
     DONE,
     PLANT_NOT_FINITE,
     SPEED_ERROR,
@@ -170,7 +170,7 @@ def _periods(fast: CompiledTick, r: ResolvedScenario, driver: Driver,
              controllers: dict[str, InverterController], write, frame: TickFrame,
              encoders: tuple, keep_samples: list[bool], prog: Progress, stop_asked: list[int],
              on_tick: Callable[[int], None] | None) -> int:
-    """The run's ticks through the compiled tick (ev_rig.tick): per vehicle period the
+    """The run's ticks through the compiled tick (ev_rig.compose.tick): per vehicle period the
     driver's and the differential's messages, then the period's ticks in one call, or one
     call per tick where each tick is held (``on_tick``), watched (a live view sees each tick
     as it is written) or has a controller in Python; each call's tick frames are written as
@@ -274,7 +274,7 @@ def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
     live view or have a controller in Python), with a complete, readable bag
     (``RunResult.interrupted``); any other error closes the bag too and is re-raised.
     ``on_tick(k)`` is called after each tick (a KeyboardInterrupt it raises stops the run as a
-    signal does). ``live``: an ev_rig.live.LiveView that streams what is recorded while the
+    signal does). ``live``: an ev_rig.graph.live.LiveView that streams what is recorded while the
     run goes.
 
     A tick's three messages are encoded together by one :class:`ev_common.bag.TickFrame`; the

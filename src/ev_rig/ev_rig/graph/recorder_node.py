@@ -46,7 +46,7 @@ from ev_common.topics import (
     TOPICS,
     WHEELS_TOPIC,
 )
-from ev_rig.scenario import Scenario, resolve, sample_blocks
+from ev_rig.compose.scenario import Scenario, resolve, sample_blocks
 
 
 def samples_stamp_ns(data: bytes, ts_s: float) -> int:
@@ -222,7 +222,7 @@ class RecorderNode(Node):
                               'the scenario\'s description (metadata)')
         recording = declare(self, 'recording', 'auto',
                             'which ticks\' /plant/samples to keep: full, windows, ticks, auto '
-                            '(ev_rig.scenario.RECORDING)')
+                            '(ev_rig.compose.scenario.RECORDING)')
         windows = declare(self, 'sample_windows_s', [-1.0],
                           'windows of the windows profile as [start0, end0, start1, ...] (s); '
                           '[-1.0]: the default windows')
@@ -248,9 +248,9 @@ class RecorderNode(Node):
         self.bag = BagWriter(Path(bag), TOPICS, scenario.metadata(), compression=compression,
                              writer='mcap')
         live = declare(self, 'live', '', 'stream what is recorded to Foxglove on [HOST:]PORT '
-                       '(ev_rig.live; empty: no live view)')
+                       '(ev_rig.graph.live; empty: no live view)')
         if live:
-            from ev_rig.live import LiveView, parse_live
+            from ev_rig.graph.live import LiveView, parse_live
             try:
                 self.bag.tap = LiveView(TOPICS, *parse_live(live))
             except (OSError, ValueError) as exc:

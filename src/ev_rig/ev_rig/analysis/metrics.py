@@ -26,8 +26,6 @@ Definitions (docs/analysis.md has the reasoning):
 """
 from __future__ import annotations
 
-import dataclasses
-import json
 import math
 import sys
 from pathlib import Path
@@ -63,7 +61,14 @@ from ev_common.units import KM_PER_H_PER_M_PER_S
 from ev_driver.profiles import SpeedTrace, load_profile
 from ev_plant.layout import SAMPLE_FIELDS
 from ev_plant.protection import trip_events
-from ev_rig.energy import (
+from ev_rig.analysis.data import (
+    JunctionFigures,
+    MotorMetrics,
+    RunData,
+    RunMetrics,
+    StepResponse,
+)
+from ev_rig.analysis.energy import (
     GTR15_SPEED_KM_PER_H,
     EnergyBreakdown,
     copper_loss_split_j,
@@ -87,159 +92,6 @@ TRANSIENT_S = 0.3
 #: The paper's Table 3 (rise time s, overshoot %, steady-state error %) per speed controller.
 PAPER_TABLE3 = {'PI': (0.044, 7.27, 0.07), 'FL': (0.0209, 1.56, 0.02),
                 'ANN': (0.0356, 6.89, 0.07)}
-
-
-@dataclasses.dataclass(frozen=True)
-class StepResponse:
-    wheel: str
-    t_step_s: float
-    from_rad_per_s: float
-    to_rad_per_s: float
-    rise_time_s: float
-    overshoot_percent: float
-    steady_state_error_percent: float
-
-
-@dataclasses.dataclass(frozen=True)
-class MotorMetrics:
-    wheel: str
-    steps: tuple[StepResponse, ...]
-    steady_state_error_percent: float
-    torque_ripple_rms_n_m: float
-    torque_ripple_p2p_n_m: float
-    torque_outside_band_fraction: float
-    torque_max_beyond_band_n_m: float
-    flux_ripple_rms_wb: float
-    flux_ripple_p2p_wb: float
-    flux_mean_wb: float
-    master_fraction: float
-    estimator_flux_error_rms_wb: float
-    torque_saturated_s: float
-    saturation_intervals_s: tuple[tuple[float, float], ...]
-    #: copper loss over the recorded switching periods (J), split by current component in the
-    #: rotor-flux frame (ev_rig.energy.copper_loss_split_j): magnetising, torque-producing
-    copper_loss_magnetising_j: float = math.nan
-    copper_loss_torque_j: float = math.nan
-    #: the motor's thermal network (ev_plant.motor_thermal): the peak winding and cage
-    #: temperatures (degC) and the time the winding spent above its insulation limit (s);
-    #: NaN for a bag recorded without them
-    winding_temperature_peak_degc: float = math.nan
-    rotor_temperature_peak_degc: float = math.nan
-    winding_above_limit_s: float = math.nan
-    #: the largest stator current amplitude |i_s| over the recorded switching periods (A, a
-    #: phase current's peak); with the controllers' current limit (ev_controllers.dtc, step
-    #: 6): the time its torque reference passed the law's limit (s, ticks), the least
-    #: derating factor, and the vectors its inverter's limit overrode (the side's count)
-    current_peak_a: float = math.nan
-    torque_limited_s: float = math.nan
-    derating_min: float = math.nan
-    current_overrides: float = math.nan
-
-
-@dataclasses.dataclass(frozen=True)
-class JunctionFigures:
-    """One inverter leg's junctions over a run: the peak of its hotter IGBT and hotter diode
-    (degC), the time either was above the plant's junction limit (s), and its inverter's
-    heatsink peak (degC)."""
-
-    side: str
-    leg: str
-    igbt_peak_degc: float
-    diode_peak_degc: float
-    above_limit_s: float
-    heatsink_peak_degc: float
-
-
-@dataclasses.dataclass(frozen=True)
-class RunMetrics:
-    bag: str
-    route: str
-    mechanics: str
-    torque_controller: str
-    speed_controller: str
-    duration_s: float
-    distance_m: float
-    torque_band_n_m: float
-    flux_reference_wb: float
-    torque_limit_n_m: float
-    wheel_radius_m: float
-    motors: tuple[MotorMetrics, ...]
-    energy_drawn_j: float
-    energy_returned_j: float
-    energy_net_j: float
-    energy_chemical_j: float
-    vehicle_speed_error_max_km_per_h: float
-    #: (start s, end s, largest excursion beyond the band km/h) of each excursion
-    vehicle_speed_excursions: tuple[tuple[float, float, float], ...]
-    speed_band: str
-    energy: EnergyBreakdown
-    energy_by_phase: tuple[EnergyBreakdown, ...]
-    #: (simulated tractive work, closed-form road-load work of the trace) in J, vehicle mode
-    tractive_check_j: tuple[float, float]
-    brake_torque_max_n_m: float
-    #: commutations per second of each leg (a, b, c) of the left and the right inverter; NaN
-    #: for a bag without the counts
-    commutations_per_s: tuple[tuple[float, float, float], tuple[float, float, float]] = (
-        (math.nan,) * 3, (math.nan,) * 3)
-    #: the controllers' flux strategy (ev_controllers.flux); flux_reference_wb is its ceiling
-    flux_strategy: str = 'rated'
-    #: the controllers' stator current limit per motor (A; 0: none)
-    current_limit_a: float = 0.0
-    #: each inverter leg's junctions (ev_plant.power_thermal) where the bag has them coupled
-    #: to the losses; empty otherwise
-    junctions: tuple['JunctionFigures', ...] = ()
-    #: the inverters' trips (ev_plant.protection.TripEvent), in time order; empty: none (or a
-    #: bag without the protection's channels)
-    trips: tuple = ()
-
-    def switching_frequency_hz(self, side: str) -> float:
-        """Mean switching frequency of an inverter's legs: commutations per second / 2."""
-        return 0.5 * float(np.mean(self.commutations_per_s[SIDES.index(side)]))
-
-    @property
-    def energy_net_kwh_per_100km(self) -> float:
-        if self.distance_m <= 0:
-            return float('nan')
-        return self.energy_net_j / 3.6e6 / (self.distance_m / 1e5)
-
-    def headline_step(self, m: MotorMetrics) -> StepResponse | None:
-        """The first rising step: the nearest analogue of the paper's start-up response."""
-        rising = [s for s in m.steps if s.to_rad_per_s > s.from_rad_per_s]
-        return rising[0] if rising else (m.steps[0] if m.steps else None)
-
-    def to_json(self) -> str:
-        return json.dumps(dataclasses.asdict(self), indent=1)
-
-
-@dataclasses.dataclass
-class RunData:
-    """The decoded topics of one bag (SI units, times in s)."""
-
-    metadata: dict
-    t_cmd: np.ndarray
-    #: the driver's channels at each tick: its vehicle period's, held, but the speed reference,
-    #: which is the period's ramp at the tick (ev_common.speed_loop.reference_at)
-    driver: dict[str, np.ndarray]
-    wheel_ref: np.ndarray            # (ticks, 4) rad/s, fl fr rl rr: the ramp at each tick
-    t_plant: np.ndarray
-    wheel_speed: np.ndarray          # (ticks + 1, 4)
-    wheel_torque: np.ndarray
-    state: dict[str, np.ndarray]
-    torque_ref: np.ndarray           # (ticks, 4) N m
-    #: (ticks, 4) Wb: the stator-flux reference of each motor's law (one per side), from the
-    #: command (a flux strategy moves it) or, for a bag without it, the configured constant
-    flux_ref: np.ndarray
-    brake_torque: np.ndarray         # (ticks, 4) N m at the wheel, commanded
-    law_state: dict[str, dict[str, np.ndarray]]
-    samples: np.ndarray              # (periods, fields): the recorded ticks' periods only
-    sample_fields: list[str]
-    sample_tick: np.ndarray          # tick index (into t_cmd) of each sample row
-
-    def sample(self, name: str) -> np.ndarray:
-        try:
-            return self.samples[:, self.sample_fields.index(name)]
-        except ValueError:
-            raise BagError(f'samples have no field {name!r}') from None
 
 
 def _channels(names: list[str], values: np.ndarray) -> dict[str, np.ndarray]:
@@ -953,19 +805,3 @@ def render(figures: dict) -> str:
 
 def _residual_j(energy: dict) -> float:
     return EnergyBreakdown(**energy).residual_j
-
-
-def analyze_and_report(path: str | Path, plots: bool = True,
-                       accept_incomplete: bool = False) -> RunMetrics:
-    metrics, data = analyze(path, accept_incomplete)
-    print(report(metrics))
-    path = Path(path)
-    json_path = path.with_suffix('.metrics.json')
-    json_path.write_text(metrics.to_json())
-    print(f'\nmetrics: {json_path}')
-    if plots:
-        from ev_rig.plots import write_plots
-        out = path.with_suffix('')
-        files = write_plots(metrics, data, out)
-        print(f'plots: {", ".join(str(f) for f in files)}')
-    return metrics

@@ -168,7 +168,7 @@ def layout(law_state_names: tuple[str, ...]) -> dict:
     }
 
 
-if __name__ == '__main__':      # python -m ev_rig.live > docs/foxglove/ev_rig.json
+if __name__ == '__main__':      # python -m ev_rig.graph.live > docs/foxglove/ev_rig.json
     import json
 
     from ev_controllers.dtc import STATE_NAMES

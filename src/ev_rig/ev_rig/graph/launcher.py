@@ -26,10 +26,10 @@ from typing import Callable
 
 from ev_common import shm
 from ev_common.domain import reserve_domain
-from ev_common.ros import EXIT_STATUS_MARK, EXIT_STOPPED, RUN_END_PARAM
-from ev_rig.scenario import RECORDING, parse_window
+from ev_common.node_process import EXIT_STATUS_MARK, EXIT_STOPPED, RUN_END_PARAM
+from ev_rig.compose.scenario import RECORDING, parse_window
 
-ROOT = Path(__file__).resolve().parents[3]
+ROOT = Path(__file__).resolve().parents[4]
 NODES = ROOT / 'ros2_ws' / 'nodes'
 
 
@@ -93,8 +93,8 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
     ``name``, ``description``: the scenario's, for the bag's metadata. ``real_time``: the plant
     paces the run at real time (ev_common.pacing) and counts the ticks that start late.
     ``live``: ``[HOST:]PORT`` on which the recorder streams what it records to Foxglove
-    (ev_rig.live); empty: no live view."""
-    from ev_rig.scenario import Scenario, resolve
+    (ev_rig.graph.live); empty: no live view."""
+    from ev_rig.compose.scenario import Scenario, resolve
     r = resolve(Scenario(route=route, mechanics=mechanics, duration_s=duration_s,
                          torque_controller=torque_controller, speed_controller=speed_controller,
                          master_strategy=master_strategy,
@@ -273,8 +273,8 @@ def _exit_status(code: int) -> str:
 
 def _status(name: str, returncode: int, log_dir: Path) -> int:
     """A node's exit status: its return code, or, where a signal ended it after it had logged
-    its status (ev_common.ros.EXIT_STATUS_MARK: its work was done, and the ROS teardown that
-    follows crashed), that status, with a line saying so."""
+    its status (ev_common.node_process.EXIT_STATUS_MARK: its work was done, and the ROS teardown
+    that follows crashed), that status, with a line saying so."""
     if returncode >= 0 or returncode == -signal.SIGINT:
         return returncode
     try:
@@ -346,12 +346,13 @@ def main(argv: list[str] | None = None) -> int:
                          'count the ticks that start late (default: as fast as the lockstep '
                          'goes)')
     add(ap, 'live', helps={'live': 'the recorder streams the run to Foxglove while it goes '
-                                   '(ev_rig.live; default 127.0.0.1:8765): with --real-time a '
+                                   '(ev_rig.graph.live; default 127.0.0.1:8765): with --real-time '
+                                   'a '
                                    'live SIL view'})
     ap.add_argument('--no-analyze', action='store_true')
     args = ap.parse_args(argv)
     from ev_common.config import ConfigError
-    from ev_rig.scenario import Scenario, load_scenario, resolve
+    from ev_rig.compose.scenario import Scenario, load_scenario, resolve
     log_dir = args.out.with_suffix('.logs')
     try:
         s = (load_scenario(args.scenario) if args.scenario else Scenario()).replace(
@@ -371,7 +372,7 @@ def main(argv: list[str] | None = None) -> int:
                               'give it on_trip: continue (the gates stay off after a trip)')
         live = ''
         if args.live is not None:
-            from ev_rig.live import parse_live
+            from ev_rig.graph.live import parse_live
             host, port = parse_live(args.live)
             live = f'{host}:{port}'
     except (ConfigError, ValueError) as exc:
@@ -419,7 +420,7 @@ def main(argv: list[str] | None = None) -> int:
     if codes.get('plant') != 0 or codes.get('recorder') != 0:
         return 1
     if not args.no_analyze:
-        from ev_rig.analysis import analyze_and_report
+        from ev_rig.analysis.report import analyze_and_report
         analyze_and_report(args.out)
     return 0
 

@@ -12,8 +12,8 @@ import numpy as np  # noqa: E402
 from ev_common.topics import SIDES, WHEEL_NAMES  # noqa: E402
 from ev_common.units import KM_PER_H_PER_M_PER_S  # noqa: E402
 from ev_driver.profiles import SpeedTrace, load_profile  # noqa: E402
-from ev_rig.analysis import RunData, RunMetrics  # noqa: E402
-from ev_rig.energy import gtr15_band  # noqa: E402
+from ev_rig.analysis.data import RunData, RunMetrics  # noqa: E402
+from ev_rig.analysis.energy import gtr15_band  # noqa: E402
 
 _COLORS = {'fl': 'tab:blue', 'fr': 'tab:orange', 'rl': 'tab:green', 'rr': 'tab:red'}
 

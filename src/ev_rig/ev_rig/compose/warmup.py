@@ -1,6 +1,6 @@
 """Fill NUMBA_CACHE_DIR with every compiled function the rig uses that numba can cache:
 the plant's (ev_plant.warmup) and the switching laws'. Run before tests or multi-process runs:
-    python -m ev_rig.warmup
+    python -m ev_rig.compose.warmup
 (The kernel entry point that takes the laws is compiled per process: ev_common.jit.)
 """
 from __future__ import annotations

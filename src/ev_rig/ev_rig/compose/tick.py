@@ -1,7 +1,7 @@
 """The composed tick: both inverter controllers and the plant, tick after tick, in one
 compiled call (a vehicle period's ticks, or one tick where the runner holds each).
 
-Per control tick k (the schedule of ev_rig.runner, which the ROS graph runs too):
+Per control tick k (the schedule of ev_rig.compose.runner, which the ROS graph runs too):
 
 1. each side's controller (ev_controllers.inverter_controller.controller_tick): its speed loop
    on the mean of its front and rear wheel speeds (the plant's state at t_k) against the side's
@@ -18,7 +18,7 @@ Per control tick k (the schedule of ev_rig.runner, which the ROS graph runs too)
 
 The call stops at the first tick it cannot finish (a non-finite speed error, a non-finite
 command, a non-finite plant state) and says which; the runner then raises the error the
-components name there (ev_rig.runner._raise_stop: the speed loop's own ``step`` names a
+components name there (ev_rig.compose.runner._raise_stop: the speed loop's own ``step`` names a
 non-finite speed error, the plant its non-finite state). The ROS graph, which runs the same
 components as separate nodes, is the independent implementation it is tested against, message
 for message (tests/ev_rig/test_graph.py).
@@ -176,7 +176,7 @@ def advance_ticks(plant, sim, law_l, hosted_l, law_r, hosted_r, loop_l, ctl_l, l
 #: wheel outputs.
 (SRC_SEQ_A, SRC_SEQ_B, SRC_T_A, SRC_T_B, SRC_STAMP_A, SRC_STAMP_B, SRC_CMD_L, SRC_CMD_R,
  SRC_WHEELS) = range(9)
-#: The runner's tick frame, group by group (ev_rig.runner: the left command, the right
+#: The runner's tick frame, group by group (ev_rig.compose.runner: the left command, the right
 #: command, the wheels; each message's sequence number, (log, publish) time, stamp, values).
 TICK_FRAME_SOURCES = ((SRC_SEQ_A, 0), (SRC_T_A, 0), (SRC_STAMP_A, 0), (SRC_CMD_L, 0),
                       (SRC_SEQ_A, 0), (SRC_T_A, 0), (SRC_STAMP_A, 0), (SRC_CMD_R, 0),
