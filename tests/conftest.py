@@ -1,13 +1,11 @@
 """Shared test setup: DDS stays on this machine and every pytest worker gets its own domain."""
 import dataclasses
-import os
 
 import pytest
 
-os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-_worker = os.environ.get('PYTEST_XDIST_WORKER', 'gw0')
-_base = int(os.environ.get('ROS_DOMAIN_ID', '20'))
-os.environ['ROS_DOMAIN_ID'] = str((_base + int(_worker.lstrip('gw') or 0) + 1) % 100 + 1)
+from ev_rig.testing import isolate_dds
+
+isolate_dds()       # before anything imports rclpy (the plug-in's hook comes later)
 
 from ev_plant.params import PlantParams, load_plant_params  # noqa: E402
 

@@ -1,6 +1,6 @@
-"""What the graph tests share: comparing a graph's bag with the composed runner's, and finding
-the processes of one launched run (by the RIG_LAUNCHER_PID the launcher gives its nodes), so a
-test signals and checks only what it started."""
+"""What the graph tests share: finding the processes of one launched run (by the
+RIG_LAUNCHER_PID the launcher gives its nodes), so a test signals and checks only what it
+started."""
 from __future__ import annotations
 
 import contextlib
@@ -11,44 +11,12 @@ import sys
 import time
 from pathlib import Path
 
-from ev_common import rosbag2
-from ev_common.bag import read_bag
-
 #: The module each node process runs (its command line), by the launcher's name for it.
 NODE_MODULES = {'plant': 'ev_plant.plant_node', 'recorder': 'ev_rig.graph.recorder_node',
                 'driver': 'ev_driver.driver_node',
                 'differential': 'ev_controllers.differential_node',
                 'inverter_controller_left': 'ev_controllers.inverter_controller_node',
                 'inverter_controller_right': 'ev_controllers.inverter_controller_node'}
-
-
-def per_topic(path: Path) -> tuple[dict[str, list[tuple[int, bytes]]], dict]:
-    """A bag's messages per topic, in stamp order, and its metadata of the run (without the
-    rosbag2 record, which names the bag's own file and counts its messages)."""
-    bag = read_bag(path)
-    meta = {k: v for k, v in bag.metadata.items() if k != rosbag2.RECORD_NAME}
-    return {t: sorted(m) for t, m in bag.messages.items()}, meta
-
-
-def channel_metadata(path: Path) -> dict[str, dict[str, str]]:
-    """Per topic the metadata of its channel (offered QoS, type hash)."""
-    from mcap.reader import make_reader
-    with path.open('rb') as f:
-        return {c.topic: dict(c.metadata) for c in make_reader(f).get_summary().channels.values()}
-
-
-def assert_graph_bag_is_composed(graph: Path, composed: Path) -> dict:
-    """The graph's bag holds, topic by topic and message by message, the composed runner's
-    bytes and metadata; the graph may also have answered the plant's final state (inputs
-    stamped t_N), which the runner never asks. Returns the graph's messages per topic."""
-    g, g_meta = per_topic(graph)
-    c, c_meta = per_topic(composed)
-    assert g.keys() == c.keys() and g_meta == c_meta
-    assert channel_metadata(graph) == channel_metadata(composed)
-    for topic in c:
-        assert g[topic][:len(c[topic])] == c[topic], topic
-        assert len(g[topic]) - len(c[topic]) in (0, 1), topic
-    return g
 
 
 def run_pids(launcher_pid: int) -> list[int]:

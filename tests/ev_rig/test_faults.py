@@ -26,8 +26,8 @@ from ev_rig.compose.runner import run
 from ev_rig.compose.scenario import Scenario, resolve
 from ev_rig.graph.launcher import NODES, run_graph
 from ev_rig.graph.recorder_node import completeness
+from ev_rig.testing import assert_same_run
 from tests.ev_rig.graph_helpers import (
-    assert_graph_bag_is_composed,
     node_pid,
     run_pids,
     spinning_node,
@@ -466,7 +466,7 @@ def test_two_graphs_started_together_do_not_mix(tmp_path):
         assert codes[mechanics]['plant'] == 0 and codes[mechanics]['recorder'] == 0, codes
         composed[mechanics] = run(resolve(Scenario(mechanics=mechanics, duration_s=duration)),
                                   tmp_path / f'c_{mechanics}.mcap', progress=False).bag_path
-        assert_graph_bag_is_composed(tmp_path / f'{mechanics}.mcap', composed[mechanics])
+        assert_same_run(tmp_path / f'{mechanics}.mcap', composed[mechanics])
     # the two scenarios' data differ, so a mixed bag could not pass for either
     a, b = (read_bag(composed[m]).topic('/plant/wheels') for m in ('motor_only', 'vehicle'))
     assert a != b

@@ -15,7 +15,8 @@ from ev_common.bag import read_bag
 from ev_rig.compose.runner import run
 from ev_rig.compose.scenario import Scenario, resolve
 from ev_rig.graph.launcher import NODES, run_graph
-from tests.ev_rig.graph_helpers import assert_graph_bag_is_composed, per_topic, spinning_node
+from ev_rig.testing import assert_same_run, recorded_messages
+from tests.ev_rig.graph_helpers import spinning_node
 
 CONFIG = Path(__file__).resolve().parents[2] / 'ros2_ws' / 'config'
 WINDOW_S = 0.1
@@ -44,7 +45,7 @@ def test_graph_equals_the_composed_runner(graph_bag, tmp_path):
     also answer the plant's final state (inputs stamped t_N), which the runner never asks."""
     composed = run(resolve(Scenario(duration_s=WINDOW_S)), tmp_path / 'c.mcap',
                    progress=False).bag_path
-    assert_graph_bag_is_composed(graph_bag, composed)
+    assert_same_run(graph_bag, composed)
 
 
 def test_vehicle_mode_graph_layers_the_overlay_and_keeps_the_recording_profile(tmp_path):
@@ -60,8 +61,8 @@ def test_vehicle_mode_graph_layers_the_overlay_and_keeps_the_recording_profile(t
     composed = run(resolve(Scenario(mechanics='vehicle', duration_s=WINDOW_S, recording=rec,
                                     sample_windows_s=window)), tmp_path / 'c.mcap',
                    progress=False).bag_path
-    g = assert_graph_bag_is_composed(tmp_path / 'v.mcap', composed)
-    c = per_topic(composed)[0]
+    g = assert_same_run(tmp_path / 'v.mcap', composed)
+    c = recorded_messages(composed)[0]
     # the window [20, 50) ms is the vehicle periods 2, 3 and 4 of 10 ms, stamped at their ends
     assert [t // 1_000_000 for t, _d in g['/plant/samples']] == [30, 40, 50]
     base = run(resolve(Scenario(mechanics='vehicle', duration_s=WINDOW_S, recording=rec,
@@ -69,14 +70,15 @@ def test_vehicle_mode_graph_layers_the_overlay_and_keeps_the_recording_profile(t
                                 controllers_file=str(CONFIG / 'controllers.yaml'))),
                tmp_path / 'base.mcap', progress=False).bag_path
     # (tick 15: in the first vehicle period the reference is t_0's, 0, so no loop acts yet)
-    assert per_topic(base)[0]['/inverter/left/command'][15] != c['/inverter/left/command'][15]
+    left = '/inverter/left/command'
+    assert recorded_messages(base)[0][left][15] != c[left][15]
 
 
 def test_two_graph_runs_are_bit_identical(graph_bag, tmp_path):
     codes = graph('paper_route', None, WINDOW_S, tmp_path / 'again.mcap', tmp_path / 'l')
     assert codes['plant'] == 0 and codes['recorder'] == 0, codes
-    a, _ = per_topic(graph_bag)
-    b, _ = per_topic(tmp_path / 'again.mcap')
+    a, _ = recorded_messages(graph_bag)
+    b, _ = recorded_messages(tmp_path / 'again.mcap')
     n_ticks = int(round(WINDOW_S / 1e-3))
     for topic in a:
         # the answer to the final state (t_N) may or may not make it before the stop
@@ -140,8 +142,8 @@ def test_switching_mode_equals_tick_mode(graph_bag, tmp_path):
     codes = graph('paper_route', None, window, tmp_path / 'sw.mcap', tmp_path / 'logs',
                   exchange='switching')
     assert codes['plant'] == 0 and codes['recorder'] == 0, codes
-    sw, _ = per_topic(tmp_path / 'sw.mcap')
-    tick, _ = per_topic(graph_bag)
+    sw, _ = recorded_messages(tmp_path / 'sw.mcap')
+    tick, _ = recorded_messages(graph_bag)
     end = int(round(window / 1e-3)) * 1_000_000
     for topic, msgs in tick.items():
         assert [m for m in sw[topic] if m[0] < end] == [m for m in msgs if m[0] < end], topic
@@ -172,7 +174,7 @@ def test_graph_equals_composed_in_vehicle_mode_on_a_cycle(tmp_path):
     composed = run(resolve(Scenario(route='wltc_class3b', mechanics='vehicle',
                                     duration_s=window)), tmp_path / 'c.mcap',
                    progress=False).bag_path
-    assert_graph_bag_is_composed(tmp_path / 'g.mcap', composed)
+    assert_same_run(tmp_path / 'g.mcap', composed)
 
 
 @pytest.mark.parametrize('exchange', ['tick', 'switching'])
@@ -187,8 +189,8 @@ def test_intelligent_controllers_through_the_graph(tmp_path, exchange):
     composed = run(resolve(Scenario(duration_s=window, torque_controller='dtfc',
                                     speed_controller='fl')), tmp_path / 'c.mcap',
                    progress=False).bag_path
-    g, g_meta = per_topic(tmp_path / 'g.mcap')
-    c, c_meta = per_topic(composed)
+    g, g_meta = recorded_messages(tmp_path / 'g.mcap')
+    c, c_meta = recorded_messages(composed)
     assert g_meta == c_meta
     end = int(round(window / 1e-3)) * 1_000_000
     for topic in c:
@@ -287,7 +289,7 @@ def test_graph_equals_composed_with_two_different_motors(tmp_path):
                                     duration_s=WINDOW_S, plant_params_file=HOT_RL,
                                     name='hot_rl_motor')),
                    tmp_path / 'c.mcap', progress=False).bag_path
-    assert_graph_bag_is_composed(tmp_path / 'g.mcap', composed)
+    assert_same_run(tmp_path / 'g.mcap', composed)
     assert yaml.safe_load(read_bag(composed).metadata['rig.plant']['yaml'])['wheels']['rl'][
         'motor']['r_r_ohm'] == 0.28665
 
@@ -305,8 +307,8 @@ def _switching_equals_composed(tmp_path, route, window, plant_params=None,
                                     plant_params_file=plant_params,
                                     controllers_file=controller_params, **selection)),
                    tmp_path / 'c.mcap', progress=False).bag_path
-    sw, sw_meta = per_topic(tmp_path / 'sw.mcap')
-    tick, tick_meta = per_topic(composed)
+    sw, sw_meta = recorded_messages(tmp_path / 'sw.mcap')
+    tick, tick_meta = recorded_messages(composed)
     assert sw_meta == tick_meta
     for topic, msgs in tick.items():
         assert sw[topic][:len(msgs)] == msgs, topic

@@ -141,6 +141,15 @@ def test_resume_skips_finished_runs_and_a_failing_run_is_a_row(tmp_path):
     assert (out / 'plot_energy_drawn_j_vs_torque_controller.png').stat().st_size > 1000
 
 
+def test_a_runs_field_overrides_the_bases(tmp_path):
+    """A field of a run or of an axis that the base also sets: the run's value is in force."""
+    sweep = load_sweep(_file(tmp_path, base={**BASE, 'torque_controller': 'dtc'},
+                             axes={'torque_controller': ['dtfc']},
+                             runs=[{'torque_controller': 'dtnc'}]))
+    assert [resolve_run(r, None).controller.torque_controller for r in sweep.runs] == [
+        'dtfc', 'dtnc']
+
+
 def test_a_group_axis_sets_several_fields_at_once(tmp_path):
     """``strategy: [{torque_controller: dtc, speed_controller: pi}, ...]``: each value is a set
     of settings (the paper's strategies are pairs); the product runs over the groups, the

@@ -7,18 +7,26 @@ in the rig's venv): ``python -m pytest examples/ev_two_level_dtc/tests``.
 """
 import numpy as np
 import pytest
-from ev_two_level_dtc.speed import SETPOINT_WEIGHT
+import yaml
+from ev_two_level_dtc.speed import Pi2DofParams
 
 DURATION_S = 1.0
+#: A setpoint weight other than the default, set through the plug-in's own section.
+WEIGHT = 0.25
 
 
 @pytest.fixture(scope='module')
 def runs(tmp_path_factory):
     from ev_rig.testing import run_sil
     out = tmp_path_factory.mktemp('runs')
+    overlay = out / 'weight.controllers.yaml'
+    overlay.write_text(yaml.safe_dump({'/**/inverter_controller': {'ros__parameters': {
+        'plugins': {'pi2dof': {'setpoint_weight': WEIGHT}}}}}))
     return {name: run_sil(out / name, duration_s=DURATION_S, **fields) for name, fields in (
         ('dtc', {}), ('dtc2', {'torque_controller': 'dtc2'}),
-        ('pi2dof', {'speed_controller': 'pi2dof'}))}
+        ('pi2dof', {'speed_controller': 'pi2dof'}),
+        ('pi2dof_weighted', {'speed_controller': 'pi2dof',
+                             'controller_overlays': str(overlay)}))}
 
 
 def test_dtc2_never_applies_a_zero_vector(runs):
@@ -39,15 +47,19 @@ def test_dtc2_holds_the_speed_like_the_paper_law(runs):
         assert m.steady_state_error_percent < 1.0, m.wheel
 
 
-def test_pi2dof_kicks_a_reference_step_half_as_hard(runs):
+@pytest.mark.parametrize('run, weight', [('pi2dof', Pi2DofParams().setpoint_weight),
+                                          ('pi2dof_weighted', WEIGHT)])
+def test_pi2dof_kicks_a_reference_step_by_its_setpoint_weight(runs, run, weight):
     """At the first tick with a reference (from standstill, integrator empty) a PI asks
     kp w*, the setpoint-weighted one kp b w*: the torque references' ratio is b, exactly (the
-    brake takes nothing at a positive reference)."""
-    pi, mine = runs['dtc'].data, runs['pi2dof'].data
+    brake takes nothing at a positive reference), whether b is the plug-in's default or its
+    section's; the bag's metadata names the b in force."""
+    pi, mine = runs['dtc'].data, runs[run].data
     k = int(np.argmax(pi.wheel_ref[:, 0] > 0.0))
     assert pi.wheel_ref[k, 0] > 0.0 and np.array_equal(pi.wheel_ref[k], mine.wheel_ref[k])
-    assert mine.torque_ref[k, 0] == pytest.approx(SETPOINT_WEIGHT * pi.torque_ref[k, 0],
-                                                  rel=1e-12)
+    assert mine.torque_ref[k, 0] == pytest.approx(weight * pi.torque_ref[k, 0], rel=1e-12)
+    assert mine.metadata['rig.inverter_controller']['plugins'] == {
+        'pi2dof': {'setpoint_weight': weight}}
 
 
 def test_the_plug_ins_run_through_the_graph(sil, runs):

@@ -49,6 +49,11 @@ def _coerce(value: Any, tp: Any, where: str) -> Any:
         if len(inner) != 1:
             raise ConfigError(f'{where}: unsupported field type {tp!r}')
         return None if value is None else _coerce(value, inner[0], where)
+    if tp is dict or origin is dict:
+        # a mapping whose keys the owner checks (a plug-in's own section, by plug-in name)
+        if not isinstance(value, Mapping):
+            raise ConfigError(f'{where}: expected a mapping, got {value!r}')
+        return dict(value)
     if dataclasses.is_dataclass(tp):
         if not isinstance(value, Mapping):
             raise ConfigError(f'{where}: expected a mapping for {_type_name(tp)}, got {value!r}')
@@ -118,6 +123,8 @@ def to_mapping(obj: Any) -> dict:
     def conv(v: Any) -> Any:
         if dataclasses.is_dataclass(v):
             return {f.name: conv(getattr(v, f.name)) for f in dataclasses.fields(v)}
+        if isinstance(v, dict):
+            return {k: conv(x) for k, x in v.items()}
         if isinstance(v, tuple):
             return [conv(x) for x in v]
         return v

@@ -10,6 +10,11 @@ dataclasses below::
     [project.entry-points."ev_rig.speed_controllers"]
     my_pi = "my_package.speed:PLUGIN"         # a SpeedControllerPlugin
 
+A plug-in may declare its own parameters (``params``: a frozen dataclass, every field with a
+default, a ``description`` in each field's metadata, limits checked in ``__post_init__`` with
+ev_common.config.require); it reads them from its section of the controllers file,
+``plugins: {<its name>: {...}}``, checked like every parameter (:func:`plugin_sections`).
+
 The rig's own DTC, DTFC and DTNC, and PI, FL and ANN, register the same way (ev_controllers'
 setup.py). The plant hosts whichever law a command names by looking it up here (it does not
 import the package that defines it), and the inverter controllers build theirs from here.
@@ -24,6 +29,7 @@ import hashlib
 import importlib.util
 import os
 import sys
+from collections.abc import Mapping
 from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Any, Callable
@@ -50,12 +56,14 @@ class TorqueControllerPlugin:
     and flux reference of its ``dtc`` section are every law's) at switching period ``ts_s``.
     ``load_params(controllers_files, name)``: those parameters from the files (how the plant,
     which hosts the law in tick mode, gets them without importing the package).
+    ``params``: the plug-in's own parameters (module docstring), or None.
     """
 
     param_names: tuple[str, ...]
     state_names: tuple[str, ...]
     make: Callable[[Any, float, int | None], Any]
     load_params: Callable[[str | None, str], Any]
+    params: type | None = None
 
     def host(self, name: str, controllers_files: str | None, ts_s: float) -> Any:
         """The law as the plant hosts it: from the controllers files the run uses."""
@@ -67,10 +75,12 @@ class SpeedControllerPlugin:
     """A speed controller: ``make(params, tc_s)`` returns an object whose
     ``step(omega_ref_rad_per_s, omega_rad_per_s)`` gives the torque reference (N m at the motor
     shaft) once per control tick ``tc_s``; ``params`` as for :class:`TorqueControllerPlugin`.
-    ``torque_limit_n_m(params)``: the most torque it asks for (the brakes take the rest)."""
+    ``torque_limit_n_m(params)``: the most torque it asks for (the brakes take the rest).
+    ``params``: its own parameters (module docstring), or None."""
 
     make: Callable[[Any, float], Any]
     torque_limit_n_m: Callable[[Any], float]
+    params: type | None = None
 
 
 #: The rig's own packages: scripts/env.sh keys the numba cache folder on their sources.
@@ -127,6 +137,8 @@ def _load_all(group: str) -> tuple[dict[str, Any], dict[str, str]]:
                 tuple(obj.param_names[:3]) != LAW_REFERENCE_NAMES:
             broken[ep.name] = (f'{where}: its parameters must start with '
                                f'{LAW_REFERENCE_NAMES}, got {tuple(obj.param_names[:3])}')
+        elif obj.params is not None and (why := _params_problem(obj.params)):
+            broken[ep.name] = f'{where}: its params {why}'
         else:
             out[ep.name] = obj
     for why in broken.values():
@@ -166,6 +178,70 @@ def speed_controller(name: str) -> SpeedControllerPlugin:
     return _lookup(SPEED_GROUP, 'speed controller', name)
 
 
+def _params_problem(cls) -> str:
+    """Why ``cls`` cannot be a plug-in's parameters ('' if it can): a frozen dataclass whose
+    every field has a default and a description, and whose defaults pass its own checks."""
+    if not (dataclasses.is_dataclass(cls) and isinstance(cls, type)
+            and cls.__dataclass_params__.frozen):
+        return f'{cls!r} is not a frozen dataclass'
+    for f in dataclasses.fields(cls):
+        if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+            return f'field {f.name!r} has no default'
+        if not f.metadata.get('description'):
+            return f'field {f.name!r} has no description (metadata={{"description": ...}})'
+    return ''
+
+
+def _declaring(name: str) -> list[Any]:
+    """The plug-ins called ``name`` (either group) that declare parameters."""
+    return [obj for group in (TORQUE_GROUP, SPEED_GROUP)
+            for n, obj in _load_all(group)[0].items() if n == name and obj.params is not None]
+
+
+def _with_params(name: str) -> Any:
+    """The plug-in ``name`` (either group) that declares parameters, or a ConfigError."""
+    found = _declaring(name)
+    if len(found) == 1:
+        return found[0]
+    registered = {n for group in (TORQUE_GROUP, SPEED_GROUP) for n in _load_all(group)[0]}
+    if name not in registered:
+        raise ConfigError(f'plugins.{name}: no plug-in of that name is registered; '
+                          f'registered: {", ".join(sorted(registered))}')
+    if not found:
+        raise ConfigError(f'plugins.{name}: the plug-in {name!r} declares no parameters')
+    raise ConfigError(f'plugins.{name}: a torque and a speed controller of that name both '
+                      'declare parameters; rename one of them')
+
+
+def plugin_sections(sections: dict, in_use: tuple[str, ...]) -> dict:
+    """The controllers file's ``plugins`` section checked: each entry's plug-in is registered
+    and declares parameters, its values are read strictly into them (ev_common.config:
+    unknown key, type and limits named, under ``plugins.<name>``); the plug-ins ``in_use`` that
+    declare parameters get their defaults where the files leave them out. Returns name ->
+    the parameters (instances of each plug-in's ``params``)."""
+    from ev_common.config import from_mapping
+    out = {}
+    for name, section in sections.items():
+        cls = _with_params(name).params
+        if isinstance(section, cls):
+            out[name] = section
+            continue
+        if section is not None and not isinstance(section, Mapping):
+            raise ConfigError(f'plugins.{name}: expected a mapping of its parameters, '
+                              f'got {section!r}')
+        out[name] = from_mapping(cls, section or {}, f'plugins.{name}')
+    for name in in_use:
+        if name not in out and (found := _declaring(name)):
+            out[name] = from_mapping(found[0].params, {}, f'plugins.{name}')
+    return out
+
+
+def _describe_params(cls) -> list[str]:
+    defaults = cls()
+    return [f'      {f.name} = {getattr(defaults, f.name)!r}: {f.metadata["description"]}'
+            for f in dataclasses.fields(cls)]
+
+
 def describe() -> str:
     """The installed plug-ins, as ``python -m ev_common.plugins`` prints them: each torque
     controller with its law's parameters and state, each speed controller, and the broken
@@ -180,6 +256,9 @@ def describe() -> str:
                 extra = (f': parameters {", ".join(obj.param_names)}; '
                          f'{len(obj.state_names)} state values')
             lines.append(f'  {name}{extra}')
+            if obj.params is not None:
+                lines.append(f'    its parameters (plugins.{name} in the controllers file):')
+                lines += _describe_params(obj.params)
         lines += [f'  {name}: BROKEN: {why}' for name, why in broken.items()]
     return '\n'.join(lines)
 

@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import importlib
 import os
+import signal
 import sys
+import time
 from pathlib import Path
 from typing import Any, Callable
 
@@ -32,7 +34,9 @@ from ev_common.node_process import (
     EXIT_OK,
     EXIT_STATUS_MARK,
     EXIT_STOPPED,
+    FAULT_ENV,
     RUN_END_PARAM,
+    InjectedFault,
 )
 from ev_common.topics import PUBLISHER_QOS
 
@@ -145,8 +149,18 @@ class NodeStats:
                 f'taken={cls.taken}')
 
 
+def _armed_fault() -> InjectedFault | None:
+    """The fault the launcher armed in this process (ev_common.node_process), or None."""
+    text = os.environ.get(FAULT_ENV)
+    return InjectedFault.decode(text) if text else None
+
+
 class CountingPublisher:
-    """An rclpy publisher that counts what it publishes (NodeStats)."""
+    """An rclpy publisher that counts what it publishes (NodeStats), and carries out a fault
+    a test injected into this node (:class:`InjectedFault`) when its first message stamped
+    at or after the fault's time goes out."""
+
+    fault: InjectedFault | None = _armed_fault()
 
     def __init__(self, pub) -> None:
         self._pub = pub
@@ -155,7 +169,22 @@ class CountingPublisher:
 
     def publish(self, data) -> None:
         NodeStats.published += 1
+        if CountingPublisher.fault is not None and isinstance(data, bytes):
+            self._inject(data)
         self._pub.publish(data)
+
+    @staticmethod
+    def _inject(data: bytes) -> None:
+        fault = CountingPublisher.fault
+        if stamp_ns(data) < int(round(fault.at_s * 1e9)):
+            return
+        CountingPublisher.fault = None          # once
+        print(f'injected fault: {fault.action} at t = {stamp_ns(data) * 1e-9:.6f} s',
+              file=sys.stderr, flush=True)
+        if fault.action == 'delay':
+            time.sleep(fault.delay_s)
+        else:
+            os.kill(os.getpid(), signal.SIGKILL if fault.action == 'kill' else signal.SIGSTOP)
 
 
 def publisher(node: Node, msg_type: type, topic: str,

@@ -11,6 +11,7 @@ import dataclasses
 import math
 import os
 from pathlib import Path
+from typing import Any
 
 from ev_common.config import config_dir, load_params, require
 from ev_controllers.flux import FluxParams
@@ -240,6 +241,20 @@ class InverterControllerParams:
     #: The flux reference's strategy (ev_controllers.flux): rated, or loss-minimising.
     flux: FluxParams
     friction_brake: FrictionBrakeParams
+    #: The plug-ins' own parameters by plug-in name (ev_common.plugins: a plug-in's
+    #: ``params``), from the files' ``plugins`` section; the run's plug-ins that declare
+    #: parameters get their defaults where the files leave them out.
+    plugins: dict[str, Any] = dataclasses.field(default_factory=dict)
+
+    @property
+    def torque_controller_params(self) -> Any:
+        """The torque controller's own parameters (its ``params``), or None."""
+        return self.plugins.get(self.torque_controller)
+
+    @property
+    def speed_controller_params(self) -> Any:
+        """The speed controller's own parameters (its ``params``), or None."""
+        return self.plugins.get(self.speed_controller)
 
     @property
     def speed_torque_limit_n_m(self) -> float:
@@ -255,6 +270,9 @@ class InverterControllerParams:
             name = getattr(self, field)
             require(name in known, field, f'unknown {field.replace("_", " ")} {name!r}; '
                     f'registered: {", ".join(known)}')
+        from ev_common.plugins import plugin_sections
+        object.__setattr__(self, 'plugins', plugin_sections(
+            self.plugins, (self.torque_controller, self.speed_controller)))
 
 
 @dataclasses.dataclass(frozen=True)

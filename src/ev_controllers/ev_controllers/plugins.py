@@ -24,11 +24,14 @@ def load_controller_params(controllers_files: str | None, name: str
 
 def torque_controller_plugin(param_names: tuple[str, ...], state_names: tuple[str, ...],
                              make: Callable[[InverterControllerParams, float, int | None],
-                                            object]) -> TorqueControllerPlugin:
+                                            object],
+                             params: type | None = None) -> TorqueControllerPlugin:
     """A torque controller plug-in whose law is built by ``make(params, ts_s, master_mode)``
-    from the controllers file's parameters (read by :func:`load_controller_params`)."""
+    from the controllers file's parameters (read by :func:`load_controller_params`);
+    ``params``: its own parameters (ev_common.plugins), which ``make`` finds as
+    ``params.torque_controller_params``."""
     return TorqueControllerPlugin(tuple(param_names), tuple(state_names), make,
-                                  load_controller_params)
+                                  load_controller_params, params)
 
 
 DTC = torque_controller_plugin(_dtc.PARAM_NAMES, _dtc.STATE_NAMES,

@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -166,3 +167,29 @@ class RunData:
             return self.samples[:, self.sample_fields.index(name)]
         except ValueError:
             raise BagError(f'samples have no field {name!r}') from None
+
+
+@dataclasses.dataclass(frozen=True)
+class TopicArrays:
+    """One recorded topic as arrays (ev_rig.analysis.metrics.topic_arrays): ``t_ns`` the
+    messages' stamps (header stamp, the clock's time; /plant/state and /plant/samples: a row's
+    ``t_s``, in ns), ``names`` the channels (joint names, or a multi-array's column labels),
+    ``fields`` one (rows, channels) array per message field the topic fills: JointState
+    ``position``, ``velocity``, ``effort``; a reference ``velocity`` and ``acceleration``; a
+    multi-array ``data`` (one row per tick or period, in time order); the clock none. SI
+    units, as docs/topics.md gives them."""
+
+    topic: str
+    t_ns: np.ndarray
+    names: tuple[str, ...]
+    fields: Mapping[str, np.ndarray]
+
+    def channel(self, name: str, field: str | None = None) -> np.ndarray:
+        """One channel's column (``field``: the one field the topic has, unless named)."""
+        if field is None:
+            if len(self.fields) != 1:
+                raise KeyError(f'{self.topic}: name the field, one of {sorted(self.fields)}')
+            (field,) = self.fields
+        if name not in self.names:
+            raise KeyError(f'{self.topic}: no channel {name!r}; channels: {self.names}')
+        return self.fields[field][:, self.names.index(name)]

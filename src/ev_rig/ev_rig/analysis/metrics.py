@@ -35,6 +35,7 @@ import numpy as np
 from ev_common.bag import BagError, read_bag, read_metadata, read_topics, recording_problems
 from ev_common.cdr import (
     NS_PER_S,
+    decode_clock,
     decode_float64_multi_array,
     decode_float64_multi_arrays,
     decode_joint_states,
@@ -44,14 +45,18 @@ from ev_common.config import safe_load
 from ev_common.speed_loop import reference_at
 from ev_common.topics import (
     BRAKE_CHANNELS,
+    CLOCK,
     CONTRACT_VERSION,
     DIFFERENTIAL_TOPIC,
     DRIVER_TOPIC,
+    JOINT_TRAJECTORY,
+    MULTI_ARRAY,
     PLANT_STATE_CHANNELS,
     PLANT_STATE_TOPIC,
     SAMPLES_TOPIC,
     SIDE_WHEELS,
     SIDES,
+    TOPIC_BY_NAME,
     WHEEL_NAMES,
     WHEELS_TOPIC,
     command_topic,
@@ -67,6 +72,7 @@ from ev_rig.analysis.data import (
     RunData,
     RunMetrics,
     StepResponse,
+    TopicArrays,
 )
 from ev_rig.analysis.energy import (
     GTR15_SPEED_KM_PER_H,
@@ -143,11 +149,48 @@ def _concat(parts: list, topic: str, path) -> tuple:
     return t, first[1], first[2], joined
 
 
-def _state_blocks(keep: tuple[str, ...]):
+def topic_arrays(path: str | Path, topic: str) -> TopicArrays:
+    """One topic of a finished bag as arrays (:class:`ev_rig.analysis.data.TopicArrays`), read
+    chunk by chunk as the analysis reads its topics; any topic of the contract
+    (ev_common.topics)."""
+    path = Path(path)
+    if topic not in TOPIC_BY_NAME:
+        raise BagError(f'{path}: {topic!r} is not a topic of the contract; topics: '
+                       f'{", ".join(TOPIC_BY_NAME)}')
+    kind = TOPIC_BY_NAME[topic].type
+    if not path.is_file():
+        read_bag(path)              # the clear error (missing, or only a .partial)
+    if kind == MULTI_ARRAY:
+        parts = read_topics(path, {topic: _state_blocks(None)})[topic]
+        labels = next((tuple(g[0][0]) for _t, g in parts if g), None)
+        if labels is None:
+            raise BagError(f'{path}: no topic {topic!r} in the bag')
+        names, rows = _state_rows(parts, labels, path)
+        return TopicArrays(topic, np.round(rows[:, 0] * 1e9).astype(np.int64), tuple(names),
+                           {'data': rows})
+    if kind == CLOCK:
+        parts = read_topics(path, {topic: lambda block: [decode_clock(bytes(b))
+                                                         for b in block]})[topic]
+        t = np.array([x for _times, value in parts for x in value], dtype=np.int64)
+        return TopicArrays(topic, t, (), {})
+    if kind == JOINT_TRAJECTORY:
+        t, _f, names, values = _concat(read_topics(path, {topic: _trajectories})[topic],
+                                       topic, path)
+        fields = dict(zip(('velocity', 'acceleration'), values))
+    else:
+        t, _f, names, values = _concat(read_topics(path, {topic: _joint_states(
+            fields='position+velocity+effort')})[topic], topic, path)
+        fields = {k: v for k, v in zip(('position', 'velocity', 'effort'), values)
+                  if v.shape[1]}
+    return TopicArrays(topic, t, tuple(names), fields)
+
+
+def _state_blocks(keep: tuple[str, ...] | None):
     """A chunk decoder of /plant/state: (labels, rows) groups, one for a block of one length,
     one per message otherwise (the one-row state at t_0 shares a chunk with the periods'),
-    each restricted to the channels in ``keep`` (copied: the chunk's bytes are not held)."""
-    wanted = set(keep)
+    each restricted to the channels in ``keep`` (all if None; copied: the chunk's bytes are
+    not held)."""
+    wanted = None if keep is None else set(keep)
 
     def decode(block) -> list[tuple[list[str], np.ndarray]]:
         groups = ([decode_float64_multi_arrays(block)] if isinstance(block, np.ndarray)
@@ -155,7 +198,7 @@ def _state_blocks(keep: tuple[str, ...]):
         out = []
         for dims, data in groups:
             label = dims[1][0].split(',')
-            cols = [i for i, name in enumerate(label) if name in wanted]
+            cols = [i for i, name in enumerate(label) if wanted is None or name in wanted]
             out.append(([label[i] for i in cols], data[:, cols]))
         return out
     return decode

@@ -26,16 +26,24 @@ from typing import Callable
 
 from ev_common import shm
 from ev_common.domain import reserve_domain
-from ev_common.node_process import EXIT_STATUS_MARK, EXIT_STOPPED, RUN_END_PARAM
+from ev_common.node_process import (
+    EXIT_STATUS_MARK,
+    EXIT_STOPPED,
+    FAULT_ENV,
+    RUN_END_PARAM,
+    InjectedFault,
+)
 from ev_rig.compose.scenario import RECORDING, parse_window
 
 ROOT = Path(__file__).resolve().parents[4]
 NODES = ROOT / 'ros2_ws' / 'nodes'
 
 
-def _start(script: str, args: list[str], env: dict, log_dir: Path, log_name: str = ''
-           ) -> subprocess.Popen:
-    log = (log_dir / f'{log_name or script}.log').open('w')
+def _start(script: str, args: list[str], env: dict, log_dir: Path, log_name: str = '',
+           faults: tuple[InjectedFault, ...] = ()) -> subprocess.Popen:
+    name = log_name or script
+    log = (log_dir / f'{name}.log').open('w')
+    env = dict(env, **{FAULT_ENV: f.encode() for f in faults if f.node == name})
     return subprocess.Popen(['bash', str(NODES / f'{script}.sh'), *args], stdout=log,
                             stderr=subprocess.STDOUT, env=env, start_new_session=True)
 
@@ -51,6 +59,8 @@ def _stop(procs: dict[str, subprocess.Popen], grace_s: float = 10.0) -> None:
         for name in group:
             if procs[name].poll() is None:
                 os.killpg(procs[name].pid, signal.SIGINT)
+                # a frozen node (SIGSTOP: an injected fault) takes its SIGINT once continued
+                os.killpg(procs[name].pid, signal.SIGCONT)
         deadline = time.monotonic() + grace_s
         for name in group:
             p = procs[name]
@@ -76,7 +86,8 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
               sample_windows_s: tuple[tuple[float, float], ...] = (),
               master_strategy: str | None = None, name: str = '',
               description: str = '', real_time: bool = False, live: str = '',
-              controller_overlays: str | None = None) -> dict[str, int]:
+              controller_overlays: str | None = None,
+              faults: tuple[InjectedFault, ...] = ()) -> dict[str, int]:
     """Run the graph; returns every process's exit code (plant, recorder, ...).
 
     ``step_timeout_s``: how long the plant waits for a step's commands before it stops the run
@@ -93,8 +104,12 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
     ``name``, ``description``: the scenario's, for the bag's metadata. ``real_time``: the plant
     paces the run at real time (ev_common.pacing) and counts the ticks that start late.
     ``live``: ``[HOST:]PORT`` on which the recorder streams what it records to Foxglove
-    (ev_rig.graph.live); empty: no live view."""
+    (ev_rig.graph.live); empty: no live view. ``faults``: at most one per node
+    (ev_common.node_process.InjectedFault), armed in that node's environment."""
     from ev_rig.compose.scenario import Scenario, resolve
+    faulty = [f.node for f in faults]
+    if len(set(faulty)) != len(faulty):
+        raise ValueError(f'faults: at most one per node, got {faulty}')
     r = resolve(Scenario(route=route, mechanics=mechanics, duration_s=duration_s,
                          torque_controller=torque_controller, speed_controller=speed_controller,
                          master_strategy=master_strategy,
@@ -106,6 +121,7 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
     log_dir.mkdir(parents=True, exist_ok=True)
     bag.parent.mkdir(parents=True, exist_ok=True)
     env = dict(os.environ)
+    env.pop(FAULT_ENV, None)        # armed only where ``faults`` names a node
     # this run's own DDS domain, held until it ends: two runs never read each other's topics
     lease = reserve_domain()
     env['ROS_DOMAIN_ID'] = str(lease.domain_id)
@@ -149,14 +165,15 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
         procs['recorder'] = _start('recorder', rec, env, log_dir)
         # the run's end: a node stopped before it has served its last step exits 4
         end = ['-p', f'{RUN_END_PARAM}:={r.duration_s!r}', '-p', f'tv_s:={sim.tv_s}']
-        procs['driver'] = _start('driver', ['-p', f'route:={route}', *end], env, log_dir)
-        procs['differential'] = _start('differential', end, env, log_dir)
+        procs['driver'] = _start('driver', ['-p', f'route:={route}', *end], env, log_dir,
+                                  faults=faults)
+        procs['differential'] = _start('differential', end, env, log_dir, faults=faults)
         for side in ('left', 'right'):
             procs[f'inverter_controller_{side}'] = _start('inverter_controller', [
                 side, *end, '-p', f'tc_s:={sim.tc_s}',
                 '-p', f'ts_s:={sim.ts_s}',
                 '-p', f'exchange:={exchange}', *selection], env, log_dir,
-                f'inverter_controller_{side}')
+                f'inverter_controller_{side}', faults)
         plant_args = ['-p', f'duration_s:={r.duration_s}',
                       '-p', f'step_timeout_s:={step_timeout_s}', '-p', f'exchange:={exchange}']
         if mechanics:
@@ -166,7 +183,7 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
             plant_args += ['-p', f'torque_controller:={torque_controller}']
         if real_time:
             plant_args += ['-p', 'real_time:=true']
-        procs['plant'] = _start('plant', plant_args, env, log_dir)
+        procs['plant'] = _start('plant', plant_args, env, log_dir, faults=faults)
         plant_log = log_dir / 'plant.log'
         _wait_for_plant(procs, plant_log, on_running, step_timeout_s)
     except KeyboardInterrupt:
@@ -182,6 +199,17 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
     if interrupted:
         raise GraphInterrupted(codes)
     return codes
+
+
+def run_scenario(s, bag: Path, log_dir: Path, **kwargs) -> dict[str, int]:
+    """:func:`run_graph` of a scenario (ev_rig.compose.scenario.Scenario, with its overlays),
+    ``kwargs`` as for run_graph (exchange, faults, real_time, live, ...)."""
+    return run_graph(s.route, s.mechanics, s.duration_s, bag, log_dir, s.plant_params_file,
+                     s.controllers_file, controller_overlays=s.controller_overlays,
+                     torque_controller=s.torque_controller,
+                     speed_controller=s.speed_controller, recording=s.recording,
+                     sample_windows_s=s.sample_windows_s, master_strategy=s.master_strategy,
+                     name=s.name, description=s.description, **kwargs)
 
 
 class GraphInterrupted(KeyboardInterrupt):
@@ -397,14 +425,8 @@ def main(argv: list[str] | None = None) -> int:
     for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
         signal.signal(sig, _signalled)
     try:
-        codes = run_graph(s.route, s.mechanics, s.duration_s, args.out, log_dir,
-                          s.plant_params_file, s.controllers_file, exchange=args.exchange,
-                          controller_overlays=s.controller_overlays,
-                          torque_controller=s.torque_controller,
-                          speed_controller=s.speed_controller, recording=s.recording,
-                          sample_windows_s=s.sample_windows_s,
-                          master_strategy=s.master_strategy, name=s.name,
-                          description=s.description, real_time=args.real_time, live=live)
+        codes = run_scenario(s, args.out, log_dir, exchange=args.exchange,
+                             real_time=args.real_time, live=live)
     except GraphInterrupted as exc:
         print(f'graph: interrupted after {time.monotonic() - t0:.1f} s; every node it started '
               f'has stopped (exit codes {exc.codes}); logs in {log_dir}', file=sys.stderr)

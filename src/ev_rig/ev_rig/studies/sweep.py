@@ -335,7 +335,8 @@ def resolve_run(spec: RunSpec, folder: Path | None):
     # the sweep's controller overlays go over the scenario's own, as its plant overlays do
     overlays = [o for o in (scenario.controller_overlays, base.pop('controller_overlays', None),
                             fields.pop('controller_overlays', None)) if o]
-    s = scenario.replace(**base, **fields).with_plant_overlay(plant_overlays)
+    # a run's or an axis's field overrides the base's
+    s = scenario.replace(**{**base, **fields}).with_plant_overlay(plant_overlays)
     if overlays:
         s = s.replace(controller_overlays=os.pathsep.join(dict.fromkeys(overlays)))
     if spec.record not in ('none', 'scenario'):
