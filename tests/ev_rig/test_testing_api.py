@@ -186,3 +186,17 @@ def test_each_xdist_worker_gets_its_own_domain():
         assert scope == 'LOCALHOST' and 1 <= int(domain) <= 101
         seen.add(domain)
     assert len(seen) == 3
+
+
+def test_the_modules_own_example_passes(tmp_path):
+    """The example at the head of ev_rig.testing's docstring, run as the test it shows."""
+    import textwrap
+
+    import ev_rig.testing
+    paragraphs = ev_rig.testing.__doc__.split('\n\n')
+    # the indented paragraphs after the first: the import, then the test
+    code = [p for p in paragraphs[1:3] if p.startswith('    ')]
+    assert len(code) == 2, paragraphs[:3]
+    namespace: dict = {}
+    exec(textwrap.dedent('\n\n'.join(code)), namespace)   # noqa: S102 - the rig's own docstring
+    namespace['test_the_law_keeps_the_speed'](tmp_path)

@@ -3,8 +3,8 @@ graph with a chosen (or plug-in) controller and get back the bag, its metrics an
 
     from ev_rig.testing import run_sil
 
-    def test_my_law_keeps_the_speed(tmp_path):
-        r = run_sil(tmp_path, torque_controller='my_law', duration_s=2.0)
+    def test_the_law_keeps_the_speed(tmp_path):
+        r = run_sil(tmp_path, torque_controller='dtc', duration_s=1.0)
         assert all(m.steady_state_error_percent < 1.0 for m in r.metrics.motors)
 
 With the rig installed, pytest also has this module's fixtures and hooks (it is a pytest
