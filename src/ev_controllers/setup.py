@@ -33,6 +33,7 @@ setup(
             'pi = ev_controllers.plugins:PI',
             'fl = ev_controllers.plugins:FL',
             'ann = ev_controllers.plugins:ANN',
+            'fmu = ev_controllers.fmu:FMU',
         ],
     },
 )

@@ -83,6 +83,12 @@ class SpeedControllerPlugin:
     params: type | None = None
 
 
+class ControllerFault(RuntimeError):
+    """A controller failed during the run (an FMU's doStep, a plug-in's own check): the run
+    stops with this error, as it does for a plant fault (the node exits 3; the composed
+    runner ends the bag marked incomplete)."""
+
+
 #: The rig's own packages: scripts/env.sh keys the numba cache folder on their sources.
 RIG_PACKAGES = ('ev_common', 'ev_controllers', 'ev_driver', 'ev_plant', 'ev_rig')
 
@@ -180,7 +186,7 @@ def speed_controller(name: str) -> SpeedControllerPlugin:
 
 def _params_problem(cls) -> str:
     """Why ``cls`` cannot be a plug-in's parameters ('' if it can): a frozen dataclass whose
-    every field has a default and a description, and whose defaults pass its own checks."""
+    every field has a default and a description."""
     if not (dataclasses.is_dataclass(cls) and isinstance(cls, type)
             and cls.__dataclass_params__.frozen):
         return f'{cls!r} is not a frozen dataclass'
@@ -237,9 +243,11 @@ def plugin_sections(sections: dict, in_use: tuple[str, ...]) -> dict:
 
 
 def _describe_params(cls) -> list[str]:
-    defaults = cls()
-    return [f'      {f.name} = {getattr(defaults, f.name)!r}: {f.metadata["description"]}'
-            for f in dataclasses.fields(cls)]
+    """One line per field: its default (the field's own: a plug-in may refuse its defaults,
+    to make a user give a value) and its description."""
+    return [f'      {f.name} = '
+            f'{(f.default if f.default_factory is dataclasses.MISSING else f.default_factory())!r}'
+            f': {f.metadata["description"]}' for f in dataclasses.fields(cls)]
 
 
 def describe() -> str:

@@ -38,6 +38,7 @@ from ev_common.node_process import (
     RUN_END_PARAM,
     InjectedFault,
 )
+from ev_common.plugins import ControllerFault
 from ev_common.topics import PUBLISHER_QOS
 
 #: Inside the lockstep loop at most two messages per topic are in flight (the driver previews
@@ -169,22 +170,27 @@ class CountingPublisher:
 
     def publish(self, data) -> None:
         NodeStats.published += 1
-        if CountingPublisher.fault is not None and isinstance(data, bytes):
-            self._inject(data)
+        if CountingPublisher.fault is not None and isinstance(data, bytes) \
+                and not self._inject(data):
+            return
         self._pub.publish(data)
 
     @staticmethod
-    def _inject(data: bytes) -> None:
+    def _inject(data: bytes) -> bool:
+        """Carry out the armed fault if ``data`` is due for it; whether to publish ``data``."""
         fault = CountingPublisher.fault
         if stamp_ns(data) < int(round(fault.at_s * 1e9)):
-            return
+            return True
         CountingPublisher.fault = None          # once
         print(f'injected fault: {fault.action} at t = {stamp_ns(data) * 1e-9:.6f} s',
               file=sys.stderr, flush=True)
         if fault.action == 'delay':
             time.sleep(fault.delay_s)
-        else:
-            os.kill(os.getpid(), signal.SIGKILL if fault.action == 'kill' else signal.SIGSTOP)
+            return True
+        os.kill(os.getpid(), signal.SIGKILL if fault.action == 'kill' else signal.SIGSTOP)
+        # continued: only the launcher does that, as it stops the run (its SIGINT may already
+        # have shut ROS down), so the message the node froze on is never sent
+        return False
 
 
 def publisher(node: Node, msg_type: type, topic: str,
@@ -352,7 +358,7 @@ def run_node(make: Callable[[], Node], spin: Callable[[Node], None] | None = Non
     except ConfigError as exc:
         print(f'error: {exc}', file=sys.stderr)
         code = EXIT_CONFIG
-    except NodeFault as exc:
+    except (NodeFault, ControllerFault) as exc:
         print(f'fault: {exc}', file=sys.stderr)
         code = EXIT_FAULT
     finally:

@@ -36,6 +36,7 @@ import yaml
 from ev_common import messages
 from ev_common.bag import BagWriter, TickFrame, ends_early, mark_recording
 from ev_common.cdr import encode_clock
+from ev_common.plugins import ControllerFault
 from ev_common.speed_loop import reference_at
 from ev_common.topics import (
     CLOCK_TOPIC,
@@ -329,6 +330,12 @@ def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
                          sample_blocks(r).tolist(), prog, stop_asked, on_tick)
         except KeyboardInterrupt:   # before the first tick, or where no handler could be set
             interrupted = True
+        except (PlantError, ControllerFault, ValueError) as exc:
+            # a fault mid-run (the plant, a controller, a loop's non-finite error): the bag
+            # keeps what was recorded and says where it ends, as the graph's recorder does
+            mark_recording(bag, [ends_early(host.plant.time_s, n_ticks * sim.tc_s,
+                                            f'fault: {exc}')])
+            raise
         stopped = host.plant.stopped_by_trip
         interrupted = interrupted or (k < n_ticks and not stopped)
         # as the graph's recorder writes them: the composed runner is never paced, and its
