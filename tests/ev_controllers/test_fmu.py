@@ -120,11 +120,11 @@ def test_each_loop_is_a_fresh_instance(folder):
 
 @pytest.fixture(scope='module')
 def route_runs(folder):
-    """The paper route's first 2 s (its first two reference steps) with the rig's PI and with
-    the FMU, through the composed runner."""
+    """The whole paper route (20 s) with the rig's PI and with the FMU, through the composed
+    runner."""
     from ev_rig.testing import run_sil
     overlay = _overlay(folder, _mapping(folder))
-    return {name: run_sil(folder / name, duration_s=2.0, **fields) for name, fields in (
+    return {name: run_sil(folder / name, **fields) for name, fields in (
         ('pi', {'speed_controller': 'pi'}),
         ('fmu', {'speed_controller': 'fmu', 'controller_overlays': str(overlay)}))}
 
@@ -137,6 +137,7 @@ def test_on_the_paper_route_the_fmu_run_is_the_pi_run(route_runs):
     assert np.array_equal(pi.wheel_speed, fmu.wheel_speed)
     assert fmu.metadata['rig.inverter_controller']['speed_controller'] == 'fmu'
     assert np.max(np.abs(pi.torque_ref)) > 10.0         # the loop acted
+    assert pi.t_cmd.size == 20_000                      # the whole route, 1 ms ticks
 
 
 def test_through_the_graph_the_fmu_run_is_the_composed_one(folder, route_runs):
