@@ -28,6 +28,7 @@ setup(
             'dtc = ev_controllers.plugins:DTC',
             'dtfc = ev_controllers.plugins:DTFC',
             'dtnc = ev_controllers.plugins:DTNC',
+            'fmu_law = ev_controllers.fmu:FMU_LAW',
         ],
         'ev_rig.speed_controllers': [
             'pi = ev_controllers.plugins:PI',

@@ -1,5 +1,5 @@
 """An FMU as the speed controller (ev_controllers.fmu): a PI with clamping anti-windup written in
-C against the FMI 2.0 headers (examples/fmu_pi_speed), built with the system C compiler at test
+C against the FMI 2.0 headers (examples/fmu), built with the system C compiler at test
 time, against the rig's own PI (numba, ev_controllers.speed): the same torque references, tick
 by tick, alone and on the paper route through the composed runner and the graph; every bad
 input named before the run, a failing doStep named during it."""
@@ -21,15 +21,15 @@ from ev_controllers.params import default_controllers_files, load_inverter_contr
 from ev_controllers.speed import SpeedPi
 
 ROOT = Path(__file__).resolve().parents[2]
-BUILD = ROOT / 'examples' / 'fmu_pi_speed' / 'build_fmu.py'
+BUILD = ROOT / 'examples' / 'fmu' / 'build_fmu.py'
 TC_S = 1e-3
 
 pytestmark = pytest.mark.skipif(shutil.which(os.environ.get('CC', 'gcc')) is None,
                                 reason='no C compiler to build the test FMU')
 
 
-def _build(out: Path, *flags: str) -> Path:
-    subprocess.run([sys.executable, str(BUILD), str(out), *flags], check=True,
+def _build(out: Path, *flags: str, model: str = 'pi_speed') -> Path:
+    subprocess.run([sys.executable, str(BUILD), model, str(out), *flags], check=True,
                    capture_output=True, timeout=120)
     return out
 
@@ -230,3 +230,75 @@ def test_a_failing_do_step_is_a_named_fault_and_the_bag_says_where_it_ends(folde
             '3 (error)') in p.stderr, p.stderr
     problems = recording_problems(read_metadata(bag))
     assert problems and problems[0].startswith('the recording ends at t = 0.2'), problems
+
+
+# --- an FMU as the switching law -------------------------------------------------------------
+
+#: The six-step unit's sequence: f (Hz), the active share d of each sixth.
+SIX_STEP = {'frequency_hz': 50.0, 'duty': 0.3}
+#: Takahashi's vectors V0..V6 as (S_a, S_b, S_c).
+VECTORS = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0, 1, 1], [0, 0, 1], [1, 0, 1]])
+
+
+def _six_step(t_s: np.ndarray, torque_n_m: np.ndarray) -> np.ndarray:
+    """The unit's law in closed form (examples/fmu/six_step.c), the same float operations."""
+    p = t_s * SIX_STEP['frequency_hz']
+    x = 6.0 * (p - np.floor(p))
+    k = np.minimum(np.floor(x), 5.0).astype(int)
+    k = np.where(torque_n_m < 0.0, (6 - k) % 6, k)
+    return VECTORS[np.where(x - np.floor(x) < SIX_STEP['duty'], k + 1, 0)]
+
+
+@pytest.fixture(scope='module')
+def law_overlay(folder) -> Path:
+    _build(folder / 'six_step.fmu', model='six_step')
+    mapping = folder / 'six_step.map.yaml'
+    mapping.write_text(yaml.safe_dump({
+        'fmu': 'six_step.fmu',
+        'inputs': {'t_s': 't_s', 'torque_ref_n_m': 'torque_reference_n_m_front'},
+        'outputs': ['s_a', 's_b', 's_c'], 'parameters': SIX_STEP}))
+    path = folder / 'law.controllers.yaml'
+    path.write_text(yaml.safe_dump({'/**/inverter_controller': {'ros__parameters': {
+        'plugins': {'fmu_law': {'mapping_file': str(mapping)}}}}}))
+    return path
+
+
+def test_an_fmu_switching_law_runs_in_the_controller_nodes(folder, law_overlay):
+    """The six-step unit as both inverters' law, in the graph's switching exchange: every
+    period's switch state the controllers sent is the closed form of that period's time and
+    its tick's torque reference (both as recorded), and each law stepped once per period."""
+    from ev_rig.testing import run_sil
+    r = run_sil(folder / 'law', through='graph', exchange='switching',
+                torque_controller='fmu_law', controller_overlays=str(law_overlay),
+                duration_s=0.04)
+    for side in ('left', 'right'):
+        sw = r.topic(f'/inverter/{side}/switching')
+        meas = r.topic(f'/inverter/{side}/measurement')
+        cmd = r.topic(f'/inverter/{side}/command')
+        at = {t: i for i, t in enumerate(meas.t_ns)}
+        rows = [at[t] for t in sw.t_ns]
+        t_s = meas.channel('t_s')[rows]
+        tick = np.searchsorted(cmd.t_ns, sw.t_ns, side='right') - 1
+        torque = cmd.channel('torque_reference_n_m_front')[tick]
+        assert sw.t_ns.size == 40_000_000 // 50_000
+        assert np.array_equal(sw.fields['position'], _six_step(t_s, torque))
+        assert len(np.unique(sw.fields['position'], axis=0)) > 2      # it switched
+    state = r.topic('/plant/state')
+    # the law state at the run's end: one step per switching period
+    assert state.channel('left_steps')[-1] == 40_000_000 // 50_000
+    # analysed like any run; a law without DTC's state has no master share
+    assert np.isnan(r.metrics.motors[0].master_fraction)
+
+
+def test_a_switching_only_law_is_refused_where_the_plant_would_host_it(tmp_path, law_overlay):
+    """The composed runner and the graph in tick exchange host the law in the plant's
+    kernel, which an FMU law cannot run in: one named line, exit 2, before anything runs."""
+    why = "torque controller 'fmu_law' runs only in the controller nodes"
+    for entry in ('ev_rig.run', 'ev_rig.graph'):
+        out = tmp_path / entry / 'x.mcap'
+        p = subprocess.run([sys.executable, '-m', entry, '--torque-controller', 'fmu_law',
+                            '--controller-overlay', str(law_overlay), '--duration', '0.01',
+                            '--out', str(out)], capture_output=True, text=True, timeout=120)
+        assert p.returncode == 2, p.stderr
+        assert why in p.stderr.strip().splitlines()[-1] and 'Traceback' not in p.stderr
+        assert not out.exists() and not out.with_suffix('.logs').exists()

@@ -57,6 +57,9 @@ class TorqueControllerPlugin:
     ``load_params(controllers_files, name)``: those parameters from the files (how the plant,
     which hosts the law in tick mode, gets them without importing the package).
     ``params``: the plug-in's own parameters (module docstring), or None.
+    ``switching_only``: the law is not compiled (a Python callable, such as an FMU's), so the
+    plant's kernel cannot host it: it runs only in the controller nodes, in switching
+    exchange mode (:func:`require_hostable`).
     """
 
     param_names: tuple[str, ...]
@@ -64,10 +67,21 @@ class TorqueControllerPlugin:
     make: Callable[[Any, float, int | None], Any]
     load_params: Callable[[str | None, str], Any]
     params: type | None = None
+    switching_only: bool = False
 
     def host(self, name: str, controllers_files: str | None, ts_s: float) -> Any:
         """The law as the plant hosts it: from the controllers files the run uses."""
         return self.make(self.load_params(controllers_files, name), ts_s, None)
+
+
+def require_hostable(name: str, exchange: str) -> None:
+    """A ConfigError if torque controller ``name`` cannot run in ``exchange`` mode: a
+    switching-only law (:class:`TorqueControllerPlugin`) in tick mode, which the composed
+    runner always is."""
+    if exchange == 'tick' and torque_controller(name).switching_only:
+        raise ConfigError(f'torque controller {name!r} runs only in the controller nodes (it is '
+                          'not compiled, so the plant cannot host it): run it through the graph '
+                          'with --exchange switching')
 
 
 @dataclasses.dataclass(frozen=True)

@@ -34,7 +34,7 @@ from ev_common import messages
 from ev_common.cdr import JointStateDecoder, encode_clock
 from ev_common.config import PLANT_FILE_NODES, ConfigError, config_dir, read_layered_params
 from ev_common.pacing import Pacer
-from ev_common.plugins import torque_controller
+from ev_common.plugins import require_hostable, torque_controller
 from ev_common.ros import (
     LOOP_QOS,
     NodeFault,
@@ -115,6 +115,7 @@ class PlantNode(Node):
         # plant does not import the package that defines a law)
         self.host = PlantHost(params, lambda name: torque_controller(name).host(name, files, ts))
         torque_controller(self.law_name)        # a named error now, not at the first step
+        require_hostable(self.law_name, self.exchange)
         self.tc_ns = int(round(params.sim.tc_s * 1e9))
         self.n_ticks = int(round(self.duration_s * 1e9 / self.tc_ns))
         self.ticks_done = 0
@@ -381,8 +382,14 @@ def spin(node: PlantNode) -> None:
 
     node.wait_for_graph(spin_once)
     n_ticks = node.n_ticks
-    # compile the kernel for the configured law before the first step, not inside it
-    node.host.prepare(node.law_name, [0.0, 0.0, 0.0, 0.0])
+    # compile the kernel before the first step, not inside it: for the configured law, or in
+    # switching mode for the fixed switch states the controllers send (a law the kernel
+    # never runs, such as an FMU's, need not be compilable)
+    tick_mode = node.exchange == 'tick'
+    node.host.prepare(node.law_name, [0.0, 0.0, 0.0, 0.0], compile=tick_mode)
+    if not tick_mode:
+        node.host.plant.compile(node._fixed['left'], node._fixed['right'],
+                                node.host.road([0.0, 0.0, 0.0, 0.0]))
     node.get_logger().info(f'starting: {n_ticks} ticks of {node.tc_ns * 1e-6:g} ms')
     # the stepping time starts with the pacing (the first publish may take milliseconds): a
     # paced run's time is then at least its simulated time

@@ -406,11 +406,15 @@ def analyze(path: str | Path, accept_incomplete: bool = False) -> tuple[RunMetri
     s_tick = d.sample_tick[rows]
     master_by_wheel = {}
     psi_est_by_wheel = {}
+    # a law without DTC's state layout (a plug-in's, an FMU's) has no master or flux
+    # estimate: those metrics are NaN
+    unknown = np.full(n, np.nan)
     for side in SIDES:
+        law = d.law_state[side]
         for k, w in enumerate(SIDE_WHEELS[side]):
             pos = 'front' if k == 0 else 'rear'
-            master_by_wheel[w] = d.law_state[side]['master'][:n] == k
-            psi_est_by_wheel[w] = d.law_state[side][f'psi_wb_{pos}'][:n]
+            master_by_wheel[w] = (law['master'][:n] == k) if 'master' in law else unknown
+            psi_est_by_wheel[w] = law.get(f'psi_wb_{pos}', unknown)[:n]
     # steady mask per tick: a held reference, well after its step, torque not at its limit
     motors = []
     for i, w in enumerate(WHEEL_NAMES):

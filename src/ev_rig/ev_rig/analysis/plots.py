@@ -198,6 +198,8 @@ def write_plots(m: RunMetrics, d: RunData, out_stem: Path) -> list[Path]:
         a1.plot(tcm, _thin(d.flux_ref[:, WHEEL_NAMES.index(w)]), color=_COLORS[w], lw=1,
                 ls='--', label=f'{side}: reference')
         for pos in ('front', 'rear'):
+            if f'psi_wb_{pos}' not in d.law_state[side]:
+                continue                # a law without DTC's estimator
             a1.plot(tcm, _thin(d.law_state[side][f'psi_wb_{pos}'][:n]), color=_COLORS[w],
                     lw=0.6, alpha=0.7 if pos == 'front' else 0.4,
                     label=f'{side} {pos}: estimated |psi_s|')

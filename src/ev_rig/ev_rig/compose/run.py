@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 
 from ev_common.config import ConfigError
-from ev_common.plugins import ControllerFault
+from ev_common.plugins import ControllerFault, require_hostable
 from ev_common.topics import TOPICS
 from ev_plant.plant import PlantError
 from ev_rig.cli import add
@@ -83,6 +83,7 @@ def main(argv: list[str] | None = None) -> int:
                                 sample_windows_s=tuple(args.sample_window) or None
                                 ).with_plant_overlay(args.plant_overlay)
         resolved = resolve(scenario)
+        require_hostable(resolved.controller.torque_controller, 'tick')
     except (ConfigError, ValueError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2

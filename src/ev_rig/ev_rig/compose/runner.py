@@ -36,7 +36,7 @@ import yaml
 from ev_common import messages
 from ev_common.bag import BagWriter, TickFrame, ends_early, mark_recording
 from ev_common.cdr import encode_clock
-from ev_common.plugins import ControllerFault
+from ev_common.plugins import ControllerFault, require_hostable
 from ev_common.speed_loop import reference_at
 from ev_common.topics import (
     CLOCK_TOPIC,
@@ -282,7 +282,9 @@ def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
     bytes are those of encoding each message on its own (as a node publishes it).
     ``scratch``: the bag is only read back once, by chunk, then deleted (a sweep's run that
     keeps no bag): written without CRCs and message indexes (ev_common.bag.BagWriter).
+    A switching-only law (an FMU's) is a ConfigError: the runner hosts its laws.
     """
+    require_hostable(r.controller.torque_controller, 'tick')
     sim = r.plant.sim
     host = PlantHost(r.plant, lambda name: make_law_by_name(name, r.controller, sim.ts_s))
     driver = Driver(r.profile, sim.tv_s)

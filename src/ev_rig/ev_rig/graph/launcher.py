@@ -33,6 +33,7 @@ from ev_common.node_process import (
     RUN_END_PARAM,
     InjectedFault,
 )
+from ev_common.plugins import require_hostable
 from ev_rig.compose.scenario import RECORDING, parse_window
 
 ROOT = Path(__file__).resolve().parents[4]
@@ -117,6 +118,7 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
                          controller_overlays=controller_overlays,
                          recording=recording, sample_windows_s=sample_windows_s, name=name,
                          description=description))
+    require_hostable(r.controller.torque_controller, exchange)
     sim = r.plant.sim
     log_dir.mkdir(parents=True, exist_ok=True)
     bag.parent.mkdir(parents=True, exist_ok=True)
@@ -394,6 +396,7 @@ def main(argv: list[str] | None = None) -> int:
         # every file and value checked here, with the runner's named errors, before any node
         # starts (the nodes would each report it, in their logs)
         r = resolve(s)
+        require_hostable(r.controller.torque_controller, args.exchange)
         if r.plant.protection.on_trip == 'stop':
             raise ConfigError('protection.on_trip: stop ends a run on the composed runner '
                               '(python -m ev_rig.run); the graph runs its whole duration, so '

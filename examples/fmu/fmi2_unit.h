@@ -1,54 +1,35 @@
-/* A PI speed controller with clamping anti-windup as an FMI 2.0 co-simulation unit.
+/* The FMI 2.0 co-simulation interface of the example units, around what each unit defines
+ * before it includes this file:
  *
- *   e = w* - w,   u = kp e + I,   T* = min(max(u, lower), limit)
- *   I <- I + (ki h) e   unless u is beyond a limit and e would drive it further
+ *   #define N_VR ..., N_STATE ...            its Real variables (value references 0..N_VR-1)
+ *                                            and internal state values
+ *   static void unit_defaults(fmi2Real v[], fmi2Real s[]);      start values, initial state
+ *   static int unit_is_output(fmi2ValueReference vr);            1 for its outputs
+ *   static fmi2Status unit_step(fmi2Real v[], fmi2Real s[], fmi2Real t, fmi2Real h);
  *
- * (h: the communication step, the rig's control tick). The same law as the rig's `pi` speed
- * controller (ev_controllers.speed.SpeedPi), written independently in C against the standard
- * FMI 2.0 headers, so a test can compare the two. `fail_at_s` >= 0 makes fmi2DoStep fail from
- * that time on (a test of how the rig reports a failing FMU). */
+ * Only Real variables; what the units do not offer (integers, booleans, strings, FMU states,
+ * derivatives, asynchronous steps) returns fmi2Error. */
 #include <stdlib.h>
-#include <string.h>
-
-#include "fmi2Functions.h"
-
-enum { VR_REF, VR_W, VR_TORQUE, VR_KP, VR_KI, VR_LIMIT, VR_LOWER, VR_FAIL_AT, N_VR };
 
 typedef struct {
     fmi2Real v[N_VR];
-    fmi2Real integral;
-    fmi2CallbackFunctions cb;
-    fmi2String name;
+    fmi2Real s[N_STATE];
 } Instance;
-
-static void defaults(Instance *x) {
-    memset(x->v, 0, sizeof x->v);
-    x->v[VR_KP] = 1.0;
-    x->v[VR_LIMIT] = 1.0;
-    x->v[VR_LOWER] = -1.0;
-    x->v[VR_FAIL_AT] = -1.0;
-    x->integral = 0.0;
-}
 
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
 
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n,
                                const fmi2String categories[]) {
-    (void)c; (void)on; (void)n; (void)categories;
     return fmi2OK;
 }
 
 fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid,
                               fmi2String resources, const fmi2CallbackFunctions *cb,
                               fmi2Boolean visible, fmi2Boolean logging) {
-    (void)guid; (void)resources; (void)visible; (void)logging;
     if (type != fmi2CoSimulation) return NULL;
     Instance *x = calloc(1, sizeof *x);
-    if (!x) return NULL;
-    x->cb = *cb;
-    x->name = name;
-    defaults(x);
+    if (x) unit_defaults(x->v, x->s);
     return x;
 }
 
@@ -56,16 +37,16 @@ void fmi2FreeInstance(fmi2Component c) { free(c); }
 
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tol_defined, fmi2Real tol,
                                fmi2Real start, fmi2Boolean stop_defined, fmi2Real stop) {
-    (void)c; (void)tol_defined; (void)tol; (void)start; (void)stop_defined; (void)stop;
     return fmi2OK;
 }
 
-fmi2Status fmi2EnterInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
-fmi2Status fmi2ExitInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
-fmi2Status fmi2Terminate(fmi2Component c) { (void)c; return fmi2OK; }
+fmi2Status fmi2EnterInitializationMode(fmi2Component c) { return fmi2OK; }
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) { return fmi2OK; }
+fmi2Status fmi2Terminate(fmi2Component c) { return fmi2OK; }
 
 fmi2Status fmi2Reset(fmi2Component c) {
-    defaults((Instance *)c);
+    Instance *x = c;
+    unit_defaults(x->v, x->s);
     return fmi2OK;
 }
 
@@ -83,27 +64,17 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                        const fmi2Real value[]) {
     Instance *x = c;
     for (size_t i = 0; i < n; i++) {
-        if (vr[i] >= N_VR || vr[i] == VR_TORQUE) return fmi2Error;
+        if (vr[i] >= N_VR || unit_is_output(vr[i])) return fmi2Error;
         x->v[vr[i]] = value[i];
     }
     return fmi2OK;
 }
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_set_prior) {
-    (void)no_set_prior;
     Instance *x = c;
-    if (x->v[VR_FAIL_AT] >= 0.0 && t >= x->v[VR_FAIL_AT]) return fmi2Error;
-    fmi2Real e = x->v[VR_REF] - x->v[VR_W];
-    fmi2Real u = x->v[VR_KP] * e + x->integral;
-    fmi2Real limit = x->v[VR_LIMIT], lower = x->v[VR_LOWER];
-    if (!((u >= limit && e > 0.0) || (u <= lower && e < 0.0)))
-        x->integral += x->v[VR_KI] * h * e;
-    u = lower > u ? lower : u;        /* max(u, lower), then min(., limit), as Python's */
-    x->v[VR_TORQUE] = limit < u ? limit : u;
-    return fmi2OK;
+    return unit_step(x->v, x->s, t, h);
 }
 
-/* What the unit does not offer: integers, booleans, strings, states, derivatives. */
 #define UNSUPPORTED(sig) sig { return fmi2Error; }
 UNSUPPORTED(fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[],
                                       size_t n, fmi2Integer v[]))

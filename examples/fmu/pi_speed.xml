@@ -2,7 +2,7 @@
 <fmiModelDescription fmiVersion="2.0" modelName="pi_speed"
     guid="{5b0c3f2e-6d1a-4c77-9b1e-0e7f2a6d51c4}"
     description="PI speed controller with clamping anti-windup (N m from rad/s)"
-    generationTool="ev_rig examples/fmu_pi_speed" variableNamingConvention="flat"
+    generationTool="ev_rig examples/fmu" variableNamingConvention="flat"
     numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="pi_speed" canHandleVariableCommunicationStepSize="true"/>
   <ModelVariables>
