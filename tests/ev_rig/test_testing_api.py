@@ -51,18 +51,25 @@ def test_a_topic_as_arrays_is_what_the_analysis_read(composed):
         r.topic('/nope')
 
 
-def test_a_graph_run_with_the_users_overlay_is_the_composed_run(tmp_path):
-    """The user's controller file layered over the rig's reaches the graph's nodes as it
-    reaches the composed runner: the two bags are the same run, message by message, and the
-    metadata names the overlay's band."""
+def test_a_graph_run_with_the_users_overlays_is_the_composed_run(tmp_path):
+    """The user's controller and plant files layered over the rig's reach the graph's nodes as
+    they reach the composed runner: the two bags are the same run, message by message, and the
+    metadata names the overlays' band and mass (the rest of the rig's files in force)."""
     overlay = tmp_path / 'band.controllers.yaml'
     overlay.write_text(yaml.safe_dump({'/**/inverter_controller': {'ros__parameters': {
         'dtc': {'torque_band_n_m': 0.7}}}}))
-    fields = {'duration_s': 0.05, 'controller_overlays': str(overlay)}
+    plant = tmp_path / 'heavy.plant.yaml'
+    plant.write_text(yaml.safe_dump({'plant': {'ros__parameters': {
+        'vehicle': {'mass_kg': 1900.0}}}}))
+    fields = {'duration_s': 0.05, 'controller_overlays': str(overlay),
+              'plant_overlay': str(plant)}
     g = run_sil(tmp_path / 'g', through='graph', **fields)
     c = run_sil(tmp_path / 'c', **fields)
     assert_same_run(g.bag, c.bag)
-    assert g.data.metadata['rig.inverter_controller']['dtc']['torque_band_n_m'] == 0.7
+    meta = g.data.metadata
+    assert meta['rig.inverter_controller']['dtc']['torque_band_n_m'] == 0.7
+    assert meta['rig.plant']['vehicle']['mass_kg'] == 1900.0
+    assert meta['rig.plant']['sim']['tc_s'] == 1e-3           # plant.yaml's, still in force
 
 
 def test_a_node_killed_at_a_simulated_time_dies_before_that_message(tmp_path):

@@ -19,8 +19,8 @@ plug-in, entry point ``pytest11``):
 torque_controller, speed_controller, master_strategy, plant_params_file, controllers_file,
 controller_overlays, recording, sample_windows_s); ``scenario`` starts from a scenario file or
 a shipped name (:func:`shipped_scenarios` for a parametrisation over them). ``controllers_file``
-replaces the rig's controller files; ``controller_overlays`` (and the plant's
-``plant_params_file`` with its overlays) layer your files over them. A graph run that fails
+and ``plant_params_file`` replace the rig's files; ``controller_overlays`` and
+``plant_overlay`` layer your files over them. A graph run that fails
 raises :class:`SilRunError` with the exit codes and the failed nodes' log tails, unless the test
 injects faults (``faults``: :class:`InjectedFault`) and so expects one.
 """
@@ -71,8 +71,13 @@ class SilRun:
 
 def run_sil(out_dir: str | Path, *, through: str = 'composed',
             scenario: str | Path | None = None, exchange: str = 'tick',
-            faults: tuple[InjectedFault, ...] = (), **fields) -> SilRun:
+            faults: tuple[InjectedFault, ...] = (), plant_overlay: str | None = None,
+            **fields) -> SilRun:
     """Run one scenario and analyse its bag (``<out_dir>/<through>.mcap``).
+
+    ``plant_overlay``: plant parameter files (``os.pathsep``-separated) layered over the plant
+    files in force (the scenario's, or the rig's plant.yaml), as ``--plant-overlay`` does;
+    ``controller_overlays`` (a scenario field) does the same for the controller files.
 
     ``exchange`` (graph only): ``tick``, the plant runs the law on the commands' parameters,
     or ``switching``, the controller nodes run it on each switching period's measurement.
@@ -92,7 +97,7 @@ def run_sil(out_dir: str | Path, *, through: str = 'composed',
     if not all(isinstance(f, InjectedFault) for f in faults):
         raise ValueError(f'faults must be InjectedFault values, got {faults!r}')
     base = load_scenario(scenario) if scenario is not None else Scenario()
-    s = base.replace(**fields)
+    s = base.replace(**fields).with_plant_overlay(plant_overlay)
     r = resolve(s)                      # named errors before anything runs
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
