@@ -56,3 +56,42 @@ def test_bad_use_is_named():
         Pacer(0.0, 1e-4)
     with pytest.raises(RuntimeError, match='before Pacer.start'):
         Pacer(1e-3, 1e-4).wait(1)
+
+
+def test_the_lateness_figures_are_the_distributions_quantiles():
+    """Tick k (k = 0..999) ready k + 0.5 us late: the p-quantile with linear interpolation is
+    p (n - 1) + 0.5 us (p50: 500 us, p99: 989.51 us, p99.9: 998.501 us), the maximum 999.5 us;
+    overruns are the ticks beyond a 201 us tolerance (799); the histogram holds every tick,
+    ten per 10 us bin below 1 ms. (Every lateness is 0.5 us from a bin edge and from the
+    tolerance, so the clock's rounding cannot move one.)"""
+    clock = FakeClock()
+    p = Pacer(1e-3, 201e-6, clock=clock, sleep=clock.sleep)
+    p.start()
+    t0 = clock.now
+    for k in range(1000):
+        clock.now = t0 + (k + 1) * 1e-3 + (k + 0.5) * 1e-6
+        p.wait(k + 1)
+    f = p.figures()
+    # the fake clock's sums round at ~1e-13 s; the figures are in ms
+    assert f['p50_ms'] == pytest.approx(0.5, abs=1e-9)
+    assert f['p99_ms'] == pytest.approx(0.98951, abs=1e-9)
+    assert f['p999_ms'] == pytest.approx(0.998501, abs=1e-9)
+    assert f['max_ms'] == pytest.approx(0.9995, abs=1e-9)
+    assert f['ticks'] == 1000 and f['overruns'] == 799
+    assert sum(f['histogram_counts']) == 1000 and f['histogram_counts'][:100] == [10] * 100
+    assert 'p99 0.990 ms' in p.summary()
+
+
+def test_an_early_tick_is_as_late_as_its_wake_up():
+    """A tick that sleeps to its due time is late by what the sleep overshoots: a sleep that
+    wakes 30 us after the due time gives 30 us."""
+    clock = FakeClock()
+
+    def late_sleep(dt):
+        clock.sleep(dt + 30e-6)
+    p = Pacer(1e-3, 2e-4, clock=clock, sleep=late_sleep)
+    p.start()
+    clock.now += 0.5e-3
+    p.wait(1)
+    assert p.lateness_s() == pytest.approx([30e-6], abs=1e-12)
+    assert p.overruns == 0

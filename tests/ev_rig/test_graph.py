@@ -1,6 +1,7 @@
 """SIL integration tests: the real node processes (ros2_ws/nodes/*.sh) on this machine's DDS
 (localhost only, this worker's ROS_DOMAIN_ID, set in tests/conftest.py). Every test starts
 its own processes through ev_rig.graph and stops only those."""
+import json
 import os
 import signal
 import subprocess
@@ -401,6 +402,18 @@ def test_paced_mode_follows_the_wall_clock_and_reports_overruns(tmp_path):
     log = (tmp_path / 'l' / 'plant.log').read_text()
     m = re.search(r'paced at real time: (\d+) of (\d+) ticks overran', log)
     assert m and int(m.group(1)) == pacing['overruns'] and int(m.group(2)) == n
+    # the lateness figures, as cyclictest gives them: ordered quantiles, the log's to the
+    # microsecond, a histogram over every tick
+    late = pacing['lateness_ms']
+    assert 0.0 <= late['p50_ms'] <= late['p99_ms'] <= late['p999_ms'] <= late['max_ms']
+    m = re.search(r'lateness p50 ([\d.]+) ms, p99 ([\d.]+) ms, p99.9 ([\d.]+) ms, '
+                  r'max ([\d.]+) ms', log)
+    assert m and [float(x) for x in m.groups()] == pytest.approx(
+        [late[k] for k in ('p50_ms', 'p99_ms', 'p999_ms', 'max_ms')], abs=5e-4)
+    report = json.loads((tmp_path / 'l' / 'pacing.json').read_text())
+    assert sum(report['histogram_counts']) == n
+    from ev_rig.analysis.plots import plot_lateness
+    assert plot_lateness(report, tmp_path / 'lateness.png').stat().st_size > 10_000
 
 
 STEP_AND_TURN = """name: step_and_turn

@@ -11,7 +11,7 @@ ROS_FREE = ('ev_rig.compose.runner', 'ev_rig.compose.run', 'ev_rig.compose.tick'
             'ev_rig.analysis.metrics', 'ev_rig.analysis.report', 'ev_rig.analysis.plots',
             'ev_rig.graph.launcher', 'ev_rig.graph.live', 'ev_rig.results', 'ev_rig.testing',
             'ev_rig.run', 'ev_rig.sweep', 'ev_rig.vmsc', 'ev_plant.host',
-            'ev_controllers.inverter_controller', 'ev_driver.driver')
+            'ev_controllers.inverter_controller', 'ev_controllers.fmu', 'ev_driver.driver')
 SRC = Path(__file__).resolve().parents[2] / 'src'
 
 

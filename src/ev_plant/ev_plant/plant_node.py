@@ -68,7 +68,7 @@ from ev_plant.plant import PlantError
 
 _NODE_PARAMS = ('duration_s', 'step_timeout_s', 'start_timeout_s', 'expected_nodes',
                 'controllers_file', 'exchange', 'torque_controller', 'real_time',
-                'overrun_tolerance_s')
+                'overrun_tolerance_s', 'pacing_report_file')
 #: Who publishes each input (for the error that names a missing node).
 _INPUT_OWNERS = {DRIVER_TOPIC: '/driver', command_topic('left'): '/left/inverter_controller',
                  command_topic('right'): '/right/inverter_controller'}
@@ -133,6 +133,10 @@ class PlantNode(Node):
                             'with real_time: a tick whose state is ready later than its due '
                             'time by more than this is an overrun (s)')
         self.pacer = Pacer(params.sim.tc_s, tolerance) if real_time else None
+        self.pacing_report_file = declare(
+            self, 'pacing_report_file', '',
+            'with real_time: where to write the lateness figures at the end (JSON, '
+            'ev_common.pacing.Pacer.figures; the recorder puts them in the bag); empty: none')
         self._pubs = {t: publisher(self, m, t) for t, m in (
             (CLOCK_TOPIC, Clock), (WHEELS_TOPIC, JointState),
             (PLANT_STATE_TOPIC, Float64MultiArray), (SAMPLES_TOPIC, Float64MultiArray))}
@@ -435,6 +439,8 @@ def spin(node: PlantNode) -> None:
                            f'({node.duration_s / wall if wall else 0:.2f}x real time)')
     if node.pacer is not None:
         node.get_logger().info(node.pacer.summary())
+        if node.pacing_report_file:
+            node.pacer.write_report(node.pacing_report_file)
 
 
 def main() -> None:

@@ -266,3 +266,34 @@ def write_plots(m: RunMetrics, d: RunData, out_stem: Path) -> list[Path]:
         ax.invert_yaxis()
         save(fig, 'trajectory')
     return files
+
+
+def plot_lateness(figures: dict, path: Path) -> Path:
+    """The histogram of a paced run's tick lateness (ev_common.pacing.Pacer.figures: counts
+    per bin of HISTOGRAM_EDGES_MS), log-scaled counts as cyclictest's plots are, linear to
+    1 ms and logarithmic to 10 ms, with the p50 / p99 / p99.9 / max lines and the overrun
+    tolerance; the ticks later than 10 ms are counted in the title."""
+    from ev_common.pacing import HISTOGRAM_EDGES_MS
+    edges = np.array(HISTOGRAM_EDGES_MS[:-1])
+    counts = np.array(figures['histogram_counts'])
+    fig, ax = plt.subplots(figsize=(8, 4))
+    ax.stairs(counts[:-1], edges, fill=True, color='#4c72b0')
+    ax.set_yscale('log')
+    ax.set_xscale('symlog', linthresh=1.0)
+    ax.set_xlim(0.0, edges[-1])
+    ax.set_ylim(bottom=0.8)
+    for key, style in (('p50_ms', ':'), ('p99_ms', '--'), ('p999_ms', '-.'), ('max_ms', '-')):
+        ax.axvline(min(figures[key], edges[-1]), color='k', ls=style, lw=0.8,
+                   label=f'{key[:-3]} {figures[key]:.3f} ms')
+    ax.axvline(figures['tolerance_ms'], color='#c44e52', lw=1.0,
+               label=f'overrun tolerance {figures["tolerance_ms"]:g} ms '
+                     f'({figures["overruns"]} of {figures["ticks"]} ticks beyond)')
+    ax.set_title(f'{figures["ticks"]} paced ticks; {counts[-1]} later than {edges[-1]:g} ms',
+                 fontsize=9)
+    ax.set_xlabel('tick lateness: due time to output (ms)')
+    ax.set_ylabel('ticks')
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import json
 import os
 import re
 import signal
@@ -38,6 +39,10 @@ from ev_rig.compose.scenario import RECORDING, parse_window
 
 ROOT = Path(__file__).resolve().parents[4]
 NODES = ROOT / 'ros2_ws' / 'nodes'
+
+
+#: The plant's lateness figures of a paced run, in the run's log folder (JSON).
+PACING_REPORT = 'pacing.json'
 
 
 def _start(script: str, args: list[str], env: dict, log_dir: Path, log_name: str = '',
@@ -160,8 +165,11 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
                           torque_controller=torque_controller,
                           speed_controller=speed_controller, master_strategy=master_strategy,
                           scenario_name=name, scenario_description=description)
+        # the plant's lateness figures, which the recorder puts into rig.pacing at its close
+        pacing_report = log_dir / PACING_REPORT
+        pacing_report.unlink(missing_ok=True)       # an earlier run's, in a reused folder
         if real_time:
-            rec += ['-p', 'real_time:=true']
+            rec += ['-p', 'real_time:=true', '-p', f'pacing_report_file:={pacing_report}']
         if live:
             rec += ['-p', f'live:={live}']
         procs['recorder'] = _start('recorder', rec, env, log_dir)
@@ -184,7 +192,7 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
         if torque_controller:       # the law it compiles before the first step
             plant_args += ['-p', f'torque_controller:={torque_controller}']
         if real_time:
-            plant_args += ['-p', 'real_time:=true']
+            plant_args += ['-p', 'real_time:=true', '-p', f'pacing_report_file:={pacing_report}']
         procs['plant'] = _start('plant', plant_args, env, log_dir, faults=faults)
         plant_log = log_dir / 'plant.log'
         _wait_for_plant(procs, plant_log, on_running, step_timeout_s)
@@ -439,6 +447,12 @@ def main(argv: list[str] | None = None) -> int:
         paced = re.findall(r'paced at real time: .*', (log_dir / 'plant.log').read_text())
         if paced:
             print('graph: the plant ' + paced[-1])
+        report = log_dir / PACING_REPORT
+        if report.is_file():
+            from ev_rig.analysis.plots import plot_lateness
+            png = args.out.with_name(args.out.stem + '.lateness.png')
+            plot_lateness(json.loads(report.read_text()), png)
+            print(f'graph: lateness histogram: {png}')
     print(f'graph: finished in {time.monotonic() - t0:.1f} s; exit codes {codes}; logs in '
           f'{log_dir}')
     report_codes(codes, log_dir, args.out)

@@ -19,6 +19,7 @@ written; all are still received and checked),
 """
 from __future__ import annotations
 
+import json
 import sys
 import time
 from pathlib import Path
@@ -211,6 +212,9 @@ class RecorderNode(Node):
         duration = declare(self, 'duration_s', 20.0, 'the run duration (metadata)')
         self.real_time = declare(self, 'real_time', False,
                                  'the run is paced at real time (metadata rig.pacing)')
+        self.pacing_report_file = declare(
+            self, 'pacing_report_file', '',
+            'the plant\'s lateness figures (JSON), read at the close into rig.pacing')
         self.delay_s = declare(self, 'delay_per_message_s', 0.0,
                                'test hook: sleep this long per message (a slow recorder)')
         mechanics = declare(self, 'mechanics', '', 'mechanics override of the run (metadata)')
@@ -320,8 +324,16 @@ class RecorderNode(Node):
             if 'pacing_overruns' in names:
                 overruns = int(rows[-1, names.index('pacing_overruns')])
         # ticks advanced: the /plant/wheels messages after t_0
-        return {'real_time': bool(self.real_time), 'overruns': overruns,
-                'ticks': max(0, self.stamps[WHEELS_TOPIC].count - 1)}
+        out = {'real_time': bool(self.real_time), 'overruns': overruns,
+               'ticks': max(0, self.stamps[WHEELS_TOPIC].count - 1)}
+        # the plant writes its lateness figures as it finishes; a plant that did not finish
+        # wrote none
+        report = Path(self.pacing_report_file) if self.pacing_report_file else None
+        if self.real_time and report is not None and report.is_file():
+            figures = json.loads(report.read_text())
+            out['lateness_ms'] = {k: figures[k] for k in ('p50_ms', 'p99_ms', 'p999_ms',
+                                                          'max_ms')}
+        return out
 
     def close(self) -> None:
         if self.bag.tap is not None:
