@@ -11,7 +11,8 @@ Runs, in one session on this machine:
   the line every node prints at exit (ev_common.ros.NodeStats). A node's CPU includes its start
   (imports, discovery, compilation), so the per-tick figures are the difference between the
   long runs and one run of ``--short-seconds``, divided by the difference in ticks;
-- the paced mode (``--real-time``) on the same window: the factor it holds and its overruns;
+- the paced mode (``--real-time``) on the same window: the factor it holds, its overruns and
+  its ticks' lateness (p50, p99, p99.9, max);
 - switching exchange mode on ``--switching-seconds``.
 
 No assertion: it prints figures.
@@ -21,6 +22,7 @@ No assertion: it prints figures.
 from __future__ import annotations
 
 import argparse
+import json
 import re
 import statistics
 import tempfile
@@ -110,6 +112,11 @@ def main() -> None:
     if paced is not None:
         m = re.search(r'paced at real time: (\d+) of (\d+) ticks overran', paced_log)
         overruns = f'{m.group(1)} of {m.group(2)} ticks overran' if m else 'no pacing summary'
+        report = tmp / 'paced_logs' / 'pacing.json'
+        if report.is_file():
+            f = json.loads(report.read_text())
+            overruns += (f'; lateness p50 {f["p50_ms"]:.3f} ms, p99 {f["p99_ms"]:.3f} ms, '
+                         f'p99.9 {f["p999_ms"]:.3f} ms, max {f["max_ms"]:.3f} ms')
         print(f'\npaced mode (--real-time), {args.seconds:g} s: stepping loop {paced[1]:.2f} s '
               f'({args.seconds / paced[1]:.3f}x real time), {overruns}')
         lines.append(['paced mode (--real-time)', f'{args.seconds / paced[1]:.3f}x real time, '
