@@ -278,10 +278,12 @@ def plot_lateness(figures: dict, path: Path) -> Path:
     counts = np.array(figures['histogram_counts'])
     fig, ax = plt.subplots(figsize=(8, 4))
     ax.stairs(counts[:-1], edges, fill=True, color='#4c72b0')
+    # the limits before the log scale: a run whose every tick is beyond the last edge has
+    # no count to autoscale on
+    ax.set_ylim(0.8, 1.5 * max(1, int(counts.max())))
     ax.set_yscale('log')
     ax.set_xscale('symlog', linthresh=1.0)
     ax.set_xlim(0.0, edges[-1])
-    ax.set_ylim(bottom=0.8)
     for key, style in (('p50_ms', ':'), ('p99_ms', '--'), ('p999_ms', '-.'), ('max_ms', '-')):
         ax.axvline(min(figures[key], edges[-1]), color='k', ls=style, lw=0.8,
                    label=f'{key[:-3]} {figures[key]:.3f} ms')
