@@ -302,3 +302,21 @@ def test_a_switching_only_law_is_refused_where_the_plant_would_host_it(tmp_path,
         assert p.returncode == 2, p.stderr
         assert why in p.stderr.strip().splitlines()[-1] and 'Traceback' not in p.stderr
         assert not out.exists() and not out.with_suffix('.logs').exists()
+
+
+def test_a_sweep_runs_the_fmu_as_any_speed_controller(folder, tmp_path):
+    """A sweep over speed_controller [pi, fmu] with the FMU's overlay in its base: both rows
+    finish, with the same energy drawn to the last bit (the same run)."""
+    import pyarrow.parquet as pq
+    overlay = _overlay(folder, _mapping(folder), 'sweep.controllers.yaml')
+    sweep = tmp_path / 'fmu_sweep.yaml'
+    sweep.write_text(yaml.safe_dump({
+        'base': {'duration_s': 0.3, 'controller_overlays': str(overlay)},
+        'axes': {'speed_controller': ['pi', 'fmu']}}))
+    p = subprocess.run([sys.executable, '-m', 'ev_rig.sweep', str(sweep), '--serial',
+                        '--out', str(tmp_path / 'out')], capture_output=True, text=True,
+                       timeout=600)
+    assert p.returncode == 0, p.stderr[-3000:]
+    rows = pq.read_table(tmp_path / 'out' / 'results.parquet').to_pylist()
+    assert [r['status'] for r in rows] == ['ok', 'ok']
+    assert rows[0]['energy_drawn_j'] == rows[1]['energy_drawn_j'] > 0.0
