@@ -13,6 +13,7 @@ from ev_rig.compose.scenario import scenarios_dir
 from ev_rig.testing import (
     InjectedFault,
     assert_same_run,
+    recorded_messages,
     run_sil,
     shared_runs,
     shipped_scenarios,
@@ -28,14 +29,24 @@ def composed(tmp_path_factory):
 
 
 def test_a_topic_as_arrays_is_what_the_analysis_read(composed):
-    """Each contract topic decodes to stamps, names and arrays: the wheels' velocity and the
-    left command's torque reference equal the analysis' own arrays; the clock ticks at
-    exactly k Tv; /plant/samples has one row per switching period k, stamped k Ts."""
+    """Each contract topic decodes to stamps, names and arrays: the wheels' velocities and
+    torques and the left command's parameters equal the messages decoded one by one (the CDR
+    reader, not the block decoder topic_arrays shares with the analysis) and the analysis'
+    own arrays; the clock ticks at exactly k Tv; /plant/samples has one row per switching
+    period k, stamped k Ts."""
+    from ev_common.cdr import decode_joint_state
     r, d = composed, composed.data
+    messages, _meta = recorded_messages(r.bag)
     wheels = r.topic('/plant/wheels')
     assert wheels.names == ('fl', 'fr', 'rl', 'rr')
+    one_by_one = [decode_joint_state(m) for _t, m in messages['/plant/wheels']]
+    assert np.array_equal(wheels.t_ns, [x[0] for x in one_by_one])
+    assert np.array_equal(wheels.fields['velocity'], [x[4] for x in one_by_one])
+    assert np.array_equal(wheels.fields['effort'], [x[5] for x in one_by_one])
     assert np.array_equal(wheels.fields['velocity'], d.wheel_speed)
     cmd = r.topic('/inverter/left/command')
+    assert np.array_equal(cmd.fields['position'], [decode_joint_state(m)[3] for _t, m in
+                                                   messages['/inverter/left/command']])
     assert np.array_equal(cmd.channel('torque_reference_n_m_front'), d.torque_ref[:, 0])
     clock = r.topic('/clock')
     assert np.array_equal(clock.t_ns, TV_NS * np.arange(clock.t_ns.size))

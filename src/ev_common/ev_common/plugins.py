@@ -34,7 +34,7 @@ from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Any, Callable
 
-from ev_common.config import ConfigError
+from ev_common.config import ConfigError, from_mapping
 
 TORQUE_GROUP = 'ev_rig.torque_controllers'
 SPEED_GROUP = 'ev_rig.speed_controllers'
@@ -239,7 +239,6 @@ def plugin_sections(sections: dict, in_use: tuple[str, ...]) -> dict:
     unknown key, type and limits named, under ``plugins.<name>``); the plug-ins ``in_use`` that
     declare parameters get their defaults where the files leave them out. Returns name ->
     the parameters (instances of each plug-in's ``params``)."""
-    from ev_common.config import from_mapping
     out = {}
     for name, section in sections.items():
         cls = _with_params(name).params

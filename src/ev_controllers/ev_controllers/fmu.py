@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import atexit
 import dataclasses
-import math
 import shutil
 import tempfile
 import weakref
@@ -53,6 +52,7 @@ from ev_common.plugins import (
 from ev_common.switching import MS_T, SwitchingLaw
 from ev_common.topics import MEASUREMENT_CHANNELS
 from ev_controllers.plugins import load_controller_params
+from ev_controllers.speed import check_speed_error
 
 
 @dataclasses.dataclass(frozen=True)
@@ -246,13 +246,11 @@ class FmuSpeedLoop:
                           (('output', m.output),), m.parameters)
         self.tc_s = tc_s
         self.k = 0
-        self.torque_limit_n_m = m.torque_limit_n_m
 
     def step(self, omega_ref_rad_per_s: float, omega_rad_per_s: float) -> float:
         """The FMU's torque reference (N m) for this tick."""
-        if not math.isfinite(omega_ref_rad_per_s - omega_rad_per_s):
-            raise ValueError(f'speed fmu: non-finite speed error from reference '
-                             f'{omega_ref_rad_per_s!r} and measurement {omega_rad_per_s!r}')
+        check_speed_error(omega_ref_rad_per_s - omega_rad_per_s, omega_ref_rad_per_s,
+                          omega_rad_per_s, 'fmu')
         u = self.unit
         u.inputs[0] = omega_ref_rad_per_s
         u.inputs[1] = omega_rad_per_s

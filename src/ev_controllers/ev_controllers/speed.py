@@ -59,7 +59,7 @@ class SpeedPi:
 
     def step(self, omega_ref_rad_per_s: float, omega_rad_per_s: float) -> float:
         """Torque reference (N m) for this tick (:func:`pi_step`)."""
-        _check_error(omega_ref_rad_per_s - omega_rad_per_s, omega_ref_rad_per_s,
+        check_speed_error(omega_ref_rad_per_s - omega_rad_per_s, omega_ref_rad_per_s,
                      omega_rad_per_s, 'PI')
         loop = self._loop
         return loop.fn(loop.state, loop.params, loop.table, omega_ref_rad_per_s, omega_rad_per_s)
@@ -89,7 +89,9 @@ def pi_step(state, params, _table, omega_ref, omega):
     return py_min(py_max(u, lower), limit)
 
 
-def _check_error(e: float, omega_ref: float, omega: float, name: str) -> None:
+def check_speed_error(e: float, omega_ref: float, omega: float, name: str) -> None:
+    """The ValueError of a non-finite speed error e = omega_ref - omega (rad/s), naming the
+    loop ``name`` and both values (every speed loop's ``step``, ev_common.speed_loop)."""
     if not math.isfinite(e):
         raise ValueError(f'speed {name}: non-finite speed error from reference {omega_ref!r} '
                          f'and measurement {omega!r}')
@@ -130,7 +132,7 @@ class IncrementalSpeed:
 
     def step(self, omega_ref_rad_per_s: float, omega_rad_per_s: float) -> float:
         e = omega_ref_rad_per_s - omega_rad_per_s
-        _check_error(e, omega_ref_rad_per_s, omega_rad_per_s, self.name)
+        check_speed_error(e, omega_ref_rad_per_s, omega_rad_per_s, self.name)
         loop = self._loop
         if loop.fn is not _python_only:
             return loop.fn(loop.state, loop.params, loop.table, omega_ref_rad_per_s,

@@ -12,11 +12,10 @@ import sys
 from pathlib import Path
 
 from ev_common.config import ConfigError
-from ev_common.plugins import ControllerFault, require_hostable
+from ev_common.plugins import require_hostable
 from ev_common.topics import TOPICS
-from ev_plant.plant import PlantError
 from ev_rig.cli import add
-from ev_rig.compose.runner import run
+from ev_rig.compose.runner import MID_RUN_FAULTS, run
 from ev_rig.compose.scenario import (
     RECORDING,
     Scenario,
@@ -113,7 +112,7 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:   # while the laws compiled: no tick was run, no bag written
         print('interrupted before the first tick; no bag written', file=sys.stderr)
         return 130
-    except (PlantError, ControllerFault, ValueError) as exc:   # a fault mid-run
+    except MID_RUN_FAULTS as exc:
         held = (f'the bag {bag_path} holds the run up to it, marked incomplete'
                 if bag_path.is_file() else 'no bag written')
         print(f'fault: {exc}; {held}', file=sys.stderr)

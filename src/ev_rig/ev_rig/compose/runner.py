@@ -267,6 +267,11 @@ def _stop_between_ticks():
             signal.signal(sig, handler)
 
 
+#: What stops a run mid-way (a diverging plant, a controller's fault, a loop's non-finite
+#: speed error): the bag is then closed marked incomplete, and the error re-raised.
+MID_RUN_FAULTS = (PlantError, ControllerFault, ValueError)
+
+
 def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
         compression: str = 'zstd', on_tick: Callable[[int], None] | None = None,
         live=None, scratch: bool = False) -> RunResult:
@@ -332,7 +337,7 @@ def run(r: ResolvedScenario, bag_path: str | Path, progress: bool = True,
                          sample_blocks(r).tolist(), prog, stop_asked, on_tick)
         except KeyboardInterrupt:   # before the first tick, or where no handler could be set
             interrupted = True
-        except (PlantError, ControllerFault, ValueError) as exc:
+        except MID_RUN_FAULTS as exc:
             # a fault mid-run (the plant, a controller, a loop's non-finite error): the bag
             # keeps what was recorded and says where it ends, as the graph's recorder does
             mark_recording(bag, [ends_early(host.plant.time_s, n_ticks * sim.tc_s,
