@@ -18,13 +18,15 @@ the working tree is slower) with their spread; a shared 2-core machine moves sin
 10-20 %, which the spread shows. No assertion.
 
 ``--work-plant-overlay`` and ``--work-controller-overlay`` (files of the config folder, or
-paths; ":"-separated) run the working tree's side with them and the base with its defaults:
-what a set of features costs against the base without them (everything on: the losses, the
-dead time, the junction and motor temperatures, the current limit, ...).
+paths; ":"-separated) run the working tree's side with them, ``--base-plant-overlay`` and
+``--base-controller-overlay`` the base's (default: none): what a set of features costs
+against the base without them (everything on: the losses, the dead time, the junction and
+motor temperatures, the current limit, ...), or what a change costs with them on both sides.
 
     .venv/bin/python benchmarks/ab_benchmark.py [--base REV] [--work REV] [--rounds 5]
         [--seconds 2] [--torque-controller dtc]
         [--work-plant-overlay FILES] [--work-controller-overlay FILES]
+        [--base-plant-overlay FILES] [--base-controller-overlay FILES]
 """
 from __future__ import annotations
 
@@ -55,8 +57,12 @@ def child(seconds: float, torque: str, plant_overlay: str = '',
     from ev_common.config import config_dir
     from ev_controllers.inverter_controller import make_law
     from ev_plant.plant import Plant, RoadInput
-    from ev_rig.compose.runner import run
-    from ev_rig.compose.scenario import Scenario, resolve
+    try:
+        from ev_rig.compose.runner import run
+        from ev_rig.compose.scenario import Scenario, resolve
+    except ImportError:     # a base from before ev_rig was split by role
+        from ev_rig.runner import run
+        from ev_rig.scenario import Scenario, resolve
 
     out = {}
     config = config_dir()
@@ -95,7 +101,9 @@ def measure(tree: Path, cache: Path, seconds: float, torque: str,
     out = subprocess.run([sys.executable, __file__, '--child', '--seconds', str(seconds),
                           '--torque-controller', torque, '--work-plant-overlay', overlays[0],
                           '--work-controller-overlay', overlays[1]],
-                         cwd=tree, env=env, check=True, capture_output=True, text=True)
+                         cwd=tree, env=env, capture_output=True, text=True)
+    if out.returncode:
+        sys.exit(f'the measuring process on {tree} failed:\n{out.stderr.strip()}')
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -107,6 +115,11 @@ def _short(rev: str) -> str:
 def _checkout(rev: str, path: Path) -> Path:
     subprocess.run(['git', 'worktree', 'add', '--detach', '-q', str(path), rev], cwd=ROOT,
                    check=True)
+    # each package's own metadata beside its sources, so that the measuring process finds the
+    # checkout's plug-in entry points before those the environment's editable install names
+    for setup_py in sorted(path.glob('src/*/setup.py')):
+        subprocess.run([sys.executable, 'setup.py', '-q', 'egg_info'], cwd=setup_py.parent,
+                       check=True, capture_output=True)
     return path
 
 
@@ -124,6 +137,10 @@ def main() -> None:
     ap.add_argument('--work-controller-overlay', default='',
                     help='controller files layered over the defaults on the working tree\'s '
                          'side only')
+    ap.add_argument('--base-plant-overlay', default='',
+                    help='plant files layered over plant.yaml on the base\'s side')
+    ap.add_argument('--base-controller-overlay', default='',
+                    help='controller files layered over the defaults on the base\'s side')
     ap.add_argument('--child', action='store_true', help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
@@ -143,10 +160,10 @@ def main() -> None:
                 order = [('base', base), ('work', work)]
                 if k % 2:
                     order.reverse()
-                overlays = (args.work_plant_overlay, args.work_controller_overlay)
+                overlays = {'work': (args.work_plant_overlay, args.work_controller_overlay),
+                            'base': (args.base_plant_overlay, args.base_controller_overlay)}
                 got = {name: measure(tree, Path(tmp) / f'cache-{name}', args.seconds,
-                                     args.torque_controller,
-                                     overlays if name == 'work' else ('', ''))
+                                     args.torque_controller, overlays[name])
                        for name, tree in order}
                 rounds.append(got)
                 print(f'round {k + 1}/{args.rounds}: ' + ', '.join(
@@ -159,9 +176,8 @@ def main() -> None:
                                    cwd=ROOT, check=False)
     print(f'{work_rev} against {rev}, {args.rounds} interleaved rounds, {args.seconds:g} s '
           'each; ratio = work / base (above 1: slower)')
-    if any(overlays):
-        print(f'the working tree with plant overlay {overlays[0] or "-"} and controller '
-              f'overlay {overlays[1] or "-"}; the base with its defaults')
+    for name, (plant, controller) in overlays.items():
+        print(f'{name}: plant overlay {plant or "-"}, controller overlay {controller or "-"}')
     print(f'{"figure":26s} {"base":>8s} {"work":>8s} {"ratio":>7s} {"min - max":>14s}')
     for f in FIGURES:
         ratios = [r['work'][f] / r['base'][f] for r in rounds]

@@ -226,15 +226,22 @@ def test_estimator_drop_model_equals_the_plants_inverter(vector, i_alpha, i_beta
     from ev_common.switching import VECTOR_SWITCHES
     from ev_controllers.dtc import device_drop_voltage
     from ev_plant import layout as L
-    from ev_plant.inverter import alpha_beta_voltage, lossy_alpha_beta_voltage
+    from ev_plant.inverter import (
+        alpha_beta_voltage,
+        hold_leg,
+        lossy_alpha_beta_voltage,
+        phase_currents,
+    )
     sa, sb, sc = (int(x) for x in VECTOR_SWITCHES[vector])
     v0, r = 0.9, 0.005
     vp = np.zeros(L.N_VP)
     vp[L.VP_INV_ON] = 1.0
     vp[L.VP_INV_VCE0] = vp[L.VP_INV_VF0] = v0
     vp[L.VP_INV_RCE] = vp[L.VP_INV_RF] = r
-    la, lb, _p = lossy_alpha_beta_voltage(sa, sb, sc, 600.0, i_alpha, i_beta, vp,
-                                          np.zeros(L.N_STATE), 0)
+    wk = np.zeros(L.N_WORK)
+    for leg, (s, i) in enumerate(zip((sa, sb, sc), phase_currents(i_alpha, i_beta))):
+        hold_leg(s, i, vp, np.zeros(L.N_STATE), wk, leg)
+    la, lb, _p = lossy_alpha_beta_voltage(sa, sb, sc, 600.0, i_alpha, i_beta, wk, 0)
     ia, ib = alpha_beta_voltage(sa, sb, sc, 600.0)
     da, db = device_drop_voltage(i_alpha, i_beta, v0, r, 0.0)
     assert da == pytest.approx(la - ia, abs=1e-12)

@@ -89,6 +89,7 @@ def test_blanking_conducts_through_the_diode(params):
     dx = {}
     for blank in (0.0, b):
         wk = np.zeros(kernel.N_WORK)
+        kernel.hold_device_drops(a.state, sw6, a.motors, a.vehicle, wk)
         wk[WK_B] = -blank           # the rise of leg a against i_a > 0 (blanking_error)
         dx[blank] = np.zeros(N_STATE)
         kernel.derivative(a.state, sw6, a.motors, a.vehicle, a.soc_breakpoints, a.ocv_v,

@@ -9,11 +9,19 @@ import pytest
 
 from ev_common.config import ConfigError, config_dir
 from ev_plant import devices as D
-from ev_plant.inverter import commutation_energy, device_drop, lossy_alpha_beta_voltage
-from ev_plant.layout import N_DEVICES, TH_J
+from ev_plant.inverter import (
+    commutation_energy,
+    conducting,
+    device_drop,
+    held_drop,
+    hold_leg,
+    lossy_alpha_beta_voltage,
+)
+from ev_plant.layout import N_DEVICES, N_WORK, TH_J
 from ev_plant.params import load_plant_params
 from ev_plant.plant import Plant, RoadInput
 from ev_plant.power_thermal import set_segments
+from tests.conftest import replace
 
 PART = 'Infineon_FF200R12KE3'
 
@@ -108,9 +116,51 @@ def test_the_conduction_loss_is_the_hand_sum_over_the_legs(part, lossy):
     hand = (abs(ia) * np.interp(abs(ia), igbt.x, igbt.y)
             + abs(ib) * np.interp(abs(ib), diode.x, diode.y)
             + abs(ic) * np.interp(abs(ic), igbt.x, igbt.y))
-    _va, _vb, loss = lossy_alpha_beta_voltage(1, 1, 0, 600.0, i_alpha, i_beta, vp, x, 0)
+    wk = np.zeros(N_WORK)
+    for leg, (s, i) in enumerate(zip((1, 1, 0), (ia, ib, ic))):
+        hold_leg(s, i, vp, x, wk, leg)      # the period's start: these currents
+    _va, _vb, loss = lossy_alpha_beta_voltage(1, 1, 0, 600.0, i_alpha, i_beta, wk, 0)
     assert ib < 0 < ia and ic < 0
     assert loss == pytest.approx(hand, rel=5e-3)
+
+
+def _conduction_along_a_ripple(vp, x):
+    """The conduction energy (J) of a leg whose current is a 100 A, 50 Hz sine with a ripple
+    of +/-6 A about it, rising over one 50 us period (upper switch on) and falling over the
+    next (lower on), 16 points per period: (held for each period, ev_plant.inverter.held_drop,
+    and read at every instant from the curve, device_drop)."""
+    ts, w = 50e-6, 2.0 * np.pi * 50.0
+    wk = np.zeros(N_WORK)
+    held = exact = 0.0
+    for k in range(400):                 # one fundamental period
+        s = 1 if k % 2 == 0 else 0
+        r0, r1 = (-6.0, 6.0) if s == 1 else (6.0, -6.0)
+        i0 = 100.0 * np.sin(w * k * ts) + r0
+        i1 = 100.0 * np.sin(w * (k + 1) * ts) + r1
+        hold_leg(s, i0, vp, x, wk, 0)
+        for f in (np.arange(16) + 0.5) / 16:
+            i = i0 + f * (i1 - i0)
+            held += held_drop(conducting(s, i), abs(i), wk, 0) * abs(i) * ts / 16
+            exact += device_drop(s, i, vp, x, 0) * abs(i) * ts / 16
+    return held, exact
+
+
+def test_the_drop_held_for_a_period_follows_the_curve_over_a_ripple(lossy):
+    """The kernel reads each device's curve once per switching period, as its line about the
+    period's starting current (ev_plant.inverter.held_drop). Over a fundamental with a
+    ripple of 12 A per period (a composed DTC run's median change of a leg's current per
+    50 us period is 12 A) the held lines' conduction energy against the curve read at every
+    instant: within 1 % (observed 0.06 % here, 0.5 % along the leg currents of a 1 s DTC start,
+    which dwell near the knee: the lines are chords where the curves bend, at their knee and
+    at the digitized points); with the hand values' straight lines, equal to rounding
+    (1e-12)."""
+    vp, x = _kernel_arrays(lossy)
+    held, exact = _conduction_along_a_ripple(vp, x)
+    assert held == pytest.approx(exact, rel=0.01)
+    hand = replace(lossy, inverter={'part': '', 'igbt_threshold_v': 0.9, 'igbt_slope_ohm': 0.005,
+                                    'diode_threshold_v': 0.8, 'diode_slope_ohm': 0.004})
+    held, exact = _conduction_along_a_ripple(*_kernel_arrays(hand))
+    assert held == pytest.approx(exact, rel=1e-12)
 
 
 def test_a_part_not_in_the_data_is_a_named_error_that_lists_the_parts(tmp_path):

@@ -64,6 +64,7 @@ def test_conduction_loss_and_drop_equal_the_hand_computation(lossy, sw):
     road = RoadInput.flat(lossy.tyre).packed
     dx, dx_ideal = np.zeros(N_STATE), np.zeros(N_STATE)
     wk = np.zeros(kernel.N_WORK)
+    kernel.hold_device_drops(x, sw6, plant._mp, plant._vp, wk)   # a period's start
     kernel.derivative(x, sw6, plant._mp, plant._vp, plant._soc_bp, plant._ocv, road, 0, dx, wk)
     ideal = Plant(load_plant_params())
     kernel.derivative(x, sw6, ideal._mp, ideal._vp, ideal._soc_bp, ideal._ocv, road, 0,
@@ -79,9 +80,10 @@ def test_no_current_no_conduction_loss(lossy):
     plant = Plant(lossy)
     dx = np.zeros(N_STATE)
     for sw in ((1, 1, 1, 0, 0, 0), (1, 0, 0, 0, 1, 1)):
-        kernel.derivative(plant.state, np.array(sw, dtype=np.int64), plant._mp, plant._vp,
-                          plant._soc_bp, plant._ocv, RoadInput.flat(lossy.tyre).packed, 0, dx,
-                          np.zeros(kernel.N_WORK))
+        sw6, wk = np.array(sw, dtype=np.int64), np.zeros(kernel.N_WORK)
+        kernel.hold_device_drops(plant.state, sw6, plant._mp, plant._vp, wk)
+        kernel.derivative(plant.state, sw6, plant._mp, plant._vp, plant._soc_bp, plant._ocv,
+                          RoadInput.flat(lossy.tyre).packed, 0, dx, wk)
         assert dx[E_INV_COND] == 0.0
 
 

@@ -34,8 +34,10 @@ from ev_plant.layout import (
     VP_DEV_EOFF,
     VP_DEV_EON,
     VP_DEV_ERR,
+    VP_DEV_GRID_I,
+    VP_DEV_GRID_INV,
     VP_DEV_IGBT,
-    VP_DEV_ITOP,
+    VP_DEV_INV_ITOP,
     VP_DEV_VTEST,
     VP_INV_CURVES,
     VP_INV_EOFF,
@@ -49,6 +51,8 @@ from ev_plant.layout import (
     VP_INV_VF0,
     VP_INV_VREF,
     VP_PROT_BAND,
+    WK_D,
+    WK_LEG,
 )
 
 
@@ -67,35 +71,45 @@ def dc_current(sa, sb, sc, i_alpha_1, i_beta_1, i_alpha_2, i_beta_2):
 
 
 @jit_inline
-def grid_pair(vp, base, w, a):
-    """Two adjacent datasheet curves on the kernel's current grid (layout ``VP_DEV_*``: i_k =
-    I_top (k / (N - 1))^2; the second N_GRID after the first) at current ``a`` >= 0 (A),
-    blended (1 - w) v_0 + w v_1: the interval from sqrt(a / I_top) (N - 1), then linear in
-    current within it, continued with the last segment beyond I_top."""
-    top = vp[VP_DEV_ITOP]
-    n1 = N_GRID - 1.0
-    k = int(math.sqrt(a / top) * n1)
+def grid_interval(vp, a):
+    """Where current ``a`` >= 0 (A) lies on the kernel's current grid (layout ``VP_DEV_*``:
+    i_k = I_top (k / (N - 1))^2): (k, f) with k = floor(sqrt(a / I_top) (N - 1)), the last
+    interval beyond I_top, and f = (a - i_k) / (i_k+1 - i_k) (> 1 beyond I_top). The grid's
+    points and inverse widths are tables of ``vp`` (VP_DEV_GRID_I, VP_DEV_GRID_INV), so that
+    a lookup costs one square root and no division."""
+    k = int(math.sqrt(a * vp[VP_DEV_INV_ITOP]) * (N_GRID - 1.0))
     if k > N_GRID - 2:
         k = N_GRID - 2
-    i0 = top * (k / n1) ** 2
-    i1 = top * ((k + 1) / n1) ** 2
-    f = (a - i0) / (i1 - i0)
-    b0 = base + k
-    if w == 0.0:
-        # one curve (grid_value): the next block may be the end of vp, so it is not read
-        return vp[b0] + f * (vp[b0 + 1] - vp[b0])
-    b1 = base + N_GRID + k
-    v1 = vp[b1] + f * (vp[b1 + 1] - vp[b1])
-    if w == 1.0:
-        return v1               # exactly the curve of a junction at a data temperature
-    v0 = vp[b0] + f * (vp[b0 + 1] - vp[b0])
-    return v0 + w * (v1 - v0)
+    return k, (a - vp[VP_DEV_GRID_I + k]) * vp[VP_DEV_GRID_INV + k]
 
 
 @jit_inline
-def grid_value(vp, base, a):
-    """One datasheet curve on the kernel's grid at current ``a`` >= 0 (A) (:func:`grid_pair`)."""
-    return grid_pair(vp, base, 0.0, a)
+def grid_line(vp, base, w, k, f):
+    """(v, dv/di in units per A) of two adjacent datasheet curves (the second N_GRID after the
+    first) blended (1 - w) v_0 + w v_1, on grid interval k at fraction f
+    (:func:`grid_interval`): linear in current within the interval."""
+    b0 = base + k
+    d0 = vp[b0 + 1] - vp[b0]
+    if w == 0.0:
+        # one curve: the next block may be the end of vp, so it is not read
+        return vp[b0] + f * d0, d0 * vp[VP_DEV_GRID_INV + k]
+    b1 = base + N_GRID + k
+    d1 = vp[b1 + 1] - vp[b1]
+    v1 = vp[b1] + f * d1
+    if w == 1.0:
+        # exactly the curve of a junction at a data temperature
+        return v1, d1 * vp[VP_DEV_GRID_INV + k]
+    v0 = vp[b0] + f * d0
+    return v0 + w * (v1 - v0), (d0 + w * (d1 - d0)) * vp[VP_DEV_GRID_INV + k]
+
+
+@jit_inline
+def grid_pair(vp, base, w, a):
+    """Two adjacent datasheet curves on the kernel's current grid at current ``a`` >= 0 (A),
+    blended (1 - w) v_0 + w v_1 (:func:`grid_line`), continued with the last interval beyond
+    I_top."""
+    k, f = grid_interval(vp, a)
+    return grid_line(vp, base, w, k, f)[0]
 
 
 @jit_inline
@@ -144,10 +158,90 @@ def device_drop(s, i, vp, x, dev0):
     return diode_drop(a, vp, x, dev0 + d)
 
 
+@jit_inline
+def device_line(a, vp, x, dev):
+    """(v V, dv/di ohm) of device ``dev`` (index, ev_plant.layout: each leg's IGBTs first) at
+    current ``a`` >= 0 (A): its part's curve at its junction temperature, as :func:`igbt_drop`
+    and :func:`diode_drop` read it, with the slope of its grid interval; or the hand values'
+    line."""
+    igbt = dev % 4 < 2
+    if vp[VP_INV_CURVES] > 0.0:
+        base = (VP_DEV_IGBT if igbt else VP_DEV_DIODE) + int(x[TH_SEG + dev]) * N_GRID
+        k, f = grid_interval(vp, a)
+        return grid_line(vp, base, x[TH_WT + dev], k, f)
+    if igbt:
+        return vp[VP_INV_VCE0] + vp[VP_INV_RCE] * a, vp[VP_INV_RCE]
+    return vp[VP_INV_VF0] + vp[VP_INV_RF] * a, vp[VP_INV_RF]
+
+
 @jit
-def lossy_alpha_beta_voltage(sa, sb, sc, v_dc, i_alpha, i_beta, vp, x, dev0):
-    """(v_alpha, v_beta, conduction loss W) of a leg set (its devices from index ``dev0``,
-    four per leg) with its devices' drops.
+def hold_leg(s, i, vp, x, wk, leg):
+    """Start a switching period for leg ``leg`` (0-5: left a b c, right a b c) in switch state
+    ``s`` (-1: both switches open, a tripped inverter) with current ``i`` (A) at its start:
+    each device that can conduct in the period (the IGBT that is on, both diodes) gets the
+    line its curve follows about a_0 = |i| at its junction temperature (:func:`device_line`),
+    (v(a_0), dv/di), into ``wk[WK_D + WK_LEG leg:]`` (layout ev_plant.layout), with a_0; the
+    IGBT that is off never conducts and keeps what it had. One grid interval for all of them:
+    a square root per leg and period."""
+    slot = WK_D + WK_LEG * leg
+    a = abs(i)
+    wk[slot + 8] = a
+    dev0 = 4 * leg
+    if vp[VP_INV_CURVES] == 0.0:
+        for d in range(4):
+            wk[slot + 2 * d], wk[slot + 2 * d + 1] = device_line(a, vp, x, dev0 + d)
+        return
+    k, f = grid_interval(vp, a)
+    if s >= 0:
+        d = 1 - s           # the IGBT that is on: the upper one (0) for s = 1
+        dev = dev0 + d
+        base = VP_DEV_IGBT + int(x[TH_SEG + dev]) * N_GRID
+        wk[slot + 2 * d], wk[slot + 2 * d + 1] = grid_line(vp, base, x[TH_WT + dev], k, f)
+    dev = dev0 + 2
+    base = VP_DEV_DIODE + int(x[TH_SEG + dev]) * N_GRID
+    wk[slot + 4], wk[slot + 5] = grid_line(vp, base, x[TH_WT + dev], k, f)
+    dev = dev0 + 3
+    base = VP_DEV_DIODE + int(x[TH_SEG + dev]) * N_GRID
+    wk[slot + 6], wk[slot + 7] = grid_line(vp, base, x[TH_WT + dev], k, f)
+
+
+@jit_inline
+def held_drop(d, a, wk, leg):
+    """Forward drop (V, >= 0) of device ``d`` (0 upper IGBT, 1 lower IGBT, 2 upper diode,
+    3 lower diode) of leg ``leg`` at current ``a`` >= 0 (A) within the present period: on the
+    line :func:`hold_leg` holds, v(a_0) + dv/di (a - a_0), about the leg's current a_0 at the
+    period's start. The kernel's step is the period: its switch states, its commutations'
+    energy and its booked device losses are the period's, and so is the curves' operating
+    point. Within a period a leg's current moves by a few amperes about a_0, over which the
+    curves are nearly straight above their knee; the line is exact at a_0 (the booked loss)
+    and follows the slope either side, so the conduction loss has no bias of the ripple's
+    sign (a drop held at v(a_0) would lose r <(a - a_0)^2>)."""
+    slot = WK_D + WK_LEG * leg
+    c = slot + 2 * d
+    return max(0.0, wk[c] + wk[c + 1] * (a - wk[slot + 8]))
+
+
+@jit_inline
+def leg_drop(s, i, wk, leg):
+    """Forward drop (V, >= 0) of the device of leg ``leg`` that conducts current ``i`` (A, > 0
+    out of the leg) in switch state ``s`` (:func:`conducting`), on its line held for the period
+    (:func:`held_drop`); no current, no drop."""
+    if i == 0.0:
+        return 0.0
+    return held_drop(conducting(s, i), abs(i), wk, leg)
+
+
+@jit_inline
+def blanking_diode(i):
+    """The diode of a leg that takes its current ``i`` (A, > 0 out of the leg) while both gates
+    are off: the lower one (3) for i > 0, the upper one (2) for i < 0."""
+    return 3 if i > 0.0 else 2
+
+
+@jit
+def lossy_alpha_beta_voltage(sa, sb, sc, v_dc, i_alpha, i_beta, wk, inv):
+    """(v_alpha, v_beta, conduction loss W) of inverter ``inv``'s legs with their devices'
+    drops held for the period (:func:`leg_drop`).
 
     Each leg's pole voltage (to the DC link's negative rail) is s V_dc less the drop in the
     direction of its current: v_k0 = s_k V_dc - sign(i_k) v_dev,k; with an isolated star point
@@ -155,9 +249,9 @@ def lossy_alpha_beta_voltage(sa, sb, sc, v_dc, i_alpha, i_beta, vp, x, dev0):
     DC link still delivers V_dc sum s_k i_k, so the motor's input falls short of it by exactly
     sum v_dev,k |i_k|: the conduction loss (sum i_k = 0 removes the star point's voltage)."""
     ia, ib, ic = phase_currents(i_alpha, i_beta)
-    da = device_drop(sa, ia, vp, x, dev0)
-    db = device_drop(sb, ib, vp, x, dev0 + 4)
-    dc = device_drop(sc, ic, vp, x, dev0 + 8)
+    da = leg_drop(sa, ia, wk, 3 * inv)
+    db = leg_drop(sb, ib, wk, 3 * inv + 1)
+    dc = leg_drop(sc, ic, wk, 3 * inv + 2)
     va = sa * v_dc - math.copysign(da, ia)
     vb = sb * v_dc - math.copysign(db, ib)
     vc = sc * v_dc - math.copysign(dc, ic)
@@ -179,9 +273,11 @@ def switching_energies(s_old, s_new, i, v_dc, vp):
     a = abs(i)
     if vp[VP_INV_CURVES] > 0.0:
         scale = v_dc / vp[VP_DEV_VTEST]
+        k, f = grid_interval(vp, a)
         if to_igbt:
-            return grid_value(vp, VP_DEV_EON, a) * scale, grid_value(vp, VP_DEV_ERR, a) * scale
-        return grid_value(vp, VP_DEV_EOFF, a) * scale, 0.0
+            return (grid_line(vp, VP_DEV_EON, 0.0, k, f)[0] * scale,
+                    grid_line(vp, VP_DEV_ERR, 0.0, k, f)[0] * scale)
+        return grid_line(vp, VP_DEV_EOFF, 0.0, k, f)[0] * scale, 0.0
     scale = a / vp[VP_INV_IREF] * v_dc / vp[VP_INV_VREF]
     if to_igbt:
         return vp[VP_INV_EON] * scale, vp[VP_INV_EREC] * scale
@@ -198,13 +294,14 @@ def commutation_energy(s_old, s_new, i, v_dc, vp):
 
 
 @jit_inline
-def book_leg_losses(x, vp, dev0, s_old, s_new, i, b, v_dc, ts):
-    """A leg's devices' losses over the coming period into their energies (``x[E_DEV:]``,
-    from index ``dev0``, ev_plant.power_thermal), with current ``i`` (A) at its start: the
+def book_leg_losses(x, vp, wk, leg, s_old, s_new, i, b, v_dc, ts):
+    """Leg ``leg``'s devices' losses over the coming period into their energies
+    (``x[E_DEV:]``, ev_plant.power_thermal), with current ``i`` (A) at its start: the
     commutation's switching energies in the IGBT that switches and the diode that recovers,
-    and the conduction at that current for the period, (1 - b) of it in the device of the
-    new state and the blanking's share b in the diode the current takes while both gates are
-    off (the lower one for i > 0, the upper one for i < 0). Returns the switching energy."""
+    and the conduction at that current for the period (:func:`held_drop`), (1 - b) of it in
+    the device of the new state and the blanking's share b in the diode the current takes
+    while both gates are off. Returns the switching energy."""
+    dev0 = 4 * leg
     e_t, e_d = switching_energies(s_old, s_new, i, v_dc, vp)
     if e_t > 0.0:
         on = (s_new == 1) == (i > 0.0)
@@ -217,46 +314,44 @@ def book_leg_losses(x, vp, dev0, s_old, s_new, i, b, v_dc, ts):
     if i != 0.0:
         a = abs(i)
         d = conducting(s_new, i)
-        v = igbt_drop(a, vp, x, dev0 + d) if d < 2 else diode_drop(a, vp, x, dev0 + d)
-        x[E_DEV + dev0 + d] += (1.0 - b) * v * a * ts
+        x[E_DEV + dev0 + d] += (1.0 - b) * held_drop(d, a, wk, leg) * a * ts
         if b > 0.0:
-            blanked = 3 if i > 0.0 else 2
-            x[E_DEV + dev0 + blanked] += b * diode_drop(a, vp, x, dev0 + blanked) * a * ts
+            blanked = blanking_diode(i)
+            x[E_DEV + dev0 + blanked] += b * held_drop(blanked, a, wk, leg) * a * ts
     return e_t + e_d
 
 
 @jit_inline
-def inverter_voltage(sa, sb, sc, v_dc, i_alpha, i_beta, vp, x, inv):
+def inverter_voltage(sa, sb, sc, v_dc, i_alpha, i_beta, vp, wk, inv):
     """(v_alpha, v_beta, conduction loss W) that one inverter applies in state (S_a, S_b, S_c)
     to the motors whose summed alpha-beta current (A) is (i_alpha, i_beta): ideal switches
     (:func:`alpha_beta_voltage`, no loss), or the devices' drops of
     :func:`lossy_alpha_beta_voltage` where the loss model is on (``vp[VP_INV_ON]``)."""
     if vp[VP_INV_ON] > 0.0:
-        return lossy_alpha_beta_voltage(sa, sb, sc, v_dc, i_alpha, i_beta, vp, x, 12 * inv)
+        return lossy_alpha_beta_voltage(sa, sb, sc, v_dc, i_alpha, i_beta, wk, inv)
     v_alpha, v_beta = alpha_beta_voltage(sa, sb, sc, v_dc)
     return v_alpha, v_beta, 0.0
 
 
 @jit_inline
-def blanked_leg(s, i, e, v_dc, vp, x, dev0):
-    """(pole voltage V, DC current A, conduction loss W) of one leg in state ``s`` with
+def blanked_leg(s, i, e, v_dc, wk, leg):
+    """(pole voltage V, DC current A, conduction loss W) of leg ``leg`` in state ``s`` with
     current ``i`` (A, > 0 out of the leg) over a period whose blanking error is ``e``
     (:func:`blanking_error`): its effective state s_eff = s + e, its mean voltage s_eff V_dc
     less the mean drop in the current's direction, (1 - |e|) v_dev(s, i) + |e| v_F(i) where the
-    blanking put the current through the diode (:func:`device_drop`), and the DC current
-    s_eff i. The kernel's step is the period, so the blanking enters as its volt-seconds, not
-    its timing within the period."""
-    drop = device_drop(s, i, vp, x, dev0)
+    blanking put the current through the diode (:func:`leg_drop`, :func:`held_drop`), and the
+    DC current s_eff i. The kernel's step is the period, so the blanking enters as its
+    volt-seconds, not its timing within the period."""
+    drop = leg_drop(s, i, wk, leg)
     if e != 0.0 and i != 0.0:
         b = abs(e)
-        blanked = dev0 + (3 if i > 0.0 else 2)
-        drop = (1.0 - b) * drop + b * diode_drop(abs(i), vp, x, blanked)
+        drop = (1.0 - b) * drop + b * held_drop(blanking_diode(i), abs(i), wk, leg)
     s_eff = s + e
     return s_eff * v_dc - math.copysign(drop, i), s_eff * i, drop * abs(i)
 
 
 @jit_inline
-def blanked_inverter(sa, sb, sc, ea, eb, ec, v_dc, i_alpha, i_beta, vp, x, inv):
+def blanked_inverter(sa, sb, sc, ea, eb, ec, v_dc, i_alpha, i_beta, wk, inv):
     """(v_alpha, v_beta, conduction loss W, DC current A) of one inverter with its legs'
     blanking errors (ea, eb, ec) in the present period (:func:`blanked_leg`), for the summed
     alpha-beta current (A) of its motors; the devices' drops where the loss model is on
@@ -264,19 +359,18 @@ def blanked_inverter(sa, sb, sc, ea, eb, ec, v_dc, i_alpha, i_beta, vp, x, inv):
     0). i_dc = sum s_eff,k i_k: with i_a + i_b + i_c = 0 the DC link delivers the motors'
     input plus the conduction loss exactly."""
     ia, ib, ic = phase_currents(i_alpha, i_beta)
-    dev0 = 12 * inv
-    va, ia_dc, la = blanked_leg(sa, ia, ea, v_dc, vp, x, dev0)
-    vb, ib_dc, lb = blanked_leg(sb, ib, eb, v_dc, vp, x, dev0 + 4)
-    vc, ic_dc, lc = blanked_leg(sc, ic, ec, v_dc, vp, x, dev0 + 8)
+    va, ia_dc, la = blanked_leg(sa, ia, ea, v_dc, wk, 3 * inv)
+    vb, ib_dc, lb = blanked_leg(sb, ib, eb, v_dc, wk, 3 * inv + 1)
+    vc, ic_dc, lc = blanked_leg(sc, ic, ec, v_dc, wk, 3 * inv + 2)
     return ((2.0 * va - vb - vc) / 3.0, (vb - vc) / SQRT3, la + lb + lc,
             ia_dc + ib_dc + ic_dc)
 
 
 @jit_inline
-def open_leg(i, band, v_dc, vp, x, dev0):
-    """(pole voltage V, DC current A, conduction loss W) of a leg with both switches open
-    (a tripped inverter, ev_plant.protection) carrying current ``i`` (A, > 0 out of the leg):
-    the current flows through the lower diode (i > 0: the pole at the negative rail less
+def open_leg(i, band, v_dc, vp, wk, leg):
+    """(pole voltage V, DC current A, conduction loss W) of leg ``leg`` with both switches
+    open (a tripped inverter, ev_plant.protection) carrying current ``i`` (A, > 0 out of the
+    leg): the current flows through the lower diode (i > 0: the pole at the negative rail less
     v_F) or the upper one (i < 0: the positive rail plus v_F) and, once it has died out, the
     diodes block. The blocking is regularised over a conduction band |i| < ``band``: the leg's
     effective state s_eff = (1 - u) / 2, u = clip(i / band, -1, 1), pole voltage s_eff V_dc
@@ -294,27 +388,26 @@ def open_leg(i, band, v_dc, vp, x, dev0):
     s_eff = 0.5 * (1.0 - u)
     drop = 0.0
     if vp[VP_INV_ON] > 0.0 and i != 0.0:
-        drop = abs(u) * diode_drop(abs(i), vp, x, dev0 + (3 if i > 0.0 else 2))
+        drop = abs(u) * held_drop(blanking_diode(i), abs(i), wk, leg)
     return s_eff * v_dc - u * drop, s_eff * i, drop * abs(i)
 
 
 @jit_inline
-def open_inverter(v_dc, i_alpha, i_beta, vp, x, inv):
+def open_inverter(v_dc, i_alpha, i_beta, vp, wk, inv):
     """(v_alpha, v_beta, conduction loss W, DC current A) of one inverter with all six
     switches open (:func:`open_leg` per leg), for the summed alpha-beta current (A) of its
     motors; the diodes' band is ``vp[VP_PROT_BAND]`` V_dc."""
     ia, ib, ic = phase_currents(i_alpha, i_beta)
     band = vp[VP_PROT_BAND] * v_dc
-    dev0 = 12 * inv
-    va, ia_dc, la = open_leg(ia, band, v_dc, vp, x, dev0)
-    vb, ib_dc, lb = open_leg(ib, band, v_dc, vp, x, dev0 + 4)
-    vc, ic_dc, lc = open_leg(ic, band, v_dc, vp, x, dev0 + 8)
+    va, ia_dc, la = open_leg(ia, band, v_dc, vp, wk, 3 * inv)
+    vb, ib_dc, lb = open_leg(ib, band, v_dc, vp, wk, 3 * inv + 1)
+    vc, ic_dc, lc = open_leg(ic, band, v_dc, vp, wk, 3 * inv + 2)
     return ((2.0 * va - vb - vc) / 3.0, (vb - vc) / SQRT3, la + lb + lc,
             ia_dc + ib_dc + ic_dc)
 
 
 @jit_inline
-def book_open_leg(x, vp, dev0, i, v_dc, ts):
+def book_open_leg(x, vp, wk, leg, i, v_dc, ts):
     """An open leg's diode conduction over the coming period into its device's energy
     (``x[E_DEV:]``, :func:`book_leg_losses`'s booking at the period's starting current ``i``,
     A), with :func:`open_leg`'s band; no commutation."""
@@ -322,5 +415,5 @@ def book_open_leg(x, vp, dev0, i, v_dc, ts):
         return
     a = abs(i)
     u = min(a / (vp[VP_PROT_BAND] * v_dc), 1.0)
-    d = 3 if i > 0.0 else 2
-    x[E_DEV + dev0 + d] += u * diode_drop(a, vp, x, dev0 + d) * a * ts
+    d = blanking_diode(i)
+    x[E_DEV + 4 * leg + d] += u * held_drop(d, a, wk, leg) * a * ts

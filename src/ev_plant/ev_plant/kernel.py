@@ -31,6 +31,7 @@ from ev_plant.inverter import (
     book_leg_losses,
     book_open_leg,
     dc_current,
+    hold_leg,
     inverter_voltage,
     open_inverter,
     phase_currents,
@@ -161,7 +162,9 @@ def derivative(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, dx, wk):
     dc_bus_derivative), joined by the currents they share (``wk``) and the powers they return.
 
     Besides the physical states it integrates the energy counters, so that the energy balance
-    battery = losses + work + stored-energy change can be checked on the result.
+    battery = losses + work + stored-energy change can be checked on the result. The devices'
+    drops are those held for the period in ``wk[WK_D:]`` (ev_plant.inverter.held_drop; a
+    period's start holds them: :func:`_apply_law_output`, :func:`hold_device_drops`).
     """
     i_dc_l, i_dc_r, v_dc, ocv = electrical_outputs(x, sw, mp, vp, soc_bp, ocv_v, wk)
     # each inverter's leg currents are the sums of its two motors' (fl + rl, fr + rr)
@@ -170,20 +173,20 @@ def derivative(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, dx, wk):
     # each side: gates off after a trip (its diodes), blanked with a dead time, or ideal
     # or lossy switches
     if x[GATES_OFF] > 0.0:
-        val, vbl, p_l, i_dc_l = open_inverter(v_dc, ial, ibl, vp, x, 0)
+        val, vbl, p_l, i_dc_l = open_inverter(v_dc, ial, ibl, vp, wk, 0)
     elif vp[VP_INV_TD] > 0.0:
         val, vbl, p_l, i_dc_l = blanked_inverter(sw[0], sw[1], sw[2], wk[WK_B], wk[WK_B + 1],
-                                                 wk[WK_B + 2], v_dc, ial, ibl, vp, x, 0)
+                                                 wk[WK_B + 2], v_dc, ial, ibl, wk, 0)
     else:
-        val, vbl, p_l = inverter_voltage(sw[0], sw[1], sw[2], v_dc, ial, ibl, vp, x, 0)
+        val, vbl, p_l = inverter_voltage(sw[0], sw[1], sw[2], v_dc, ial, ibl, vp, wk, 0)
     if x[GATES_OFF + 1] > 0.0:
-        var, vbr, p_r, i_dc_r = open_inverter(v_dc, iar, ibr, vp, x, 1)
+        var, vbr, p_r, i_dc_r = open_inverter(v_dc, iar, ibr, vp, wk, 1)
     elif vp[VP_INV_TD] > 0.0:
         var, vbr, p_r, i_dc_r = blanked_inverter(sw[3], sw[4], sw[5], wk[WK_B + 3],
                                                  wk[WK_B + 4], wk[WK_B + 5], v_dc, iar, ibr,
-                                                 vp, x, 1)
+                                                 wk, 1)
     else:
-        var, vbr, p_r = inverter_voltage(sw[3], sw[4], sw[5], v_dc, iar, ibr, vp, x, 1)
+        var, vbr, p_r = inverter_voltage(sw[3], sw[4], sw[5], v_dc, iar, ibr, vp, wk, 1)
     torque = motors_derivative(x, mp, vp, (val, vbl), (var, vbr), wk, dx)
     # body states (VX .. AY_FILT) stand still unless the vehicle branch sets them
     for k in range(VX, AY_FILT + 1):
@@ -300,17 +303,37 @@ def record(x, sw, mp, vp, soc_bp, ocv_v, t, row, wk):
 
 
 @jit
+def hold_device_drops(x, sw, mp, vp, wk):
+    """A period's start without laws: the currents of ``x`` into ``wk`` and, with the loss
+    model, each leg's devices' lines about its current in switch states ``sw`` (open for a
+    tripped inverter; ev_plant.inverter.hold_leg), what :func:`derivative` reads, as
+    :func:`_apply_law_output` leaves it for a period of the laws."""
+    motor_currents(x, mp, wk)
+    if vp[VP_INV_ON] == 0.0:
+        return
+    for inv in range(2):
+        legs = phase_currents(wk[WK_I + 4 * inv] + wk[WK_I + 4 * inv + 8],
+                              wk[WK_I + 4 * inv + 1] + wk[WK_I + 4 * inv + 9])
+        for j in range(3):
+            s = -1 if x[GATES_OFF + inv] > 0.0 else sw[3 * inv + j]
+            hold_leg(s, legs[j], vp, x, wk, 3 * inv + j)
+
+
+@jit
 def _apply_law_output(out, sw, offset, x, vp, wk, ts):
     """The law's switch states into ``sw``; each leg that changes is one commutation, whose
     switching energy (ev_plant.inverter.commutation_energy, with the leg's current from the
     currents :func:`measure` left in ``wk``) is drawn over the period as the inverter's P_SW,
     and whose dead time shifts the leg's mean state over the period by its blanking error
-    (ev_common.switching.blanking_error, into ``wk[WK_B:]`` for blanked_inverter)."""
+    (ev_common.switching.blanking_error, into ``wk[WK_B:]`` for blanked_inverter). With the
+    loss model each leg's devices' curves are held for the period about that current
+    (ev_plant.inverter.hold_leg) and its losses booked to them."""
     inv = offset // 3
+    lossy = vp[VP_INV_ON] > 0.0
     e_sw = 0.0
     legs = (0.0, 0.0, 0.0)
     blank = vp[VP_INV_TD] / ts
-    if vp[VP_INV_ON] > 0.0 or blank > 0.0:
+    if lossy or blank > 0.0:
         # the leg currents of this inverter: the sums of its two motors' (layout INVERTER_MOTORS)
         legs = phase_currents(wk[WK_I + 4 * inv] + wk[WK_I + 4 * inv + 8],
                               wk[WK_I + 4 * inv + 1] + wk[WK_I + 4 * inv + 9])
@@ -321,8 +344,9 @@ def _apply_law_output(out, sw, offset, x, vp, wk, ts):
                 raise ValueError('switching law wrote a switch state other than 0 or 1')
             sw[offset + j] = 0
             wk[WK_B + offset + j] = 0.0
-            if vp[VP_INV_ON] > 0.0:
-                book_open_leg(x, vp, 12 * inv + 4 * j, legs[j], x[V_C], ts)
+            if lossy:
+                hold_leg(-1, legs[j], vp, x, wk, offset + j)
+                book_open_leg(x, vp, wk, offset + j, legs[j], x[V_C], ts)
         return 0.0
     for j in range(3):
         if out[j] != 0 and out[j] != 1:
@@ -332,9 +356,10 @@ def _apply_law_output(out, sw, offset, x, vp, wk, ts):
             x[N_COMM + offset + j] += 1.0
             if blank > 0.0:
                 wk[WK_B + offset + j] = blanking_error(out[j], legs[j], blank)
-        if vp[VP_INV_ON] > 0.0:
+        if lossy:
             # each device's share, for the junction temperatures (ev_plant.power_thermal)
-            e_sw += book_leg_losses(x, vp, 12 * inv + 4 * j, sw[offset + j], out[j], legs[j],
+            hold_leg(out[j], legs[j], vp, x, wk, offset + j)
+            e_sw += book_leg_losses(x, vp, wk, offset + j, sw[offset + j], out[j], legs[j],
                                     abs(wk[WK_B + offset + j]), x[V_C], ts)
         sw[offset + j] = out[j]
     return e_sw
@@ -448,6 +473,7 @@ def integrate_fixed_vector(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, h, 
     wk = np.zeros(N_WORK)
     sync_stage_state(x, k)
     for _i in range(n_steps):
+        hold_device_drops(x, sw, mp, vp, wk)
         rk4_step(x, sw, mp, vp, soc_bp, ocv_v, road, vehicle_mode, h, k, wk)
 
 

@@ -171,12 +171,17 @@ VP_DEV_DIODE = VP_DEV_IGBT + DEV_TEMPS * N_GRID
 VP_DEV_EON = VP_DEV_DIODE + DEV_TEMPS * N_GRID
 VP_DEV_EOFF = VP_DEV_EON + N_GRID
 VP_DEV_ERR = VP_DEV_EOFF + N_GRID
+#: The grid itself, for the kernel's lookup: 1 / I_top (1/A), each point i_k (A) and the
+#: inverse of each interval's width, 1 / (i_k+1 - i_k) (1/A; the last one 0, unused).
+VP_DEV_INV_ITOP = VP_DEV_ERR + N_GRID
+VP_DEV_GRID_I = VP_DEV_INV_ITOP + 1
+VP_DEV_GRID_INV = VP_DEV_GRID_I + N_GRID
 #: The devices' thermal network (InverterThermalParams, ev_plant.power_thermal): 1 when the
 #: junction temperatures follow the losses (else fixed at VP_TJ_FIXED); the IGBT's and the
 #: diode's Foster stages (r_th K/W, tau s; FOSTER_STAGES each, unused ones r = 0), the case to
 #: heatsink resistance per module (K/W), the heatsink's resistance to the coolant (K/W) and
 #: its capacitance (J/K), the coolant's temperature (degC).
-VP_TJ_COUPLED = VP_DEV_ERR + N_GRID
+VP_TJ_COUPLED = VP_DEV_GRID_INV + N_GRID
 VP_TJ_FIXED = VP_TJ_COUPLED + 1
 VP_FOSTER_R_IGBT = VP_TJ_FIXED + 1
 VP_FOSTER_TAU_IGBT = VP_FOSTER_R_IGBT + FOSTER_STAGES
@@ -257,8 +262,14 @@ assert SAMPLE_INDEX['v_dc_v'] == SM_VDC and SAMPLE_INDEX['vector_left'] == SM_VE
 #: The kernel's work array, shared by its parts within one derivative: 16 currents (4 per
 #: motor: i_s alpha, beta, i_r alpha, beta), the 4 normal loads (N) of vehicle mode, then the
 #: blanking error of each leg in the present period (left a b c, right a b c; the shift of its
-#: mean state, ev_common.switching.blanking_error: 0 unless it commutated against its current).
+#: mean state, ev_common.switching.blanking_error: 0 unless it commutated against its current),
+#: then each leg's devices' curves held for the period (left a b c, right a b c; WK_LEG per
+#: leg: the upper IGBT's, the lower IGBT's, the upper and the lower diode's drop in V (-1
+#: until first read) and its slope in ohm, then the leg's |current| at the period's start in
+#: A; ev_plant.inverter.held_drop).
 WK_I = 0
 WK_N = 16
 WK_B = 20
-N_WORK = 26
+WK_D = 26
+WK_LEG = 9
+N_WORK = WK_D + 6 * WK_LEG

@@ -80,7 +80,10 @@ from ev_plant.layout import (
     VP_DEV_EOFF,
     VP_DEV_EON,
     VP_DEV_ERR,
+    VP_DEV_GRID_I,
+    VP_DEV_GRID_INV,
     VP_DEV_IGBT,
+    VP_DEV_INV_ITOP,
     VP_DEV_ITOP,
     VP_DEV_VTEST,
     VP_GEAR,
@@ -177,6 +180,9 @@ def pack_device_curves(inv: InverterLossParams, p: np.ndarray) -> None:
     grid = top * (np.arange(N_GRID) / (N_GRID - 1)) ** 2
     p[VP_INV_CURVES] = 1.0
     p[VP_DEV_ITOP] = top
+    p[VP_DEV_INV_ITOP] = 1.0 / top
+    p[VP_DEV_GRID_I:VP_DEV_GRID_I + N_GRID] = grid
+    p[VP_DEV_GRID_INV:VP_DEV_GRID_INV + N_GRID - 1] = 1.0 / np.diff(grid)
     p[VP_DEV_VTEST] = part.e_on.v_test_v
     for base, curves in ((VP_DEV_IGBT, part.igbt_channel), (VP_DEV_DIODE, part.diode_channel)):
         tables = [drop_curve((c,), c.t_j_degc, grid) for c in curves][:DEV_TEMPS]

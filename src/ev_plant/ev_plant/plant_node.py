@@ -35,6 +35,7 @@ from ev_common.cdr import JointStateDecoder, encode_clock
 from ev_common.config import PLANT_FILE_NODES, ConfigError, config_dir, read_layered_params
 from ev_common.pacing import Pacer
 from ev_common.plugins import require_hostable, torque_controller
+from ev_common.realtime import describe_self, granted
 from ev_common.ros import (
     LOOP_QOS,
     NodeFault,
@@ -395,8 +396,9 @@ def spin(node: PlantNode) -> None:
         node.host.plant.compile(node._fixed['left'], node._fixed['right'],
                                 node.host.road([0.0, 0.0, 0.0, 0.0]))
     node.get_logger().info(f'starting: {n_ticks} ticks of {node.tc_ns * 1e-6:g} ms')
-    # the stepping time starts with the pacing (the first publish may take milliseconds): a
-    # paced run's time is then at least its simulated time
+    # the stepping time starts with the pacing (the first publish may take milliseconds; a
+    # paced run's restarts at its anchor): a paced run's time is then at least its simulated
+    # time
     t0 = time.perf_counter()
     if node.pacer is not None:
         node.pacer.start()
@@ -408,8 +410,14 @@ def spin(node: PlantNode) -> None:
             if _STOP.set:
                 raise KeyboardInterrupt
             t_ns = k * node.tc_ns
-            node.step(t_ns, node.wait_inputs(t_ns, spin_once, node.republish_state,
-                                             node.tick_inputs(t_ns)), spin_once)
+            inputs = node.wait_inputs(t_ns, spin_once, node.republish_state,
+                                      node.tick_inputs(t_ns))
+            if k == 0 and node.pacer is not None:
+                # the first round trip is every node's warm-up: the pacing, and a paced
+                # run's stepping time, start after it
+                node.pacer.anchor()
+                t0 = time.perf_counter()
+            node.step(t_ns, inputs, spin_once)
             node.ticks_done = k + 1
             if (k + 1) % tenth == 0 and k + 1 < n_ticks:
                 wall = time.perf_counter() - t0
@@ -440,7 +448,9 @@ def spin(node: PlantNode) -> None:
     if node.pacer is not None:
         node.get_logger().info(node.pacer.summary())
         if node.pacing_report_file:
-            node.pacer.write_report(node.pacing_report_file)
+            # with the scheduling it ran under (ev_common.realtime), for the bag's rig.pacing
+            node.pacer.write_report(node.pacing_report_file,
+                                    scheduling=granted(describe_self()))
 
 
 def main() -> None:

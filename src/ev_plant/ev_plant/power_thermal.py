@@ -165,6 +165,21 @@ def power_thermal_tick(x, vp, tc):
         p_inv /= tc
         x[TH_HS + inv] = t_cool + a_hs * (x[TH_HS + inv] - t_cool) \
             + (1.0 - a_hs) * vp[VP_R_HS] * p_inv
+    # the Foster stages stage by stage, so that each stage's decay over the tick is computed
+    # once for the IGBTs and once for the diodes, not once per device; each junction's rise
+    # over its case accumulates in T_j, in the stages' order
+    for s in range(FOSTER_STAGES):
+        a_igbt = math.exp(-tc / vp[VP_FOSTER_TAU_IGBT + s])
+        a_diode = math.exp(-tc / vp[VP_FOSTER_TAU_DIODE + s])
+        for k in range(N_DEVICES):
+            diode = k % 4 >= 2
+            a = a_diode if diode else a_igbt
+            r = vp[(VP_FOSTER_R_DIODE if diode else VP_FOSTER_R_IGBT) + s]
+            p = (x[E_DEV + k] - x[E_DEV_MARK + k]) / tc
+            slot = TH_FOSTER + FOSTER_STAGES * k + s
+            x[slot] = a * x[slot] + (1.0 - a) * r * p
+            x[TH_J + k] = (0.0 if s == 0 else x[TH_J + k]) + x[slot]
+    for inv in range(2):
         for leg in range(3):
             b = 12 * inv + 4 * leg
             p_leg = 0.0
@@ -172,18 +187,8 @@ def power_thermal_tick(x, vp, tc):
                 p_leg += x[E_DEV + b + d] - x[E_DEV_MARK + b + d]
             t_case = x[TH_HS + inv] + r_cs * p_leg / tc
             for d in range(4):
-                k = b + d
-                p = (x[E_DEV + k] - x[E_DEV_MARK + k]) / tc
-                base_r = VP_FOSTER_R_DIODE if d >= 2 else VP_FOSTER_R_IGBT
-                base_tau = VP_FOSTER_TAU_DIODE if d >= 2 else VP_FOSTER_TAU_IGBT
-                rise = 0.0
-                for s in range(FOSTER_STAGES):
-                    a = math.exp(-tc / vp[base_tau + s])
-                    slot = TH_FOSTER + FOSTER_STAGES * k + s
-                    x[slot] = a * x[slot] + (1.0 - a) * vp[base_r + s] * p
-                    rise += x[slot]
-                x[TH_J + k] = t_case + rise
-        for k in range(12 * inv, 12 * inv + 12):
-            x[E_DEV_MARK + k] = x[E_DEV + k]
+                x[TH_J + b + d] = t_case + x[TH_J + b + d]
+    for k in range(N_DEVICES):
+        x[E_DEV_MARK + k] = x[E_DEV + k]
     leg_summaries(x)
     set_segments(x, vp)
