@@ -51,6 +51,24 @@ def test_counts_late_ticks_beyond_the_tolerance():
     assert '1 of 3 ticks overran' in p.summary()
 
 
+def test_the_deadlines_run_from_the_anchor_after_the_first_round_trip():
+    """start() when the state t = 0 goes out, a first round trip of 0.5 s (every node's first
+    message), anchor() when its inputs are in: tick 1 is due 1 ms after the anchor, not 0.5 s
+    late; anchoring again once a tick was paced is refused (the deadlines stay absolute)."""
+    clock = FakeClock()
+    p = Pacer(1e-3, 2e-4, clock=clock, sleep=clock.sleep)
+    p.start()
+    clock.now += 0.5
+    p.anchor()
+    t0 = clock.now
+    clock.now += 0.3e-3
+    assert p.wait(1) is False
+    assert clock.now == pytest.approx(t0 + 1e-3, abs=1e-12)
+    assert p.overruns == 0 and p.lateness_s().max() < 1e-12
+    with pytest.raises(RuntimeError, match='after the first paced tick'):
+        p.anchor()
+
+
 def test_bad_use_is_named():
     with pytest.raises(ValueError, match='tc_s'):
         Pacer(0.0, 1e-4)

@@ -1,7 +1,8 @@
 """Pacing of a simulation against the wall clock (the graph's ``--real-time`` mode).
 
-Tick k's output is due at wall time t_0 + k Tc, t_0 the moment the run's state t = 0 went out:
-the plant waits until then before it publishes, so simulated time follows real time. A tick
+Tick k's output is due at wall time t_0 + k Tc, t_0 the moment the first tick's inputs were in
+(:meth:`Pacer.anchor`; :meth:`Pacer.start` before): the plant waits until then before it
+publishes, so simulated time follows real time. A tick
 whose output is ready later than its due time by more than ``tolerance_s`` is an *overrun*
 (the next tick starts late); the pacer counts them and keeps the worst lateness. The clock
 and the sleep are injected, so tests drive it with a fake clock.
@@ -51,6 +52,16 @@ class Pacer:
         """t_0: now (the state t = 0 is going out)."""
         self._t0 = self._clock()
 
+    def anchor(self) -> None:
+        """t_0: now, once the first tick's inputs are in. The first round trip carries every
+        node's first-message work (its first sample through DDS, its first compiled call),
+        ~0.5 s on the rig's host, which no later tick repeats; a run paced from before it
+        would start half a second behind and spend its first second catching up. From here
+        on the deadlines are absolute: no tick re-anchors them."""
+        if self.ticks:
+            raise RuntimeError('Pacer.anchor after the first paced tick')
+        self._t0 = self._clock()
+
     def wait(self, k: int) -> bool:
         """Wait for tick k's due time t_0 + k Tc; True if it was already late (an overrun)."""
         if self._t0 is None:
@@ -90,9 +101,10 @@ class Pacer:
                 'max_ms': float(late_ms.max()) if late_ms.size else float('nan'),
                 'histogram_counts': counts.tolist()}
 
-    def write_report(self, path: str | Path) -> None:
-        """:meth:`figures` as JSON (how the plant node hands them to the recorder)."""
-        Path(path).write_text(json.dumps(self.figures()))
+    def write_report(self, path: str | Path, **extra) -> None:
+        """:meth:`figures` and ``extra`` as JSON (how the plant node hands them to the
+        recorder)."""
+        Path(path).write_text(json.dumps({**self.figures(), **extra}))
 
     def summary(self) -> str:
         f = self.figures()

@@ -26,7 +26,7 @@ from rclpy.qos import (
     ReliabilityPolicy,
 )
 
-from ev_common import shm
+from ev_common import realtime, shm
 from ev_common.config import ConfigError, check_sections, from_mapping
 from ev_common.node_process import (
     EXIT_CONFIG,
@@ -329,6 +329,13 @@ def run_node(make: Callable[[], Node], spin: Callable[[Node], None] | None = Non
     A node of a launched graph also stops when its launcher dies (:func:`die_with_launcher`).
     """
     die_with_launcher()
+    if os.environ.get(realtime.REPORT_ENV):
+        # a paced run's measures (ev_common.realtime): memory locked before rclpy allocates,
+        # then one line of what this process got, which the launcher reads back
+        refused = realtime.lock_memory_if_asked()
+        if refused:
+            print(f'warning: real-time: {refused}; memory stays pageable', file=sys.stderr)
+        print(realtime.describe_self(), file=sys.stderr, flush=True)
     files = params_files_of(sys.argv)
     try:
         if files and params_for:

@@ -25,7 +25,7 @@ import time
 from pathlib import Path
 from typing import Callable
 
-from ev_common import shm
+from ev_common import realtime, shm
 from ev_common.domain import reserve_domain
 from ev_common.node_process import (
     EXIT_STATUS_MARK,
@@ -46,12 +46,46 @@ PACING_REPORT = 'pacing.json'
 
 
 def _start(script: str, args: list[str], env: dict, log_dir: Path, log_name: str = '',
-           faults: tuple[InjectedFault, ...] = ()) -> subprocess.Popen:
+           faults: tuple[InjectedFault, ...] = (), rt: tuple = ()) -> subprocess.Popen:
+    """Start a node's script; ``rt``: (measures, refused, cpus) of a paced run, whose
+    scheduling class and affinity the process gets before its script runs
+    (ev_common.realtime.node_setup)."""
     name = log_name or script
     log = (log_dir / f'{name}.log').open('w')
     env = dict(env, **{FAULT_ENV: f.encode() for f in faults if f.node == name})
+    setup = realtime.node_setup(name, *rt) if rt else None
     return subprocess.Popen(['bash', str(NODES / f'{script}.sh'), *args], stdout=log,
-                            stderr=subprocess.STDOUT, env=env, start_new_session=True)
+                            stderr=subprocess.STDOUT, env=env, start_new_session=True,
+                            preexec_fn=setup)
+
+
+def _real_time_measures(measures: realtime.RealTimeMeasures, env: dict) -> tuple:
+    """Probe the measures a run asks for (ev_common.realtime.probe), say which the system
+    refuses and why (the run goes on without them), and put the nodes' part into ``env``.
+    Returns ``rt`` for :func:`_start` (empty when none is asked for)."""
+    if not measures.names():
+        return ()
+    cpus = frozenset(os.sched_getaffinity(0))
+    refused = realtime.probe(measures, cpus)
+    for name, why in refused.items():
+        if why:
+            print(f'graph: real-time measure {name} refused: {why}; the run goes on paced '
+                  'without it', file=sys.stderr)
+    env.update(realtime.node_env(measures, refused))
+    return measures, refused, cpus
+
+
+def real_time_report(log_dir: Path) -> dict[str, dict]:
+    """Per node of a finished run, the scheduling it logged as it started
+    (ev_common.realtime.granted: policy, priority, cpus, locked_kb); nodes that logged none
+    (a run without measures) are left out."""
+    out = {}
+    for name in NODE_LOGS:
+        log = log_dir / f'{name}.log'
+        got = realtime.granted(log.read_text(errors='replace')) if log.is_file() else None
+        if got is not None:
+            out[name] = got
+    return out
 
 
 def _stop(procs: dict[str, subprocess.Popen], grace_s: float = 10.0) -> None:
@@ -93,7 +127,8 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
               master_strategy: str | None = None, name: str = '',
               description: str = '', real_time: bool = False, live: str = '',
               controller_overlays: str | None = None,
-              faults: tuple[InjectedFault, ...] = ()) -> dict[str, int]:
+              faults: tuple[InjectedFault, ...] = (),
+              measures: realtime.RealTimeMeasures | None = None) -> dict[str, int]:
     """Run the graph; returns every process's exit code (plant, recorder, ...).
 
     ``step_timeout_s``: how long the plant waits for a step's commands before it stops the run
@@ -109,6 +144,8 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
     (dtc section).
     ``name``, ``description``: the scenario's, for the bag's metadata. ``real_time``: the plant
     paces the run at real time (ev_common.pacing) and counts the ticks that start late.
+    ``measures``: the real-time measures (ev_common.realtime.RealTimeMeasures; default: its
+    defaults for a paced run, none otherwise), each probed first and reported where refused.
     ``live``: ``[HOST:]PORT`` on which the recorder streams what it records to Foxglove
     (ev_rig.graph.live); empty: no live view. ``faults``: at most one per node
     (ev_common.node_process.InjectedFault), armed in that node's environment."""
@@ -149,6 +186,9 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
     shm_before = shm.fastdds_files()
     (log_dir / 'shm_before').write_text(''.join(f'{name}\n' for name in sorted(shm_before)))
     env[shm.BEFORE_ENV] = str(log_dir / 'shm_before')
+    if measures is None:
+        measures = realtime.RealTimeMeasures() if real_time else realtime.RealTimeMeasures.none()
+    rt = _real_time_measures(measures, env)
     try:
         rec = ['-p', f'bag:={bag}', '-p', f'route:={route}', '-p', f'duration_s:={r.duration_s}',
                '-p', f'delay_per_message_s:={recorder_delay_s}', '-p', f'recording:={recording}']
@@ -170,20 +210,25 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
         pacing_report.unlink(missing_ok=True)       # an earlier run's, in a reused folder
         if real_time:
             rec += ['-p', 'real_time:=true', '-p', f'pacing_report_file:={pacing_report}']
+        if rt:
+            # a JSON string, quoted for ROS's YAML reading of a parameter's value
+            text = json.dumps({'asked': list(measures.names()), 'priority': measures.priority,
+                               'refused': {k: v for k, v in rt[1].items() if v}})
+            rec += ['-p', "real_time_measures:='" + text.replace("'", "''") + "'"]
         if live:
             rec += ['-p', f'live:={live}']
-        procs['recorder'] = _start('recorder', rec, env, log_dir)
+        procs['recorder'] = _start('recorder', rec, env, log_dir, rt=rt)
         # the run's end: a node stopped before it has served its last step exits 4
         end = ['-p', f'{RUN_END_PARAM}:={r.duration_s!r}', '-p', f'tv_s:={sim.tv_s}']
         procs['driver'] = _start('driver', ['-p', f'route:={route}', *end], env, log_dir,
-                                  faults=faults)
-        procs['differential'] = _start('differential', end, env, log_dir, faults=faults)
+                                  faults=faults, rt=rt)
+        procs['differential'] = _start('differential', end, env, log_dir, faults=faults, rt=rt)
         for side in ('left', 'right'):
             procs[f'inverter_controller_{side}'] = _start('inverter_controller', [
                 side, *end, '-p', f'tc_s:={sim.tc_s}',
                 '-p', f'ts_s:={sim.ts_s}',
                 '-p', f'exchange:={exchange}', *selection], env, log_dir,
-                f'inverter_controller_{side}', faults)
+                f'inverter_controller_{side}', faults, rt)
         plant_args = ['-p', f'duration_s:={r.duration_s}',
                       '-p', f'step_timeout_s:={step_timeout_s}', '-p', f'exchange:={exchange}']
         if mechanics:
@@ -193,7 +238,7 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
             plant_args += ['-p', f'torque_controller:={torque_controller}']
         if real_time:
             plant_args += ['-p', 'real_time:=true', '-p', f'pacing_report_file:={pacing_report}']
-        procs['plant'] = _start('plant', plant_args, env, log_dir, faults=faults)
+        procs['plant'] = _start('plant', plant_args, env, log_dir, faults=faults, rt=rt)
         plant_log = log_dir / 'plant.log'
         _wait_for_plant(procs, plant_log, on_running, step_timeout_s)
     except KeyboardInterrupt:
@@ -383,6 +428,16 @@ def main(argv: list[str] | None = None) -> int:
                     help='pace the run so that simulated time follows the wall clock, and '
                          'count the ticks that start late (default: as fast as the lockstep '
                          'goes)')
+    ap.add_argument('--rt-priority', type=int, default=10, metavar='N',
+                    help='with --real-time: the SCHED_FIFO priority (1-99) of the plant and the '
+                         'inverter controllers, the lockstep chain; 0: the normal class '
+                         '(default 10)')
+    ap.add_argument('--affinity', action='store_true',
+                    help='with --real-time: the lockstep chain on the last CPU, the other nodes '
+                         'on the rest (default: every node free on every CPU; on two CPUs the '
+                         'chain on one falls below real time, docs/graph.md)')
+    ap.add_argument('--lock-memory', action='store_true',
+                    help='with --real-time: mlockall in every node (default: pageable memory)')
     add(ap, 'live', helps={'live': 'the recorder streams the run to Foxglove while it goes '
                                    '(ev_rig.graph.live; default 127.0.0.1:8765): with --real-time '
                                    'a '
@@ -409,6 +464,9 @@ def main(argv: list[str] | None = None) -> int:
             raise ConfigError('protection.on_trip: stop ends a run on the composed runner '
                               '(python -m ev_rig.run); the graph runs its whole duration, so '
                               'give it on_trip: continue (the gates stay off after a trip)')
+        measures = realtime.RealTimeMeasures(
+            priority=args.rt_priority, affinity=args.affinity,
+            lock_memory=args.lock_memory) if args.real_time else None
         live = ''
         if args.live is not None:
             from ev_rig.graph.live import parse_live
@@ -437,7 +495,7 @@ def main(argv: list[str] | None = None) -> int:
         signal.signal(sig, _signalled)
     try:
         codes = run_scenario(s, args.out, log_dir, exchange=args.exchange,
-                             real_time=args.real_time, live=live)
+                             real_time=args.real_time, live=live, measures=measures)
     except GraphInterrupted as exc:
         print(f'graph: interrupted after {time.monotonic() - t0:.1f} s; every node it started '
               f'has stopped (exit codes {exc.codes}); logs in {log_dir}', file=sys.stderr)
@@ -447,6 +505,11 @@ def main(argv: list[str] | None = None) -> int:
         paced = re.findall(r'paced at real time: .*', (log_dir / 'plant.log').read_text())
         if paced:
             print('graph: the plant ' + paced[-1])
+        for node, got in real_time_report(log_dir).items():
+            locked = f', {got["locked_kb"] / 1024:.0f} MB locked' if got['locked_kb'] else ''
+            prio = f' {got["priority"]}' if got['priority'] else ''
+            print(f'graph: {node}: {got["policy"]}{prio} on CPU '
+                  f'{",".join(map(str, got["cpus"]))}{locked}')
         report = log_dir / PACING_REPORT
         if report.is_file():
             from ev_rig.analysis.plots import plot_lateness

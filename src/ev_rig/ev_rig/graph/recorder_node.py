@@ -215,6 +215,10 @@ class RecorderNode(Node):
         self.pacing_report_file = declare(
             self, 'pacing_report_file', '',
             'the plant\'s lateness figures (JSON), read at the close into rig.pacing')
+        self.real_time_measures = declare(
+            self, 'real_time_measures', '',
+            'the launcher\'s real-time measures of the run (JSON: asked, priority, refused; '
+            'ev_common.realtime), into rig.pacing; empty: none')
         self.delay_s = declare(self, 'delay_per_message_s', 0.0,
                                'test hook: sleep this long per message (a slow recorder)')
         mechanics = declare(self, 'mechanics', '', 'mechanics override of the run (metadata)')
@@ -333,6 +337,10 @@ class RecorderNode(Node):
             figures = json.loads(report.read_text())
             out['lateness_ms'] = {k: figures[k] for k in ('p50_ms', 'p99_ms', 'p999_ms',
                                                           'max_ms')}
+            if 'scheduling' in figures:
+                out['plant_scheduling'] = figures['scheduling']
+        if self.real_time_measures:
+            out['measures'] = json.loads(self.real_time_measures)
         return out
 
     def close(self) -> None:
