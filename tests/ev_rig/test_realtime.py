@@ -64,7 +64,7 @@ def test_a_bad_priority_is_a_named_error_before_any_node_starts(tmp_path):
 def test_a_paced_run_gets_every_measure_and_the_unpaced_runs_messages(tmp_path):
     """Every measure asked for, where the system grants them (root here): the plant and both
     inverter controllers run SCHED_FIFO at priority 10 on the last CPU, the recorder, driver
-    and differential in the normal class on the others, every node with its memory locked
+    and differential at 9 on the others, every node with its memory locked
     (VmLck > 0), as each logs as it starts; the bag's rig.pacing names the measures and the
     plant's scheduling; and the paced run's messages equal an unpaced run's, byte for byte
     (pacing moves only when they go out), but for /plant/state's count of late ticks."""
@@ -84,7 +84,7 @@ def test_a_paced_run_gets_every_measure_and_the_unpaced_runs_messages(tmp_path):
         if node in realtime.LOCKSTEP:
             assert (g['policy'], g['priority'], set(g['cpus'])) == ('fifo', 10, chain), node
         else:
-            assert (g['policy'], g['priority'], set(g['cpus'])) == ('other', 0, others), node
+            assert (g['policy'], g['priority'], set(g['cpus'])) == ('fifo', 9, others), node
         assert g['locked_kb'] > 0, node
     pacing = load_run(tmp_path / 'rt.mcap').metadata['rig.pacing']
     assert pacing['measures'] == {'asked': ['priority', 'affinity', 'lock_memory'],

@@ -8,7 +8,10 @@ overruns 24 % -> 4 % of the ticks), and leaves the two that hurt there off unles
 - **priority**: the lockstep chain (the plant, the time master, and the two inverter
   controllers it waits for every tick, :data:`LOCKSTEP`) in the SCHED_FIFO class at
   ``priority`` (1-99), so that no normal process delays a tick once its inputs are there; the
-  recorder, the driver and the differential stay in the normal class. The chain blocks in
+  recorder, the driver and the differential one below it (the lowest FIFO priority, 1, for a
+  chain at 1): the chain preempts them, but no normal process does, so the recorder, which
+  nothing waits for, is not starved while the chain runs on a loaded machine (its readers'
+  queues would overflow and the bag lose data). The chain blocks in
   its wait sets and the plant sleeps to each deadline (ev_common.pacing), so a FIFO process
   does not spin; the kernel's real-time throttling (sched_rt_runtime_us) is left as it is, so
   even a runaway one leaves the machine 5 % of each second.
@@ -114,8 +117,9 @@ def node_setup(node: str, measures: RealTimeMeasures, refused: dict[str, str],
     ``preexec_fn``; scheduling class and affinity are inherited by the script's Python and
     its threads), or None where nothing is to be set for ``node``."""
     chain = node in LOCKSTEP
-    priority = measures.priority if chain and 'priority' in measures.names() \
-        and not refused.get('priority') else 0
+    priority = 0
+    if 'priority' in measures.names() and not refused.get('priority'):
+        priority = measures.priority if chain else max(measures.priority - 1, 1)
     affinity = None
     if measures.affinity and not refused.get('affinity'):
         chain_cpus, others = cpu_plan(cpus)
