@@ -113,26 +113,6 @@ def grid_pair(vp, base, w, a):
 
 
 @jit_inline
-def igbt_drop(a, vp, x, k):
-    """v_CE (V) of IGBT ``k`` (device index, ev_plant.layout) conducting current ``a`` >= 0
-    (A): the part's output characteristics at its junction temperature, interpolated between
-    the data's temperatures (``x[TH_SEG + k]``, ``x[TH_WT + k]``, ev_plant.power_thermal), or
-    the hand values V_CE0 + r_CE a."""
-    if vp[VP_INV_CURVES] > 0.0:
-        return grid_pair(vp, VP_DEV_IGBT + int(x[TH_SEG + k]) * N_GRID, x[TH_WT + k], a)
-    return vp[VP_INV_VCE0] + vp[VP_INV_RCE] * a
-
-
-@jit_inline
-def diode_drop(a, vp, x, k):
-    """v_F (V) of freewheeling diode ``k`` conducting current ``a`` >= 0 (A): the part's curves
-    at its junction temperature, or the hand values V_F0 + r_F a."""
-    if vp[VP_INV_CURVES] > 0.0:
-        return grid_pair(vp, VP_DEV_DIODE + int(x[TH_SEG + k]) * N_GRID, x[TH_WT + k], a)
-    return vp[VP_INV_VF0] + vp[VP_INV_RF] * a
-
-
-@jit_inline
 def conducting(s, i):
     """The device d of a leg (0 upper IGBT, 1 lower IGBT, 2 upper diode, 3 lower diode) that
     carries current ``i`` (A, > 0 out of the leg) in switch state ``s``: the IGBT of the
@@ -142,28 +122,12 @@ def conducting(s, i):
     return 1 if s == 0 else 2
 
 
-@jit
-def device_drop(s, i, vp, x, dev0):
-    """Forward drop (V, >= 0) of the device of a leg (its devices from index ``dev0``) that
-    conducts current ``i`` (A, > 0 out of the leg into the motor) in switch state ``s``
-    (1: upper switch on): the upper IGBT (s = 1, i > 0) or the lower one (s = 0, i < 0),
-    :func:`igbt_drop`; otherwise the freewheeling diode that carries it, :func:`diode_drop`.
-    No current, no drop."""
-    if i == 0.0:
-        return 0.0
-    a = abs(i)
-    d = conducting(s, i)
-    if d < 2:
-        return igbt_drop(a, vp, x, dev0 + d)
-    return diode_drop(a, vp, x, dev0 + d)
-
-
 @jit_inline
 def device_line(a, vp, x, dev):
     """(v V, dv/di ohm) of device ``dev`` (index, ev_plant.layout: each leg's IGBTs first) at
-    current ``a`` >= 0 (A): its part's curve at its junction temperature, as :func:`igbt_drop`
-    and :func:`diode_drop` read it, with the slope of its grid interval; or the hand values'
-    line."""
+    current ``a`` >= 0 (A): its part's curve at its junction temperature (TH_SEG, TH_WT, the
+    part's temperatures it lies between, ev_plant.power_thermal), with the slope of its grid
+    interval; or the hand values' line, V_CE0 + r_CE a, V_F0 + r_F a."""
     igbt = dev % 4 < 2
     if vp[VP_INV_CURVES] > 0.0:
         base = (VP_DEV_IGBT if igbt else VP_DEV_DIODE) + int(x[TH_SEG + dev]) * N_GRID
@@ -172,6 +136,19 @@ def device_line(a, vp, x, dev):
     if igbt:
         return vp[VP_INV_VCE0] + vp[VP_INV_RCE] * a, vp[VP_INV_RCE]
     return vp[VP_INV_VF0] + vp[VP_INV_RF] * a, vp[VP_INV_RF]
+
+
+@jit
+def device_drop(s, i, vp, x, dev0):
+    """Forward drop (V, >= 0) of the device of a leg (its devices from index ``dev0``) that
+    conducts current ``i`` (A, > 0 out of the leg into the motor) in switch state ``s``
+    (1: upper switch on): the upper IGBT (s = 1, i > 0) or the lower one (s = 0, i < 0),
+    otherwise the freewheeling diode that carries it, its curve read at |i|
+    (:func:`device_line`): the reference the kernel's held lines are tested against. No
+    current, no drop."""
+    if i == 0.0:
+        return 0.0
+    return device_line(abs(i), vp, x, dev0 + conducting(s, i))[0]
 
 
 @jit

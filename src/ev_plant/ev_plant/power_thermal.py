@@ -17,7 +17,7 @@ resolved by the tick's 1 ms as its zero-order hold resolves them: the fastest st
 the tick's mean loss, not its switching-period ripple.
 
 After each update the junction temperatures set, per device, where T_j lies among the part's
-curve temperatures (TH_SEG, TH_WT), which the drops read (ev_plant.inverter.igbt_drop).
+curve temperatures (TH_SEG, TH_WT), which the drops read (ev_plant.inverter.device_line).
 Source of the network's form: the usual datasheet thermal model of a power module (the
 Foster network of the data, junction to case; e.g. Infineon AN2008-03), with a lumped
 heatsink.
