@@ -10,7 +10,10 @@ on all alike. Per configuration it prints the median over the rounds of the tick
 0.2 ms late, and their share), and what the system refused. No assertion.
 
     .venv/bin/python benchmarks/realtime_benchmark.py [--seconds 20] [--rounds 2]
-        [--publish benchmarks/realtime]
+        [--route paper_route] [--configs none priority ...] [--publish benchmarks/realtime]
+
+A run longer than the paper route takes another route: ``--route wltc_class3b --seconds 60
+--configs priority`` is the issue's 60 s soak of what ``--real-time`` turns on.
 """
 from __future__ import annotations
 
@@ -32,11 +35,12 @@ CONFIGS = {
 FIGURES = ('p50_ms', 'p99_ms', 'p999_ms', 'max_ms')
 
 
-def paced_run(seconds: float, tmp: Path, tag: str, measures: RealTimeMeasures) -> dict:
+def paced_run(seconds: float, tmp: Path, tag: str, measures: RealTimeMeasures,
+              route: str = 'paper_route') -> dict:
     """The plant's pacing figures (ev_common.pacing.Pacer.figures) of one paced graph run."""
     from ev_rig.graph.launcher import PACING_REPORT, run_graph
     logs = tmp / f'{tag}_logs'
-    codes = run_graph('paper_route', None, seconds, tmp / f'{tag}.mcap', logs, real_time=True,
+    codes = run_graph(route, None, seconds, tmp / f'{tag}.mcap', logs, real_time=True,
                       measures=measures)
     if codes.get('plant') != 0:
         raise SystemExit(f'{tag}: the paced run failed: exit codes {codes}; logs in {logs}')
@@ -48,6 +52,9 @@ def main() -> None:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument('--seconds', type=float, default=20.0, help='simulated (= wall) s per run')
     ap.add_argument('--rounds', type=int, default=2, help='rounds of every configuration')
+    ap.add_argument('--route', default='paper_route', help='route or cycle (default paper_route)')
+    ap.add_argument('--configs', nargs='+', choices=list(CONFIGS), default=list(CONFIGS),
+                    help='the configurations to run (default: all)')
     ap.add_argument('--publish', metavar='DOC/BLOCK',
                     help='also write the figures into docs/results (ev_rig.results)')
     args = ap.parse_args()
@@ -57,17 +64,17 @@ def main() -> None:
     from ev_rig.results import machine
     print(f'host: {machine()}; refused by the system: '
           f'{refused or "none"}', flush=True)
-    got: dict[str, list[dict]] = {name: [] for name in CONFIGS}
+    got: dict[str, list[dict]] = {name: [] for name in args.configs}
     with tempfile.TemporaryDirectory(prefix='rt-bench-') as tmp:
         for k in range(args.rounds):
-            order = list(CONFIGS) if k % 2 == 0 else list(reversed(CONFIGS))
+            order = list(got) if k % 2 == 0 else list(reversed(got))
             for name in order:
-                f = paced_run(args.seconds, Path(tmp), f'{name}{k}', CONFIGS[name])
+                f = paced_run(args.seconds, Path(tmp), f'{name}{k}', CONFIGS[name], args.route)
                 got[name].append(f)
                 print(f'round {k + 1}/{args.rounds} {name}: ' + ', '.join(
                     f'{x} {f[x]:.3f}' for x in FIGURES) + f', overruns {f["overruns"]} of '
                     f'{f["ticks"]}', flush=True)
-    print(f'\npaper route paced, {args.seconds:g} s per run, median of {args.rounds} '
+    print(f'\n{args.route} paced, {args.seconds:g} s per run, median of {args.rounds} '
           'interleaved rounds; lateness in ms (deadline to state out); overrun: > 0.2 ms late')
     print(f'{"measures":12s} {"p50":>7s} {"p99":>7s} {"p99.9":>7s} {"max":>8s} '
           f'{"overruns":>9s} {"share":>7s}')
@@ -82,7 +89,7 @@ def main() -> None:
                      f'{over:.0f} of {ticks:.0f} ({over / ticks * 100:.2f} %)'])
     if args.publish:
         from ev_rig.results import command_line, publish
-        caption = (f'The paper route paced through the ROS graph ({args.seconds:g} s per run, '
+        caption = (f'{args.route} paced through the ROS graph ({args.seconds:g} s per run, '
                    f'median of {args.rounds} interleaved rounds): each tick\'s lateness from '
                    'its deadline to its state going out (ms), and the overruns (more than '
                    f'0.2 ms late); refused by the system: {refused or "none"}')

@@ -3,7 +3,16 @@
 RIG_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 export RIG_ROOT
 export RIG_VENV="${RIG_VENV:-$RIG_ROOT/.venv}"
-export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+if [ -n "${RIG_DDS_PROFILE:-}" ]; then
+  # a Fast DDS profile of ros2_ws/config/dds (the graph launcher's --dds-profile): its
+  # transports decide, and each keeps DDS on this machine (shared memory only, or UDPv4 bound
+  # to 127.0.0.1); under LOCALHOST rmw_fastrtps would replace them by its own
+  export FASTRTPS_DEFAULT_PROFILES_FILE="$RIG_DDS_PROFILE"
+  export FASTDDS_DEFAULT_PROFILES_FILE="$RIG_DDS_PROFILE"
+  export ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT
+else
+  export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+fi
 # A domain id per shell unless the caller chose one (0..101 are valid for FastDDS on Linux).
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( ($$ % 90) + 10 ))}"
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"

@@ -49,6 +49,17 @@ def test_graph_equals_the_composed_runner(graph_bag, tmp_path):
     assert_same_run(graph_bag, composed)
 
 
+def test_a_graph_bag_is_analysed_segment_by_segment_as_a_whole(graph_bag):
+    """The recorder writes in arrival order (a period's /plant/state after the ticks' wheels,
+    the t_0 state beside them): segments of 13 ms that wait 20 ms for late rows give the
+    whole-run analysis' metrics (tests/ev_rig/test_streaming_analysis.py has the tolerance)."""
+    from ev_rig.analysis.metrics import analyze_stream
+    from tests.ev_rig import whole_run_reference as reference
+    from tests.ev_rig.test_streaming_analysis import _assert_same
+    streamed, _overview = analyze_stream(graph_bag, segment_s=0.013, hold_s=0.02)
+    _assert_same(streamed, reference.analyze(graph_bag)[0])
+
+
 def test_vehicle_mode_graph_layers_the_overlay_and_keeps_the_recording_profile(tmp_path):
     """Vehicle mechanics: every node reads controllers.yaml plus controllers_vehicle.yaml (two
     --params-file, the later overriding), the recorder writes /plant/samples only in the

@@ -1,4 +1,4 @@
-"""The analysis's assembly of /plant/state rows (ev_rig.analysis.metrics._state_rows) against a
+"""The analysis's assembly of /plant/state rows (ev_rig.analysis.load._state_rows) against a
 direct reference: concatenate every message's rows with NaN where a channel is missing, then
 sort by time (stable). The groups come as the chunk reader gives them: a block of one length
 per chunk, a lone message (the one-row state at t_0) after it, messages of another column set
@@ -6,7 +6,7 @@ per chunk, a lone message (the one-row state at t_0) after it, messages of anoth
 other chunks' rows."""
 import numpy as np
 
-from ev_rig.analysis.metrics import _state_rows
+from ev_rig.analysis.load import _state_rows
 
 
 def _reference(groups, keep):

@@ -420,6 +420,14 @@ def iter_topic_blocks(path: str | Path, topics: Iterable[str]
     This is the reader for long runs: it keeps one decompressed chunk at a time and hands the
     caller fixed-layout blocks to decode in one vectorised pass (:mod:`ev_common.cdr`), where
     :func:`read_bag` builds a Python object per message (a 30 min run has 16 million)."""
+    for blocks in iter_chunk_blocks(path, topics):
+        yield from blocks
+
+
+def iter_chunk_blocks(path: str | Path, topics: Iterable[str]
+                      ) -> Iterator[list[tuple[str, np.ndarray, np.ndarray | list[bytes]]]]:
+    """:func:`iter_topic_blocks`' blocks a chunk at a time: the list of one chunk's (a reader
+    that must see every topic of a chunk before it acts, ev_rig.analysis.load.iter_run)."""
     wanted = set(topics)
     path = Path(path)
     with path.open('rb') as f:
@@ -449,6 +457,7 @@ def iter_topic_blocks(path: str | Path, topics: Iterable[str]
             lens = np.empty(cap, np.int64)
             n = _scan_messages(buf, cids, times, offs, lens)
             cids, times, offs, lens = cids[:n], times[:n], offs[:n], lens[:n]
+            blocks = []
             for cid, topic in by_id.items():
                 sel = np.flatnonzero(cids == cid)
                 if sel.size == 0:
@@ -457,10 +466,11 @@ def iter_topic_blocks(path: str | Path, topics: Iterable[str]
                 if np.all(ls == ls[0]):
                     block = np.empty((sel.size, ls[0]), np.uint8)
                     _gather_rows(buf, offs[sel], block)
-                    yield topic, times[sel], block
+                    blocks.append((topic, times[sel], block))
                 else:
-                    yield topic, times[sel], [buf[o:o + ln].tobytes()
-                                              for o, ln in zip(offs[sel], ls)]
+                    blocks.append((topic, times[sel], [buf[o:o + ln].tobytes()
+                                                       for o, ln in zip(offs[sel], ls)]))
+            yield blocks
 
 
 def read_topics(path: str | Path, decoders: Mapping[str, Callable]) -> dict[str, list]:

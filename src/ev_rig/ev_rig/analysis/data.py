@@ -161,6 +161,11 @@ class RunData:
     samples: np.ndarray              # (periods, fields): the recorded ticks' periods only
     sample_fields: list[str]
     sample_tick: np.ndarray          # tick index (into t_cmd) of each sample row
+    #: the run's index of t_cmd[0]: 0 for a whole run, a segment's first tick otherwise
+    #: (ev_rig.analysis.load.iter_run)
+    tick0: int = 0
+    #: the plots' detail window (s): set by the analysis (ev_rig.analysis.metrics)
+    detail_window_s: tuple[float, float] | None = None
 
     def sample(self, name: str) -> np.ndarray:
         try:

@@ -49,6 +49,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -123,18 +124,25 @@ def energy_between(state: dict[str, np.ndarray], t_plant: np.ndarray, name: str,
     """The breakdown between the /plant/state samples nearest to the two times."""
     i0 = int(np.argmin(np.abs(t_plant - t_start_s)))
     i1 = int(np.argmin(np.abs(t_plant - t_end_s)))
+    return energy_from_rows(name, float(t_plant[i0]), {k: v[i0] for k, v in state.items()},
+                            float(t_plant[i1]), {k: v[i1] for k, v in state.items()})
 
+
+def energy_from_rows(name: str, t_start_s: float, start: Mapping[str, float], t_end_s: float,
+                     end: Mapping[str, float]) -> EnergyBreakdown:
+    """The breakdown between two /plant/state rows (channel: value) at the two times: each
+    running integral's difference (a channel the bag lacks counts 0)."""
     def d(channel: str) -> float:
-        return float(state[channel][i1] - state[channel][i0]) if channel in state else 0.0
+        return float(end[channel] - start[channel]) if channel in end else 0.0
 
     body = d('body_kinetic_energy_j')
     return EnergyBreakdown(
-        name, float(t_plant[i0]), float(t_plant[i1]), d('distance_m'),
+        name, float(t_start_s), float(t_end_s), d('distance_m'),
         d('terminal_energy_out_j'), d('terminal_energy_in_j'), d('chemical_energy_j'),
         d('external_work_j'), d('battery_loss_j'), d('copper_loss_j'), d('friction_loss_j'),
         d('tyre_loss_j'), d('brake_loss_j'), d('road_work_j'), d('grade_work_j'), body,
         d('kinetic_energy_j') - body + d('magnetic_energy_j') + d('dc_link_energy_j'),
-        float(state['soc'][i0]), float(state['soc'][i1]),
+        float(start['soc']), float(end['soc']),
         d('inverter_conduction_loss_j'), d('inverter_switching_loss_j'), d('iron_loss_j'))
 
 

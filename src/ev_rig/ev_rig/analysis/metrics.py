@@ -20,6 +20,11 @@ Definitions (docs/analysis.md has the reasoning):
   Drawn and returned are metered per control tick, as a battery management system meters
   them: a tick whose net terminal energy is positive adds it to drawn, else to returned (so the
   DC-link ripple inside a switching period is not counted both ways).
+- **Streaming**: the figures are folded over the run's segments in order
+  (ev_rig.analysis.load.iter_run): sums, extremes, the open step window's last
+  ``STEADY_WINDOW_S`` and crossings, the open saturation and excursion runs, the state rows
+  nearest the phases' bounds; so a run of any length is analysed in bounded memory
+  (:func:`analyze_stream`), and a whole run in memory is its one segment (:func:`analyze`).
 - **Commutations**: switch-state changes of each inverter leg per second over the run (the
   plant counts them, in every recording profile); the *switching frequency* of a leg is half
   of that (one turn-on and one turn-off per cycle, as a PWM carrier frequency counts).
@@ -27,44 +32,14 @@ Definitions (docs/analysis.md has the reasoning):
 from __future__ import annotations
 
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
 
-from ev_common.bag import BagError, read_bag, read_metadata, read_topics, recording_problems
-from ev_common.cdr import (
-    NS_PER_S,
-    decode_clock,
-    decode_float64_multi_array,
-    decode_float64_multi_arrays,
-    decode_joint_states,
-    decode_joint_trajectories,
-)
-from ev_common.config import safe_load
-from ev_common.speed_loop import reference_at
-from ev_common.topics import (
-    BRAKE_CHANNELS,
-    CLOCK,
-    CONTRACT_VERSION,
-    DIFFERENTIAL_TOPIC,
-    DRIVER_TOPIC,
-    JOINT_TRAJECTORY,
-    MULTI_ARRAY,
-    PLANT_STATE_CHANNELS,
-    PLANT_STATE_TOPIC,
-    SAMPLES_TOPIC,
-    SIDE_WHEELS,
-    SIDES,
-    TOPIC_BY_NAME,
-    WHEEL_NAMES,
-    WHEELS_TOPIC,
-    command_topic,
-    law_state_channels,
-)
+from ev_common.bag import BagError
+from ev_common.topics import SIDE_WHEELS, SIDES, WHEEL_NAMES
 from ev_common.units import KM_PER_H_PER_M_PER_S
 from ev_driver.profiles import SpeedTrace, load_profile
-from ev_plant.layout import SAMPLE_FIELDS
 from ev_plant.protection import trip_events
 from ev_rig.analysis.data import (
     JunctionFigures,
@@ -72,19 +47,25 @@ from ev_rig.analysis.data import (
     RunData,
     RunMetrics,
     StepResponse,
-    TopicArrays,
 )
 from ev_rig.analysis.energy import (
     GTR15_SPEED_KM_PER_H,
     EnergyBreakdown,
     copper_loss_split_j,
-    energy_between,
-    excursions,
+    energy_from_rows,
     gtr15_band,
     road_load_work,
 )
-
-SAMPLE_NAMES = tuple(n for n, _u in SAMPLE_FIELDS)
+from ev_rig.analysis.load import (  # noqa: F401  (the analysis' readers, named here too)
+    HOLD_S,
+    LAW_STATE_KEPT,
+    SAMPLE_NAMES,
+    SEGMENT_S,
+    iter_run,
+    join_segments,
+    load_run,
+    topic_arrays,
+)
 
 STEP_MIN_RAD_PER_S = 0.5
 #: Periods with |psi_s| below this fraction of the reference are an unmagnetised machine.
@@ -100,279 +81,591 @@ PAPER_TABLE3 = {'PI': (0.044, 7.27, 0.07), 'FL': (0.0209, 1.56, 0.02),
                 'ANN': (0.0356, 6.89, 0.07)}
 
 
-def _channels(names: list[str], values: np.ndarray) -> dict[str, np.ndarray]:
-    return {n: values[:, i] for i, n in enumerate(names)}
+#: Saturation intervals closer than this are one (a torque reference that leaves its limit
+#: for a tick or two has not left saturation).
+SATURATION_MERGE_S = 0.02
+#: The plots' detail window (s): ripple and flux locus at switching-period resolution.
+DETAIL_S = 0.04
+#: Points of a whole-run line the overview plots keep at most (every k-th tick).
+OVERVIEW_POINTS = 20000
 
 
-#: Law-state channels the analysis and the trainer use (the rest are not kept in memory).
-LAW_STATE_KEPT = ('master', 'psi_wb_front', 'psi_wb_rear', 'psi_alpha_wb_front',
-                  'psi_beta_wb_front', 'psi_alpha_wb_rear', 'psi_beta_wb_rear',
-                  'torque_n_m_front', 'torque_n_m_rear', 'vector', 'master_changes',
-                  'master_dwell_periods', 'torque_conflicts', 'torque_limit_n_m_front',
-                  'torque_limit_n_m_rear', 'derating_front', 'derating_rear',
-                  'torque_limited_periods', 'current_overrides')
+class _Runs:
+    """The runs of a per-tick mask over a run given piece by piece: (first, last) index,
+    their times and the largest value of each; runs whose indices are at most ``gap`` apart
+    are one."""
+
+    def __init__(self, gap: int) -> None:
+        self.gap = gap
+        self.done: list[list] = []
+        self._open: list | None = None      # [first idx, first t, last idx, last t, max]
+
+    def add(self, idx: np.ndarray, t: np.ndarray, value: np.ndarray | None = None) -> None:
+        if not idx.size:
+            return
+        value = np.zeros(idx.size) if value is None else value
+        breaks = np.flatnonzero(np.diff(idx) > self.gap)
+        starts = np.r_[0, breaks + 1]
+        ends = np.r_[breaks, idx.size - 1]
+        peaks = np.maximum.reduceat(value, starts)
+        for s, e, p in zip(starts, ends, peaks):
+            if self._open is not None and idx[s] - self._open[2] <= self.gap:
+                o = self._open
+                o[2], o[3], o[4] = idx[e], t[e], max(o[4], p)
+                continue
+            if self._open is not None:
+                self.done.append(self._open)
+            self._open = [idx[s], t[s], idx[e], t[e], p]
+
+    def finish(self) -> list[list]:
+        if self._open is not None:
+            self.done.append(self._open)
+            self._open = None
+        return self.done
 
 
-def _joint_states(keep: tuple[str, ...] | None = None, fields: str = 'position'):
-    """A chunk decoder: (t_ns, frame_id, names, values) of a block of JointState messages,
-    values the ``fields`` array(s) restricted to the channels in ``keep`` (all if None)."""
-    def decode(block):
-        t, frame, names, pos, vel, eff = decode_joint_states(block)
-        if fields == 'position':
-            if keep is None:
-                return t, frame, names, pos
-            idx = [names.index(k) for k in keep if k in names]
-            return t, frame, [names[i] for i in idx], pos[:, idx]
-        arrays = {'position': pos, 'velocity': vel, 'effort': eff}
-        return t, frame, names, tuple(arrays[f] for f in fields.split('+'))
-    return decode
+class _Moments:
+    """Count, sum of squares, extremes and the share beyond a band of values given in
+    pieces: the RMS, peak to peak and band figures of the whole."""
+
+    def __init__(self) -> None:
+        self.n = 0
+        self.sq = 0.0
+        self.lo = math.inf
+        self.hi = -math.inf
+        self.abs_max = 0.0
+        self.beyond = 0
+
+    def add(self, x: np.ndarray, band: float = math.inf) -> None:
+        if not x.size:
+            return
+        self.n += x.size
+        self.sq += float(np.sum(x * x))
+        self.lo = min(self.lo, float(np.min(x)))
+        self.hi = max(self.hi, float(np.max(x)))
+        self.abs_max = max(self.abs_max, float(np.max(np.abs(x))))
+        self.beyond += int(np.count_nonzero(np.abs(x) > band))
+
+    def rms(self) -> float:
+        return math.sqrt(self.sq / self.n) if self.n else math.nan
+
+    def ptp(self) -> float:
+        return self.hi - self.lo if self.n else math.nan
 
 
-def _trajectories(block):
-    """A chunk decoder of one-point JointTrajectory messages: (t_ns, '', joint names,
-    (velocities, accelerations))."""
-    t, names, vel, acc = decode_joint_trajectories(block)
-    return t, '', names, (vel, acc)
+class _Crossing:
+    """The first time a signal given in pieces crosses ``level`` (linear between samples;
+    the first sample if it is already there), NaN if never."""
+
+    def __init__(self, level: float, rising: bool) -> None:
+        self.level, self.rising = level, rising
+        self.t = math.nan
+        self._prev: tuple[float, float] | None = None
+
+    def add(self, t: np.ndarray, y: np.ndarray) -> None:
+        if not t.size:
+            return
+        if math.isnan(self.t):
+            above = y >= self.level if self.rising else y <= self.level
+            idx = np.flatnonzero(above)
+            if idx.size:
+                i = int(idx[0])
+                if i == 0 and self._prev is None:
+                    self.t = float(t[0])
+                else:
+                    t0, y0 = (float(t[i - 1]), float(y[i - 1])) if i else self._prev
+                    y1 = float(y[i])
+                    frac = (self.level - y0) / (y1 - y0) if y1 != y0 else 0.0
+                    self.t = float(t0 + frac * (float(t[i]) - t0))
+        self._prev = (float(t[-1]), float(y[-1]))
 
 
-def _concat(parts: list, topic: str, path) -> tuple:
-    """Join a topic's per-chunk decoded parts: (t_ns, frame, names, values...)."""
+class _Window:
+    """A reference step's window, open from its first tick ``a`` (module docstring): its
+    last STEADY_WINDOW_S of (reference, speed after the tick), and for a step after t_0 the
+    crossings and the overshoot of the wheel speed from row a on."""
+
+    def __init__(self, a: int, t_a: float, w0: float, w1: float, y_a: float,
+                 steady_ticks: int) -> None:
+        self.a, self.t_a, self.w0, self.w1 = a, t_a, w0, w1
+        self.delta = w1 - w0
+        self.tail_ticks = steady_ticks
+        self.ref = np.zeros(0)
+        self.speed = np.zeros(0)
+        self.settled = a > 0 and abs(y_a - w0) <= SETTLED_FRACTION * abs(self.delta)
+        rising = self.delta > 0
+        self.c10 = _Crossing(w0 + 0.1 * self.delta, rising)
+        self.c90 = _Crossing(w0 + 0.9 * self.delta, rising)
+        self.over = -math.inf
+
+    def ticks(self, ref: np.ndarray, speed_end: np.ndarray) -> None:
+        self.ref = np.concatenate([self.ref, ref])[-self.tail_ticks:]
+        self.speed = np.concatenate([self.speed, speed_end])[-self.tail_ticks:]
+
+    def rows(self, t: np.ndarray, y: np.ndarray) -> None:
+        if self.settled and t.size:
+            self.c10.add(t, y)
+            self.c90.add(t, y)
+            self.over = max(self.over, float(np.max((y - self.w1) * np.sign(self.delta))))
+
+
+class _WheelFold:
+    """One motor's figures (MotorMetrics) over a run given segment by segment."""
+
+    def __init__(self, wheel: str, fold: '_Fold') -> None:
+        self.w, self.i = wheel, WHEEL_NAMES.index(wheel)
+        self.side = next(s for s in SIDES if wheel in SIDE_WHEELS[s])
+        self.k = SIDE_WHEELS[self.side].index(wheel)
+        self.pos = ('front', 'rear')[self.k]
+        self.f = fold
+        self.window: _Window | None = None
+        self.last_ref: float | None = None
+        self.steps: list[StepResponse] = []
+        self.errors: list[float] = []
+        self.torque = _Moments()
+        self.flux = _Moments()
+        self.estimator = _Moments()
+        self.psi_sum = 0.0
+        self.master = [0, 0, False]             # ticks as master, ticks, a law without it
+        self.saturated = 0
+        self.sat_runs = _Runs(1 + int(round(SATURATION_MERGE_S / fold.tc)))
+        self.copper = [0.0, 0.0]
+        self.carry: np.ndarray | None = None    # the previous segment's last sample's values
+        self.current_peak = -math.inf
+        self.winding = [-math.inf, -math.inf, 0]    # peak winding, peak rotor, ticks above
+        self.limited = [0, math.inf, math.nan]      # ticks limited, least derating, overrides
+
+    def add(self, d: RunData, m: int, steady_rows: tuple) -> None:
+        f, i, w = self.f, self.i, self.w
+        ref = d.wheel_ref[:m, i]
+        speed_end = d.wheel_speed[1:m + 1, i]
+        tt, yy = d.t_plant[:m + 1], d.wheel_speed[:m + 1, i]
+        diffs = np.abs(np.diff(ref))
+        jumps = list(np.flatnonzero(diffs > STEP_MIN_RAD_PER_S) + 1)
+        if m and self.last_ref is not None and abs(ref[0] - self.last_ref) > STEP_MIN_RAD_PER_S:
+            jumps.insert(0, 0)
+        if self.window is None and m:
+            self.window = _Window(0, float(d.t_cmd[0]), math.nan, math.nan, math.nan,
+                                  f.steady_ticks)
+        steady = np.zeros(m, dtype=bool)
+        bounds = [0, *jumps, m]
+        for j, (p, q) in enumerate(zip(bounds[:-1], bounds[1:])):
+            if j:       # a step at tick p: its row closes the open window and opens one
+                self._close(d.tick0 + p, float(tt[p]), float(yy[p]))
+                w0 = float(ref[p - 1]) if p else self.last_ref
+                self.window = _Window(d.tick0 + p, float(d.t_cmd[p]), w0, float(ref[p]),
+                                      float(yy[p]), f.steady_ticks)
+            win = self.window
+            win.ticks(ref[p:q], speed_end[p:q])
+            win.rows(tt[p:q], yy[p:q])
+            steady[p:q] = d.tick0 + np.arange(p, q) - win.a >= f.transient_ticks
+        if m:
+            self.last_ref = float(ref[-1])
+        sat = np.abs(d.torque_ref[:m, i]) >= f.limit - 1e-9
+        self.saturated += int(np.count_nonzero(sat))
+        idx = np.flatnonzero(sat)
+        self.sat_runs.add(idx + d.tick0, d.t_cmd[idx])
+        steady &= ~sat
+        law = d.law_state[self.side]
+        if 'master' in law:
+            self.master[0] += int(np.count_nonzero(law['master'][:m] == self.k))
+        else:
+            self.master[2] = True
+        self.master[1] += m
+        # the recorded periods of the segment's ticks
+        rows, s_tick = steady_rows
+        psi = d.sample(f'psi_s_wb_{w}')[rows]
+        psi_ref_s = d.flux_ref[s_tick, i]
+        # ripple is a property of a running drive: periods of an unmagnetised machine are
+        # not ripple; the reference of each period's tick (a flux strategy moves it)
+        mask = steady[s_tick] & (psi > MAGNETISED_FRACTION * psi_ref_s)
+        torque = d.sample(f'torque_n_m_{w}')[rows]
+        self.torque.add((torque - d.torque_ref[s_tick, i])[mask], f.band)
+        e_psi = (psi - psi_ref_s)[mask]
+        self.flux.add(e_psi)
+        self.psi_sum += float(np.sum(psi[mask]))
+        # the estimator's flux against the plant's at the end of each recorded tick
+        last = np.r_[s_tick[1:] != s_tick[:-1], True] if s_tick.size else s_tick.astype(bool)
+        est_tick = s_tick[last]
+        psi_est = law.get(f'psi_wb_{self.pos}')
+        if psi_est is not None:
+            est_err = psi_est[est_tick] - psi[last]
+            ok = steady[est_tick] & (psi[last] > MAGNETISED_FRACTION * d.flux_ref[est_tick, i])
+            self.estimator.add(est_err[ok])
+        cols = np.stack([d.sample('t_s')[rows]] + [d.sample(f'{c}_{w}')[rows] for c in (
+            'i_s_alpha_a', 'i_s_beta_a', 'psi_s_alpha_wb', 'psi_s_beta_wb')])
+        if cols.shape[1]:
+            self.current_peak = max(self.current_peak, float(np.max(np.hypot(cols[1],
+                                                                              cols[2]))))
+            both = cols if self.carry is None else np.concatenate([self.carry, cols], axis=1)
+            mag, trq = copper_loss_split_j(*both, f.motor[w], f.ts)
+            self.copper[0] += mag
+            self.copper[1] += trq
+            self.carry = cols[:, -1:]
+        st = d.state
+        key = f'winding_temperature_degc_{w}'
+        if key in st and m:
+            t_w = st[key][1:m + 1]
+            self.winding[0] = max(self.winding[0], float(np.max(t_w)))
+            self.winding[1] = max(self.winding[1], float(np.max(
+                st[f'rotor_temperature_degc_{w}'][1:m + 1])))
+            self.winding[2] += int(np.count_nonzero(t_w > f.winding_limit))
+        if m and f'torque_limit_n_m_{self.pos}' in law and f.current_limit > 0.0:
+            lim = np.abs(d.torque_ref[:m, i]) > law[f'torque_limit_n_m_{self.pos}'][:m]
+            self.limited[0] += int(np.count_nonzero(lim))
+            self.limited[1] = min(self.limited[1], float(np.min(law[f'derating_{self.pos}'][:m])))
+            self.limited[2] = float(law['current_overrides'][m - 1])
+
+    def _close(self, b: int, t_b: float, y_b: float) -> None:
+        """The open window ends before tick ``b`` (a step, or the run's end); row b is its
+        last row."""
+        win = self.window
+        if win is None or b - win.a < 2:
+            return
+        win.rows(np.array([t_b]), np.array([y_b]))
+        window_error = math.nan
+        if np.all(np.abs(win.ref) > 1.0):
+            window_error = float(np.mean(np.abs(win.ref - win.speed) / np.abs(win.ref)) * 100.0)
+            self.errors.append(window_error)
+        if win.a == 0:          # the stretch before the first step is not a step response
+            return
+        if win.settled:
+            rise, over = win.c90.t - win.c10.t, max(0.0, win.over) / abs(win.delta) * 100.0
+        else:   # a step taken before the speed had settled at the old reference
+            rise = over = math.nan
+        self.steps.append(StepResponse(self.w, win.t_a, win.w0, win.w1, rise, over,
+                                       window_error))
+
+    def finish(self, n: int, t_n: float, y_n: float) -> MotorMetrics:
+        f = self.f
+        self._close(n, t_n, y_n)
+        tq, fl = self.torque, self.flux
+        empty = tq.n == 0
+        temps = {}
+        if self.winding[0] > -math.inf:
+            temps = {'winding_temperature_peak_degc': self.winding[0],
+                     'rotor_temperature_peak_degc': self.winding[1],
+                     'winding_above_limit_s': float(self.winding[2] * f.tc)}
+        current = {}
+        if self.current_peak > -math.inf:
+            current['current_peak_a'] = self.current_peak
+        if not math.isinf(self.limited[1]):
+            current.update(torque_limited_s=float(self.limited[0] * f.tc),
+                           derating_min=self.limited[1], current_overrides=self.limited[2])
+        master = (math.nan if self.master[2] or not n else self.master[0] / self.master[1])
+        return MotorMetrics(
+            self.w, tuple(self.steps),
+            float(np.mean(self.errors)) if self.errors else math.nan,
+            tq.rms(), tq.ptp(), math.nan if empty else tq.beyond / tq.n,
+            math.nan if empty else max(0.0, tq.abs_max - f.band),
+            fl.rms(), fl.ptp(), self.psi_sum / fl.n if fl.n else math.nan, master,
+            self.estimator.rms(),
+            float(self.saturated * f.tc),
+            tuple((float(r[1]), float(r[3] + f.tc)) for r in self.sat_runs.finish()),
+            *self.copper, **temps, **current)
+
+
+class _Fold:
+    """A run's :class:`RunMetrics` from its segments (ev_rig.analysis.load.iter_run) in
+    order, keeping per figure what the whole needs: sums, extremes, open windows and runs,
+    the state rows nearest the phases' bounds; ``overview``: also every k-th tick for the
+    plots (at most ~2 x OVERVIEW_POINTS)."""
+
+    def __init__(self, meta: dict, path, overview: bool = False) -> None:
+        self.meta, self.path = meta, path
+        scen = meta.get('rig.scenario', {})
+        self.ctl = ctl = meta.get('rig.inverter_controller', {})
+        self.plant = plant = meta.get('rig.plant', {})
+        self.band = float(ctl['dtc']['torque_band_n_m'])
+        self.psi_ref = float(ctl['dtc']['flux_reference_wb'])
+        self.limit = _speed_torque_limit_n_m(ctl, path)
+        self.tc = float(plant['sim']['tc_s'])
+        self.ts = float(plant['sim']['ts_s'])
+        self.per = int(round(self.tc / self.ts))
+        self.steady_ticks = max(1, int(round(STEADY_WINDOW_S / self.tc)))
+        self.transient_ticks = int(round(TRANSIENT_S / self.tc))
+        self.current_limit = float(ctl.get('dtc', {}).get('current_limit_a', 0.0))
+        self.winding_limit = float(plant.get('motor_thermal', {}).get('winding_limit_degc',
+                                                                       math.inf))
+        self.motor = {w: motor_params(plant, w) for w in WHEEL_NAMES}
+        self.radii = np.array(wheel_radii_m(plant))
+        self.vehicle = plant.get('sim', {}).get('mechanics') == 'vehicle'
+        self.route = scen.get('route', '')
+        self.profile = load_profile(self.route) if self.route else None
+        self.trace = self.profile if isinstance(self.profile, SpeedTrace) else None
+        if self.trace is not None:
+            self.band_kind = 'GTR 15: +/-2 km/h around the trace\'s extremes within +/-1 s'
+        elif self.vehicle:
+            self.band_kind = '+/-2 km/h around the reference'
+        else:
+            # a route's steps in motor_only mechanics test the speed loop (rise time,
+            # overshoot); they are not a trace for a car to follow
+            self.band_kind = ''
+        self.phases = self.profile.phase_bounds() if self.profile is not None else ()
+        targets = sorted({x for _name, a, b in self.phases for x in (a, b)})
+        self.nearest = {x: (math.inf, None) for x in targets}
+        th = plant.get('inverter_thermal', {})
+        self.junction_limit = float(th.get('junction_limit_degc', math.inf))
+        self.coupled = bool(th.get('coupled'))
+        self.junctions: dict | None = None
+        self.wheels = [_WheelFold(w, self) for w in WHEEL_NAMES]
+        self.n = 0
+        self.err_max = 0.0
+        self.excursions = _Runs(1)
+        self.brake_max = -math.inf
+        self.first: dict | None = None
+        self.final: dict = {}
+        self.t_first = self.t_final = math.nan
+        self.y_final = np.full(4, math.nan)
+        self.t_last_tick = 0.0
+        self.samples = 0
+        #: the recorded sample windows: [last tick, first t_s, last t_s, demand sum, rows]
+        self.windows: list[list] = []
+        self.overview = _Overview() if overview else None
+
+    def add(self, d: RunData) -> None:
+        m = len(d.t_cmd)
+        st = d.state
+
+        def row(j: int) -> dict[str, float]:
+            return {k: float(v[j]) for k, v in st.items()}
+        if self.first is None:
+            self.first = row(0)
+            self.t_first = float(d.t_plant[0])
+        # the state rows nearest the phases' bounds (the first of equals): rows k0..k1 - 1
+        # here, the run's last row at the end
+        for x, (dist, _row) in self.nearest.items():
+            if m:
+                j = int(np.argmin(np.abs(d.t_plant[:m] - x)))
+                dj = abs(float(d.t_plant[j]) - x)
+                if dj < dist:
+                    self.nearest[x] = (dj, (float(d.t_plant[j]), row(j)))
+        self.final = row(m)
+        self.t_final = float(d.t_plant[m])
+        self.y_final = d.wheel_speed[m].copy()
+        if m:
+            self.t_last_tick = float(d.t_cmd[-1])
+        # the recorded periods of the segment's ticks (the last segment has those of ticks
+        # never commanded too)
+        s_all = d.sample_tick
+        self.samples += s_all.size
+        rows = s_all < m
+        s_tick = s_all[rows]
+        if s_all.size and m:
+            # each recorded window's mean torque demand (fl) for the plots' detail
+            self._window_demand(s_all + d.tick0, d.sample('t_s'),
+                                np.abs(d.torque_ref[np.minimum(s_all, m - 1), 0]))
+        for wf in self.wheels:
+            wf.add(d, m, (rows, s_tick))
+        if m:
+            self.brake_max = max(self.brake_max, float(np.max(d.brake_torque[:m])))
+            speed = (st['vx_m_per_s'] if self.vehicle
+                     else (d.wheel_speed * self.radii).mean(axis=1))[1:m + 1]
+            v_ref = d.driver['speed_reference_m_per_s'][:m]
+            err = (speed - v_ref) * KM_PER_H_PER_M_PER_S
+            self.err_max = max(self.err_max, float(np.max(np.abs(err))))
+            t_end = d.t_plant[1:m + 1]
+            beyond = None
+            if self.trace is not None:
+                lo, hi = gtr15_band(self.trace.time_s, self.trace.speed_m_per_s, t_end)
+                beyond = np.maximum(speed - hi, lo - speed)
+            elif self.vehicle:
+                beyond = np.abs(speed - v_ref) - GTR15_SPEED_KM_PER_H / KM_PER_H_PER_M_PER_S
+            if beyond is not None:
+                idx = np.flatnonzero(beyond > 0)
+                self.excursions.add(idx + d.tick0, t_end[idx], beyond[idx])
+            self._junctions(st, m)
+        if self.overview is not None:
+            self.overview.add(d, m)
+        self.n += m
+
+    def _window_demand(self, ticks: np.ndarray, t_s: np.ndarray, demand: np.ndarray) -> None:
+        """Per recorded sample window (consecutive ticks, across segments): its first and
+        last sample's time and the sum and count of the fl torque demand of its rows."""
+        breaks = np.flatnonzero(np.diff(ticks) > 1)
+        starts = np.r_[0, breaks + 1]
+        ends = np.r_[breaks + 1, ticks.size]
+        for s, e in zip(starts, ends):
+            total = float(np.sum(demand[s:e]))
+            win = self.windows[-1] if self.windows else None
+            if win is not None and ticks[s] - win[0] <= 1:
+                win[0], win[2], win[3], win[4] = int(ticks[e - 1]), float(t_s[e - 1]), \
+                    win[3] + total, win[4] + (e - s)
+            else:
+                self.windows.append([int(ticks[e - 1]), float(t_s[s]), float(t_s[e - 1]),
+                                     total, e - s])
+
+    def _junctions(self, st: dict, m: int) -> None:
+        if not self.coupled or 'heatsink_temperature_degc_left' not in st:
+            return
+        if self.junctions is None:
+            self.junctions = {(side, leg): [-math.inf, -math.inf, 0, -math.inf]
+                              for side in SIDES for leg in 'abc'}
+        for side in SIDES:
+            hs = float(np.max(st[f'heatsink_temperature_degc_{side}'][1:m + 1]))
+            for leg in 'abc':
+                t_i = st[f'igbt_junction_temperature_degc_{side}_{leg}'][1:m + 1]
+                t_d = st[f'diode_junction_temperature_degc_{side}_{leg}'][1:m + 1]
+                acc = self.junctions[side, leg]
+                acc[0] = max(acc[0], float(np.max(t_i)))
+                acc[1] = max(acc[1], float(np.max(t_d)))
+                acc[2] += int(np.count_nonzero(np.maximum(t_i, t_d) > self.junction_limit))
+                acc[3] = max(acc[3], hs)
+
+    def _row(self, x: float) -> tuple[float, dict]:
+        """(time, channels) of the state row nearest ``x``, the first of equals (the run's
+        last row included)."""
+        dist, found = self.nearest.get(x, (math.inf, None))
+        if found is None or abs(self.t_final - x) < dist:
+            return self.t_final, self.final
+        return found
+
+    def _energy(self, name: str, a: float, b: float) -> EnergyBreakdown:
+        return energy_from_rows(name, *self._row(a), *self._row(b))
+
+    def detail_window(self, steps: list[float]) -> tuple[float, float]:
+        """A DETAIL_S window for the ripple plots: in the recorded sample window of the
+        highest mean torque demand when only some ticks' periods are recorded, else in the
+        longest stretch between reference steps, three quarters into it."""
+        if self.windows and self.samples < self.per * self.n:
+            j = int(np.argmax([w[3] / w[4] for w in self.windows]))
+            mid = 0.5 * (self.windows[j][1] + self.windows[j][2])
+            return mid, mid + DETAIL_S
+        bounds = [0.0, *sorted(set(steps)), self.t_last_tick]
+        gaps = np.diff(bounds)
+        j = int(np.argmax(gaps))
+        mid = bounds[j] + 0.75 * gaps[j]
+        return mid, mid + DETAIL_S
+
+    def finish(self) -> tuple[RunMetrics, tuple[float, float], RunData | None]:
+        """The run's metrics, the plots' detail window and (``overview``) the thinned run."""
+        n, tc = self.n, self.tc
+        motors = tuple(wf.finish(n, self.t_final, float(self.y_final[wf.i]))
+                       for wf in self.wheels)
+        end, t_last = self.final, self.t_final
+        phase_energy = tuple(self._energy(name, a, min(b, t_last))
+                             for name, a, b in self.phases if a < t_last)
+        total = energy_from_rows('whole run', self.t_first, self.first, t_last, end)
+        road_check = (math.nan, math.nan)
+        if self.vehicle and self.trace is not None:
+            w_trace, _pos, _dist = road_load_work(self.trace.time_s, self.trace.speed_m_per_s,
+                                                  self.plant['vehicle'], 0.0, t_last)
+            road_check = (total.tractive_j, w_trace)
+        excursion_list = tuple((float(r[1]), float(r[3] + tc),
+                                float(r[4] * KM_PER_H_PER_M_PER_S))
+                               for r in self.excursions.finish()) if self.band_kind else ()
+        span = t_last - self.t_first if n > 0 else 0.0
+        comm = tuple(tuple(float((end[f'commutations_{side}_{leg}']
+                                  - self.first[f'commutations_{side}_{leg}']) / span)
+                           if f'commutations_{side}_{leg}' in end and span else math.nan
+                           for leg in 'abc') for side in SIDES)
+        junctions = ()
+        if self.junctions is not None and n:
+            junctions = tuple(JunctionFigures(side, leg, acc[0], acc[1], float(acc[2] * tc),
+                                              acc[3])
+                              for (side, leg), acc in self.junctions.items())
+        trips = ()
+        if 'trip_protection_left' in end:
+            trips = trip_events(*[[end[f'trip_{f}_{side}'] for side in SIDES]
+                                  for f in ('protection', 'time_s', 'value', 'leg')])
+        ctl = self.ctl
+        metrics = RunMetrics(
+            str(self.path), str(self.route), str(self.plant.get('sim', {}).get('mechanics', '')),
+            str(ctl.get('torque_controller', '')), str(ctl.get('speed_controller', '')),
+            t_last, float(end['distance_m']), self.band, self.psi_ref, self.limit,
+            float(self.plant['vehicle']['wheel_radius_m']), motors,
+            float(end['terminal_energy_out_j']), float(end['terminal_energy_in_j']),
+            float(end['terminal_energy_out_j'] - end['terminal_energy_in_j']),
+            float(end['chemical_energy_j']), self.err_max if n else math.nan,
+            excursion_list, self.band_kind, total, phase_energy, road_check,
+            self.brake_max if n else 0.0, comm, str(ctl.get('flux', {}).get('strategy', 'rated')),
+            self.current_limit, junctions, trips)
+        zoom = self.detail_window([s.t_step_s for mm in motors for s in mm.steps])
+        overview = self.overview.data() if self.overview is not None else None
+        return metrics, zoom, overview
+
+
+class _Overview:
+    """Every k-th tick of a run given segment by segment, k doubling whenever more than
+    2 x OVERVIEW_POINTS are kept: the whole-run lines of the plots, in bounded memory."""
+
+    def __init__(self) -> None:
+        self.k = 1
+        self.parts: list[tuple[np.ndarray, RunData]] = []     # (the run's tick indices, ticks)
+        self.kept = 0
+
+    def add(self, d: RunData, m: int) -> None:
+        ticks = d.tick0 + np.arange(m)
+        sel = np.flatnonzero(ticks % self.k == 0)
+        self.parts.append((ticks[sel], _pick(d, sel)))
+        self.kept += sel.size
+        if self.kept > 2 * OVERVIEW_POINTS:
+            self.k *= 2
+            self.parts = [(t[keep], _pick(p, keep)) for t, p in self.parts
+                          for keep in [np.flatnonzero(t % self.k == 0)]]
+            self.kept = sum(t.size for t, _p in self.parts)
+
+    def data(self) -> RunData:
+        return join_segments([p for _t, p in self.parts], rows_shared=False)
+
+
+def _pick(d: RunData, sel: np.ndarray) -> RunData:
+    """The ticks ``sel`` of a segment with their rows (the state at each tick's start),
+    without samples."""
+    return RunData(d.metadata, d.t_cmd[sel], {k: v[sel] for k, v in d.driver.items()},
+                   d.wheel_ref[sel], d.t_plant[sel], d.wheel_speed[sel], d.wheel_torque[sel],
+                   {k: v[sel] for k, v in d.state.items()}, d.torque_ref[sel], d.flux_ref[sel],
+                   d.brake_torque[sel],
+                   {s: {k: v[sel] for k, v in law.items()} for s, law in d.law_state.items()},
+                   np.zeros((0, len(d.sample_fields))), d.sample_fields, np.zeros(0, np.int64),
+                   d.tick0)
+
+
+def analyze(path: str | Path, accept_incomplete: bool = False) -> tuple[RunMetrics, RunData]:
+    """The metrics of the bag at ``path`` and its whole run in memory (load_run), whose
+    ``detail_window_s`` is the plots' detail window."""
+    d = load_run(path, accept_incomplete)
+    fold = _Fold(d.metadata, path)
+    fold.add(d)
+    metrics, d.detail_window_s, _overview = fold.finish()
+    return metrics, d
+
+
+def analyze_stream(path: str | Path, accept_incomplete: bool = False,
+                   segment_s: float = SEGMENT_S, overview: bool = True,
+                   progress=None, hold_s: float = HOLD_S) -> tuple[RunMetrics, RunData | None]:
+    """The metrics of the bag at ``path`` read segment by segment (iter_run), in memory
+    bounded whatever the run's length; with ``overview`` also every k-th tick of the run for
+    the plots (at most ~2 x OVERVIEW_POINTS ticks, ``detail_window_s`` set; its samples are
+    read again by :func:`detail_data`). ``progress(t_s)``: called after each segment with the
+    simulated time reached. ``segment_s``, ``hold_s``: ev_rig.analysis.load.iter_run's."""
+    fold = None
+    for seg in iter_run(path, accept_incomplete, segment_s, hold_s):
+        if fold is None:
+            fold = _Fold(seg.metadata, path, overview=overview)
+        fold.add(seg)
+        if progress is not None and len(seg.t_cmd):
+            progress(float(seg.t_cmd[-1]))
+    metrics, window, data = fold.finish()
+    if data is not None:
+        data.detail_window_s = window
+    return metrics, data
+
+
+def detail_data(path: str | Path, window_s: tuple[float, float], before_s: float = 0.1,
+                accept_incomplete: bool = False) -> RunData:
+    """The ticks of [window_s[0] - before_s, window_s[1]) at full resolution, samples
+    included (the plots' detail), reading the bag only as far as the window's end."""
+    t0, t1 = window_s[0] - before_s, window_s[1]
+    parts = []
+    for seg in iter_run(path, accept_incomplete, warn=False):
+        if len(seg.t_cmd) and seg.t_cmd[-1] >= t0 and seg.t_cmd[0] < t1:
+            parts.append(seg)
+        if len(seg.t_cmd) and seg.t_cmd[-1] >= t1:
+            break
     if not parts:
-        raise BagError(f'{path}: no topic {topic!r} in the bag')
-    first = parts[0][1]
-    t = np.concatenate([p[1][0] for p in parts])
-    vals = first[3]
-    if isinstance(vals, tuple):
-        joined = tuple(np.concatenate([p[1][3][k] for p in parts]) for k in range(len(vals)))
-    else:
-        joined = np.concatenate([p[1][3] for p in parts])
-    return t, first[1], first[2], joined
-
-
-def topic_arrays(path: str | Path, topic: str) -> TopicArrays:
-    """One topic of a finished bag as arrays (:class:`ev_rig.analysis.data.TopicArrays`), read
-    chunk by chunk as the analysis reads its topics; any topic of the contract
-    (ev_common.topics)."""
-    path = Path(path)
-    if topic not in TOPIC_BY_NAME:
-        raise BagError(f'{path}: {topic!r} is not a topic of the contract; topics: '
-                       f'{", ".join(TOPIC_BY_NAME)}')
-    kind = TOPIC_BY_NAME[topic].type
-    if not path.is_file():
-        read_bag(path)              # the clear error (missing, or only a .partial)
-    if kind == MULTI_ARRAY:
-        parts = read_topics(path, {topic: _state_blocks(None)})[topic]
-        labels = next((tuple(g[0][0]) for _t, g in parts if g), None)
-        if labels is None:
-            raise BagError(f'{path}: no topic {topic!r} in the bag')
-        names, rows = _state_rows(parts, labels, path)
-        return TopicArrays(topic, np.round(rows[:, 0] * 1e9).astype(np.int64), tuple(names),
-                           {'data': rows})
-    if kind == CLOCK:
-        parts = read_topics(path, {topic: lambda block: [decode_clock(bytes(b))
-                                                         for b in block]})[topic]
-        t = np.array([x for _times, value in parts for x in value], dtype=np.int64)
-        return TopicArrays(topic, t, (), {})
-    if kind == JOINT_TRAJECTORY:
-        t, _f, names, values = _concat(read_topics(path, {topic: _trajectories})[topic],
-                                       topic, path)
-        fields = dict(zip(('velocity', 'acceleration'), values))
-    else:
-        t, _f, names, values = _concat(read_topics(path, {topic: _joint_states(
-            fields='position+velocity+effort')})[topic], topic, path)
-        fields = {k: v for k, v in zip(('position', 'velocity', 'effort'), values)
-                  if v.shape[1]}
-    return TopicArrays(topic, t, tuple(names), fields)
-
-
-def _state_blocks(keep: tuple[str, ...] | None):
-    """A chunk decoder of /plant/state: (labels, rows) groups, one for a block of one length,
-    one per message otherwise (the one-row state at t_0 shares a chunk with the periods'),
-    each restricted to the channels in ``keep`` (all if None; copied: the chunk's bytes are
-    not held)."""
-    wanted = None if keep is None else set(keep)
-
-    def decode(block) -> list[tuple[list[str], np.ndarray]]:
-        groups = ([decode_float64_multi_arrays(block)] if isinstance(block, np.ndarray)
-                  else [decode_float64_multi_array(b) for b in block])
-        out = []
-        for dims, data in groups:
-            label = dims[1][0].split(',')
-            cols = [i for i, name in enumerate(label) if wanted is None or name in wanted]
-            out.append(([label[i] for i in cols], data[:, cols]))
-        return out
-    return decode
-
-
-def _state_rows(parts: list, keep: tuple[str, ...], path) -> tuple[list[str], np.ndarray]:
-    """The /plant/state rows of every message in time order, restricted to the channels in
-    ``keep`` (column by name: messages of other columns, e.g. another law's, leave NaN).
-    Consumes ``parts`` (emptied): each chunk's rows are released once copied into place, so
-    the run's states are in memory about once (a 30 min run's are ~0.9 GB)."""
-    groups = [g for _times, value in parts for g in value]
-    parts.clear()
-    if not groups:
-        raise BagError(f'{path}: no topic {PLANT_STATE_TOPIC!r} in the bag')
-    names = [k for k in keep if any(k in label for label, _rows in groups)]
-    # a chunk's messages of one length come together (iter_topic_blocks): time order is
-    # restored by placing each group's rows where the stable sort of the times puts them
-    times = np.concatenate([rows[:, label.index(names[0])] if names[0] in label
-                            else np.full(rows.shape[0], np.nan) for label, rows in groups])
-    where = np.empty(times.size, np.int64)
-    where[np.argsort(times, kind='stable')] = np.arange(times.size)
-    out = np.empty((times.size, len(names)))
-    start = 0
-    for g, (label, rows) in enumerate(groups):
-        k = rows.shape[0]
-        at = where[start:start + k]
-        if all(name in label for name in names):
-            block = rows[:, [label.index(name) for name in names]]
-        else:
-            block = np.full((k, len(names)), np.nan)
-            for j, name in enumerate(names):
-                if name in label:
-                    block[:, j] = rows[:, label.index(name)]
-        if k and at[-1] - at[0] == k - 1 and np.all(np.diff(at) == 1):
-            out[at[0]:at[0] + k] = block
-        else:
-            out[at] = block
-        groups[g] = None
-        start += k
-    return names, out
-
-
-def load_run(path: str | Path, accept_incomplete: bool = False) -> RunData:
-    """Decode a finished bag chunk by chunk (:func:`ev_common.bag.read_topics`): a 30 min run
-    loads in seconds and keeps only the numbers the analysis needs. A bag whose recording is
-    marked incomplete is refused (BagError naming what is missing) unless
-    ``accept_incomplete``, which warns and takes what is there."""
-    path = Path(path)
-    if not path.is_file():
-        read_bag(path)              # the clear error (missing, or only a .partial)
-    raw_meta = read_metadata(path)
-    meta = {k: safe_load(v['yaml']) for k, v in raw_meta.items() if 'yaml' in v}
-    version = meta.get('rig.contract', {}).get('version', 1)
-    if version != CONTRACT_VERSION:
-        raise BagError(f'{path}: written with topic contract v{version}; this rig reads '
-                       f'v{CONTRACT_VERSION} (docs/topics.md): run it again to analyse it')
-    problems = recording_problems(raw_meta)
-    if problems and not accept_incomplete:
-        raise BagError(f'{path}: the recording is incomplete: {"; ".join(problems)} (pass '
-                       '--accept-incomplete to analyse what is there)')
-    if problems:
-        print(f'warning: {path}: analysing an incomplete recording: {"; ".join(problems)}',
-              file=sys.stderr)
-    cmd_keep = ('torque_reference_n_m_front', 'torque_reference_n_m_rear',
-                'flux_reference_wb') + BRAKE_CHANNELS
-    state_keep = ('t_s', *PLANT_STATE_CHANNELS, *(
-        c for side in SIDES for c in law_state_channels(side, LAW_STATE_KEPT)))
-    decoders = {
-        DRIVER_TOPIC: _joint_states(),
-        DIFFERENTIAL_TOPIC: _trajectories,
-        WHEELS_TOPIC: _joint_states(fields='velocity+effort'),
-        PLANT_STATE_TOPIC: _state_blocks(state_keep),
-        SAMPLES_TOPIC: decode_float64_multi_arrays,
-        **{command_topic(s): _joint_states(cmd_keep) for s in SIDES},
-    }
-    raw = read_topics(path, decoders)
-    t_d, _f, names_d, pos_d = _concat(raw[DRIVER_TOPIC], DRIVER_TOPIC, path)
-    t_r, _f, names_r, (vel_r, acc_r) = _concat(raw[DIFFERENTIAL_TOPIC], DIFFERENTIAL_TOPIC,
-                                               path)
-    t_w, _f, names_w, (vel_w, eff_w) = _concat(raw[WHEELS_TOPIC], WHEELS_TOPIC, path)
-    names_s, pos_s = _state_rows(raw.pop(PLANT_STATE_TOPIC), state_keep, path)
-    order_r = [names_r.index(w) for w in WHEEL_NAMES]
-    order_w = [names_w.index(w) for w in WHEEL_NAMES]
-    # the ticks the plant advanced: a graph may also have answered the final state (t_N)
-    commands = {side: _concat(raw[command_topic(side)], command_topic(side), path)
-                for side in SIDES}
-    # the plant's state comes per vehicle period: an incomplete bag may end a period after its
-    # last state row, and the analysis takes the ticks that have both
-    n_plant = min(len(t_w), len(pos_s))
-    t_w, vel_w, eff_w, pos_s = t_w[:n_plant], vel_w[:n_plant], eff_w[:n_plant], pos_s[:n_plant]
-    n_cmd = min(n_plant - 1, *(len(c[0]) for c in commands.values()))
-    torque_ref = np.zeros((n_cmd, 4))
-    flux_ref = np.full((n_cmd, 4), float(
-        meta.get('rig.inverter_controller', {}).get('dtc', {}).get('flux_reference_wb', np.nan)))
-    brake = np.zeros((n_cmd, 4))
-    law_state = {}
-    for side in SIDES:
-        t_c, _law, names_c, pos_c = commands[side]
-        front, rear = (WHEEL_NAMES.index(w) for w in SIDE_WHEELS[side])
-        if 'flux_reference_wb' in names_c:
-            flux_ref[:, front] = flux_ref[:, rear] = pos_c[:n_cmd,
-                                                           names_c.index('flux_reference_wb')]
-        torque_ref[:, front] = pos_c[:n_cmd, names_c.index('torque_reference_n_m_front')]
-        torque_ref[:, rear] = pos_c[:n_cmd, names_c.index('torque_reference_n_m_rear')]
-        if BRAKE_CHANNELS[0] in names_c:
-            brake[:, front] = pos_c[:n_cmd, names_c.index(BRAKE_CHANNELS[0])]
-            brake[:, rear] = pos_c[:n_cmd, names_c.index(BRAKE_CHANNELS[1])]
-        # the law's state at each tick's end: /plant/state's <side>_ channels after t_0
-        prefix = f'{side}_'
-        law_state[side] = {n[len(prefix):]: pos_s[1:n_cmd + 1, i] for i, n in enumerate(names_s)
-                           if n.startswith(prefix) and n not in PLANT_STATE_CHANNELS}
-    parts = raw[SAMPLES_TOPIC]
-    fields = list(SAMPLE_NAMES)
-    samples = np.zeros((0, len(fields)))
-    if parts:
-        fields = parts[0][1][0][1][0].split(',')
-        samples = np.concatenate([p[1][1] for p in parts])
-    tc = float(meta['rig.plant']['sim']['tc_s'])
-    t_col = samples[:, fields.index('t_s')] if samples.size else np.zeros(0)
-    sample_tick = np.floor(t_col / tc + 1e-6).astype(np.int64)
-    # the driver's and the differential's vehicle-rate values at each period's ticks: held, as
-    # the plant holds them, but the speed references, which are ramps over the period as the
-    # controllers follow them
-    t_cmd = t_c[:n_cmd]
-    i_d = np.searchsorted(t_d, t_cmd, side='right') - 1
-    i_r = np.searchsorted(t_r, t_cmd, side='right') - 1
-    if n_cmd and (i_d[0] < 0 or i_r[0] < 0):
-        raise BagError(f'{path}: no {DRIVER_TOPIC} or {DIFFERENTIAL_TOPIC} at the first tick')
-    ramp = reference_at.py_func
-    driver = _channels(names_d, pos_d[i_d])
-    driver['speed_reference_m_per_s'] = ramp(driver['speed_reference_m_per_s'],
-                                             driver['speed_reference_rate_m_per_s2'],
-                                             t_cmd - t_d[i_d])
-    wheel_ref = ramp(vel_r[i_r], acc_r[i_r], (t_cmd - t_r[i_r])[:, None])[:, order_r]
-    return RunData(meta, t_cmd / NS_PER_S, driver, wheel_ref, t_w / NS_PER_S, vel_w[:, order_w],
-                   eff_w[:, order_w], _channels(names_s, pos_s), torque_ref, flux_ref, brake,
-                   law_state,
-                   samples, fields, sample_tick)
-
-
-def _crossing(t: np.ndarray, y: np.ndarray, level: float, rising: bool) -> float:
-    """First time y crosses ``level`` (linear between samples), NaN if never."""
-    above = y >= level if rising else y <= level
-    idx = np.flatnonzero(above)
-    if idx.size == 0:
-        return float('nan')
-    i = idx[0]
-    if i == 0:
-        return float(t[0])
-    y0, y1 = y[i - 1], y[i]
-    frac = (level - y0) / (y1 - y0) if y1 != y0 else 0.0
-    return float(t[i - 1] + frac * (t[i] - t[i - 1]))
-
-
-def step_windows(t: np.ndarray, ref: np.ndarray) -> list[tuple[int, int]]:
-    """(start, end) tick indices of each reference step's window."""
-    jumps = np.flatnonzero(np.abs(np.diff(ref)) > STEP_MIN_RAD_PER_S) + 1
-    bounds = list(jumps) + [len(ref)]
-    return [(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
-
-
-def _intervals(t: np.ndarray, mask: np.ndarray, dt: float, merge_s: float = 0.02
-               ) -> list[tuple[float, float]]:
-    """[start, end) of the runs of ``mask``; runs closer than ``merge_s`` are one interval
-    (a torque reference that leaves its limit for a tick or two has not left saturation)."""
-    out = []
-    idx = np.flatnonzero(mask)
-    if idx.size:
-        breaks = np.flatnonzero(np.diff(idx) > 1 + int(round(merge_s / dt)))
-        starts = np.r_[idx[0], idx[breaks + 1]]
-        ends = np.r_[idx[breaks], idx[-1]]
-        out = [(float(t[a]), float(t[b] + dt)) for a, b in zip(starts, ends)]
-    return out
-
+        raise BagError(f'{path}: no ticks in the detail window {t0:.3f}-{t1:.3f} s')
+    return join_segments(parts)
 
 def _speed_torque_limit_n_m(ctl: dict, path: str | Path) -> float:
     """The run's speed-controller torque limit: its section's (the rig's PI, FL, ANN), or
@@ -387,187 +680,6 @@ def _speed_torque_limit_n_m(ctl: dict, path: str | Path) -> float:
     except ConfigError as exc:
         raise BagError(f'{path}: its speed controller {ctl["speed_controller"]!r} is a '
                        f'plug-in that is not installed here: {exc}') from None
-
-
-def analyze(path: str | Path, accept_incomplete: bool = False) -> tuple[RunMetrics, RunData]:
-    d = load_run(path, accept_incomplete)
-    scen = d.metadata.get('rig.scenario', {})
-    ctl = d.metadata.get('rig.inverter_controller', {})
-    plant = d.metadata.get('rig.plant', {})
-    band = float(ctl['dtc']['torque_band_n_m'])
-    psi_ref = float(ctl['dtc']['flux_reference_wb'])
-    limit = _speed_torque_limit_n_m(ctl, path)
-    tc = float(plant['sim']['tc_s'])
-    n = len(d.t_cmd)
-    t = d.t_cmd
-    speed_end = d.wheel_speed[1:n + 1]            # the speed after the tick
-    # sample rows of the ticks analysed (a recording profile may keep only some ticks)
-    rows = d.sample_tick < n
-    s_tick = d.sample_tick[rows]
-    master_by_wheel = {}
-    psi_est_by_wheel = {}
-    # a law without DTC's state layout (a plug-in's, an FMU's) has no master or flux
-    # estimate: those metrics are NaN
-    unknown = np.full(n, np.nan)
-    for side in SIDES:
-        law = d.law_state[side]
-        for k, w in enumerate(SIDE_WHEELS[side]):
-            pos = 'front' if k == 0 else 'rear'
-            master_by_wheel[w] = (law['master'][:n] == k) if 'master' in law else unknown
-            psi_est_by_wheel[w] = law.get(f'psi_wb_{pos}', unknown)[:n]
-    # steady mask per tick: a held reference, well after its step, torque not at its limit
-    motors = []
-    for i, w in enumerate(WHEEL_NAMES):
-        ref = d.wheel_ref[:n, i]
-        steps = []
-        errors = []
-        steady_tick = np.zeros(n, dtype=bool)
-        windows = step_windows(t[:n], ref)
-        first = windows[0][0] if windows else n
-        for a, b in [(0, first)] + windows:
-            if b - a < 2:
-                continue
-            tail = max(a, b - int(round(STEADY_WINDOW_S / tc)))
-            r_tail = ref[tail:b]
-            window_error = float('nan')
-            if np.all(np.abs(r_tail) > 1.0):
-                window_error = float(np.mean(np.abs(r_tail - speed_end[tail:b, i])
-                                             / np.abs(r_tail)) * 100.0)
-                errors.append(window_error)
-            steady_tick[a + min(int(round(TRANSIENT_S / tc)), b - a):b] = True
-            if a == 0:          # the stretch before the first step is not a step response
-                continue
-            w0, w1 = ref[a - 1], ref[a]
-            delta = w1 - w0
-            tt = d.t_plant[a:b + 1]
-            yy = d.wheel_speed[a:b + 1, i]
-            rising = delta > 0
-            # a step taken before the speed had settled at the old reference has no
-            # meaningful rise time or overshoot (vehicle mode at the torque limit)
-            settled = abs(yy[0] - w0) <= SETTLED_FRACTION * abs(delta)
-            t10 = _crossing(tt, yy, w0 + 0.1 * delta, rising) if settled else float('nan')
-            t90 = _crossing(tt, yy, w0 + 0.9 * delta, rising) if settled else float('nan')
-            over = (max(0.0, float(np.max((yy - w1) * np.sign(delta))) / abs(delta) * 100.0)
-                    if settled else float('nan'))
-            steps.append(StepResponse(w, float(t[a]), float(w0), float(w1), t90 - t10, over,
-                                      window_error))
-        sat = np.abs(d.torque_ref[:n, i]) >= limit - 1e-9
-        steady_tick &= ~sat
-        psi = d.sample(f'psi_s_wb_{w}')[rows]
-        # ripple is a property of a running drive: periods of an unmagnetised machine (the
-        # DTC applies zero vectors at standstill with no torque demand) are not ripple
-        # the reference of each period's tick: a flux strategy moves it
-        psi_ref_s = d.flux_ref[s_tick, i]
-        mask = steady_tick[s_tick] & (psi > MAGNETISED_FRACTION * psi_ref_s)
-        torque = d.sample(f'torque_n_m_{w}')[rows]
-        e_t = (torque - d.torque_ref[s_tick, i])[mask]
-        e_psi = (psi - psi_ref_s)[mask]
-        # the estimator's flux against the plant's at the end of each recorded tick
-        last = np.r_[s_tick[1:] != s_tick[:-1], True] if s_tick.size else s_tick.astype(bool)
-        est_tick = s_tick[last]
-        est_err = psi_est_by_wheel[w][est_tick] - psi[last]
-        est_ok = steady_tick[est_tick] & (psi[last] > MAGNETISED_FRACTION
-                                          * d.flux_ref[est_tick, i])
-        empty = e_t.size == 0
-        cu_mag, cu_torque = copper_loss_split_j(
-            d.sample('t_s')[rows], *(d.sample(f'{c}_{w}')[rows] for c in (
-                'i_s_alpha_a', 'i_s_beta_a', 'psi_s_alpha_wb', 'psi_s_beta_wb')),
-            motor_params(plant, w), float(plant['sim']['ts_s']))
-        motors.append(MotorMetrics(
-            w, tuple(steps), float(np.mean(errors)) if errors else float('nan'),
-            float('nan') if empty else float(np.sqrt(np.mean(e_t ** 2))),
-            float('nan') if empty else float(np.ptp(e_t)),
-            float('nan') if empty else float(np.mean(np.abs(e_t) > band)),
-            float('nan') if empty else float(max(0.0, np.max(np.abs(e_t)) - band)),
-            float('nan') if empty else float(np.sqrt(np.mean(e_psi ** 2))),
-            float('nan') if empty else float(np.ptp(e_psi)),
-            float('nan') if empty else float(np.mean(psi[mask])),
-            float(np.mean(master_by_wheel[w])) if n else float('nan'),
-            float(np.sqrt(np.mean(est_err[est_ok] ** 2))) if est_ok.any() else float('nan'),
-            float(np.sum(sat) * tc), tuple(_intervals(t[:n], sat, tc)), cu_mag, cu_torque,
-            **_temperatures(d.state, w, plant, n, tc),
-            **_current_figures(d, w, rows, n, tc)))
-    st = d.state
-    end = min(n, len(d.t_plant) - 1)
-    vehicle = plant.get('sim', {}).get('mechanics') == 'vehicle'
-    speed = _vehicle_speed(d, plant, vehicle)[1:n + 1]
-    v_ref = d.driver['speed_reference_m_per_s'][:n]
-    route = scen.get('route', '')
-    profile = load_profile(route) if route else None
-    trace = profile if isinstance(profile, SpeedTrace) else None
-    err = (speed - v_ref) * KM_PER_H_PER_M_PER_S
-    err_max = float(np.max(np.abs(err))) if n else float('nan')
-    t_end = d.t_plant[1:n + 1]
-    excursion_list = []
-    if trace is not None:
-        band_kind = 'GTR 15: +/-2 km/h around the trace\'s extremes within +/-1 s'
-        lo, hi = gtr15_band(trace.time_s, trace.speed_m_per_s, t_end)
-        beyond = np.maximum(speed - hi, lo - speed)
-    elif vehicle:
-        band_kind = '+/-2 km/h around the reference'
-        beyond = np.abs(speed - v_ref) - GTR15_SPEED_KM_PER_H / KM_PER_H_PER_M_PER_S
-    else:
-        # a route's steps in motor_only mechanics test the speed loop (rise time, overshoot
-        # above); they are not a trace for a car to follow
-        band_kind = ''
-        beyond = np.zeros(0)
-    if n and beyond.size:
-        excursion_list = excursions(t_end, beyond, tc)
-    phases = profile.phase_bounds() if profile is not None else ()
-    t_last = float(d.t_plant[end])
-    phase_energy = tuple(energy_between(st, d.t_plant, name, a, min(b, t_last))
-                         for name, a, b in phases if a < t_last)
-    total = energy_between(st, d.t_plant, 'whole run', 0.0, t_last)
-    road_check = (float('nan'), float('nan'))
-    if vehicle and trace is not None:
-        w_trace, _pos, _dist = road_load_work(trace.time_s, trace.speed_m_per_s,
-                                              plant['vehicle'], 0.0, t_last)
-        road_check = (total.tractive_j, w_trace)
-    return RunMetrics(
-        str(path), str(route), str(plant.get('sim', {}).get('mechanics', '')),
-        str(ctl.get('torque_controller', '')), str(ctl.get('speed_controller', '')),
-        float(d.t_plant[end]), float(st['distance_m'][end]), band,
-        psi_ref, limit, float(plant['vehicle']['wheel_radius_m']), tuple(motors),
-        float(st['terminal_energy_out_j'][end]),
-        float(st['terminal_energy_in_j'][end]),
-        float(st['terminal_energy_out_j'][end] - st['terminal_energy_in_j'][end]),
-        float(st['chemical_energy_j'][end]), err_max, tuple(excursion_list), band_kind,
-        total, phase_energy, road_check, float(np.max(d.brake_torque)) if n else 0.0,
-        commutations_per_s(st, d.t_plant, end), str(ctl.get('flux', {}).get('strategy', 'rated')),
-        float(ctl.get('dtc', {}).get('current_limit_a', 0.0)), _junctions(st, plant, n, tc),
-        _trips(st, end)
-    ), d
-
-
-def _trips(st: dict, end: int) -> tuple:
-    """The trips latched in the /plant/state trip_* channels by row ``end``."""
-    if 'trip_protection_left' not in st:
-        return ()
-    fields = [[st[f'trip_{f}_{side}'][end] for side in SIDES]
-              for f in ('protection', 'time_s', 'value', 'leg')]
-    return trip_events(*fields)
-
-
-def commutations_per_s(st: dict, t_plant: np.ndarray, end: int) -> tuple:
-    """Per inverter and leg: the plant's commutation count over the run / its duration."""
-    span = float(t_plant[end] - t_plant[0]) if end > 0 else 0.0
-    out = []
-    for side in SIDES:
-        legs = []
-        for leg in 'abc':
-            count = st.get(f'commutations_{side}_{leg}')
-            legs.append(float((count[end] - count[0]) / span) if count is not None and span
-                        else math.nan)
-        out.append(tuple(legs))
-    return tuple(out)
-
-
-def _vehicle_speed(d: RunData, plant: dict, vehicle: bool) -> np.ndarray:
-    """The car's speed (m/s) per /plant/state sample: the body's in vehicle mode, the mean
-    wheel surface speed in motor_only mode (no body there)."""
-    if vehicle:
-        return d.state['vx_m_per_s']
-    return (d.wheel_speed * np.array(wheel_radii_m(plant))).mean(axis=1)
 
 
 def motor_params(plant: dict, wheel: str) -> dict:
@@ -589,61 +701,6 @@ def wheel_radii_m(plant: dict) -> tuple[float, float, float, float]:
 def _mean(values) -> float:
     v = np.asarray([x for x in values if not math.isnan(x)])
     return float(v.mean()) if v.size else float('nan')
-
-
-def _temperatures(st: dict, wheel: str, plant: dict, n: int, tc: float) -> dict:
-    """MotorMetrics' temperature fields of ``wheel`` over the first ``n`` ticks (empty where
-    the bag has no temperature channels)."""
-    key = f'winding_temperature_degc_{wheel}'
-    if key not in st or n == 0:
-        return {}
-    t_w = st[key][1:n + 1]
-    limit = float(plant.get('motor_thermal', {}).get('winding_limit_degc', math.inf))
-    return {'winding_temperature_peak_degc': float(np.max(t_w)),
-            'rotor_temperature_peak_degc': float(np.max(st[f'rotor_temperature_degc_{wheel}']
-                                                        [1:n + 1])),
-            'winding_above_limit_s': float(np.sum(t_w > limit) * tc)}
-
-
-def _junctions(st: dict, plant: dict, n: int, tc: float) -> tuple[JunctionFigures, ...]:
-    """Each leg's :class:`JunctionFigures` over the first ``n`` ticks, where the plant's
-    junctions follow the losses (``inverter_thermal.coupled``) and the bag has them."""
-    th = plant.get('inverter_thermal', {})
-    if not th.get('coupled') or n == 0 or 'heatsink_temperature_degc_left' not in st:
-        return ()
-    limit = float(th.get('junction_limit_degc', math.inf))
-    out = []
-    for side in SIDES:
-        hs = float(np.max(st[f'heatsink_temperature_degc_{side}'][1:n + 1]))
-        for leg in 'abc':
-            t_i = st[f'igbt_junction_temperature_degc_{side}_{leg}'][1:n + 1]
-            t_d = st[f'diode_junction_temperature_degc_{side}_{leg}'][1:n + 1]
-            out.append(JunctionFigures(side, leg, float(np.max(t_i)), float(np.max(t_d)),
-                                       float(np.sum(np.maximum(t_i, t_d) > limit) * tc), hs))
-    return tuple(out)
-
-
-def _current_figures(d: 'RunData', wheel: str, rows: np.ndarray, n: int, tc: float) -> dict:
-    """MotorMetrics' current fields of ``wheel``: its peak |i_s| over the recorded periods
-    ``rows`` and, where its law records a current limit, the limit's figures over the first
-    ``n`` ticks."""
-    out = {}
-    i_a = d.sample(f'i_s_alpha_a_{wheel}')[rows]
-    if i_a.size:
-        out['current_peak_a'] = float(np.max(np.hypot(i_a, d.sample(f'i_s_beta_a_{wheel}')
-                                                      [rows])))
-    side = next(s for s in SIDES if wheel in SIDE_WHEELS[s])
-    pos = ('front', 'rear')[SIDE_WHEELS[side].index(wheel)]
-    law = d.law_state[side]
-    if n and f'torque_limit_n_m_{pos}' in law and \
-            float(d.metadata.get('rig.inverter_controller', {}).get('dtc', {}).get(
-                'current_limit_a', 0.0)) > 0.0:
-        i = WHEEL_NAMES.index(wheel)
-        limited = np.abs(d.torque_ref[:n, i]) > law[f'torque_limit_n_m_{pos}'][:n]
-        out.update(torque_limited_s=float(np.sum(limited) * tc),
-                   derating_min=float(np.min(law[f'derating_{pos}'][:n])),
-                   current_overrides=float(law['current_overrides'][n - 1]))
-    return out
 
 
 def _fmt(x: float, spec: str) -> str:

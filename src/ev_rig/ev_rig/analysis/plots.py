@@ -23,36 +23,16 @@ def _thin(x: np.ndarray, most: int = 20000) -> np.ndarray:
     return x[::max(1, len(x) // most)]
 
 
-def _zoom_window(m: RunMetrics, d: RunData) -> tuple[float, float]:
-    """A 40 ms window in the middle of the longest steady phase (for ripple plots), inside
-    the recorded samples (a recording profile may keep only some windows)."""
-    t = d.t_cmd
-    sim = d.metadata['rig.plant']['sim']
-    per = int(round(sim['tc_s'] / sim['ts_s']))
-    if len(d.sample_tick) and len(d.sample_tick) < per * len(t):
-        ts = d.sample('t_s')
-        # the middle of the recorded window with the highest mean torque demand
-        starts = np.r_[0, np.flatnonzero(np.diff(d.sample_tick) > 1) + 1]
-        ends = np.r_[starts[1:], len(ts)]
-        demand = [np.mean(np.abs(d.torque_ref[np.minimum(d.sample_tick[a:b], len(t) - 1), 0]))
-                  for a, b in zip(starts, ends)]
-        j = int(np.argmax(demand))
-        mid = 0.5 * (ts[starts[j]] + ts[ends[j] - 1])
-        return mid, mid + 0.04
-    mid = t[len(t) // 2] if len(t) else 0.0
-    steps = sorted({s.t_step_s for mm in m.motors for s in mm.steps})
-    bounds = [0.0] + steps + [float(t[-1]) if len(t) else 0.0]
-    if len(bounds) > 1:
-        gaps = np.diff(bounds)
-        j = int(np.argmax(gaps))
-        mid = bounds[j] + 0.75 * gaps[j]
-    return mid, mid + 0.04
-
-
-def write_plots(m: RunMetrics, d: RunData, out_stem: Path) -> list[Path]:
+def write_plots(m: RunMetrics, d: RunData, out_stem: Path, detail: RunData | None = None
+                ) -> list[Path]:
+    """The run's plots ``<out_stem>_*.png``: whole-run lines from ``d`` (the whole run, or
+    every k-th tick of it: ev_rig.analysis.metrics.analyze_stream), the switching-period
+    detail in ``d.detail_window_s`` from ``detail`` (its ticks at full resolution with their
+    samples; default ``d``)."""
     out_stem.parent.mkdir(parents=True, exist_ok=True)
     files = []
-    t_samp = d.sample('t_s')
+    detail = d if detail is None else detail
+    t_samp = detail.sample('t_s')
     r_w = m.wheel_radius_m
     title = (f'{m.route}, {m.mechanics}, {m.torque_controller.upper()} + '
              f'{m.speed_controller.upper()}')
@@ -116,7 +96,7 @@ def write_plots(m: RunMetrics, d: RunData, out_stem: Path) -> list[Path]:
         save(fig, 'tolerance')
 
     # 2. torques: tick means against references, plus a per-period zoom
-    t0, t1 = _zoom_window(m, d)
+    t0, t1 = d.detail_window_s
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 6))
     for i, w in enumerate(WHEEL_NAMES):
         a1.plot(tp, _thin(d.wheel_torque[:, i]), color=_COLORS[w], lw=0.8, label=w)
@@ -127,8 +107,8 @@ def write_plots(m: RunMetrics, d: RunData, out_stem: Path) -> list[Path]:
     sel = (t_samp >= t0) & (t_samp < t1)
     w = 'fl'
     i = WHEEL_NAMES.index(w)
-    ref = d.torque_ref[np.minimum(d.sample_tick, len(d.t_cmd) - 1), i]
-    a2.step(t_samp[sel], d.sample(f'torque_n_m_{w}')[sel], where='post', lw=0.8,
+    ref = detail.torque_ref[np.minimum(detail.sample_tick, len(detail.t_cmd) - 1), i]
+    a2.step(t_samp[sel], detail.sample(f'torque_n_m_{w}')[sel], where='post', lw=0.8,
             color=_COLORS[w], label=f'{w} per switching period')
     a2.plot(t_samp[sel], ref[sel], 'k', lw=0.8, label='reference')
     a2.fill_between(t_samp[sel], ref[sel] - m.torque_band_n_m, ref[sel] + m.torque_band_n_m,
@@ -142,7 +122,8 @@ def write_plots(m: RunMetrics, d: RunData, out_stem: Path) -> list[Path]:
     fig, ax = plt.subplots(figsize=(5.5, 5.5))
     sel = (t_samp >= t0 - 0.1) & (t_samp < t1)
     for w in ('fl', 'rl'):
-        ax.plot(d.sample(f'psi_s_alpha_wb_{w}')[sel], d.sample(f'psi_s_beta_wb_{w}')[sel],
+        ax.plot(detail.sample(f'psi_s_alpha_wb_{w}')[sel],
+                detail.sample(f'psi_s_beta_wb_{w}')[sel],
                 lw=0.6, color=_COLORS[w], label=f'{w} (plant)')
     th = np.linspace(0, 2 * np.pi, 400)
     for r, ls in ((m.flux_reference_wb, '-'), (m.flux_reference_wb - 0.01, ':'),
@@ -205,8 +186,9 @@ def write_plots(m: RunMetrics, d: RunData, out_stem: Path) -> list[Path]:
                     label=f'{side} {pos}: estimated |psi_s|')
     a1.set_ylabel('stator flux (Wb)')
     a1.legend(fontsize=7, ncol=3, title=f'flux strategy: {m.flux_strategy}', title_fontsize=8)
-    tc = float(d.metadata['rig.plant']['sim']['tc_s'])
-    block = max(1, int(round(0.1 / tc)))
+    # rows 0.1 s apart (the rows may be every k-th tick's)
+    dt_row = float(d.t_plant[1] - d.t_plant[0]) if len(d.t_plant) > 1 else 1.0
+    block = max(1, int(round(0.1 / dt_row)))
     idx = np.arange(0, len(d.t_plant), block)
     for key, label in (('copper_loss_j', 'copper'), ('iron_loss_j', 'iron'),
                        ('inverter_conduction_loss_j', 'inverter conduction'),

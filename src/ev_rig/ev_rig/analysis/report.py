@@ -14,14 +14,25 @@ from pathlib import Path
 
 from ev_common.bag import BagError
 from ev_rig.analysis.data import RunMetrics
-from ev_rig.analysis.metrics import analyze, report
+from ev_rig.analysis.metrics import analyze_stream, detail_data, report
+
+#: Runs longer than this (simulated s) say how far the analysis has got.
+PROGRESS_AFTER_S = 300.0
 
 
 def analyze_and_report(path: str | Path, plots: bool = True,
                        accept_incomplete: bool = False) -> RunMetrics:
-    """Analyse the bag at ``path``: print the report, write ``<bag>.metrics.json`` and, with
-    ``plots``, the plots ``<bag stem>_*.png`` beside it; returns the metrics."""
-    metrics, data = analyze(path, accept_incomplete)
+    """Analyse the bag at ``path`` segment by segment, in bounded memory whatever the run's
+    length (ev_rig.analysis.metrics.analyze_stream): print the report, write
+    ``<bag>.metrics.json`` and, with ``plots``, the plots ``<bag stem>_*.png`` beside it;
+    returns the metrics."""
+    shown = [0.0]
+
+    def progress(t_s: float) -> None:
+        if t_s - shown[0] >= PROGRESS_AFTER_S:
+            shown[0] = t_s
+            print(f'  analysed {t_s:.0f} s of the run', file=sys.stderr, flush=True)
+    metrics, data = analyze_stream(path, accept_incomplete, overview=plots, progress=progress)
     print(report(metrics))
     path = Path(path)
     json_path = path.with_suffix('.metrics.json')
@@ -29,7 +40,8 @@ def analyze_and_report(path: str | Path, plots: bool = True,
     print(f'\nmetrics: {json_path}')
     if plots:
         from ev_rig.analysis.plots import write_plots
-        files = write_plots(metrics, data, path.with_suffix(''))
+        detail = detail_data(path, data.detail_window_s, accept_incomplete=accept_incomplete)
+        files = write_plots(metrics, data, path.with_suffix(''), detail)
         print(f'plots: {", ".join(str(f) for f in files)}')
     return metrics
 

@@ -128,7 +128,9 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
               description: str = '', real_time: bool = False, live: str = '',
               controller_overlays: str | None = None,
               faults: tuple[InjectedFault, ...] = (),
-              measures: realtime.RealTimeMeasures | None = None) -> dict[str, int]:
+              measures: realtime.RealTimeMeasures | None = None,
+              dds_profile: str | Path | None = None,
+              recorder_history_depth: int = 0) -> dict[str, int]:
     """Run the graph; returns every process's exit code (plant, recorder, ...).
 
     ``step_timeout_s``: how long the plant waits for a step's commands before it stops the run
@@ -148,7 +150,11 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
     defaults for a paced run, none otherwise), each probed first and reported where refused.
     ``live``: ``[HOST:]PORT`` on which the recorder streams what it records to Foxglove
     (ev_rig.graph.live); empty: no live view. ``faults``: at most one per node
-    (ev_common.node_process.InjectedFault), armed in that node's environment."""
+    (ev_common.node_process.InjectedFault), armed in that node's environment.
+    ``dds_profile``: a Fast DDS XML profiles file for every node (:func:`dds_profile_env`; the
+    rig's are in ros2_ws/config/dds, measured in docs/graph.md); None: rmw_fastrtps's
+    localhost transports.
+    ``recorder_history_depth``: the recorder's subscriptions' history (0: keep all)."""
     from ev_rig.compose.scenario import Scenario, resolve
     faulty = [f.node for f in faults]
     if len(set(faulty)) != len(faulty):
@@ -166,6 +172,8 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
     bag.parent.mkdir(parents=True, exist_ok=True)
     env = dict(os.environ)
     env.pop(FAULT_ENV, None)        # armed only where ``faults`` names a node
+    if dds_profile is not None:
+        env.update(dds_profile_env(dds_profile))
     # this run's own DDS domain, held until it ends: two runs never read each other's topics
     lease = reserve_domain()
     env['ROS_DOMAIN_ID'] = str(lease.domain_id)
@@ -191,7 +199,8 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
     rt = _real_time_measures(measures, env)
     try:
         rec = ['-p', f'bag:={bag}', '-p', f'route:={route}', '-p', f'duration_s:={r.duration_s}',
-               '-p', f'delay_per_message_s:={recorder_delay_s}', '-p', f'recording:={recording}']
+               '-p', f'delay_per_message_s:={recorder_delay_s}', '-p', f'recording:={recording}',
+               '-p', f'history_depth:={int(recorder_history_depth)}']
         if sample_windows_s:
             flat = ', '.join(f'{float(x)!r}' for w in sample_windows_s for x in w)
             rec += ['-p', f'sample_windows_s:=[{flat}]']
@@ -254,6 +263,24 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
     if interrupted:
         raise GraphInterrupted(codes)
     return codes
+
+
+def dds_profile_env(path: str | Path) -> dict[str, str]:
+    """The environment that gives every node the Fast DDS XML profiles file ``path``: its
+    default participant profile applies to each node's participant, transports included.
+    Under ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST rmw_fastrtps replaces a profile's transports
+    by its own (shared memory and UDPv4 to localhost), so the nodes' environment
+    (scripts/env.sh, RIG_DDS_PROFILE) gives them SYSTEM_DEFAULT, under which the profile
+    decides where DDS goes: the rig's (ros2_ws/config/dds) keep it on this machine, shared
+    memory only or UDPv4 bound to 127.0.0.1. A missing file, or one that is not a Fast DDS
+    profiles file, is a ValueError naming it."""
+    p = Path(path).resolve()
+    if not p.is_file():
+        raise ValueError(f'DDS profile not found: {path}')
+    head = p.read_text(errors='replace')[:4096]
+    if '<profiles' not in head and '<dds' not in head:
+        raise ValueError(f'{path}: not a Fast DDS XML profiles file (no <profiles> element)')
+    return {'RIG_DDS_PROFILE': str(p)}
 
 
 def run_scenario(s, bag: Path, log_dir: Path, **kwargs) -> dict[str, int]:
@@ -438,6 +465,11 @@ def main(argv: list[str] | None = None) -> int:
                          'chain on one falls below real time, docs/graph.md)')
     ap.add_argument('--lock-memory', action='store_true',
                     help='with --real-time: mlockall in every node (default: pageable memory)')
+    ap.add_argument('--dds-profile', metavar='FILE',
+                    help='a Fast DDS XML profiles file for every node (ros2_ws/config/dds: '
+                         'shm_only.xml, udp_loopback.xml; docs/graph.md measures them; '
+                         'default: rmw_fastrtps\'s localhost transports, shared memory and '
+                         'UDPv4)')
     add(ap, 'live', helps={'live': 'the recorder streams the run to Foxglove while it goes '
                                    '(ev_rig.graph.live; default 127.0.0.1:8765): with --real-time '
                                    'a '
@@ -467,6 +499,8 @@ def main(argv: list[str] | None = None) -> int:
         measures = realtime.RealTimeMeasures(
             priority=args.rt_priority, affinity=args.affinity,
             lock_memory=args.lock_memory) if args.real_time else None
+        if args.dds_profile:
+            dds_profile_env(args.dds_profile)
         live = ''
         if args.live is not None:
             from ev_rig.graph.live import parse_live
@@ -495,7 +529,8 @@ def main(argv: list[str] | None = None) -> int:
         signal.signal(sig, _signalled)
     try:
         codes = run_scenario(s, args.out, log_dir, exchange=args.exchange,
-                             real_time=args.real_time, live=live, measures=measures)
+                             real_time=args.real_time, live=live, measures=measures,
+                             dds_profile=args.dds_profile)
     except GraphInterrupted as exc:
         print(f'graph: interrupted after {time.monotonic() - t0:.1f} s; every node it started '
               f'has stopped (exit codes {exc.codes}); logs in {log_dir}', file=sys.stderr)

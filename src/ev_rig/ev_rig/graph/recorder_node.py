@@ -26,6 +26,7 @@ from pathlib import Path
 
 import yaml
 from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile
 
 from ev_common.bag import BagWriter, ends_early, mark_recording
 from ev_common.cdr import decode_float64_multi_array
@@ -255,6 +256,10 @@ class RecorderNode(Node):
         # more) leaves room for the reference implementation (BagWriter's docstring)
         self.bag = BagWriter(Path(bag), TOPICS, scenario.metadata(), compression=compression,
                              writer='mcap')
+        depth = declare(self, 'history_depth', 0,
+                        'the subscriptions\' history: 0 keeps all (reliable, transient local), '
+                        'N keeps the last N per topic (a reader that falls N behind loses '
+                        'messages, which the completeness check names)')
         live = declare(self, 'live', '', 'stream what is recorded to Foxglove on [HOST:]PORT '
                        '(ev_rig.graph.live; empty: no live view)')
         if live:
@@ -271,9 +276,14 @@ class RecorderNode(Node):
         #: the last /plant/state (its pacing_overruns go into the bag's metadata)
         self.last_state: bytes | None = None
         self.resent = 0
+        if depth < 0:
+            raise ConfigError(f'node recorder: parameter history_depth: {depth} < 0')
+        qos = RECORD_QOS if depth == 0 else QoSProfile(
+            depth=depth, reliability=RECORD_QOS.reliability,
+            history=HistoryPolicy.KEEP_LAST, durability=RECORD_QOS.durability)
         for topic in TOPICS:
             self.create_subscription(message_class(topic.type), topic.name,
-                                     self._writer(topic.name), RECORD_QOS, raw=True)
+                                     self._writer(topic.name), qos, raw=True)
 
     def _writer(self, topic: str):
         samples = topic == SAMPLES_TOPIC

@@ -104,7 +104,11 @@ class Report:
     (JSON, or None when no run finished), ``render`` draws the table from them (also from a
     published page's figures, ev_rig.results), and ``write`` writes the study's files into
     ``out_dir`` (its plots only if ``plots``) and returns (the text to print, the files
-    written)."""
+    written). ``run_data``: whether ``row`` reads the run's arrays (RunData, the whole run in
+    memory); a report that needs only the metrics gets ``data`` None and the run is analysed
+    segment by segment, in memory bounded whatever its length."""
+
+    run_data = True
 
     def row(self, metrics, data, metrics_json: dict) -> dict:
         raise NotImplementedError
@@ -441,7 +445,7 @@ def run_one(spec: RunSpec, out_dir: str, key: str) -> dict:
     t0 = time.monotonic()
     result = {'key': key, 'values': spec.values, 'error': None, 'metrics': {}}
     try:
-        from ev_rig.analysis.metrics import analyze
+        from ev_rig.analysis.metrics import analyze, analyze_stream
         from ev_rig.compose.runner import run
         r = resolve_run(spec, folder)
         bag = folder / 'run.mcap'
@@ -452,11 +456,15 @@ def run_one(spec: RunSpec, out_dir: str, key: str) -> dict:
                   scratch=scratch)
         if res.interrupted:
             raise RuntimeError('interrupted')
-        metrics, data = analyze(bag)
+        report = None if spec.report is None else report_of(spec.report)
+        if report is None or not report.run_data:
+            metrics, data = analyze_stream(bag, overview=False)
+        else:
+            metrics, data = analyze(bag)
         metrics_json = json.loads(json.dumps(dataclasses.asdict(metrics), default=float))
         result['metrics'] = flatten_metrics(metrics_json)
-        if spec.report is not None:
-            result['report'] = report_of(spec.report).row(metrics, data, metrics_json)
+        if report is not None:
+            result['report'] = report.row(metrics, data, metrics_json)
         result['sim_s_per_wall_s'] = res.real_time_factor
         # the cost of a simulated second on this worker (the kernel's compilation included):
         # a column of the table, not a metric (it is not the run's result)

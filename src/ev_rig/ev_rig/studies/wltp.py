@@ -66,6 +66,8 @@ class WltpReport(Report):
     """The study's table and plot (ev_rig.studies.sweep.Report) from each run's metrics (JSON): the
     cycle's runs in the table, each with the paper route's energy of its combination."""
 
+    run_data = False
+
     def row(self, _metrics, _data, metrics_json: dict) -> dict:
         return metrics_json
 
