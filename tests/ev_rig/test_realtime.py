@@ -63,11 +63,12 @@ def test_a_bad_priority_is_a_named_error_before_any_node_starts(tmp_path):
 
 def test_a_paced_run_gets_every_measure_and_the_unpaced_runs_messages(tmp_path):
     """Every measure asked for, where the system grants them (root here): the plant and both
-    inverter controllers run SCHED_FIFO at priority 10 on the last CPU, the recorder, driver
-    and differential at 9 on the others, every node with its memory locked
-    (VmLck > 0), as each logs as it starts; the bag's rig.pacing names the measures and the
-    plant's scheduling; and the paced run's messages equal an unpaced run's, byte for byte
-    (pacing moves only when they go out), but for /plant/state's count of late ticks."""
+    inverter controllers run at priority 10 on the last CPU, the recorder, driver and
+    differential at 9 on the others (SCHED_RR: with affinity the processes share CPUs), every
+    node with its memory locked (VmLck > 0), as each logs as it starts; the bag's rig.pacing
+    names the measures and the plant's scheduling; and the paced run's messages equal an
+    unpaced run's, byte for byte (pacing moves only when they go out), but for /plant/state's
+    count of late ticks."""
     refused = _refusals()
     if refused:
         pytest.skip(f'the system refuses real-time measures here: {refused}')
@@ -81,15 +82,16 @@ def test_a_paced_run_gets_every_measure_and_the_unpaced_runs_messages(tmp_path):
     assert set(got) == set(launcher.NODE_LOGS)
     chain, others = realtime.cpu_plan(frozenset(os.sched_getaffinity(0)))
     for node, g in got.items():
+        # round robin among the processes that share a CPU (ev_common.realtime: affinity)
         if node in realtime.LOCKSTEP:
-            assert (g['policy'], g['priority'], set(g['cpus'])) == ('fifo', 10, chain), node
+            assert (g['policy'], g['priority'], set(g['cpus'])) == ('rr', 10, chain), node
         else:
-            assert (g['policy'], g['priority'], set(g['cpus'])) == ('fifo', 9, others), node
+            assert (g['policy'], g['priority'], set(g['cpus'])) == ('rr', 9, others), node
         assert g['locked_kb'] > 0, node
     pacing = load_run(tmp_path / 'rt.mcap').metadata['rig.pacing']
     assert pacing['measures'] == {'asked': ['priority', 'affinity', 'lock_memory'],
                                   'priority': 10, 'refused': {}}
-    assert pacing['plant_scheduling']['policy'] == 'fifo'
+    assert pacing['plant_scheduling']['policy'] == 'rr'
     codes = launcher.run_graph('paper_route', None, DURATION_S, tmp_path / 'free.mcap',
                                tmp_path / 'free')
     assert codes['plant'] == 0 and codes['recorder'] == 0, codes

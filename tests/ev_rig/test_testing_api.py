@@ -4,6 +4,7 @@ file layering through the graph, runs shared between tests, scenario parametrisa
 DDS domain per pytest-xdist worker."""
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -124,6 +125,28 @@ def test_a_frozen_node_is_named_and_the_run_ends(tmp_path):
     assert '/driver (/driver/command)' in (r.logs / 'plant.log').read_text()
 
 
+def test_a_frozen_plant_is_killed_by_the_launchers_watchdog(tmp_path, capsys):
+    """The plant frozen (SIGSTOP) at t = 0.03 s: nothing in the graph can time out on the
+    clock itself, so the launcher watches the plant's heartbeat and, 3 s without one here
+    (the default is a minute), kills it and stops the run, saying why; the bag is finished
+    and marked incomplete, and the run ends within the watchdog's bound (generous: the
+    nodes' start and the stop of every process on a loaded machine)."""
+    from ev_common.bag import read_metadata, recording_problems
+    from ev_rig.graph.launcher import run_graph
+    t0 = time.monotonic()
+    codes = run_graph('paper_route', None, 0.3, tmp_path / 'g.mcap', tmp_path / 'logs',
+                      faults=(InjectedFault('plant', 'stop', 0.03),), stall_timeout_s=3.0)
+    assert time.monotonic() - t0 < 90.0
+    assert codes['plant'] == -9, codes
+    err = capsys.readouterr().err
+    assert 'graph: the plant made no progress for' in err and 'killing it' in err, err
+    # at its first stamped message from 0.03 s on: the wheels of that tick
+    assert 'injected fault: stop at t = 0.030000 s' in (tmp_path / 'logs' / 'plant.log'
+                                                         ).read_text()
+    problems = recording_problems(read_metadata(tmp_path / 'g.mcap'))
+    assert problems and problems[0].startswith('the recording ends at'), problems
+
+
 def test_the_switching_exchange_runs_the_law_in_the_controller_nodes(tmp_path):
     """exchange='switching': the controllers publish a switch state per switching period
     (Tc/Ts = 20 per tick) and their law's state per tick; tick mode has neither topic."""
@@ -151,7 +174,6 @@ def test_bad_arguments_are_named_before_anything_runs(tmp_path, kwargs, why):
 @pytest.mark.parametrize('args, why', [
     (('recorder', 'kill', 0.1), 'node must be one of'),
     (('driver', 'crash', 0.1), 'action must be one of'),
-    (('plant', 'stop', 0.1), 'the plant cannot be stopped'),
     (('driver', 'kill', float('nan')), 'at_s must be a time'),
     (('driver', 'delay', 0.1), 'delay_s must be > 0 s for a delay'),
     (('driver', 'kill', 0.1, 1.0), 'delay_s must be > 0 s for a delay and 0 otherwise'),

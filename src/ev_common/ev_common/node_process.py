@@ -5,6 +5,9 @@ launcher stays free of rclpy; and the faults a test may inject into a node.
 """
 import dataclasses
 import math
+import os
+import time
+from pathlib import Path
 
 #: Exit codes of a node process. EXIT_STOPPED: stopped by a signal before the run's end (a
 #: node that knows the run's end: the plant, and a launched graph's other nodes).
@@ -14,6 +17,32 @@ EXIT_OK, EXIT_CONFIG, EXIT_FAULT, EXIT_STOPPED = 0, 2, 3, 4
 EXIT_STATUS_MARK = 'exit status: '
 #: The parameter through which the launcher tells a node when the run ends.
 RUN_END_PARAM = 'run_end_s'
+
+#: The parameter through which the launcher gives the plant the file it keeps touching while it
+#: makes progress (:class:`Heartbeat`).
+HEARTBEAT_PARAM = 'heartbeat_file'
+
+
+class Heartbeat:
+    """A file touched at most every ``every_s`` of wall time by a process that makes progress
+    (the plant, from its loops): the launcher stops a run whose plant's file stops changing (a
+    frozen or livelocked process cannot say so itself)."""
+
+    def __init__(self, path: str | Path, every_s: float = 0.5) -> None:
+        self.path = Path(path)
+        self.every_s = every_s
+        self._next = 0.0
+
+    def beat(self) -> None:
+        now = time.monotonic()
+        if now >= self._next:
+            self._next = now + self.every_s
+            self.path.touch()
+
+    def age_s(self) -> float:
+        """Wall seconds since the last beat (since the file was made, before the first)."""
+        return time.time() - os.stat(self.path).st_mtime
+
 
 #: The environment variable that arms a fault in one node process (:class:`InjectedFault`).
 FAULT_ENV = 'RIG_FAULT'
@@ -29,7 +58,9 @@ class InjectedFault:
     first time the node publishes a message stamped at or after ``at_s`` (s of the run), it
 
     - ``kill``: dies at once (SIGKILL, as a crash would);
-    - ``stop``: freezes (SIGSTOP, as a hung process), until the launcher stops the run;
+    - ``stop``: freezes (SIGSTOP, as a hung process), until the launcher stops the run (a
+      frozen plant, the clock no node can time out on, by the launcher's watchdog:
+      :class:`Heartbeat`);
     - ``delay``: sleeps ``delay_s`` once, then publishes (a late message).
 
     The node itself acts, on its own clock, so the fault lands at the same step whatever the
@@ -47,10 +78,6 @@ class InjectedFault:
         if self.action not in FAULT_ACTIONS:
             raise ValueError(f'fault: action must be one of {", ".join(FAULT_ACTIONS)}, '
                              f'got {self.action!r}')
-        if self.node == 'plant' and self.action == 'stop':
-            # the plant is the run's clock: frozen, it leaves no one a step to miss
-            raise ValueError('fault: the plant cannot be stopped (it is the clock the other '
-                             'nodes would miss it by); kill or delay it')
         if not (math.isfinite(self.at_s) and self.at_s >= 0.0):
             raise ValueError(f'fault: at_s must be a time >= 0 s, got {self.at_s!r}')
         if not (math.isfinite(self.delay_s) and self.delay_s >= 0.0) or (

@@ -18,7 +18,10 @@ overruns 24 % -> 4 % of the ticks), and leaves the two that hurt there off unles
 - **affinity**: the chain on the last CPU the launcher may use, every other node on the rest:
   the chain runs one node at a time (the plant waits for the controllers, they for the plant),
   so one CPU serves it, and the recorder, a quarter of the graph's CPU per tick, no longer
-  competes with it for a core. With one CPU there is nothing to separate (reported).
+  competes with it for a core. With one CPU there is nothing to separate (reported). With
+  the priority too, the nodes run SCHED_RR at those priorities: processes that share a CPU
+  at one priority take turns, where under FIFO a thread that busy-waits (Fast DDS's
+  asynchronous writer, on a reader it starves) holds the CPU and the run stalls.
 - **lock_memory**: each node locks its pages (mlockall(MCL_CURRENT | MCL_FUTURE)) as it
   starts, so that no page fault in the hot path waits for the disk.
 
@@ -127,11 +130,16 @@ def node_setup(node: str, measures: RealTimeMeasures, refused: dict[str, str],
     if not priority and affinity is None:
         return None
 
+    # with affinity the nodes share their CPUs (the chain's three processes one CPU), so they
+    # take turns among equals (SCHED_RR): under FIFO a thread that busy-waits there (Fast
+    # DDS's asynchronous writer, on a reader it starves) held the CPU and the run stalled
+    policy = os.SCHED_RR if affinity is not None else os.SCHED_FIFO
+
     def setup() -> None:
         if affinity is not None:
             os.sched_setaffinity(0, affinity)
         if priority:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+            os.sched_setscheduler(0, policy, os.sched_param(priority))
     return setup
 
 

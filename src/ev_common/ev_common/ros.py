@@ -39,7 +39,7 @@ from ev_common.node_process import (
     InjectedFault,
 )
 from ev_common.plugins import ControllerFault
-from ev_common.topics import PUBLISHER_QOS
+from ev_common.topics import MULTI_ARRAY, PUBLISHER_QOS, TOPIC_BY_NAME
 
 #: Inside the lockstep loop at most two messages per topic are in flight (the driver previews
 #: one tick); a little depth keeps both.
@@ -163,14 +163,17 @@ class CountingPublisher:
 
     fault: InjectedFault | None = _armed_fault()
 
-    def __init__(self, pub) -> None:
+    def __init__(self, pub, stamped: bool = True) -> None:
         self._pub = pub
+        #: whether the messages start with a stamp (a header or a clock); a multi-array's
+        #: (/plant/state, /plant/samples) do not, and never carry out a fault
+        self._stamped = stamped
         self.wait_for_all_acked = pub.wait_for_all_acked
         self.get_subscription_count = pub.get_subscription_count
 
     def publish(self, data) -> None:
         NodeStats.published += 1
-        if CountingPublisher.fault is not None and isinstance(data, bytes) \
+        if CountingPublisher.fault is not None and self._stamped and isinstance(data, bytes) \
                 and not self._inject(data):
             return
         self._pub.publish(data)
@@ -196,7 +199,9 @@ class CountingPublisher:
 def publisher(node: Node, msg_type: type, topic: str,
               qos: QoSProfile = PUBLISH_QOS) -> CountingPublisher:
     """A publisher of the rig's (PUBLISH_QOS unless told), counted in NodeStats."""
-    return CountingPublisher(node.create_publisher(msg_type, topic, qos))
+    known = TOPIC_BY_NAME.get(topic)
+    return CountingPublisher(node.create_publisher(msg_type, topic, qos),
+                             stamped=known is None or known.type != MULTI_ARRAY)
 
 
 class WaitLoop:

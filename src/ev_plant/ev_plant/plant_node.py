@@ -33,6 +33,7 @@ from std_msgs.msg import Float64MultiArray
 from ev_common import messages
 from ev_common.cdr import JointStateDecoder, encode_clock
 from ev_common.config import PLANT_FILE_NODES, ConfigError, config_dir, read_layered_params
+from ev_common.node_process import HEARTBEAT_PARAM, Heartbeat
 from ev_common.pacing import Pacer
 from ev_common.plugins import require_hostable, torque_controller
 from ev_common.realtime import describe_self, granted
@@ -69,7 +70,7 @@ from ev_plant.plant import PlantError
 
 _NODE_PARAMS = ('duration_s', 'step_timeout_s', 'start_timeout_s', 'expected_nodes',
                 'controllers_file', 'exchange', 'torque_controller', 'real_time',
-                'overrun_tolerance_s', 'pacing_report_file')
+                'overrun_tolerance_s', 'pacing_report_file', HEARTBEAT_PARAM)
 #: Who publishes each input (for the error that names a missing node).
 _INPUT_OWNERS = {DRIVER_TOPIC: '/driver', command_topic('left'): '/left/inverter_controller',
                  command_topic('right'): '/right/inverter_controller'}
@@ -89,6 +90,10 @@ class PlantNode(Node):
                                       'wall time a step may wait for its commands (s)')
         self.start_timeout_s = declare(self, 'start_timeout_s', 60.0,
                                        'wall time to wait for the other nodes at start (s)')
+        self.heartbeat_file = declare(self, HEARTBEAT_PARAM, '',
+                                      'a file to touch every 0.5 s of wall time while the '
+                                      'plant makes progress (the launcher\'s watchdog); '
+                                      '\'\': none')
         self.exchange = declare(self, 'exchange', 'tick',
                                 'tick: host the laws, one exchange per tick; switching: one '
                                 'exchange per switching period, the controllers run the laws')
@@ -379,10 +384,13 @@ _STOP = StopFlag()
 
 def spin(node: PlantNode) -> None:
     loop = WaitLoop(node)
+    # every wait and every tick says the plant is alive (ev_common.node_process.Heartbeat)
+    beat = Heartbeat(node.heartbeat_file).beat if node.heartbeat_file else (lambda: None)
 
     def spin_once(timeout: float) -> None:
         if _STOP.set:
             raise KeyboardInterrupt
+        beat()
         loop.spin_once(timeout)
 
     node.wait_for_graph(spin_once)
@@ -410,6 +418,7 @@ def spin(node: PlantNode) -> None:
             if _STOP.set:
                 raise KeyboardInterrupt
             t_ns = k * node.tc_ns
+            beat()
             inputs = node.wait_inputs(t_ns, spin_once, node.republish_state,
                                       node.tick_inputs(t_ns))
             if k == 0 and node.pacer is not None:

@@ -31,7 +31,9 @@ from ev_common.node_process import (
     EXIT_STATUS_MARK,
     EXIT_STOPPED,
     FAULT_ENV,
+    HEARTBEAT_PARAM,
     RUN_END_PARAM,
+    Heartbeat,
     InjectedFault,
 )
 from ev_common.plugins import require_hostable
@@ -41,6 +43,13 @@ ROOT = Path(__file__).resolve().parents[4]
 NODES = ROOT / 'ros2_ws' / 'nodes'
 
 
+#: Wall seconds without the plant's heartbeat after which a run is stopped: while it steps, and
+#: before its first step (the nodes' discovery and the kernels' compilation, minutes with a
+#: cold cache on a loaded machine).
+STALL_TIMEOUT_S = 60.0
+START_STALL_S = 600.0
+#: The plant's heartbeat file, in the run's log folder.
+HEARTBEAT_FILE = 'plant.heartbeat'
 #: The plant's lateness figures of a paced run, in the run's log folder (JSON).
 PACING_REPORT = 'pacing.json'
 
@@ -130,7 +139,8 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
               faults: tuple[InjectedFault, ...] = (),
               measures: realtime.RealTimeMeasures | None = None,
               dds_profile: str | Path | None = None,
-              recorder_history_depth: int = 0) -> dict[str, int]:
+              recorder_history_depth: int = 0,
+              stall_timeout_s: float = STALL_TIMEOUT_S) -> dict[str, int]:
     """Run the graph; returns every process's exit code (plant, recorder, ...).
 
     ``step_timeout_s``: how long the plant waits for a step's commands before it stops the run
@@ -154,7 +164,11 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
     ``dds_profile``: a Fast DDS XML profiles file for every node (:func:`dds_profile_env`; the
     rig's are in ros2_ws/config/dds, measured in docs/graph.md); None: rmw_fastrtps's
     localhost transports.
-    ``recorder_history_depth``: the recorder's subscriptions' history (0: keep all)."""
+    ``recorder_history_depth``: the recorder's subscriptions' history (0: keep all).
+    ``stall_timeout_s``: a plant that makes no progress for this long (its heartbeat file,
+    ev_common.node_process.Heartbeat, unchanged: a frozen or livelocked process) is killed and
+    the run stopped, saying so; before its first step it has START_STALL_S (its kernels
+    compile)."""
     from ev_rig.compose.scenario import Scenario, resolve
     faulty = [f.node for f in faults]
     if len(set(faulty)) != len(faulty):
@@ -247,9 +261,13 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
             plant_args += ['-p', f'torque_controller:={torque_controller}']
         if real_time:
             plant_args += ['-p', 'real_time:=true', '-p', f'pacing_report_file:={pacing_report}']
+        heartbeat = Heartbeat(log_dir / HEARTBEAT_FILE)
+        heartbeat.path.touch()              # the plant's start counts from now
+        plant_args += ['-p', f'{HEARTBEAT_PARAM}:={heartbeat.path}']
         procs['plant'] = _start('plant', plant_args, env, log_dir, faults=faults, rt=rt)
         plant_log = log_dir / 'plant.log'
-        _wait_for_plant(procs, plant_log, on_running, step_timeout_s)
+        _wait_for_plant(procs, plant_log, on_running, step_timeout_s,
+                        (heartbeat, stall_timeout_s))
     except KeyboardInterrupt:
         interrupted = True
     finally:
@@ -303,10 +321,13 @@ class GraphInterrupted(KeyboardInterrupt):
         self.codes = codes
 
 
-def _wait_for_plant(procs, plant_log, on_running, step_timeout_s) -> None:
-    """Until the plant exits, or another node dies and the plant does not stop on its own.
-    The plant's progress lines (a long run logs one every 10 %) are echoed to stderr."""
+def _wait_for_plant(procs, plant_log, on_running, step_timeout_s, watchdog) -> None:
+    """Until the plant exits, or another node dies and the plant does not stop on its own, or
+    the plant makes no progress (``watchdog``: its Heartbeat and the stall timeout; then it is
+    killed). The plant's progress lines (a long run logs one every 10 %) are echoed to
+    stderr."""
     seen = 0
+    heartbeat, stall_timeout_s = watchdog
     while procs['plant'].poll() is None:
         text = plant_log.read_text() if plant_log.is_file() else ''
         complete = text.rfind('\n') + 1          # whole lines only
@@ -314,6 +335,15 @@ def _wait_for_plant(procs, plant_log, on_running, step_timeout_s) -> None:
             if 'progress:' in line:
                 print(f'graph: plant {line.split("progress: ", 1)[1]}', file=sys.stderr)
         seen = max(seen, complete)
+        limit = stall_timeout_s if 'starting:' in text else max(START_STALL_S, stall_timeout_s)
+        age = heartbeat.age_s()
+        if age > limit:
+            print(f'graph: the plant made no progress for {age:.0f} s (no heartbeat in '
+                  f'{heartbeat.path}: frozen or livelocked); killing it and stopping the run',
+                  file=sys.stderr)
+            procs['plant'].kill()
+            procs['plant'].wait()
+            break
         if on_running is not None and 'starting:' in text:
             on_running(procs)
             on_running = None
