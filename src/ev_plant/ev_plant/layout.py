@@ -241,6 +241,8 @@ SAMPLE_FIELDS = (
 """Columns of the sample array. Everything but ``i_dc_mean_a_*`` is taken at the start of the
 period, after the law chose the vector (so ``i_dc_a_*`` and ``v_dc_v`` are the instantaneous
 values with that vector applied); ``i_dc_mean_a_*`` is the mean DC current over the period."""
+#: The /plant/samples channels' names, in order (SAMPLE_FIELDS without the units).
+SAMPLE_NAMES = tuple(n for n, _u in SAMPLE_FIELDS)
 SAMPLE_INDEX = {name: i for i, (name, _unit) in enumerate(SAMPLE_FIELDS)}
 SM_T = 0
 SM_TORQUE = 1

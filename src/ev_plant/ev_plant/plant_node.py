@@ -64,7 +64,7 @@ from ev_common.topics import (
 )
 from ev_plant.host import PeriodRecord, PlantHost
 from ev_plant.laws import fixed_switches
-from ev_plant.layout import SAMPLE_FIELDS
+from ev_plant.layout import SAMPLE_FIELDS, SAMPLE_NAMES
 from ev_plant.params import PlantParams
 from ev_plant.plant import PlantError
 
@@ -152,7 +152,7 @@ class PlantNode(Node):
         for topic in _INPUT_OWNERS:
             self.create_subscription(JointState, topic, self._store(topic), LOOP_QOS, raw=True)
         self._enc_wheels = messages.wheels_encoder()
-        self._enc_samples = messages.samples_encoder([n for n, _u in SAMPLE_FIELDS])
+        self._enc_samples = messages.samples_encoder(list(SAMPLE_NAMES))
         #: the law each side's state channels are named for, and the /plant/state encoder
         self._state_laws = (self.law_name, self.law_name)
         names = torque_controller(self.law_name).state_names

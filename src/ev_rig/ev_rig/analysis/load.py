@@ -60,10 +60,8 @@ from ev_common.topics import (
     command_topic,
     law_state_channels,
 )
-from ev_plant.layout import SAMPLE_FIELDS
+from ev_plant.layout import SAMPLE_NAMES
 from ev_rig.analysis.data import RunData, TopicArrays
-
-SAMPLE_NAMES = tuple(n for n, _u in SAMPLE_FIELDS)
 
 #: Simulated seconds per segment of :func:`iter_run` (30 s of ticks: ~40 MB of numbers).
 SEGMENT_S = 30.0

@@ -56,10 +56,8 @@ from ev_rig.analysis.energy import (
     gtr15_band,
     road_load_work,
 )
-from ev_rig.analysis.load import (  # noqa: F401  (the analysis' readers, named here too)
+from ev_rig.analysis.load import (  # noqa: F401  (load_run, topic_arrays: named here too)
     HOLD_S,
-    LAW_STATE_KEPT,
-    SAMPLE_NAMES,
     SEGMENT_S,
     iter_run,
     join_segments,

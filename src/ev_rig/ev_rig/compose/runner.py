@@ -61,7 +61,7 @@ from ev_controllers.inverter_controller import (
 )
 from ev_driver.driver import Driver
 from ev_plant.host import PeriodRecord, PlantHost
-from ev_plant.layout import OMEGA_W, SAMPLE_FIELDS
+from ev_plant.layout import OMEGA_W, SAMPLE_NAMES
 from ev_plant.plant import PlantError
 from ev_rig.compose.scenario import ResolvedScenario, sample_blocks
 from ev_rig.compose.tick import (
@@ -74,7 +74,6 @@ from ev_rig.compose.tick import (
 )
 
 _WHEEL_INDEX = {w: i for i, w in enumerate(WHEEL_NAMES)}
-SAMPLE_NAMES = tuple(n for n, _u in SAMPLE_FIELDS)
 _I_SPEED, _I_RATE, _I_STEER = (DRIVER_CHANNELS.index(c) for c in (
     'speed_reference_m_per_s', 'speed_reference_rate_m_per_s2', 'steering_angle_rad'))
 
