@@ -5,7 +5,10 @@ round by round (median of ``--repeats``), each against the defaults in the same 
 Options (each alone, the rest at the rig's defaults):
 
 - ``defaults``: Fast DDS's builtin transports (shared memory and UDPv4), the recorder keeping
-  every message (reliable, transient local, keep all), recording profile ``full``;
+  every message (reliable, transient local, keep all) and reading the loop's messages from the
+  plant's relay (/plant/exchange, once per vehicle period), recording profile ``full``;
+- ``record_direct``: the recorder subscribes to the loop's topics itself (three more takes per
+  tick, and one more reader of each loop message);
 - ``shm_only``: ros2_ws/config/dds/shm_only.xml (shared memory the only transport);
 - ``udp_loopback``: ros2_ws/config/dds/udp_loopback.xml (UDPv4 on 127.0.0.1 only);
 - ``recorder_depth_100``: the recorder's subscriptions keep the last 100 messages per topic;
@@ -34,6 +37,7 @@ from graph_benchmark import graph_run  # noqa: E402
 DDS = Path(__file__).resolve().parents[1] / 'ros2_ws' / 'config' / 'dds'
 OPTIONS = {
     'defaults': {},
+    'record_direct': {'relay': False},
     'shm_only': {'dds_profile': DDS / 'shm_only.xml'},
     'udp_loopback': {'dds_profile': DDS / 'udp_loopback.xml'},
     'recorder_depth_100': {'recorder_history_depth': 100},

@@ -6,7 +6,7 @@ import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension, UInt8MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ev_common.cdr import (
@@ -21,7 +21,9 @@ from ev_common.cdr import (
     decode_joint_states,
     decode_joint_trajectories,
     decode_joint_trajectory,
+    decode_relay,
     encode_clock,
+    encode_relay,
     joint_state_layout,
 )
 
@@ -110,6 +112,40 @@ def test_multi_array_round_trips_with_rclpy():
     ref.data = a.ravel().tolist()
     dims, back = decode_float64_multi_array(serialize_message(ref))
     assert dims == [('period', 20, 720), ('x,y', 36, 36)] and np.array_equal(back, a)
+
+
+@pytest.mark.parametrize('lengths', [(), (0,), (1, 7, 250), (3, 1, 2, 58_000)])
+def test_relay_round_trips_with_rclpy(lengths):
+    """/plant/exchange: rclpy reads our relay as a UInt8MultiArray whose dims give each
+    message's topic, length and offset and whose data is the messages one after the other;
+    a relay rclpy serializes reads back as the same messages (topic names of odd lengths
+    exercise the labels' padding)."""
+    rng = np.random.default_rng(5)
+    frames = [(f'/t{"x" * k}', rng.integers(0, 256, n, dtype=np.uint8).tobytes())
+              for k, n in enumerate(lengths)]
+    msg = deserialize_message(encode_relay(frames), UInt8MultiArray)
+    offsets = np.cumsum([0, *lengths])[:-1].tolist()
+    assert [(d.label, d.size, d.stride) for d in msg.layout.dim] == [
+        (topic, len(data), off) for (topic, data), off in zip(frames, offsets)]
+    assert bytes(msg.data) == b''.join(data for _t, data in frames)
+    ref = UInt8MultiArray()
+    ref.layout.dim = [MultiArrayDimension(label=t, size=len(d), stride=o)
+                      for (t, d), o in zip(frames, offsets)]
+    ref.data = b''.join(data for _t, data in frames)
+    assert decode_relay(serialize_message(ref)) == frames
+
+
+def test_a_torn_relay_is_refused_naming_it():
+    """A relay cut short, or whose dims do not tile its data, is a ValueError that says so
+    (the recorder turns it into a named fault rather than writing wrong messages)."""
+    good = encode_relay([('/a', b'12345'), ('/b', b'678')])
+    with pytest.raises(ValueError, match='data bytes'):
+        decode_relay(good[:-1])
+    ref = UInt8MultiArray()
+    ref.layout.dim = [MultiArrayDimension(label='/a', size=5, stride=1)]
+    ref.data = b'12345'
+    with pytest.raises(ValueError, match='/a at bytes 1..6'):
+        decode_relay(serialize_message(ref))
 
 
 def test_clock_round_trips_with_rclpy():

@@ -49,6 +49,27 @@ def test_graph_equals_the_composed_runner(graph_bag, tmp_path):
     assert_same_run(graph_bag, composed)
 
 
+def test_the_recorder_takes_the_loop_from_the_plants_relay_or_from_its_topics(graph_bag,
+                                                                            tmp_path):
+    """By default the plant relays the loop's messages (wheels, commands) to the recorder
+    once per vehicle period (/plant/exchange); with ``relay=False`` the recorder reads them on
+    their topics. Both bags hold the composed runner's messages; what differs is the
+    recorder's takes, counted by the node itself (NodeStats): relayed, fewer than one per
+    tick (six per-period topics over ten ticks a period); direct, at least the three loop
+    messages of every tick."""
+    from ev_rig.graph.launcher import node_stats
+    codes = graph('paper_route', None, WINDOW_S, tmp_path / 'direct.mcap', tmp_path / 'logs',
+                  relay=False)
+    assert codes['plant'] == 0 and codes['recorder'] == 0, codes
+    composed = run(resolve(Scenario(duration_s=WINDOW_S)), tmp_path / 'c.mcap',
+                   progress=False).bag_path
+    assert_same_run(tmp_path / 'direct.mcap', composed)
+    n_ticks = int(round(WINDOW_S / 1e-3))
+    relayed = node_stats(graph_bag.parent / 'logs')['recorder'][3]
+    direct = node_stats(tmp_path / 'logs')['recorder'][3]
+    assert relayed < n_ticks <= direct // 3, (relayed, direct)
+
+
 def test_a_graph_bag_is_analysed_segment_by_segment_as_a_whole(graph_bag):
     """The recorder writes in arrival order (a period's /plant/state after the ticks' wheels,
     the t_0 state beside them): segments of 13 ms that wait 20 ms for late rows give the

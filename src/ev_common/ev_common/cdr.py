@@ -332,6 +332,25 @@ def encode_clock(t_ns: int) -> bytes:
     return ENCAPSULATION + _CLOCK.pack(*split_stamp(t_ns))
 
 
+
+def encode_relay(frames: Sequence[tuple[str, bytes]]) -> bytes:
+    """std_msgs/msg/UInt8MultiArray carrying serialized messages (the plant's relay to the
+    recorder, ev_common.topics.EXCHANGE_TOPIC): ``data`` is the messages one after the other;
+    dim[i] = (the topic of message i, its length, its offset in data), data_offset 0."""
+    out = bytearray(ENCAPSULATION)
+    out += struct.pack('<I', len(frames))
+    offset = 0
+    for topic, msg in frames:
+        label = topic.encode() + b'\x00'
+        out += struct.pack('<I', len(label)) + label
+        out += b'\x00' * ((-(len(out) - 4)) % 4)
+        out += struct.pack('<II', len(msg), offset)
+        offset += len(msg)
+    out += struct.pack('<II', 0, offset)        # data_offset, the data's count
+    for _topic, msg in frames:
+        out += msg
+    return bytes(out)
+
 # --- decoding (the analysis reads bags through these; any bag, any channel names) -------------
 class _Reader:
     __slots__ = ('buf', 'pos')
@@ -502,6 +521,32 @@ def decode_float64_multi_array(data: bytes) -> tuple[list[tuple[str, int, int]],
     shape = tuple(d[1] for d in dims)
     return dims, flat.reshape(shape) if shape and int(np.prod(shape)) == flat.size else flat
 
+
+
+def decode_relay(data: bytes) -> list[tuple[str, bytes]]:
+    """The (topic, serialized message) pairs of an :func:`encode_relay` message, in order. A
+    message whose dims do not tile its data is a ValueError (a torn or foreign message)."""
+    r = _Reader(data)
+    dims = []
+    for _ in range(r.u32()):
+        label = r.string()
+        dims.append((label, r.u32(), r.u32()))
+    r.u32()                                    # data_offset
+    n = r.u32()
+    start = 4 + r.pos
+    # Fast CDR may end a message with up to 3 bytes of alignment slack
+    if not 0 <= len(data) - start - n <= 3:
+        raise ValueError(f'relay message: {len(data) - start} data bytes, its count says {n}')
+    frames, expected = [], 0
+    for topic, size, offset in dims:
+        if offset != expected or offset + size > n:
+            raise ValueError(f'relay message: {topic} at bytes {offset}..{offset + size} of '
+                             f'{n}, expected at {expected}')
+        frames.append((topic, data[start + offset:start + offset + size]))
+        expected = offset + size
+    if expected != n:
+        raise ValueError(f'relay message: its messages hold {expected} of {n} data bytes')
+    return frames
 
 def decode_clock(data: bytes) -> int:
     r = _Reader(data)

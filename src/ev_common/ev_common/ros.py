@@ -39,7 +39,13 @@ from ev_common.node_process import (
     InjectedFault,
 )
 from ev_common.plugins import ControllerFault
-from ev_common.topics import MULTI_ARRAY, PUBLISHER_QOS, TOPIC_BY_NAME
+from ev_common.topics import (
+    BYTE_ARRAY,
+    MULTI_ARRAY,
+    PUBLISHER_QOS,
+    TOPIC_BY_NAME,
+    TRANSPORT_TOPICS,
+)
 
 #: Inside the lockstep loop at most two messages per topic are in flight (the driver previews
 #: one tick); a little depth keeps both.
@@ -166,7 +172,8 @@ class CountingPublisher:
     def __init__(self, pub, stamped: bool = True) -> None:
         self._pub = pub
         #: whether the messages start with a stamp (a header or a clock); a multi-array's
-        #: (/plant/state, /plant/samples) do not, and never carry out a fault
+        #: (/plant/state, /plant/samples, /plant/exchange) do not, and never carry out a
+        #: fault
         self._stamped = stamped
         self.wait_for_all_acked = pub.wait_for_all_acked
         self.get_subscription_count = pub.get_subscription_count
@@ -199,9 +206,11 @@ class CountingPublisher:
 def publisher(node: Node, msg_type: type, topic: str,
               qos: QoSProfile = PUBLISH_QOS) -> CountingPublisher:
     """A publisher of the rig's (PUBLISH_QOS unless told), counted in NodeStats."""
-    known = TOPIC_BY_NAME.get(topic)
+    known = TOPIC_BY_NAME.get(topic) or next((t for t in TRANSPORT_TOPICS if t.name == topic),
+                                             None)
     return CountingPublisher(node.create_publisher(msg_type, topic, qos),
-                             stamped=known is None or known.type != MULTI_ARRAY)
+                             stamped=known is None or known.type not in (MULTI_ARRAY,
+                                                                         BYTE_ARRAY))
 
 
 class WaitLoop:

@@ -38,6 +38,7 @@ SIDE_WHEELS = {'left': ('fl', 'rl'), 'right': ('fr', 'rr')}
 JOINT_STATE = 'sensor_msgs/msg/JointState'
 JOINT_TRAJECTORY = 'trajectory_msgs/msg/JointTrajectory'
 MULTI_ARRAY = 'std_msgs/msg/Float64MultiArray'
+BYTE_ARRAY = 'std_msgs/msg/UInt8MultiArray'
 CLOCK = 'rosgraph_msgs/msg/Clock'
 
 #: Road surfaces the driver may name; 'default' is the plant's configured tyre. The index into
@@ -183,11 +184,12 @@ TOPICS: tuple[Topic, ...] = (
             'references of the front and rear motor first), then '
             + ', '.join(BRAKE_CHANNELS), 'as named (N m, Wb, s, ohm)',
             'per tick Tc (start)', f'inverter controller {side}',
-            'plant (the law in tick mode, the brakes in both)', 'tick_input')
+            'plant (the law in tick mode, the brakes in both); the recorder through '
+            '/plant/exchange', 'tick_input')
       for side in SIDES),
     Topic(WHEELS_TOPIC, JOINT_STATE, 'name: fl fr rl rr; velocity: wheel speed; effort: motor '
           'electromagnetic torque', 'rad/s, N m', 'per tick Tc (end; also t_0)', 'plant',
-          'inverter controllers', 'tick_state'),
+          'inverter controllers; the recorder through /plant/exchange', 'tick_state'),
     Topic(PLANT_STATE_TOPIC, MULTI_ARRAY, 'dim[0] tick (rows), dim[1] channels (label: comma-'
           'separated names): t_s (the tick\'s end), ' + ', '.join(PLANT_STATE_CHANNELS)
           + ', then each side\'s law state as <side>_<name> (estimated fluxes and torques, '
@@ -211,27 +213,61 @@ TOPICS: tuple[Topic, ...] = (
             'the law\'s state (estimated fluxes and torques, comparator states, master)',
             'as named', 'per tick Tc (end), switching mode only',
             f'inverter controller {side} (it hosts the law in switching mode)',
-            'plant (into /plant/state), recorder', 'tick_output')
+            'plant (into /plant/state); the recorder through /plant/exchange',
+            'tick_output')
       for side in SIDES),
     *(Topic(measurement_topic(side), JOINT_STATE, 'name/position: '
             + ', '.join(MEASUREMENT_CHANNELS), 's, V, A, rad/s, degC, trip: 0 or the '
             'protection that tripped the inverter (the law\'s meas vector)',
             'per switching period Ts, switching mode only', 'plant',
-            f'inverter controller {side}, recorder', 'switching') for side in SIDES),
+            f'inverter controller {side}; the recorder through /plant/exchange',
+            'switching') for side in SIDES),
     *(Topic(switching_topic(side), JOINT_STATE, 'name/position: s_a, s_b, s_c', '1 (0 or 1)',
             'per switching period Ts, switching mode only', f'inverter controller {side}',
-            'plant, recorder', 'switching') for side in SIDES),
+            'plant; the recorder through /plant/exchange', 'switching')
+      for side in SIDES),
 )
 TOPIC_BY_NAME = {t.name: t for t in TOPICS}
 
+#: The topics the plant exchanges with the inverter controllers tick by tick (or switching
+#: period by switching period) and relays to the recorder on EXCHANGE_TOPIC: the recorder
+#: then takes one message per vehicle period instead of three or more per tick, and the
+#: loop's messages have one reader fewer.
+RELAYED_TOPICS = (WHEELS_TOPIC, *(command_topic(side) for side in SIDES),
+                  *SWITCHING_MODE_TOPICS)
+EXCHANGE_TOPIC = '/plant/exchange'
 
-def markdown_table() -> str:
+#: Topics of the graph that carry other topics' messages and are not themselves recorded.
+TRANSPORT_TOPICS: tuple[Topic, ...] = (
+    Topic(EXCHANGE_TOPIC, BYTE_ARRAY, 'data: the serialized messages (CDR) of the relayed '
+          'topics, one after the other, in the order the plant published or used them; '
+          'dim[i]: label the topic of message i, size its length and stride its offset in '
+          'data (bytes); the relayed topics: ' + ', '.join(RELAYED_TOPICS),
+          'bytes', 'per vehicle period Tv (at its start, with what the plant published and '
+          'used since the last one; also t_0, and at a run\'s end or stop)', 'plant',
+          'recorder (which records each message on its own topic)', 'vehicle_state'),
+)
+
+
+def _table(topics: tuple[Topic, ...]) -> str:
     head = ('| topic | type | fields | units | rate | publisher | subscribers |\n'
             '|---|---|---|---|---|---|---|\n')
     return head + ''.join(
         f'| `{t.name}` | `{t.type}` | {t.fields} | {t.units} | {t.rate} | {t.publisher} | '
-        f'{t.subscribers} |\n' for t in TOPICS)
+        f'{t.subscribers} |\n' for t in topics)
+
+
+def markdown_table() -> str:
+    """The recorded topics' table."""
+    return _table(TOPICS)
+
+
+def transport_table() -> str:
+    """The transport topics' table (not recorded)."""
+    return _table(TRANSPORT_TOPICS)
 
 
 if __name__ == '__main__':
     print(markdown_table(), end='')
+    print()
+    print(transport_table(), end='')

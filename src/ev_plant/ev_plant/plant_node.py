@@ -4,9 +4,10 @@ Startup: waits until every node of ``expected_nodes`` is up and every topic it p
 reads is matched, so that no message is lost to discovery. Then, per control tick k:
 
 1. publishes /plant/wheels stamped t_k; at the start of a vehicle period (t_k a multiple of
-   Tv) also /clock and the finished period's /plant/state (one row per tick, with both laws'
-   states) and /plant/samples (one row per switching period); before the first tick the
-   initial /plant/state, one row;
+   Tv) also /clock, the finished period's /plant/state (one row per tick, with both laws'
+   states) and /plant/samples (one row per switching period), and /plant/exchange, the
+   messages of the loop it published and used since the last one, for the recorder; before
+   the first tick the initial /plant/state, one row;
 2. waits for both /inverter/<side>/command stamped t_k and, at the start of a vehicle period,
    /driver/command stamped t_k (held for the period's ticks); a node that does not answer
    within ``step_timeout_s`` stops the run with an error naming it;
@@ -17,7 +18,8 @@ Parameters: the ``plant`` section of ros2_ws/config/plant.yaml (strict: a wrong 
 node naming it) plus ``duration_s``, ``step_timeout_s``, ``start_timeout_s``, ``expected_nodes``,
 ``real_time`` and ``overrun_tolerance_s`` (paced mode, ev_common.pacing: each tick's state goes
 out no earlier than its due wall time; late ticks are counted in /plant/state's
-``pacing_overruns`` and logged at the end).
+``pacing_overruns`` and logged at the end), ``relay`` (the recorder's loop messages through
+/plant/exchange, or its own subscriptions).
 """
 from __future__ import annotations
 
@@ -28,10 +30,10 @@ import numpy as np
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, UInt8MultiArray
 
 from ev_common import messages
-from ev_common.cdr import JointStateDecoder, encode_clock
+from ev_common.cdr import JointStateDecoder, encode_clock, encode_relay
 from ev_common.config import PLANT_FILE_NODES, ConfigError, config_dir, read_layered_params
 from ev_common.node_process import HEARTBEAT_PARAM, Heartbeat
 from ev_common.pacing import Pacer
@@ -53,6 +55,7 @@ from ev_common.topics import (
     DIFFERENTIAL_TOPIC,
     DRIVER_CHANNELS,
     DRIVER_TOPIC,
+    EXCHANGE_TOPIC,
     PLANT_STATE_TOPIC,
     SAMPLES_TOPIC,
     SIDES,
@@ -70,7 +73,7 @@ from ev_plant.plant import PlantError
 
 _NODE_PARAMS = ('duration_s', 'step_timeout_s', 'start_timeout_s', 'expected_nodes',
                 'controllers_file', 'exchange', 'torque_controller', 'real_time',
-                'overrun_tolerance_s', 'pacing_report_file', HEARTBEAT_PARAM)
+                'overrun_tolerance_s', 'pacing_report_file', 'relay', HEARTBEAT_PARAM)
 #: Who publishes each input (for the error that names a missing node).
 _INPUT_OWNERS = {DRIVER_TOPIC: '/driver', command_topic('left'): '/left/inverter_controller',
                  command_topic('right'): '/right/inverter_controller'}
@@ -143,9 +146,21 @@ class PlantNode(Node):
             self, 'pacing_report_file', '',
             'with real_time: where to write the lateness figures at the end (JSON, '
             'ev_common.pacing.Pacer.figures; the recorder puts them in the bag); empty: none')
+        # the recorder's takes per tick were a third of the graph's; relayed, it takes one
+        # message per vehicle period, and the loop's messages have one reader fewer
+        self.relay = declare(self, 'relay', True,
+                             'pass the loop\'s messages (wheels, commands; in switching mode '
+                             'measurements, switching states, law states) to the recorder on '
+                             f'{EXCHANGE_TOPIC}, once per vehicle period; false: the recorder '
+                             'reads them on their topics (its relay parameter must agree)')
+        self.relay = bool(self.relay) and '/recorder' in self.expected_nodes
+        #: the loop's messages since the last /plant/exchange, as (topic, bytes)
+        self._relayed: list[tuple[str, bytes]] = []
         self._pubs = {t: publisher(self, m, t) for t, m in (
             (CLOCK_TOPIC, Clock), (WHEELS_TOPIC, JointState),
             (PLANT_STATE_TOPIC, Float64MultiArray), (SAMPLES_TOPIC, Float64MultiArray))}
+        if self.relay:
+            self._pubs[EXCHANGE_TOPIC] = publisher(self, UInt8MultiArray, EXCHANGE_TOPIC)
         self._inputs: dict[str, dict[int, bytes]] = {t: {} for t in _INPUT_OWNERS}
         #: one decoder per input topic (each topic keeps its layout from step to step)
         self._decode = {t: JointStateDecoder().decode for t in _OWNERS}
@@ -188,11 +203,13 @@ class PlantNode(Node):
         names = {f'{ns.rstrip("/")}/{n}' for n, ns in self.get_node_names_and_namespaces()}
         missing = [n for n in self.expected_nodes if n not in names]
         rec = int('/recorder' in self.expected_nodes)
+        # the recorder reads the loop's topics itself unless the plant relays them
+        loop = 0 if self.relay else rec
         subs = {CLOCK_TOPIC: 1 + rec, DRIVER_TOPIC: 2 + rec, DIFFERENTIAL_TOPIC: 2 + rec,
-                WHEELS_TOPIC: 2 + rec, command_topic('left'): 1 + rec,
-                command_topic('right'): 1 + rec}
+                WHEELS_TOPIC: 2 + loop, command_topic('left'): 1 + loop,
+                command_topic('right'): 1 + loop}
         if self.exchange == 'switching':
-            subs.update({law_state_topic(side): 1 + rec for side in SIDES})
+            subs.update({law_state_topic(side): 1 + loop for side in SIDES})
         for topic, n in subs.items():
             if self.count_subscribers(topic) < n:
                 missing.append(f'{n} subscribers on {topic}')
@@ -200,12 +217,13 @@ class PlantNode(Node):
                 missing.append(f'a publisher on {topic}')
         if self.exchange == 'switching':
             for side in SIDES:
-                if self.count_subscribers(measurement_topic(side)) < 1 + rec:
-                    missing.append(f'{1 + rec} subscribers on {measurement_topic(side)}')
+                if self.count_subscribers(measurement_topic(side)) < 1 + loop:
+                    missing.append(f'{1 + loop} subscribers on {measurement_topic(side)}')
                 if self.count_publishers(switching_topic(side)) < 1:
                     missing.append(f'a publisher on {switching_topic(side)}')
         if rec:
-            for topic in (PLANT_STATE_TOPIC, SAMPLES_TOPIC):
+            for topic in (PLANT_STATE_TOPIC, SAMPLES_TOPIC,
+                          *((EXCHANGE_TOPIC,) if self.relay else ())):
                 if self.count_subscribers(topic) < 1:
                     missing.append(f'the recorder on {topic}')
         return missing
@@ -234,15 +252,28 @@ class PlantNode(Node):
         # the wheel speeds first: they are what the next step waits for (the controllers'
         # answer); the rest only feeds the driver's preview and the recorder
         self._pubs[WHEELS_TOPIC].publish(self._wheels)
+        self.relayed(WHEELS_TOPIC, self._wheels)
         self._period.add_state(t_ns, self.host.state_channels(self._law_states))
         if t_ns % self.tv_ns == 0:
             self._clock = encode_clock(t_ns)
             self._pubs[CLOCK_TOPIC].publish(self._clock)
+            self.publish_relay()
             self._pubs[PLANT_STATE_TOPIC].publish(self._enc_state.encode(
                 self._period.take_states()))
             samples = self._period.take_samples()
             if samples is not None:
                 self._pubs[SAMPLES_TOPIC].publish(self._enc_samples.encode(samples))
+
+    def relayed(self, topic: str, data: bytes) -> None:
+        """A message of the loop the plant published or used, for the next relay."""
+        if self.relay:
+            self._relayed.append((topic, data))
+
+    def publish_relay(self) -> None:
+        """/plant/exchange: the loop's messages since the last one (none: nothing sent)."""
+        if self._relayed:
+            self._pubs[EXCHANGE_TOPIC].publish(encode_relay(self._relayed))
+            self._relayed = []
 
     def republish_state(self) -> None:
         """The present step's wheels again, and the last clock (the driver answers it with
@@ -297,6 +328,9 @@ class PlantNode(Node):
         try:
             laws = []
             for side in SIDES:
+                # relayed before it is checked: a rejected command belongs in the bag
+                self.relayed(command_topic(side), inputs[command_topic(side)])
+            for side in SIDES:
                 _t, law, _n, params, _v, _e = self._decode[command_topic(side)](
                     inputs[command_topic(side)])
                 self.host.set_law_command(side, law, params)
@@ -344,9 +378,12 @@ class PlantNode(Node):
                 for side in SIDES:
                     self._pubs[measurement_topic(side)].publish(msgs[side])
             send()
+            for side in SIDES:
+                self.relayed(measurement_topic(side), msgs[side])
             got = self.wait_inputs(t_p, spin_once, send,
                                    tuple(switching_topic(s) for s in SIDES))
             for side in SIDES:
+                self.relayed(switching_topic(side), got[switching_topic(side)])
                 _t, _f, _n, sw, _v, _e = self._decode[switching_topic(side)](
                     got[switching_topic(side)])
                 self._fixed[side].params[:3] = sw
@@ -355,6 +392,8 @@ class PlantNode(Node):
         samples = np.concatenate(rows)
         self.host.tick_done(samples)
         got = self.wait_inputs(t_next, spin_once, send, tuple(law_state_topic(s) for s in SIDES))
+        for side in SIDES:
+            self.relayed(law_state_topic(side), got[law_state_topic(side)])
         self._law_states = [
             self._decode[law_state_topic(side)](got[law_state_topic(side)])[3].tolist()
             for side in SIDES]
@@ -441,16 +480,20 @@ def spin(node: PlantNode) -> None:
         # messages (seen once: the last 10 /plant/state of a run whose controller was
         # killed), and they die with this process's writers. Bounded: a dead reader never
         # acknowledges; the per-tick topics have the killed node among their readers
-        _flush(node, 0.5, (PLANT_STATE_TOPIC, SAMPLES_TOPIC))
+        node.publish_relay()
+        _flush(node, 0.5, (PLANT_STATE_TOPIC, SAMPLES_TOPIC, EXCHANGE_TOPIC))
         raise
     except KeyboardInterrupt:
         # stopped (the launcher stops the plant first, so the stepping ends at once): what
         # was published still belongs in the bag, and every reader is alive; bounded, as a
         # stop must land within about a second
+        node.publish_relay()
         _flush(node, 0.5)
         raise
     wall = time.perf_counter() - t0
-    # the last state must reach the recorder before this process exits
+    # a run that ends inside a vehicle period still owes the recorder its last ticks; the
+    # last state must reach the recorder before this process exits
+    node.publish_relay()
     _flush(node, 5.0)
     node.get_logger().info(f'done: {n_ticks} ticks in {wall:.3f} s '
                            f'({node.duration_s / wall if wall else 0:.2f}x real time)')

@@ -139,7 +139,7 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
               faults: tuple[InjectedFault, ...] = (),
               measures: realtime.RealTimeMeasures | None = None,
               dds_profile: str | Path | None = None,
-              recorder_history_depth: int = 0,
+              recorder_history_depth: int = 0, relay: bool = True,
               stall_timeout_s: float = STALL_TIMEOUT_S) -> dict[str, int]:
     """Run the graph; returns every process's exit code (plant, recorder, ...).
 
@@ -165,6 +165,9 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
     rig's are in ros2_ws/config/dds, measured in docs/graph.md); None: rmw_fastrtps's
     localhost transports.
     ``recorder_history_depth``: the recorder's subscriptions' history (0: keep all).
+    ``relay``: the plant passes the loop's messages to the recorder once per vehicle period
+    (/plant/exchange, ev_common.topics.RELAYED_TOPICS); False: the recorder subscribes to the
+    loop's topics itself (three more takes per tick; docs/graph.md measures both).
     ``stall_timeout_s``: a plant that makes no progress for this long (its heartbeat file,
     ev_common.node_process.Heartbeat, unchanged: a frozen or livelocked process) is killed and
     the run stopped, saying so; before its first step it has START_STALL_S (its kernels
@@ -214,7 +217,8 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
     try:
         rec = ['-p', f'bag:={bag}', '-p', f'route:={route}', '-p', f'duration_s:={r.duration_s}',
                '-p', f'delay_per_message_s:={recorder_delay_s}', '-p', f'recording:={recording}',
-               '-p', f'history_depth:={int(recorder_history_depth)}']
+               '-p', f'history_depth:={int(recorder_history_depth)}',
+               '-p', f'relay:={str(bool(relay)).lower()}']
         if sample_windows_s:
             flat = ', '.join(f'{float(x)!r}' for w in sample_windows_s for x in w)
             rec += ['-p', f'sample_windows_s:=[{flat}]']
@@ -253,7 +257,8 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
                 '-p', f'exchange:={exchange}', *selection], env, log_dir,
                 f'inverter_controller_{side}', faults, rt)
         plant_args = ['-p', f'duration_s:={r.duration_s}',
-                      '-p', f'step_timeout_s:={step_timeout_s}', '-p', f'exchange:={exchange}']
+                      '-p', f'step_timeout_s:={step_timeout_s}', '-p', f'exchange:={exchange}',
+                      '-p', f'relay:={str(bool(relay)).lower()}']
         if mechanics:
             plant_args += ['-p', f'sim.mechanics:={mechanics}']
         plant_args += ['-p', f'controllers_file:={r.controllers_files}']
@@ -500,6 +505,10 @@ def main(argv: list[str] | None = None) -> int:
                          'shm_only.xml, udp_loopback.xml; docs/graph.md measures them; '
                          'default: rmw_fastrtps\'s localhost transports, shared memory and '
                          'UDPv4)')
+    ap.add_argument('--record-direct', action='store_true',
+                    help='the recorder subscribes to the loop\'s topics itself (default: the '
+                         'plant relays their messages to it once per vehicle period, '
+                         '/plant/exchange; docs/graph.md measures both)')
     add(ap, 'live', helps={'live': 'the recorder streams the run to Foxglove while it goes '
                                    '(ev_rig.graph.live; default 127.0.0.1:8765): with --real-time '
                                    'a '
@@ -560,7 +569,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         codes = run_scenario(s, args.out, log_dir, exchange=args.exchange,
                              real_time=args.real_time, live=live, measures=measures,
-                             dds_profile=args.dds_profile)
+                             dds_profile=args.dds_profile, relay=not args.record_direct)
     except GraphInterrupted as exc:
         print(f'graph: interrupted after {time.monotonic() - t0:.1f} s; every node it started '
               f'has stopped (exit codes {exc.codes}); logs in {log_dir}', file=sys.stderr)

@@ -1,6 +1,9 @@
 """Recorder node: writes every rig topic to MCAP and checks the recording is complete.
 
-Subscribes to every topic of the contract (ev_common.topics) raw, reliable, keep-all, and
+Subscribes to every topic of the contract (ev_common.topics) raw, reliable, keep-all, but
+for the loop's (``relay``, the default: the plant passes the messages of the loop it published
+and used on /plant/exchange, once per vehicle period, and the recorder writes each on its own
+topic, as if it had read it there), and
 writes each message with its stamp as log time (the samples, which have no header, get the
 end of their vehicle period: first row's time + rows x Ts); a repeated step's re-sent answer (same
 topic, stamp and bytes) is written once through the same writer as the composed
@@ -14,7 +17,7 @@ a good one.
 Parameters: ``bag`` (path), ``compression``, ``route``, ``plant_params_file``,
 ``controllers_file``, ``controller_overlays`` (the metadata), ``recording`` and
 ``sample_windows_s`` (the recording profile: which vehicle periods' /plant/samples are
-written; all are still received and checked),
+written; all are still received and checked), ``relay`` (as the plant's),
 ``delay_per_message_s`` (a test hook that makes the recorder deliberately slow).
 """
 from __future__ import annotations
@@ -29,7 +32,7 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile
 
 from ev_common.bag import BagWriter, ends_early, mark_recording
-from ev_common.cdr import decode_float64_multi_array
+from ev_common.cdr import decode_float64_multi_array, decode_relay
 from ev_common.config import ConfigError
 from ev_common.ros import (
     RECORD_QOS,
@@ -42,7 +45,9 @@ from ev_common.ros import (
     stamp_ns,
 )
 from ev_common.topics import (
+    EXCHANGE_TOPIC,
     PLANT_STATE_TOPIC,
+    RELAYED_TOPICS,
     SAMPLES_TOPIC,
     SWITCHING_MODE_TOPICS,
     TOPICS,
@@ -281,9 +286,31 @@ class RecorderNode(Node):
         qos = RECORD_QOS if depth == 0 else QoSProfile(
             depth=depth, reliability=RECORD_QOS.reliability,
             history=HistoryPolicy.KEEP_LAST, durability=RECORD_QOS.durability)
+        relay = declare(self, 'relay', True,
+                        f'read the loop\'s messages from the plant\'s {EXCHANGE_TOPIC}, once '
+                        'per vehicle period; false: subscribe to their topics (the plant\'s '
+                        'relay parameter must agree)')
+        self._writers = {topic.name: self._writer(topic.name) for topic in TOPICS}
         for topic in TOPICS:
-            self.create_subscription(message_class(topic.type), topic.name,
-                                     self._writer(topic.name), qos, raw=True)
+            if not (relay and topic.name in RELAYED_TOPICS):
+                self.create_subscription(message_class(topic.type), topic.name,
+                                         self._writers[topic.name], qos, raw=True)
+        if relay:
+            from std_msgs.msg import UInt8MultiArray
+            self.create_subscription(UInt8MultiArray, EXCHANGE_TOPIC, self._unrelay, qos,
+                                     raw=True)
+
+    def _unrelay(self, data: bytes) -> None:
+        """Each message of a /plant/exchange, written as its own topic's."""
+        try:
+            frames = decode_relay(data)
+        except (ValueError, IndexError) as exc:
+            raise NodeFault(f'recorder: a bad {EXCHANGE_TOPIC} message: {exc}') from None
+        for topic, msg in frames:
+            if topic not in RELAYED_TOPICS:
+                raise NodeFault(f'recorder: {EXCHANGE_TOPIC} carries {topic}, not one of '
+                                f'the relayed topics ({", ".join(RELAYED_TOPICS)})')
+            self._writers[topic](msg)
 
     def _writer(self, topic: str):
         samples = topic == SAMPLES_TOPIC
