@@ -17,8 +17,10 @@ Options (each alone, the rest at the rig's defaults):
 
 Each round runs every option once, the order rotated by one from round to round, so that
 neither the machine's drifts nor a run's place in the round favour one. Printed per option: the
-stepping loop's real-time factor (median and runs) and the median of its rounds' ratios to the
-defaults. No assertion.
+stepping loop's real-time factor (median and runs), the median of its rounds' ratios to the
+defaults, and the CPU all nodes spent per tick more than the defaults' in the same round (the
+whole runs' CPU, from each node's exit line: start-up is the same for every option and drops
+out of the difference), with the recorder's takes per tick. No assertion.
 
     .venv/bin/python benchmarks/dds_benchmark.py [--seconds 5] [--repeats 3]
                                                  [--publish DOC/BLOCK]
@@ -56,13 +58,17 @@ def main() -> None:
     args = ap.parse_args()
     options = ['defaults'] + [o for o in args.options if o != 'defaults']
     rtf: dict[str, list[float]] = {o: [] for o in options}
+    #: per option and round: all nodes' CPU s, ticks, the recorder's takes
+    cost: dict[str, list[tuple[float, int, int]]] = {o: [] for o in options}
     with tempfile.TemporaryDirectory() as tmp_s:
         tmp = Path(tmp_s)
         for k in range(args.repeats):
             for option in options[k % len(options):] + options[:k % len(options)]:
-                _ticks, loop_s, _stats, _total = graph_run(args.seconds, tmp, f'{option}{k}',
-                                                           **OPTIONS[option])
+                ticks, loop_s, stats, _total = graph_run(args.seconds, tmp, f'{option}{k}',
+                                                         **OPTIONS[option])
                 rtf[option].append(args.seconds / loop_s)
+                cost[option].append((sum(v[0] for v in stats.values()), ticks,
+                                     stats.get('recorder', (0, 0, 0, 0))[3]))
                 print(f'round {k + 1}: {option:20s} {rtf[option][-1]:5.2f}x real time',
                       flush=True)
     rows = []
@@ -73,8 +79,13 @@ def main() -> None:
         # the ratio of each round's pair, then the median: the rounds share the machine's load
         ratio = statistics.median(x / y for x, y in zip(rtf[option], rtf['defaults']))
         runs = ', '.join(f'{x:.2f}x' for x in rtf[option])
-        print(f'  {option:20s} {med:5.2f}x ({runs})  {ratio:5.2f} of the defaults')
-        rows.append([option, f'{med:.2f}x ({runs})', f'{ratio:.2f}'])
+        extra_us = statistics.median((c[0] - d[0]) / c[1] * 1e6
+                                     for c, d in zip(cost[option], cost['defaults']))
+        takes = statistics.median(c[2] / c[1] for c in cost[option])
+        print(f'  {option:20s} {med:5.2f}x ({runs})  {ratio:5.2f} of the defaults, '
+              f'{extra_us:+5.0f} us of CPU per tick, recorder {takes:.2f} takes per tick')
+        rows.append([option, f'{med:.2f}x ({runs})', f'{ratio:.2f}', f'{extra_us:+.0f}',
+                     f'{takes:.2f}'])
     if args.publish:
         from ev_rig.results import command_line, publish
         page = publish(args.publish, 'table', {
@@ -82,7 +93,8 @@ def main() -> None:
                        f'(six node processes), each alone against the defaults, interleaved, '
                        f'median of {args.repeats}',
             'columns': ['option', 'stepping loop (runs)', 'ratio to the defaults (median of '
-                        'the rounds\' ratios)'],
+                        'the rounds\' ratios)', 'CPU per tick against the defaults (us, all '
+                        'nodes)', 'recorder takes per tick'],
             'rows': rows},
             command_line('python benchmarks/dds_benchmark.py', None), title='benchmarks')
         print(f'published {args.publish} in {page}')

@@ -17,7 +17,7 @@ Runs, in one session on this machine:
 
 No assertion: it prints figures.
 
-    .venv/bin/python benchmarks/graph_benchmark.py [--seconds 5] [--repeats 3]
+    .venv/bin/python benchmarks/graph_benchmark.py [--seconds 20] [--repeats 3]
 """
 from __future__ import annotations
 
@@ -44,37 +44,47 @@ def graph_run(seconds: float, tmp: Path, tag: str, **kw) -> tuple[int, float, di
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument('--seconds', type=float, default=5.0)
+    ap.add_argument('--seconds', type=float, default=20.0,
+                    help='simulated s per run (default the whole paper route)')
     ap.add_argument('--short-seconds', type=float, default=1.0,
                     help='the run whose node CPU is taken off (start-up cost)')
     ap.add_argument('--repeats', type=int, default=3)
     ap.add_argument('--switching-seconds', type=float, default=0.5,
                     help='window for the switching exchange mode (0: skip)')
     ap.add_argument('--no-paced', action='store_true', help='skip the paced (--real-time) run')
+    ap.add_argument('--record-direct', action='store_true',
+                    help='the recorder on the loop\'s topics instead of the plant\'s relay')
     ap.add_argument('--publish', metavar='DOC/BLOCK',
                     help='also write the figures into docs/results (ev_rig.results)')
     args = ap.parse_args()
     from ev_rig.compose.runner import run
     from ev_rig.compose.scenario import Scenario, resolve
+    from ev_rig.graph.launcher import PACING_REPORT
 
     with tempfile.TemporaryDirectory() as tmp_s:
         tmp = Path(tmp_s)
-        long_runs = [graph_run(args.seconds, tmp, f'tick{i}') for i in range(args.repeats)]
-        short = graph_run(args.short_seconds, tmp, 'short')
+        relay = {'relay': not args.record_direct}
+        long_runs = [graph_run(args.seconds, tmp, f'tick{i}', **relay)
+                     for i in range(args.repeats)]
+        short = graph_run(args.short_seconds, tmp, 'short', **relay)
         composed = [run(resolve(Scenario(duration_s=args.seconds)), tmp / f'c{i}.mcap',
                         progress=False).wall_time_s for i in range(args.repeats)]
         paced = None if args.no_paced else graph_run(args.seconds, tmp, 'paced',
-                                                     real_time=True)
+                                                     real_time=True, **relay)
         sw = None
         if args.switching_seconds > 0:
-            sw = graph_run(args.switching_seconds, tmp, 'switching', exchange='switching')
+            sw = graph_run(args.switching_seconds, tmp, 'switching', exchange='switching',
+                           **relay)
         paced_log = '' if paced is None else (tmp / 'paced_logs' / 'plant.log').read_text()
+        report = tmp / 'paced_logs' / PACING_REPORT
+        figures = json.loads(report.read_text()) if report.is_file() else None
 
     ticks = long_runs[0][0]
     loops = [r[1] for r in long_runs]
     loop_s = statistics.median(loops)
+    how = 'on the loop\'s topics' if args.record_direct else 'through the plant\'s relay'
     print(f'ROS graph, tick mode, paper route {args.seconds:g} s ({ticks} ticks of 1 ms), six '
-          f'processes on this machine, median of {args.repeats}')
+          f'processes on this machine, the recorder {how}, median of {args.repeats}')
     print(f'  stepping loop      {loop_s:8.2f} s   {args.seconds / loop_s:6.2f}x real time   '
           f'(runs: {", ".join(f"{args.seconds / x:.2f}x" for x in loops)})')
     print(f'  per lockstep tick  {loop_s / ticks * 1e3:8.3f} ms')
@@ -112,9 +122,8 @@ def main() -> None:
     if paced is not None:
         m = re.search(r'paced at real time: (\d+) of (\d+) ticks overran', paced_log)
         overruns = f'{m.group(1)} of {m.group(2)} ticks overran' if m else 'no pacing summary'
-        report = tmp / 'paced_logs' / 'pacing.json'
-        if report.is_file():
-            f = json.loads(report.read_text())
+        if figures is not None:
+            f = figures
             overruns += (f'; lateness p50 {f["p50_ms"]:.3f} ms, p99 {f["p99_ms"]:.3f} ms, '
                          f'p99.9 {f["p999_ms"]:.3f} ms, max {f["max_ms"]:.3f} ms')
         print(f'\npaced mode (--real-time), {args.seconds:g} s: stepping loop {paced[1]:.2f} s '
@@ -129,7 +138,9 @@ def main() -> None:
               '<= 15 s)')
         lines.append([f'switching exchange mode, {args.switching_seconds:g} s window',
                       f'{sw[1]:.2f} s, {sw[1] / n_periods * 1e3:.3f} ms per exchange'])
-    print('\ntargets (tick mode): >= 1.5x real time; paced mode holds 1.0x with 0 overruns')
+    print('\ntargets: tick mode >= 2x real time (median of 3, the whole paper route: '
+          '--seconds 20); paced mode 1.0x, at most 0.1 % of the ticks late by more than '
+          '0.2 ms, p99 lateness <= 0.2 ms')
     if args.publish:
         from ev_rig.results import command_line, publish
         command = command_line('python benchmarks/graph_benchmark.py', None)

@@ -1,9 +1,10 @@
 """The real-time measures of a paced graph run, as a Linux real-time ROS 2 deployment takes them.
 
 Three measures, each a launcher option (ev_rig.graph.launcher); ``--real-time`` turns on the
-one that helps on the rig's 2-core host, the priority (benchmarks/realtime_benchmark.py:
-overruns 24 % -> 4 % of the ticks), and leaves the two that hurt there off unless asked for
-(the chain on one CPU falls below real time, the locked memory adds page-population work):
+one that helps on the rig's 2-core host, the priority (benchmarks/realtime_benchmark.py, the
+paper route: 6.7 % -> 0.01 % of the ticks more than 0.2 ms late), and leaves the two that
+hurt there off unless asked for (the chain on one CPU has less headroom, the locked memory
+adds page-population work):
 
 - **priority**: the lockstep chain (the plant, the time master, and the two inverter
   controllers it waits for every tick, :data:`LOCKSTEP`) in the SCHED_FIFO class at
@@ -17,7 +18,7 @@ overruns 24 % -> 4 % of the ticks), and leaves the two that hurt there off unles
   even a runaway one leaves the machine 5 % of each second.
 - **affinity**: the chain on the last CPU the launcher may use, every other node on the rest:
   the chain runs one node at a time (the plant waits for the controllers, they for the plant),
-  so one CPU serves it, and the recorder, a quarter of the graph's CPU per tick, no longer
+  so one CPU serves it, and the recorder, a fifth of the graph's CPU per tick, no longer
   competes with it for a core. With one CPU there is nothing to separate (reported). With
   the priority too, the nodes run SCHED_RR at those priorities: processes that share a CPU
   at one priority take turns, where under FIFO a thread that busy-waits (Fast DDS's
