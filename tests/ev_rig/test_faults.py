@@ -317,6 +317,42 @@ def test_slow_recorder_is_detected_not_short(tmp_path):
     assert 'warning' in taken.stderr and problems[0] in taken.stderr
 
 
+def test_a_relay_of_a_foreign_topic_stops_the_recorder_naming_it(tmp_path):
+    """A /plant/exchange (here from this test process) that carries a message of a topic the
+    plant does not relay: the recorder stops with an error that names the topic (exit 3),
+    instead of writing a channel the contract does not have, and closes a bag that says it is
+    incomplete."""
+    from std_msgs.msg import UInt8MultiArray
+
+    from ev_common import messages
+    from ev_common.cdr import encode_relay
+    from ev_common.ros import PUBLISH_QOS
+    from ev_common.topics import EXCHANGE_TOPIC, WHEELS_TOPIC
+    from tests.ev_rig.graph_helpers import spinning_node
+
+    wheels = messages.wheels_encoder().encode(0, (), [0.0] * 4, [0.0] * 4)
+    bag = tmp_path / 'r.mcap'
+    log = (tmp_path / 'recorder.log').open('w')
+    rec = subprocess.Popen(['bash', str(NODES / 'recorder.sh'), '-p', f'bag:={bag}',
+                            '-p', 'duration_s:=0.1'], stdout=log, stderr=subprocess.STDOUT,
+                           start_new_session=True)
+    try:
+        with spinning_node('relay_test') as node:
+            pub = node.create_publisher(UInt8MultiArray, EXCHANGE_TOPIC, PUBLISH_QOS)
+            # transient local: the recorder gets it whenever its subscription matches
+            pub.publish(encode_relay([(WHEELS_TOPIC, wheels), ('/plant/bogus', b'\x00' * 8)]))
+            rec.wait(timeout=90)
+    finally:
+        if rec.poll() is None:
+            os.killpg(rec.pid, signal.SIGKILL)
+            rec.wait()
+    text = (tmp_path / 'recorder.log').read_text()
+    assert rec.returncode == 3, text
+    assert f'{EXCHANGE_TOPIC} carries /plant/bogus, not one of the relayed topics' in text
+    assert 'Traceback' not in text
+    assert recording_problems(read_bag(bag).metadata)
+
+
 def test_nan_in_a_command_stops_the_plant_before_integrating(tmp_path):
     """A controller that sends a NaN torque reference (here a stand-in for the left one, in
     this test process): the plant rejects the command with an error that names the inverter,

@@ -306,10 +306,12 @@ class RecorderNode(Node):
             frames = decode_relay(data)
         except (ValueError, IndexError) as exc:
             raise NodeFault(f'recorder: a bad {EXCHANGE_TOPIC} message: {exc}') from None
+        foreign = [topic for topic, _msg in frames if topic not in RELAYED_TOPICS]
+        if foreign:
+            # refused whole: none of its messages is written
+            raise NodeFault(f'recorder: {EXCHANGE_TOPIC} carries {foreign[0]}, not one of '
+                            f'the relayed topics ({", ".join(RELAYED_TOPICS)})')
         for topic, msg in frames:
-            if topic not in RELAYED_TOPICS:
-                raise NodeFault(f'recorder: {EXCHANGE_TOPIC} carries {topic}, not one of '
-                                f'the relayed topics ({", ".join(RELAYED_TOPICS)})')
             self._writers[topic](msg)
 
     def _writer(self, topic: str):
