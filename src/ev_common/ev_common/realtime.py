@@ -18,7 +18,7 @@ adds page-population work):
   even a runaway one leaves the machine 5 % of each second.
 - **affinity**: the chain on the last CPU the launcher may use, every other node on the rest:
   the chain runs one node at a time (the plant waits for the controllers, they for the plant),
-  so one CPU serves it, and the recorder, a fifth of the graph's CPU per tick, no longer
+  so one CPU serves it, and the recorder, a sixth of the graph's CPU per tick, no longer
   competes with it for a core. With one CPU there is nothing to separate (reported). With
   the priority too, the nodes run SCHED_RR at those priorities: processes that share a CPU
   at one priority take turns, where under FIFO a thread that busy-waits (Fast DDS's
