@@ -141,6 +141,8 @@ def test_a_torn_relay_is_refused_naming_it():
     good = encode_relay([('/a', b'12345'), ('/b', b'678')])
     with pytest.raises(ValueError, match='data bytes'):
         decode_relay(good[:-1])
+    with pytest.raises(ValueError, match='cut short in its layout'):
+        decode_relay(good[:10])
     ref = UInt8MultiArray()
     ref.layout.dim = [MultiArrayDimension(label='/a', size=5, stride=1)]
     ref.data = b'12345'

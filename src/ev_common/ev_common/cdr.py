@@ -528,11 +528,15 @@ def decode_relay(data: bytes) -> list[tuple[str, bytes]]:
     message whose dims do not tile its data is a ValueError (a torn or foreign message)."""
     r = _Reader(data)
     dims = []
-    for _ in range(r.u32()):
-        label = r.string()
-        dims.append((label, r.u32(), r.u32()))
-    r.u32()                                    # data_offset
-    n = r.u32()
+    try:
+        for _ in range(r.u32()):
+            label = r.string()
+            dims.append((label, r.u32(), r.u32()))
+        r.u32()                                    # data_offset
+        n = r.u32()
+    except struct.error:
+        raise ValueError(f'relay message: cut short in its layout ({len(data)} bytes, '
+                         f'{len(dims)} dims read)') from None
     start = 4 + r.pos
     # Fast CDR may end a message with up to 3 bytes of alignment slack
     if not 0 <= len(data) - start - n <= 3:

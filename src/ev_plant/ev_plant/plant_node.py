@@ -146,8 +146,9 @@ class PlantNode(Node):
             self, 'pacing_report_file', '',
             'with real_time: where to write the lateness figures at the end (JSON, '
             'ev_common.pacing.Pacer.figures; the recorder puts them in the bag); empty: none')
-        # the recorder's takes per tick were a third of the graph's; relayed, it takes one
-        # message per vehicle period, and the loop's messages have one reader fewer
+        # on the loop's topics the recorder takes three messages a tick, a third of the
+        # graph's takes; relayed, one a vehicle period, and the loop's messages have one
+        # reader fewer
         self.relay = declare(self, 'relay', True,
                              'pass the loop\'s messages (wheels, commands; in switching mode '
                              'measurements, switching states, law states) to the recorder on '
