@@ -123,9 +123,9 @@ def main() -> None:
         m = re.search(r'paced at real time: (\d+) of (\d+) ticks overran', paced_log)
         overruns = f'{m.group(1)} of {m.group(2)} ticks overran' if m else 'no pacing summary'
         if figures is not None:
-            f = figures
-            overruns += (f'; lateness p50 {f["p50_ms"]:.3f} ms, p99 {f["p99_ms"]:.3f} ms, '
-                         f'p99.9 {f["p999_ms"]:.3f} ms, max {f["max_ms"]:.3f} ms')
+            overruns += (f'; lateness p50 {figures["p50_ms"]:.3f} ms, p99 '
+                         f'{figures["p99_ms"]:.3f} ms, p99.9 {figures["p999_ms"]:.3f} ms, max '
+                         f'{figures["max_ms"]:.3f} ms')
         print(f'\npaced mode (--real-time), {args.seconds:g} s: stepping loop {paced[1]:.2f} s '
               f'({args.seconds / paced[1]:.3f}x real time), {overruns}')
         lines.append(['paced mode (--real-time)', f'{args.seconds / paced[1]:.3f}x real time, '

@@ -39,13 +39,7 @@ from ev_common.node_process import (
     InjectedFault,
 )
 from ev_common.plugins import ControllerFault
-from ev_common.topics import (
-    BYTE_ARRAY,
-    MULTI_ARRAY,
-    PUBLISHER_QOS,
-    TOPIC_BY_NAME,
-    TRANSPORT_TOPICS,
-)
+from ev_common.topics import BYTE_ARRAY, GRAPH_TOPIC_BY_NAME, MULTI_ARRAY, PUBLISHER_QOS
 
 #: Inside the lockstep loop at most two messages per topic are in flight (the driver previews
 #: one tick); a little depth keeps both.
@@ -206,8 +200,7 @@ class CountingPublisher:
 def publisher(node: Node, msg_type: type, topic: str,
               qos: QoSProfile = PUBLISH_QOS) -> CountingPublisher:
     """A publisher of the rig's (PUBLISH_QOS unless told), counted in NodeStats."""
-    known = TOPIC_BY_NAME.get(topic) or next((t for t in TRANSPORT_TOPICS if t.name == topic),
-                                             None)
+    known = GRAPH_TOPIC_BY_NAME.get(topic)
     return CountingPublisher(node.create_publisher(msg_type, topic, qos),
                              stamped=known is None or known.type not in (MULTI_ARRAY,
                                                                          BYTE_ARRAY))

@@ -247,6 +247,8 @@ TRANSPORT_TOPICS: tuple[Topic, ...] = (
           'used since the last one; also t_0, and at a run\'s end or stop)', 'plant',
           'recorder (which records each message on its own topic)', 'vehicle_state'),
 )
+#: Every topic of the graph, recorded or transport, by name.
+GRAPH_TOPIC_BY_NAME = {t.name: t for t in (*TOPICS, *TRANSPORT_TOPICS)}
 
 
 def _table(topics: tuple[Topic, ...]) -> str:

@@ -214,11 +214,13 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
     if measures is None:
         measures = realtime.RealTimeMeasures() if real_time else realtime.RealTimeMeasures.none()
     rt = _real_time_measures(measures, env)
+    # the plant's and the recorder's, which must agree
+    relay_arg = f'relay:={str(bool(relay)).lower()}'
     try:
         rec = ['-p', f'bag:={bag}', '-p', f'route:={route}', '-p', f'duration_s:={r.duration_s}',
                '-p', f'delay_per_message_s:={recorder_delay_s}', '-p', f'recording:={recording}',
                '-p', f'history_depth:={int(recorder_history_depth)}',
-               '-p', f'relay:={str(bool(relay)).lower()}']
+               '-p', relay_arg]
         if sample_windows_s:
             flat = ', '.join(f'{float(x)!r}' for w in sample_windows_s for x in w)
             rec += ['-p', f'sample_windows_s:=[{flat}]']
@@ -258,7 +260,7 @@ def run_graph(route: str, mechanics: str | None, duration_s: float | None, bag: 
                 f'inverter_controller_{side}', faults, rt)
         plant_args = ['-p', f'duration_s:={r.duration_s}',
                       '-p', f'step_timeout_s:={step_timeout_s}', '-p', f'exchange:={exchange}',
-                      '-p', f'relay:={str(bool(relay)).lower()}']
+                      '-p', relay_arg]
         if mechanics:
             plant_args += ['-p', f'sim.mechanics:={mechanics}']
         plant_args += ['-p', f'controllers_file:={r.controllers_files}']

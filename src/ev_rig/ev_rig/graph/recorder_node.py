@@ -304,7 +304,7 @@ class RecorderNode(Node):
         """Each message of a /plant/exchange, written as its own topic's."""
         try:
             frames = decode_relay(data)
-        except (ValueError, IndexError) as exc:
+        except ValueError as exc:
             raise NodeFault(f'recorder: a bad {EXCHANGE_TOPIC} message: {exc}') from None
         foreign = [topic for topic, _msg in frames if topic not in RELAYED_TOPICS]
         if foreign:
